@@ -1,0 +1,1 @@
+"""The `biofilm` command line: argument parsing only; the numerics live in the packages."""

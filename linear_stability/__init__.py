@@ -1,0 +1,1 @@
+"""Linear-stability toolkit: dispersion curves, Chebyshev eigenvalue problems, verification."""

@@ -1,0 +1,1 @@
+"""Symbolic layer: free energy, kinematics, the three models, linearisation, parameters."""
