@@ -1,0 +1,1 @@
+"""Numerical layer: Chebyshev collocation, IMEX time steppers, the transient solver."""
