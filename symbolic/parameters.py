@@ -328,8 +328,8 @@ _DIMENSIONLESS_LIST = [
         r"\rho",
         POSITIVE,
         formula=_si("rho_s") / _si("rho0"),
-        formula_text="rho_s / rho0 (= rho_n / rho0, Bi = 1)",
-        note="constant because rho_n = rho_s",
+        formula_text="rho_s / rho0",
+        note="constant because rho_n = rho_s and Bi = 1",
     ),
     DimensionlessParameter(
         "D_s",
