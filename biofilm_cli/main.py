@@ -7,6 +7,7 @@ Every sub-command exits non-zero with a one-line ``biofilm: error: ...`` message
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import json
 import sys
 from collections.abc import Callable, Sequence
@@ -20,6 +21,15 @@ from symbolic.parameters import (
     make_parameters,
     parse_assignments,
 )
+
+
+def version() -> str:
+    """The installed package version (``0+unknown`` when run from a bare checkout)."""
+    try:
+        return importlib.metadata.version("biofilm-kinetics")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover
+        return "0+unknown"
+
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -167,6 +177,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="biofilm",
         description="Kinetic-theory biofilm models: derivations, stability, transient runs.",
     )
+    parser.add_argument("--version", action="version", version=f"biofilm-kinetics {version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("params", help="the dimensionless parameters with formulas and inputs")
