@@ -1,0 +1,315 @@
+"""The three biofilm models as a semi-implicit system ``M dX/dt + L(X*) X = F(X)``.
+
+State ``X = [phi, c, vx, tau_xx, tau_xy, tau_yy, tau_zz]`` on the Chebyshev-Gauss-Lobatto nodes
+of ``y in [0, 1]`` (ascending).  The split follows MODEL.md section 8: every stiff term is in
+``L``, with its coefficients evaluated at the extrapolated state ``X*`` supplied by the time
+stepper (order kept: ``L(X*) X - L(X) X = O(dt^k)`` for SBDF-k):
+
+* biomass (4.3)/(4.5): ``phi_t = d_y J + g_n`` with the flux
+  ``J = Lambda [ -Gamma1 m phi_yyy + Gamma2 (phi h'') phi_y ] (+ Lambda m d_y C, model 1)``,
+  written in flux form ``D Z (...)``: ``Z`` zeroes the flux at the walls (``d_y mu = 0``) and
+  ``phi_yy`` is ``D Z D phi`` (``Z`` zeroes ``phi_y`` at the walls), so both boundary conditions
+  (4.8)-(4.12) are built into the operator and ``int phi`` is conserved exactly by
+  Clenshaw-Curtis quadrature (MODEL.md section 8).  ``m = max(phi*, mobility_floor)`` is the
+  protected mobility; ``phi h'' = 1/N + phi/(1-phi) - 2 chi phi`` is regular at ``phi = 0``.
+  The fourth-order and the bulk second-order parts are both implicit.
+* nutrient (2.34): divided by ``1 - phi`` it reads
+  ``c_t = D_s/(1-phi) d_y((1-phi) c_y) - A phi/((K_0+c)(1-phi)) c + (c g_n - J c_y)/(1-phi)``;
+  diffusion and consumption are implicit; ``c_y(0) = 0``, ``c(1) = c_star`` by row replacement.
+* momentum (4.3), (6.8): ``rho vx_t = d_y(nu vx_y + a phi tau_xy)`` with
+  ``nu = phi/Re_ps + (1-phi)/Re_s`` (``phi`` clipped into [0, 1] in ``nu``); all implicit,
+  including the coupling to ``tau_xy``; Dirichlet rows ``vx(0) = 0``, ``vx(1) = v_shear``.
+* stress (4.3)/(4.6): ``tau_t + ve_c tau_y = F(tau)``: relaxation, advection with the frozen
+  kinematics, stretching with frozen ``gdot*``, ``e*`` and the ``gdot/(Lambda1 Re_n)`` source
+  implicit; the ``2 e/(Lambda1 Re_n)`` source explicit.  ``ve_c = ve phi^2/(phi^2 + phi_v^2)``
+  is the stress-kinematics cutoff of MODEL.md section 9.  Model 3's diffusion
+  ``(Lambda3/Lambda1) (1/p) d_y(p tau_y)`` uses ``p = max(phi, 0) + phi_d`` (``phi_d`` the
+  named regularisation, converging to (4.6) as ``phi_d -> 0``), in flux form with ``tau_y = 0``
+  at the walls (4.16).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sps
+from numpy.typing import NDArray
+
+from spectral.biofilm import terms
+from spectral.chebyshev import ChebyshevGrid
+
+Array = NDArray[np.float64]
+
+FIELDS: tuple[str, ...] = ("phi", "c", "vx", "tau_xx", "tau_xy", "tau_yy", "tau_zz")
+STRESS: tuple[str, ...] = ("tau_xx", "tau_xy", "tau_yy", "tau_zz")
+
+
+@dataclass(frozen=True)
+class Safeguards:
+    """Numerical safeguards: named, recorded in the output, shown harmless by tests.
+
+    * ``mobility_floor``: the mobility is ``max(phi*, mobility_floor)`` (MODEL.md section 8:
+      an extrapolated negative mobility turns the fourth-order operator anti-diffusive).
+    * ``phi_v``: stress-kinematics cutoff, the stress sees ``ve phi^2/(phi^2 + phi_v^2)``.
+    * ``phi_d``: model 3's stress-diffusion regularisation ``p = max(phi, 0) + phi_d``.
+    * ``solvent_floor``: ``1 - phi`` is at least this in the nutrient coefficients.
+    * ``phi_tol``: the run stops if ``phi < -phi_tol`` or ``phi > 1 - phi_tol``.
+    """
+
+    mobility_floor: float = 0.0
+    phi_v: float = 1e-3
+    phi_d: float = 1e-3
+    solvent_floor: float = 1e-6
+    phi_tol: float = 1e-3
+
+    def __post_init__(self) -> None:
+        for name in ("mobility_floor", "phi_v", "phi_d"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"safeguard '{name}' = {v:g} must be >= 0")
+        if not (0 < self.solvent_floor < 1):
+            raise ValueError(f"safeguard 'solvent_floor' = {self.solvent_floor:g} not in (0, 1)")
+        if not (0 < self.phi_tol < 0.5):
+            raise ValueError(f"safeguard 'phi_tol' = {self.phi_tol:g} not in (0, 0.5)")
+
+    def to_attrs(self) -> dict[str, float]:
+        return {f"safeguard_{k}": float(v) for k, v in self.__dict__.items()}
+
+
+class BiofilmProblem:
+    """Model ``model`` (1, 2 or 3) on ``M + 1`` Chebyshev nodes, in the stepper's form.
+
+    Implements the time-stepper protocol: :meth:`mass_matrix`, :meth:`linear_operator`,
+    :meth:`rhs`, ``linear_is_constant = False``, plus diagnostics (:meth:`derived`).
+    """
+
+    linear_is_constant = False
+
+    def __init__(
+        self,
+        model: int,
+        params: Any,
+        M: int,
+        safeguards: Safeguards | None = None,
+    ) -> None:
+        if model not in (1, 2, 3):
+            raise ValueError(f"model must be 1, 2 or 3, got {model!r}")
+        if int(M) != M or M < 16:
+            raise ValueError(f"M (number of Chebyshev intervals) = {M} must be an integer >= 16")
+        self.model = model
+        self.params = params
+        self.M = int(M)
+        self.safeguards = safeguards or Safeguards(phi_v=float(params["phi_v"]))
+        self.grid = ChebyshevGrid(self.M)
+        self.y = self.grid.y
+        n = self.n = self.M + 1
+        self.size = len(FIELDS) * n
+        self.slices = {f: slice(i * n, (i + 1) * n) for i, f in enumerate(FIELDS)}
+        D = self.D = np.asarray(self.grid.D(1))
+        zero_ends = np.ones(n)
+        zero_ends[[0, -1]] = 0.0
+        self.Z = zero_ends
+        # D Z: derivative of a quantity whose wall values are zeroed (flux form)
+        self.DZ = D * zero_ends[None, :]
+        # K = D Z D: second derivative with phi_y = 0 built in; DK = D K
+        self.K = self.DZ @ D
+        self.DK = D @ self.K
+        self.D2 = D @ D
+        self.G = float(params.G) if hasattr(params, "G") else None
+        self._I = np.eye(n)
+        self.weights = np.asarray(self.grid.weights)
+        self._mass = self._build_mass()
+
+    # ----------------------------------------------------------------------------------------
+    # layout helpers
+    # ----------------------------------------------------------------------------------------
+
+    def split(self, X: Array) -> dict[str, Array]:
+        return {f: X[s] for f, s in self.slices.items()}
+
+    def join(self, fields: dict[str, Array]) -> Array:
+        X = np.empty(self.size)
+        for f, s in self.slices.items():
+            X[s] = fields[f]
+        return X
+
+    def algebraic_rows(self) -> Array:
+        """Indices of the boundary rows (zero rows of ``M``)."""
+        n = self.n
+        c0 = self.slices["c"].start
+        v0 = self.slices["vx"].start
+        return np.array([c0, c0 + n - 1, v0, v0 + n - 1])
+
+    def error_weights(self) -> Array:
+        """Per-unknown weights for the step-size controller: boundary rows excluded."""
+        w = np.ones(self.size)
+        w[self.algebraic_rows()] = 0.0
+        return w
+
+    # ----------------------------------------------------------------------------------------
+    # protocol
+    # ----------------------------------------------------------------------------------------
+
+    def _build_mass(self) -> sps.csc_matrix:
+        diag = np.ones(self.size)
+        diag[self.algebraic_rows()] = 0.0
+        return sps.diags(diag, format="csc")
+
+    def mass_matrix(self) -> sps.csc_matrix:
+        return self._mass
+
+    def coefficients(self, X: Array) -> dict[str, Array]:
+        """Protected coefficients evaluated at a state (used at ``X*`` for ``L``)."""
+        p = self.params
+        sg = self.safeguards
+        phi = X[self.slices["phi"]]
+        c = X[self.slices["c"]]
+        phi_c = np.clip(phi, 0.0, 1.0 - sg.solvent_floor)
+        m = np.maximum(phi, sg.mobility_floor)
+        b = terms.phi_d2h(phi_c, p["N"], p["chi"])
+        s = 1.0 - phi_c
+        nu = terms.mixture_viscosity(phi_c, p["Re_ps"], p["Re_s"])
+        return {"phi_c": phi_c, "m": m, "b": b, "s": s, "nu": nu, "c_pos": np.maximum(c, 0.0)}
+
+    def flux_operator(self, coef: dict[str, Array]) -> Array:
+        """The matrix ``J_op`` with ``J = J_op phi`` (models 2, 3; model 1 adds ``m d_y C``)."""
+        p = self.params
+        return p["Lambda"] * (
+            -p["Gamma1"] * coef["m"][:, None] * self.DK + p["Gamma2"] * coef["b"][:, None] * self.D
+        )
+
+    def kinematics(self, X: Array) -> dict[str, Array]:
+        """``J``, ``ve``, the cut-off ``ve_c``, ``gdot``, ``e`` and model 1's closure ``C``."""
+        p = self.params
+        coef = self.coefficients(X)
+        f = self.split(X)
+        phi = f["phi"]
+        m = coef["m"]
+        DK_phi = self.DK @ phi
+        D_phi = self.D @ phi
+        dC = np.zeros(self.n)
+        C = np.zeros(self.n)
+        if self.model == 1:
+            C = terms.closure_term(f["tau_xx"], f["tau_xy"], f["tau_yy"], f["tau_zz"], self.G)
+            dC = self.D @ C
+        # d_y mu without the singular 1/phi: d_y mu = -Gamma1 phi_yyy + Gamma2 h'' phi_y + dC
+        # J = Lambda m d_y mu, ve = -Lambda d_y mu; ve_c = ve m^2 / (m^2 + phi_v^2) is regular
+        J = p["Lambda"] * (m * (-p["Gamma1"] * DK_phi + dC) + p["Gamma2"] * coef["b"] * D_phi)
+        J *= self.Z
+        phi_v = self.safeguards.phi_v
+        ve_c = -p["Lambda"] * (
+            m**2 * (-p["Gamma1"] * DK_phi + dC) + p["Gamma2"] * m * coef["b"] * D_phi
+        ) / (m**2 + phi_v**2) if phi_v > 0 else -J / np.maximum(m, 1e-300)
+        ve_c *= self.Z
+        ve = -J / np.maximum(m, 1e-300)
+        gdot = self.D @ f["vx"]
+        e = self.D @ ve_c
+        return {"J": J, "ve": ve, "ve_c": ve_c, "gdot": gdot, "e": e, "C": C, "coef": coef}
+
+    def linear_operator(self, X_star: Array, t: float = 0.0) -> sps.csc_matrix:
+        """``L(X*)``: every stiff term, coefficients from the extrapolated state ``X*``."""
+        p = self.params
+        n = self.n
+        kin = self.kinematics(X_star)
+        coef = kin["coef"]
+        idx = {f: i for i, f in enumerate(FIELDS)}
+        blocks: list[list[Any]] = [[None] * len(FIELDS) for _ in FIELDS]
+
+        # biomass: phi_t = D Z J_op phi  ->  L = -D Z J_op
+        blocks[idx["phi"]][idx["phi"]] = -(self.DZ @ self.flux_operator(coef))
+
+        # nutrient: c_t = D_s/s D (s D c) - k_c c  ->  L = -D_s diag(1/s) D diag(s) D + diag(k_c)
+        s = coef["s"]
+        k_c = p["A"] * coef["phi_c"] / ((p["K_0"] + coef["c_pos"]) * s)
+        Lc = -p["D_s"] * (1.0 / s)[:, None] * (self.D @ (s[:, None] * self.D)) + np.diag(k_c)
+        Lc[0, :] = self.D[0, :]  # c_y(0) = 0
+        Lc[-1, :] = 0.0
+        Lc[-1, -1] = 1.0  # c(1) = c_star
+        blocks[idx["c"]][idx["c"]] = Lc
+
+        # momentum: rho vx_t = D nu D vx + a D (phi_c tau_xy)
+        rho = p["rho"]
+        Lv = -(self.D @ (coef["nu"][:, None] * self.D)) / rho
+        Lv[0, :] = 0.0
+        Lv[0, 0] = 1.0
+        Lv[-1, :] = 0.0
+        Lv[-1, -1] = 1.0
+        blocks[idx["vx"]][idx["vx"]] = Lv
+        Lvt = -(p["a"] / rho) * (self.D * coef["phi_c"][None, :])
+        Lvt[[0, -1], :] = 0.0
+        blocks[idx["vx"]][idx["tau_xy"]] = Lvt
+
+        # stress: tau_t + ve_c D tau = F(tau) (+ model 3 diffusion)
+        a, L1, Re_n = p["a"], p["Lambda1"], p["Re_n"]
+        gd, e = kin["gdot"], kin["e"]
+        base = kin["ve_c"][:, None] * self.D + np.eye(n) / L1
+        if self.model == 3:
+            q = np.maximum(X_star[self.slices["phi"]], 0.0) + self.safeguards.phi_d
+            base = base - (p["Lambda3"] / L1) * (1.0 / q)[:, None] * (self.DZ @ (q[:, None] * self.D))
+        for name in STRESS:
+            blocks[idx[name]][idx[name]] = base.copy()
+        blocks[idx["tau_xy"]][idx["tau_xy"]] -= np.diag(a * e)
+        blocks[idx["tau_yy"]][idx["tau_yy"]] -= np.diag(2.0 * a * e)
+        blocks[idx["tau_xx"]][idx["tau_xy"]] = sps.diags(-(1.0 + a) * gd)
+        blocks[idx["tau_xy"]][idx["tau_xx"]] = sps.diags(-0.5 * (a - 1.0) * gd)
+        blocks[idx["tau_xy"]][idx["tau_yy"]] = sps.diags(-0.5 * (a + 1.0) * gd)
+        blocks[idx["tau_yy"]][idx["tau_xy"]] = sps.diags(-(a - 1.0) * gd)
+        blocks[idx["tau_xy"]][idx["vx"]] = -self.D / (L1 * Re_n)
+        return sps.bmat(blocks, format="csc")
+
+    def rhs(self, X: Array, t: float = 0.0) -> Array:
+        """``F(X)``: the explicit terms; boundary rows carry the boundary values."""
+        p = self.params
+        f = self.split(X)
+        kin = self.kinematics(X)
+        coef = kin["coef"]
+        out = {name: np.zeros(self.n) for name in FIELDS}
+        c_pos = coef["c_pos"]
+        g_n = terms.growth(coef["phi_c"], c_pos, p["mu_r"], p["K_c"])
+        F_phi = g_n.copy()
+        if self.model == 1:
+            # the closure part of the flux, Lambda m d_y C, explicit (its J part is in kin["J"])
+            F_phi += self.DZ @ (p["Lambda"] * coef["m"] * (self.D @ kin["C"]))
+        out["phi"] = F_phi
+        Fc = (f["c"] * g_n - kin["J"] * (self.D @ f["c"])) / coef["s"]
+        Fc[0] = 0.0
+        Fc[-1] = p["c_star"]
+        out["c"] = Fc
+        Fv = np.zeros(self.n)
+        Fv[-1] = p["v_shear"]
+        out["vx"] = Fv
+        out["tau_yy"] = 2.0 * kin["e"] / (p["Lambda1"] * p["Re_n"])
+        return self.join(out)
+
+    # ----------------------------------------------------------------------------------------
+    # diagnostics
+    # ----------------------------------------------------------------------------------------
+
+    def derived(self, X: Array) -> dict[str, Array]:
+        """Fields written next to the state: ``ve`` and the stress-kinematics ``ve_c``."""
+        kin = self.kinematics(X)
+        return {"ve": kin["ve"], "ve_c": kin["ve_c"], "J": kin["J"]}
+
+    def mass(self, X: Array) -> float:
+        """Total biomass ``int phi dy`` (Clenshaw-Curtis)."""
+        return float(self.weights @ X[self.slices["phi"]])
+
+    def growth_rate(self, X: Array) -> float:
+        """``int g_n dy``: the source of the mass budget ``d/dt int phi = int g_n``."""
+        p = self.params
+        phi_c = np.clip(X[self.slices["phi"]], 0.0, 1.0)
+        c = np.maximum(X[self.slices["c"]], 0.0)
+        return float(self.weights @ terms.growth(phi_c, c, p["mu_r"], p["K_c"]))
+
+    def free_energy(self, X: Array) -> float:
+        """``int f dy`` with ``f`` of (4.4); ``phi`` clipped into [0, 1) inside ``h``."""
+        p = self.params
+        phi = X[self.slices["phi"]]
+        phi_c = np.clip(phi, 0.0, 1.0 - self.safeguards.solvent_floor)
+        dphi = self.D @ phi
+        f = 0.5 * p["Gamma1"] * dphi**2 + p["Gamma2"] * terms.mixing_energy(
+            phi_c, p["N"], p["chi"]
+        )
+        return float(self.weights @ f)
