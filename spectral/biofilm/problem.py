@@ -247,7 +247,8 @@ class BiofilmProblem:
         base = kin["ve_c"][:, None] * self.D + np.eye(n) / L1
         if self.model == 3:
             q = np.maximum(X_star[self.slices["phi"]], 0.0) + self.safeguards.phi_d
-            base = base - (p["Lambda3"] / L1) * (1.0 / q)[:, None] * (self.DZ @ (q[:, None] * self.D))
+            diffusion = (1.0 / q)[:, None] * (self.DZ @ (q[:, None] * self.D))
+            base = base - (p["Lambda3"] / L1) * diffusion
         for name in STRESS:
             blocks[idx[name]][idx[name]] = base.copy()
         blocks[idx["tau_xy"]][idx["tau_xy"]] -= np.diag(a * e)
