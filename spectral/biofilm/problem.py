@@ -105,7 +105,10 @@ class BiofilmProblem:
         self.grid = ChebyshevGrid(self.M)
         self.y = self.grid.y
         n = self.n = self.M + 1
-        self.size = len(FIELDS) * n
+        #: the last unknown is the growth integral Q(t) = int_0^t int g_n dy dt, so that the
+        #: mass budget int phi(t) - int phi(0) - Q(t) is a linear invariant of the scheme
+        self.size = len(FIELDS) * n + 1
+        self.iQ = self.size - 1
         self.slices = {f: slice(i * n, (i + 1) * n) for i, f in enumerate(FIELDS)}
         D = self.D = np.asarray(self.grid.D(1))
         zero_ends = np.ones(n)
@@ -129,10 +132,11 @@ class BiofilmProblem:
     def split(self, X: Array) -> dict[str, Array]:
         return {f: X[s] for f, s in self.slices.items()}
 
-    def join(self, fields: dict[str, Array]) -> Array:
+    def join(self, fields: dict[str, Array], Q: float = 0.0) -> Array:
         X = np.empty(self.size)
         for f, s in self.slices.items():
             X[s] = fields[f]
+        X[self.iQ] = Q
         return X
 
     def algebraic_rows(self) -> Array:
@@ -215,7 +219,9 @@ class BiofilmProblem:
         kin = self.kinematics(X_star)
         coef = kin["coef"]
         idx = {f: i for i, f in enumerate(FIELDS)}
-        blocks: list[list[Any]] = [[None] * len(FIELDS) for _ in FIELDS]
+        nb = len(FIELDS) + 1
+        blocks: list[list[Any]] = [[None] * nb for _ in range(nb)]
+        blocks[-1][-1] = sps.csc_matrix((1, 1))  # Q' = int g_n: explicit
 
         # biomass: phi_t = D Z J_op phi  ->  L = -D Z J_op
         blocks[idx["phi"]][idx["phi"]] = -(self.DZ @ self.flux_operator(coef))
@@ -282,7 +288,7 @@ class BiofilmProblem:
         Fv[-1] = p["v_shear"]
         out["vx"] = Fv
         out["tau_yy"] = 2.0 * kin["e"] / (p["Lambda1"] * p["Re_n"])
-        return self.join(out)
+        return self.join(out, Q=float(self.weights @ g_n))
 
     # ----------------------------------------------------------------------------------------
     # diagnostics

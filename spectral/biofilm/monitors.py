@@ -1,0 +1,96 @@
+"""Run-time monitors and stopping checks of the biofilm solver (issue: transient solver).
+
+Monitors (written per snapshot): min/max of ``phi`` and where the minimum is, total biomass
+``int phi``, the growth integral ``int_0^t int g_n`` for the mass budget, the free energy
+``int f`` of (4.4), and the Chebyshev-coefficient tail of each field (is the grid resolving?).
+
+Checks (every accepted step): ``phi`` inside ``(-phi_tol, 1 - phi_tol)``; every value finite;
+for model 1, ``tau + G I`` positive definite (the closure (4.5) exists only then).  A failed
+check raises :class:`RunStoppedError`, naming the time, the place and the quantity.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from spectral.biofilm import terms
+from spectral.biofilm.problem import FIELDS, BiofilmProblem
+
+
+class RunStoppedError(RuntimeError):
+    """The run cannot continue: ``reason`` names the quantity, ``t`` and ``y`` where."""
+
+    def __init__(self, reason: str, t: float, y: float | None = None) -> None:
+        where = f" at y = {y:.6g}" if y is not None else ""
+        super().__init__(f"t = {t:.6g}{where}: {reason}")
+        self.reason, self.t, self.y = reason, t, y
+
+
+def chebyshev_tail(problem: BiofilmProblem, values: np.ndarray, n_tail: int = 4) -> float:
+    """Max |last ``n_tail`` Chebyshev coefficients| / max |coefficients| (0 for a constant)."""
+    coeffs = np.abs(problem.grid.to_coeffs(values))
+    scale = coeffs.max()
+    if scale == 0.0:
+        return 0.0
+    return float(coeffs[-n_tail:].max() / scale)
+
+
+def check_state(problem: BiofilmProblem, X: np.ndarray, t: float) -> None:
+    """Raise :class:`RunStoppedError` if the state left the model's domain of definition."""
+    y = problem.y
+    if not np.all(np.isfinite(X)):
+        bad = np.flatnonzero(~np.isfinite(X))[0]
+        field = FIELDS[bad // problem.n]
+        raise RunStoppedError(f"'{field}' is not finite", t, float(y[bad % problem.n]))
+    f = problem.split(X)
+    phi = f["phi"]
+    tol = problem.safeguards.phi_tol
+    j = int(np.argmin(phi))
+    if phi[j] < -tol:
+        raise RunStoppedError(
+            f"phi = {phi[j]:.3g} < -phi_tol = {-tol:g} (positivity lost; refine the grid or "
+            f"the tolerance)",
+            t,
+            float(y[j]),
+        )
+    j = int(np.argmax(phi))
+    if phi[j] > 1.0 - tol:
+        raise RunStoppedError(
+            f"phi = {phi[j]:.6g} > 1 - phi_tol = {1 - tol:g}: ln(1 - phi) in the chemical "
+            f"potential becomes singular (unchecked growth; see MODEL.md section 6)",
+            t,
+            float(y[j]),
+        )
+    if problem.model == 1:
+        d1, d2, d3 = terms.closure_determinant_factors(
+            f["tau_xx"], f["tau_xy"], f["tau_yy"], f["tau_zz"], problem.G
+        )
+        worst = np.minimum(np.minimum(d1, d2 / problem.G), d3)
+        j = int(np.argmin(worst))
+        if worst[j] <= 0.0:
+            raise RunStoppedError(
+                f"tau + G I lost positive definiteness (G = {problem.G:.4g}, "
+                f"closure_modulus = {problem.params['closure_modulus']!r}): model 1's closure "
+                f"ln det(tau + G I) does not exist; try --set closure_modulus=consistent",
+                t,
+                float(y[j]),
+            )
+
+
+def monitors(problem: BiofilmProblem, X: np.ndarray) -> dict[str, float]:
+    """The per-snapshot diagnostics (``growth_integral`` is added by the driver)."""
+    f = problem.split(X)
+    phi = f["phi"]
+    j = int(np.argmin(phi))
+    tau_tail = max(chebyshev_tail(problem, f[name]) for name in FIELDS[3:])
+    return {
+        "min_phi": float(phi[j]),
+        "y_min_phi": float(problem.y[j]),
+        "max_phi": float(phi.max()),
+        "mass": problem.mass(X),
+        "free_energy": problem.free_energy(X),
+        "tail_phi": chebyshev_tail(problem, phi),
+        "tail_c": chebyshev_tail(problem, f["c"]),
+        "tail_vx": chebyshev_tail(problem, f["vx"]),
+        "tail_tau": tau_tail,
+    }
