@@ -26,15 +26,6 @@ class RunStoppedError(RuntimeError):
         self.reason, self.t, self.y = reason, t, y
 
 
-def chebyshev_tail(problem: BiofilmProblem, values: np.ndarray, n_tail: int = 4) -> float:
-    """Max |last ``n_tail`` Chebyshev coefficients| / max |coefficients| (0 for a constant)."""
-    coeffs = np.abs(problem.grid.to_coeffs(values))
-    scale = coeffs.max()
-    if scale == 0.0:
-        return 0.0
-    return float(coeffs[-n_tail:].max() / scale)
-
-
 def check_state(problem: BiofilmProblem, X: np.ndarray, t: float) -> None:
     """Raise :class:`RunStoppedError` if the state left the model's domain of definition."""
     y = problem.y
@@ -82,15 +73,15 @@ def monitors(problem: BiofilmProblem, X: np.ndarray) -> dict[str, float]:
     f = problem.split(X)
     phi = f["phi"]
     j = int(np.argmin(phi))
-    tau_tail = max(chebyshev_tail(problem, f[name]) for name in FIELDS[3:])
+    tau_tail = max(problem.grid.tail(f[name]) for name in FIELDS[3:])
     return {
         "min_phi": float(phi[j]),
         "y_min_phi": float(problem.y[j]),
         "max_phi": float(phi.max()),
         "mass": problem.mass(X),
         "free_energy": problem.free_energy(X),
-        "tail_phi": chebyshev_tail(problem, phi),
-        "tail_c": chebyshev_tail(problem, f["c"]),
-        "tail_vx": chebyshev_tail(problem, f["vx"]),
+        "tail_phi": problem.grid.tail(phi),
+        "tail_c": problem.grid.tail(f["c"]),
+        "tail_vx": problem.grid.tail(f["vx"]),
         "tail_tau": tau_tail,
     }

@@ -1,0 +1,213 @@
+"""Properties of the semi-discrete biofilm system ``M X' + L(X*) X = F(X)`` (no time stepping)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from spectral.biofilm import terms
+from spectral.biofilm.initial import initial_state, smoothed_step
+from spectral.biofilm.problem import FIELDS, BiofilmProblem, Safeguards
+from symbolic.parameters import make_parameters
+
+RNG = np.random.default_rng(7)
+
+
+def smooth_state(pb: BiofilmProblem, amplitude: float = 1.0) -> np.ndarray:
+    """A smooth, positive state satisfying the boundary conditions up to O(1e-16)."""
+    y = pb.y
+    p = pb.params
+    f = {
+        "phi": 0.2 + 0.05 * amplitude * np.cos(np.pi * y) + 0.02 * np.cos(3 * np.pi * y),
+        "c": p["c_star"] * (0.6 + 0.4 * np.cos(0.5 * np.pi * (1 - y)) ** 2),
+        "vx": p["v_shear"] * y**2,
+        "tau_xx": 0.3 * np.cos(np.pi * y),
+        "tau_xy": 0.2 + 0.1 * np.cos(2 * np.pi * y),
+        "tau_yy": -0.1 * np.cos(np.pi * y),
+        "tau_zz": 0.05 * np.cos(np.pi * y),
+    }
+    f["c"] = p["c_star"] - 0.3 * np.cos(0.5 * np.pi * y)
+    return pb.join(f)
+
+
+def full_rhs(pb: BiofilmProblem, X: np.ndarray) -> np.ndarray:
+    return -(pb.linear_operator(X) @ X) + pb.rhs(X)
+
+
+@pytest.mark.parametrize("model", [1, 2, 3])
+def test_biomass_operator_conserves_mass_exactly(model):
+    """``w^T D Z (.) = 0``: int phi changes only by growth, for any state (flux form)."""
+    p = make_parameters("fig1", {"mu_r": 0.0})
+    pb = BiofilmProblem(model, p, 48)
+    X = smooth_state(pb) + 1e-3 * RNG.standard_normal(pb.size)
+    dX = full_rhs(pb, X)
+    phi_t = dX[pb.slices["phi"]]
+    scale = np.abs(pb.weights) @ np.abs(pb.DZ @ (pb.flux_operator(pb.coefficients(X)) @ X[:49]))
+    assert abs(pb.weights @ phi_t) <= 1e-13 * scale
+
+
+def test_growth_integral_unknown_is_the_mass_source():
+    p = make_parameters("fig1", {"mu_r": 0.05})
+    pb = BiofilmProblem(2, p, 48)
+    X = smooth_state(pb)
+    dX = full_rhs(pb, X)
+    assert pb.weights @ dX[pb.slices["phi"]] == pytest.approx(dX[pb.iQ], rel=1e-12)
+
+
+def reference_rhs_phi(pb: BiofilmProblem, X: np.ndarray) -> np.ndarray:
+    """phi_t = d_y(Lambda phi d_y mu) + g_n with mu = -Gamma1 phi_yy + Gamma2 h'(phi) evaluated
+    pointwise (not split, not linearised): a second discretisation of (4.3)."""
+    p = pb.params
+    f = pb.split(X)
+    phi = f["phi"]
+    mu = -p["Gamma1"] * (pb.K @ phi) + p["Gamma2"] * terms.dh(phi, p["N"], p["chi"])
+    if pb.model == 1:
+        mu = mu + terms.closure_term(f["tau_xx"], f["tau_xy"], f["tau_yy"], f["tau_zz"], pb.G)
+    flux = p["Lambda"] * phi * (pb.D @ mu)
+    return pb.DZ @ flux + terms.growth(phi, f["c"], p["mu_r"], p["K_c"])
+
+
+@pytest.mark.parametrize("model", [1, 2, 3])
+def test_split_form_converges_to_pointwise_form(model):
+    """The implicit/explicit split differs from the pointwise form only by aliasing:
+    the difference decays spectrally with M for a smooth state, down to the rounding floor of
+    a fourth-order collocation operator (~M^8 eps relative: reached near M = 32)."""
+    p = make_parameters("fig1")
+    errs = []
+    for M in (16, 24, 32):
+        pb = BiofilmProblem(model, p, M)
+        X = smooth_state(pb)
+        a = full_rhs(pb, X)[pb.slices["phi"]]
+        b = reference_rhs_phi(pb, X)
+        errs.append(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+    assert errs[-1] < 1e-7
+    assert errs[-1] < 1e-4 * errs[0]
+
+
+def test_stress_equations_match_pointwise_source():
+    """Stress rows of -L X + F equal -ve_c tau_y + F(tau) with the hand-written source."""
+    p = make_parameters("fig1")
+    pb = BiofilmProblem(2, p, 40)
+    X = smooth_state(pb)
+    dX = full_rhs(pb, X)
+    f = pb.split(X)
+    kin = pb.kinematics(X)
+    src = terms.stress_source(
+        f["tau_xx"], f["tau_xy"], f["tau_yy"], f["tau_zz"], kin["gdot"], kin["e"],
+        p["a"], p["Lambda1"], p["Re_n"],
+    )
+    for name, s in zip(FIELDS[3:], src, strict=True):
+        expected = -kin["ve_c"] * (pb.D @ f[name]) + s
+        got = dX[pb.slices[name]]
+        assert np.max(np.abs(got - expected)) <= 1e-12 * max(1.0, np.max(np.abs(expected)))
+
+
+def test_model3_stress_diffusion_is_conservative_in_q_weight():
+    """(1/q) d_y(q tau_y) with tau_y = 0 at the walls: int q (diffusion) dy = 0."""
+    p = make_parameters("fig1", {"Lambda3": 1.0})
+    pb = BiofilmProblem(3, p, 40)
+    X = smooth_state(pb)
+    X2 = X.copy()
+    X2[pb.slices["tau_xy"]] += 0.1 * np.cos(5 * np.pi * pb.y)
+    L = pb.linear_operator(X).toarray()
+    sl = pb.slices["tau_zz"]
+    q = np.maximum(X[pb.slices["phi"]], 0) + pb.safeguards.phi_d
+    diff = -(L[sl, sl] - np.eye(pb.n) / p["Lambda1"] - np.diag(np.zeros(pb.n)))
+    # remove the advection part: ve_c D
+    diff = diff + pb.kinematics(X)["ve_c"][:, None] * pb.D
+    tau = RNG.standard_normal(pb.n)
+    assert abs(pb.weights @ (q * (diff @ tau))) < 1e-12 * np.abs(q * (diff @ tau)).sum()
+
+
+def test_models_2_and_3_share_phi_and_c_rows():
+    """In 1-D the phi and c equations of model 2 and the nonseparable model are the same."""
+    p = make_parameters("fig1")
+    X = None
+    out = {}
+    for model in (2, 3):
+        pb = BiofilmProblem(model, p, 40)
+        X = smooth_state(pb) if X is None else X
+        dX = full_rhs(pb, X)
+        out[model] = np.concatenate([dX[pb.slices["phi"]], dX[pb.slices["c"]]])
+    assert np.array_equal(out[2], out[3])
+
+
+def test_phi_c_rows_do_not_depend_on_stress_or_velocity_for_model_2():
+    p = make_parameters("fig1")
+    pb = BiofilmProblem(2, p, 40)
+    X = smooth_state(pb)
+    Y = X.copy()
+    for name in ("vx", "tau_xx", "tau_xy", "tau_yy", "tau_zz"):
+        Y[pb.slices[name]] += RNG.standard_normal(pb.n)
+    a, b = full_rhs(pb, X), full_rhs(pb, Y)
+    for name in ("phi", "c"):
+        assert np.array_equal(a[pb.slices[name]], b[pb.slices[name]])
+
+
+def test_model1_closure_changes_phi_through_stress_gradient_only():
+    p = make_parameters("fig1")
+    pb1, pb2 = BiofilmProblem(1, p, 40), BiofilmProblem(2, p, 40)
+    X = smooth_state(pb1)
+    Y = X.copy()
+    for name in FIELDS[3:]:
+        Y[pb1.slices[name]] = 0.0
+    # at tau = 0 the closure term is constant: models 1 and 2 coincide
+    assert np.allclose(full_rhs(pb1, Y)[:41], full_rhs(pb2, Y)[:41], rtol=0, atol=1e-14)
+    # with stress they differ
+    assert not np.allclose(full_rhs(pb1, X)[:41], full_rhs(pb2, X)[:41], rtol=0, atol=1e-14)
+
+
+def test_boundary_rows():
+    p = make_parameters("fig1")
+    pb = BiofilmProblem(2, p, 32)
+    X = smooth_state(pb)
+    L = pb.linear_operator(X)
+    F = pb.rhs(X)
+    rows = pb.algebraic_rows()
+    assert np.all(pb.mass_matrix().diagonal()[rows] == 0)
+    c, v = pb.slices["c"], pb.slices["vx"]
+    # residual of the algebraic rows is the BC residual
+    r = L @ X - F
+    assert abs(r[c.start] - (pb.D @ X[c])[0]) < 1e-12
+    assert abs(r[c.stop - 1] - (X[c][-1] - p["c_star"])) < 1e-14
+    assert abs(r[v.start] - X[v][0]) < 1e-14
+    assert abs(r[v.stop - 1] - (X[v][-1] - p["v_shear"])) < 1e-14
+
+
+def test_ve_cutoff_limits():
+    """ve_c -> ve where phi >> phi_v, and -> 0 where phi << phi_v."""
+    p = make_parameters("fig1")
+    pb = BiofilmProblem(2, p, 64)
+    y = pb.y
+    f, _ = initial_state(y, p)
+    X = pb.join(f)
+    kin = pb.kinematics(X)
+    phi = f["phi"]
+    big = phi > 0.1
+    small = phi < 1e-6
+    assert np.allclose(kin["ve_c"][big], kin["ve"][big], rtol=1e-3, atol=0)
+    assert np.all(np.abs(kin["ve_c"][small]) <= np.abs(kin["ve"][small]) * 1e-5 + 1e-300)
+
+
+def test_smoothed_step():
+    y = np.linspace(0, 1, 11)
+    s = smoothed_step(y, 0.2, 0.25, 0.02)
+    assert s[0] == pytest.approx(0.2, rel=1e-9)
+    assert s[-1] < 1e-15
+    assert smoothed_step(np.array([0.25]), 0.2, 0.25, 0.02)[0] == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [({"model": 4, "M": 32}, "model must be 1, 2 or 3"), ({"model": 2, "M": 8}, "M")],
+)
+def test_bad_problem_input(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        BiofilmProblem(params=make_parameters(), **kwargs)
+
+
+def test_bad_safeguards():
+    with pytest.raises(ValueError, match="phi_tol"):
+        Safeguards(phi_tol=0.0)
+    with pytest.raises(ValueError, match="phi_v"):
+        Safeguards(phi_v=-1.0)
