@@ -100,8 +100,10 @@ OPTION_CHOICES: dict[str, tuple[Any, ...]] = {
     "log_term": ("diffusion", "explicit-gradient"),
     "stress": ("upwind-euler", "cn"),
     "vx_source": ("lagged", "extrapolated"),
+    "clip_rates": (True, False),
     "ve_cutoff": (True, False),
     "regularise_model3": (True, False),
+    "startup": tuple(range(0, 11)),
 }
 
 VARIANTS: dict[str, dict[str, Any]] = {
@@ -111,8 +113,10 @@ VARIANTS: dict[str, dict[str, Any]] = {
         "log_term": "diffusion",
         "stress": "upwind-euler",
         "vx_source": "lagged",
+        "clip_rates": True,
         "ve_cutoff": True,
         "regularise_model3": True,
+        "startup": 2,
     },
     "o2": {
         "mobility": "clipped",
@@ -120,8 +124,10 @@ VARIANTS: dict[str, dict[str, Any]] = {
         "log_term": "diffusion",
         "stress": "cn",
         "vx_source": "extrapolated",
+        "clip_rates": True,
         "ve_cutoff": True,
         "regularise_model3": True,
+        "startup": 2,
     },
     "as-printed": {
         "mobility": "arithmetic",
@@ -129,8 +135,10 @@ VARIANTS: dict[str, dict[str, Any]] = {
         "log_term": "explicit-gradient",
         "stress": "upwind-euler",
         "vx_source": "lagged",
+        "clip_rates": False,
         "ve_cutoff": False,
         "regularise_model3": False,
+        "startup": 0,
     },
 }
 
@@ -283,6 +291,7 @@ class _FDSolver:
         theta: float,
         subsystem: str,
         phi_tol: float,
+        c_tol: float,
     ) -> None:
         self.model = model
         self.p = p
@@ -298,6 +307,8 @@ class _FDSolver:
         # constant part of the fourth-order operator: G (Gamma1 Lap + 2 Gamma2 chi I)
         self.GK = g.Gb @ (p.Gamma1 * g.Lb + (2.0 * p.Gamma2 * p.chi) * g.Ib)
         self.phi_min_run = math.inf
+        self.c_min_run = math.inf
+        self.c_tol = c_tol * (abs(p.c_star) if p.c_star != 0.0 else 1.0)
         self.phi_min_where = (0.0, 0.0)
 
     # -- pieces ------------------------------------------------------------------------------
@@ -385,6 +396,14 @@ class _FDSolver:
                 f"{name} became non-finite ({u[j]}) at y = {self.g.y[j]:.6g}, "
                 f"t = {self.t:.6g}"
             )
+        if name == "c":
+            j = int(np.argmin(u))
+            self.c_min_run = min(self.c_min_run, float(u[j]))
+            if u[j] <= -self.c_tol:
+                raise RuntimeError(
+                    f"c = {u[j]:.6g} <= -c_tol = {-self.c_tol:g} at y = {self.g.y[j]:.6g}, "
+                    f"t = {self.t:.6g} (nutrient negative: consumption step unstable?)"
+                )
         if name == "phi":
             j = int(np.argmin(u))
             if u[j] < self.phi_min_run:
@@ -421,16 +440,34 @@ class _FDSolver:
         _, self.e = self.g.odd_half_to_nodes(self.ve_cut)
 
     # -- one step ----------------------------------------------------------------------------
-    def step(self) -> None:
-        p, g, dt, th = self.p, self.g, self.dt, self.theta
+    def full_step(self, n: int) -> None:
+        """Step ``n -> n+1``; the first ``startup`` steps are Rannacher steps (two implicit
+        Euler half steps each, deviation 8)."""
+        if n < self.o["startup"]:
+            start = (self.phi, self.c, self.tau, self.Q)
+            self.step(0.5 * self.dt, 1.0)
+            self.step(0.5 * self.dt, 1.0)
+            if n + 1 == self.o["startup"]:
+                # back to full steps: the extrapolations need the state one full step ago
+                self.phi_prev, self.c_prev, self.tau_prev, self.Q_prev = start
+        else:
+            self.step(self.dt, self.theta)
+
+    def step(self, dt: float, th: float) -> None:
+        """One step of (6.6)-(6.11) of size ``dt`` with weight ``th``."""
+        self.dt_cur, self.th_cur = dt, th
+        p, g = self.p, self.g
         t_new = self.t + dt
         phi0, phi_m1 = self.phi, self.phi_prev
         c0, c_m1 = self.c, self.c_prev
         phib = (1.0 + th) * phi0 - th * phi_m1  # bar phi^{n+theta}
         phib1 = 2.0 * phi0 - phi_m1  # bar phi^{n+1}
         cb = (1.0 + th) * c0 - th * c_m1
-        phib_pos = np.maximum(phib, 0.0)
-        cb_pos = np.maximum(cb, 0.0)
+        if self.o["clip_rates"]:
+            phib_pos = np.maximum(phib, 0.0)
+            cb_pos = np.maximum(cb, 0.0)
+        else:
+            phib_pos, cb_pos = phib, cb
         Qb = Qb1 = None
         if self.model == 1:
             Qb = (1.0 + th) * self.Q - th * self.Q_prev
@@ -483,6 +520,7 @@ class _FDSolver:
         lhs_c.set_row_identity(g.M)
         rhs_c[-1] = p.c_star
         c1 = lhs_c.solve(rhs_c)
+        c1[-1] = p.c_star  # exact Dirichlet value (the pivoted solve leaves a rounding error)
         self.check("c", c1)
 
         ve_raw1, ve_cut1 = self.velocities(phi1, J1)
@@ -508,7 +546,7 @@ class _FDSolver:
 
     def _step_vx(self, phi0: np.ndarray, phi1: np.ndarray) -> np.ndarray:
         """(6.8): Crank-Nicolson for ``rho vx_t = d_y(eta d_y vx + a phi tau_xy)``."""
-        p, g, dt, th = self.p, self.g, self.dt, self.theta
+        p, g, dt, th = self.p, self.g, self.dt_cur, self.th_cur
         eta1 = self.viscosity_half(phi1)
         eta0 = self.viscosity_half(phi0)
         lhs = (p.rho / dt) * g.Ib - th * (g.Db @ g.Gb.scale_rows(FDGrid.pad(eta1)))
@@ -528,6 +566,7 @@ class _FDSolver:
         rhs[0] = 0.0
         rhs[-1] = p.v_shear
         vx1 = lhs.solve(rhs)
+        vx1[0], vx1[-1] = 0.0, p.v_shear  # exact Dirichlet values
         self.check("vx", vx1)
         return vx1
 
@@ -552,7 +591,7 @@ class _FDSolver:
         self, phi0: np.ndarray, gd1: np.ndarray, e1: np.ndarray
     ) -> list[np.ndarray]:
         """(6.10)-(6.11): explicit upwind at the nodes, RK4 at the walls (models 1, 2)."""
-        p, g, dt = self.p, self.g, self.dt
+        p, g, dt = self.p, self.g, self.dt_cur
         h = g.h
         v = self.ve_cut
         vplus = np.append(v, -v[-1])  # ve_{j+1/2}, j = 0..M (ghost by oddness)
@@ -640,7 +679,7 @@ class _FDSolver:
         e1: np.ndarray,
     ) -> list[np.ndarray]:
         """Variant ``"o2"``: Crank-Nicolson for (6.9) at every node (second order)."""
-        dt, th, n = self.dt, self.theta, self.g.n
+        dt, th, n = self.dt_cur, self.th_cur, self.g.n
         big0, zz0, s0 = self._tau_operator(phi0, self.ve_cut, self.gd, self.e)
         big1, zz1, s1 = self._tau_operator(phi1, ve_cut1, gd1, e1)
         x0 = np.empty(3 * n)
@@ -718,6 +757,7 @@ def run_paper_fd(
     initial: Mapping[str, Any] | None = None,
     theta: float = 0.5,
     phi_tol: float = 1e-2,
+    c_tol: float = 0.05,
 ) -> xr.Dataset:
     """Integrate model 1, 2 or 3 with the finite-difference scheme of the paper's section 6.
 
@@ -738,6 +778,8 @@ def run_paper_fd(
     initial : replace fields of the MODEL.md section-6 initial data (arrays or callables of y).
     theta : the theta of (6.6)-(6.8); the paper uses 1/2.
     phi_tol : a ``RuntimeError`` is raised when ``phi <= -phi_tol`` (or ``phi >= 1``).
+    c_tol : ... and when ``c <= -c_tol * c_star`` (a negative nutrient means an unstable
+        consumption step, e.g. the explicit ``g_c`` of (6.7) as printed).
 
     Returns
     -------
@@ -748,8 +790,9 @@ def run_paper_fd(
 
     Raises
     ------
-    RuntimeError when ``phi`` leaves ``(-phi_tol, 1)``, a field becomes non-finite, or (model 1)
-    ``tau + G I`` stops being positive definite; the message gives the time and place.
+    RuntimeError when ``phi`` leaves ``(-phi_tol, 1)``, ``c <= -c_tol c_star``, a field becomes
+    non-finite, or (model 1) ``tau + G I`` stops being positive definite; the message gives the
+    time and place.
     """
     if model not in (1, 2, 3):
         raise ValueError(f"model must be 1, 2 or 3, got {model!r}")
@@ -778,7 +821,9 @@ def run_paper_fd(
 
     coeffs = _Coeffs.from_params(params, model)
     grid = FDGrid(M)
-    solver = _FDSolver(model, coeffs, grid, dt_used, opts, theta, subsystem, phi_tol)
+    solver = _FDSolver(
+        model, coeffs, grid, dt_used, opts, theta, subsystem, phi_tol, c_tol
+    )
     if model == 3 and opts["stress"] == "upwind-euler" and subsystem == "all":
         kd = coeffs.Lambda3 / coeffs.Lambda1
         if 2.0 * kd * dt_used * 2.0 > grid.h**2:  # harmonic weights: P_{j+1/2}/P_j <= 2
@@ -803,7 +848,7 @@ def run_paper_fd(
             nxt += 1
         if n == nsteps:
             break
-        solver.step()
+        solver.full_step(n)
         if progress and (n + 1) % report_every == 0:
             el = time.perf_counter() - t0
             print(
@@ -832,6 +877,8 @@ def run_paper_fd(
             "subsystem": subsystem,
             "phi_tol": float(phi_tol),
             "phi_min_run": solver.phi_min_run,
+            "c_min_run": solver.c_min_run,
+            "c_tol": float(c_tol),
             "phi_min_run_t": solver.phi_min_where[0],
             "phi_min_run_y": solver.phi_min_where[1],
             "wall_time_s": wall,
@@ -850,7 +897,7 @@ def run_paper_fd(
         }
     )
     for k, v in opts.items():
-        attrs[f"opt_{k}"] = v if isinstance(v, str) else int(bool(v))
+        attrs[f"opt_{k}"] = v if isinstance(v, str) else int(v)
     ds = xr.Dataset(
         data_vars, coords={"t": np.array(times), "y": grid.y}, attrs=attrs
     )
