@@ -1,0 +1,404 @@
+"""Dispersion branches as fast vectorised functions; neutral curves, critical wavenumbers, spinodal.
+
+Closed forms for the two constant states of the paper's section 5, derived from the full
+linearised system (every field, :mod:`linear_stability.fourier` checks them against the
+eigenvalues of the symbolic normal-mode matrix):
+
+State (a) ``phi = phi0, c = 0, tau = 0, v = 0`` (zero lid speed):
+
+* ``phase``: ``-Lambda phi0 k^2 (Gamma1 k^2 + Gamma2 h''(phi0))`` -- (5.4) with ``h`` (not
+  ``f_hat = -h``: the paper's sign is a typo; with ``f_hat`` a stable mixture would be
+  unstable), ``k = n pi``;
+* ``nutrient``: ``-D_s k^2 - A phi0 / (K_0 (1 - phi0))``, ``k = (n + 1/2) pi``;
+* ``shear_fast``, ``shear_slow``: the coupled ``vx``-``tau_xy`` modes (``vx ~ sin``,
+  ``tau_xy ~ cos``, ``k = n pi``), roots of
+  ``lambda^2 + (nu0 k^2/rho + s) lambda + k^2 (nu0 s + a phi0/(Lambda1 Re_n))/rho = 0`` with
+  ``nu0 = phi0/Re_ps + (1-phi0)/Re_s`` and ``s = 1/Lambda1`` (models 1, 2) or
+  ``(1 + Lambda3 k^2)/Lambda1`` (model 3);  the paper's claim that the stress decouples holds
+  for ``tau_xx, tau_yy, tau_zz`` only;
+* ``stress``: ``-s`` for ``tau_xx, tau_yy, tau_zz`` ((5.2), (5.3)).
+
+State (b) ``phi = 0, c = c0, tau = 0, v = 0``:
+
+* ``growth``: ``mu_r c0/(K_c + c0) - Lambda Gamma2 k^2 / N`` -- (5.6) misses the diffusion: at
+  ``phi = 0`` the flux ``Lambda phi d_y mu`` keeps ``Lambda Gamma2 phi_y / N`` from the
+  ``ln(phi)/N`` term;
+* ``nutrient``: ``-D_s k^2``, ``k = (n + 1/2) pi``;
+* ``velocity``: ``-k^2 / (rho Re_s)``, ``vx ~ sin(n pi y)``;
+* ``stress``: ``-s`` for all four components (no biomass to couple to).
+
+When ``symbolic.dispersion`` is importable, :func:`symbolic_branches` evaluates its expressions
+instead, and the tests compare the two.
+
+State (d) (lid moving, steady shear stress) has no printed closed form: its branches are the
+eigenvalues of the normal-mode matrix, named by continuation in the shear rate from state (a)
+(:func:`shear_branches`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+Array = NDArray[np.float64]
+
+#: Wavenumber families allowed by the walls: ``k = n pi`` (cos or sin) or ``(n + 1/2) pi``.
+FAMILIES = ("cos", "sin", "half")
+
+
+def wavenumber(family: str, n: ArrayLike) -> Array:
+    """The wavenumber of mode ``n`` of a family (``k = n pi`` or ``(n + 1/2) pi``)."""
+    n = np.asarray(n, dtype=float)
+    if family == "half":
+        return (n + 0.5) * np.pi
+    return n * np.pi
+
+
+@dataclass(frozen=True)
+class Branch:
+    """One branch ``lambda(k)`` of a dispersion relation, with the fields its modes live on.
+
+    ``family`` gives the allowed wavenumbers, ``n_min`` the first mode, ``multiplicity`` how
+    many independent fields share it (``stress``: ``tau_xx, tau_yy, tau_zz``).
+    """
+
+    name: str
+    fields: tuple[str, ...]
+    family: str
+    n_min: int
+    function: Callable[[Array], NDArray]
+    multiplicity: int = 1
+    description: str = ""
+
+    def __call__(self, k: ArrayLike) -> NDArray:
+        k = np.asarray(k, dtype=float)
+        return np.broadcast_to(self.function(k), k.shape)
+
+    def modes(self, n: ArrayLike) -> NDArray:
+        """``lambda`` at the wall-allowed wavenumbers of modes ``n``."""
+        return self(wavenumber(self.family, n))
+
+
+def h2(phi0: ArrayLike, N: float, chi: ArrayLike) -> NDArray:
+    """``h''(phi0) = 1/(N phi0) + 1/(1 - phi0) - 2 chi``."""
+    phi0 = np.asarray(phi0, dtype=float)
+    return 1.0 / (N * phi0) + 1.0 / (1.0 - phi0) - 2.0 * np.asarray(chi, dtype=float)
+
+
+def check_phi0(phi0: Any, name: str = "phi0") -> float:
+    try:
+        x = float(phi0)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number in (0, 1), got {phi0!r}") from None
+    if not (0.0 < x < 1.0):
+        raise ValueError(f"{name} = {x:g} is outside the allowed range (0, 1)")
+    return x
+
+
+def _p(params: Mapping[str, Any], name: str) -> float:
+    return float(params[name])
+
+
+def stress_decay(model: int, params: Mapping[str, Any], k: ArrayLike) -> NDArray:
+    """``s(k)``: ``1/Lambda1`` (models 1, 2) or ``(1 + Lambda3 k^2)/Lambda1`` (model 3)."""
+    k = np.asarray(k, dtype=float)
+    L1 = _p(params, "Lambda1")
+    if model == 3:
+        return (1.0 + _p(params, "Lambda3") * k**2) / L1
+    return np.full(k.shape, 1.0 / L1)
+
+
+def phase_rate(params: Mapping[str, Any], k: ArrayLike, phi0: ArrayLike, **over: Any) -> NDArray:
+    """The biomass branch (5.4), vectorised in ``k``, ``phi0`` and overrides (e.g. ``chi=...``)."""
+    p = {n: over.get(n, params[n]) for n in ("Lambda", "Gamma1", "Gamma2", "N", "chi")}
+    k = np.asarray(k, dtype=float)
+    return -p["Lambda"] * np.asarray(phi0) * k**2 * (
+        p["Gamma1"] * k**2 + p["Gamma2"] * h2(phi0, p["N"], p["chi"])
+    )
+
+
+def shear_roots(
+    model: int, params: Mapping[str, Any], k: ArrayLike, phi0: float
+) -> tuple[NDArray, NDArray]:
+    """``(fast, slow)`` roots of the ``vx``-``tau_xy`` quadratic at state (a) (stable form)."""
+    k = np.asarray(k, dtype=float)
+    rho = _p(params, "rho")
+    nu0 = phi0 / _p(params, "Re_ps") + (1.0 - phi0) / _p(params, "Re_s")
+    s = stress_decay(model, params, k)
+    b = nu0 * k**2 / rho + s
+    c = k**2 * (nu0 * s + _p(params, "a") * phi0 / (_p(params, "Lambda1") * _p(params, "Re_n")))
+    c = c / rho
+    disc = np.sqrt((b**2 - 4.0 * c).astype(complex))
+    fast = -(b + disc) / 2.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slow = np.where((fast != 0) & (k != 0), c / np.where(fast != 0, fast, 1.0), -s)
+    if np.all(np.abs(np.imag(fast)) == 0):
+        fast, slow = np.real(fast), np.real(slow)
+    return fast, slow
+
+
+def uniform_branches(model: int, params: Mapping[str, Any], phi0: float) -> list[Branch]:
+    """Closed-form branches at state (a)."""
+    phi0 = check_phi0(phi0)
+    P = params
+
+    def nutrient(k: Array) -> Array:
+        return -_p(P, "D_s") * k**2 - _p(P, "A") * phi0 / (_p(P, "K_0") * (1.0 - phi0))
+
+    return [
+        Branch("phase", ("phi",), "cos", 0, lambda k: phase_rate(P, k, phi0),
+               description="biomass, -Lambda phi0 k^2 (Gamma1 k^2 + Gamma2 h''(phi0))"),
+        Branch("nutrient", ("c",), "half", 0, nutrient,
+               description="nutrient, -D_s k^2 - A phi0/(K_0 (1 - phi0))"),
+        Branch("shear_fast", ("vx", "tau_xy"), "sin", 1,
+               lambda k: shear_roots(model, P, k, phi0)[0],
+               description="viscous root of the vx-tau_xy quadratic"),
+        Branch("shear_slow", ("vx", "tau_xy"), "cos", 0,
+               lambda k: shear_roots(model, P, k, phi0)[1],
+               description="elastic root of the vx-tau_xy quadratic"),
+        Branch("stress", ("tau_xx", "tau_yy", "tau_zz"), "cos", 0,
+               lambda k: -stress_decay(model, P, k), multiplicity=3,
+               description="-1/Lambda1 (models 1, 2), -(1 + Lambda3 k^2)/Lambda1 (model 3)"),
+    ]
+
+
+def solvent_branches(model: int, params: Mapping[str, Any], c0: float) -> list[Branch]:
+    """Closed-form branches at state (b)."""
+    c0 = float(c0)
+    if not (np.isfinite(c0) and c0 >= 0):
+        raise ValueError(f"c0 = {c0:g} is outside the allowed range [0, inf)")
+    P = params
+    g = _p(P, "mu_r") * c0 / (_p(P, "K_c") + c0)
+    return [
+        Branch("growth", ("phi",), "cos", 0,
+               lambda k: g - _p(P, "Lambda") * _p(P, "Gamma2") * k**2 / _p(P, "N"),
+               description="mu_r c0/(K_c + c0) - Lambda Gamma2 k^2/N ((5.6) + diffusion)"),
+        Branch("nutrient", ("c",), "half", 0, lambda k: -_p(P, "D_s") * k**2,
+               description="-D_s k^2"),
+        Branch("velocity", ("vx",), "sin", 1, lambda k: -(k**2) / (_p(P, "rho") * _p(P, "Re_s")),
+               description="-k^2/(rho Re_s)"),
+        Branch("stress", ("tau_xx", "tau_xy", "tau_yy", "tau_zz"), "cos", 0,
+               lambda k: -stress_decay(model, P, k), multiplicity=4,
+               description="-1/Lambda1 (models 1, 2), -(1 + Lambda3 k^2)/Lambda1 (model 3)"),
+    ]
+
+
+# ---------------------------------------------------------------------------------------------
+# state (d): steady shear
+# ---------------------------------------------------------------------------------------------
+
+
+def steady_shear_stress(params: Mapping[str, Any], gdot: float) -> dict[str, float]:
+    """The homogeneous steady stress at shear rate ``gdot`` (``F(tau; gdot, e = 0) = 0``).
+
+    ``tau_xy = gdot / (Re_n (1 + (1 - a^2) (Lambda1 gdot)^2))``,
+    ``tau_xx = (1 + a) Lambda1 gdot tau_xy``, ``tau_yy = (a - 1) Lambda1 gdot tau_xy``,
+    ``tau_zz = 0`` (Gordon-Schowalter / Johnson-Segalman steady shear).
+    """
+    a, L1, Re_n = _p(params, "a"), _p(params, "Lambda1"), _p(params, "Re_n")
+    txy = gdot / (Re_n * (1.0 + (1.0 - a * a) * (L1 * gdot) ** 2))
+    return {
+        "tau_xx": (1.0 + a) * L1 * gdot * txy,
+        "tau_xy": txy,
+        "tau_yy": (a - 1.0) * L1 * gdot * txy,
+        "tau_zz": 0.0,
+    }
+
+
+SHEAR_NAMES: tuple[str, ...] = (
+    "phase", "nutrient", "shear_fast", "shear_slow", "stress_xx", "stress_yy", "stress_zz",
+)
+
+
+def _shear_base(params: Mapping[str, Any], phi0: float, gdot: float) -> dict[str, float]:
+    t = steady_shear_stress(params, gdot)
+    return {"phi0": phi0, "c0": 0.0, "gdot0": gdot, "txx0": t["tau_xx"], "txy0": t["tau_xy"],
+            "tyy0": t["tau_yy"], "tzz0": t["tau_zz"], "phi_d": 1e-3}
+
+
+def shear_branch_values(
+    model: int, params: Mapping[str, Any], k: ArrayLike, phi0: float, gdot: float | None = None,
+    steps: int = 60,
+) -> dict[str, NDArray]:
+    """Eigenvalues of the normal-mode matrix at state (d), named by continuation in ``gdot``.
+
+    At ``gdot = 0`` the seven eigenvalues are the state-(a) branches (``stress`` split into its
+    three components); the shear rate is raised geometrically to ``gdot`` in ``steps`` steps,
+    each eigenvalue following its nearest successor (linear assignment in relative distance).
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    from linear_stability.fourier import dispersion_eigenvalues
+
+    phi0 = check_phi0(phi0)
+    gdot = float(params["v_shear"]) if gdot is None else float(gdot)
+    k = np.atleast_1d(np.asarray(k, dtype=float))
+    # gdot = 0: assign the analytic names
+    ev0 = dispersion_eigenvalues(model, params, k, _shear_base(params, phi0, 0.0))
+    ref = uniform_branches(model, params, phi0)
+    refv = {b.name: b(k) for b in ref}
+    target = np.stack(
+        [refv["phase"], _nutrient_at_k(params, phi0, k), refv["shear_fast"], refv["shear_slow"],
+         refv["stress"], refv["stress"], refv["stress"]], axis=-1
+    ).astype(complex)
+    cur = np.empty_like(ev0)
+    for i in range(k.size):
+        cost = _rel_cost(target[i], ev0[i])
+        _, cols = linear_sum_assignment(cost)
+        cur[i] = ev0[i][cols]
+    if gdot != 0.0:
+        ladder = np.geomspace(abs(gdot) * 1e-6, abs(gdot), steps) * np.sign(gdot)
+        for g in ladder:
+            ev = dispersion_eigenvalues(model, params, k, _shear_base(params, phi0, g))
+            for i in range(k.size):
+                _, cols = linear_sum_assignment(_rel_cost(cur[i], ev[i]))
+                cur[i] = ev[i][cols]
+    out = {name: cur[:, j] for j, name in enumerate(SHEAR_NAMES)}
+    return {n: (np.real(v) if np.all(np.imag(v) == 0) else v) for n, v in out.items()}
+
+
+def _nutrient_at_k(params: Mapping[str, Any], phi0: float, k: Array) -> Array:
+    return -_p(params, "D_s") * k**2 - _p(params, "A") * phi0 / (_p(params, "K_0") * (1 - phi0))
+
+
+def _rel_cost(a: NDArray, b: NDArray) -> NDArray:
+    scale = np.maximum(np.abs(a)[:, None], np.abs(b)[None, :]) + 1e-300
+    return np.abs(a[:, None] - b[None, :]) / scale
+
+
+def shear_branches(
+    model: int, params: Mapping[str, Any], phi0: float, gdot: float | None = None
+) -> list[Branch]:
+    """State-(d) branches (numerical normal-mode eigenvalues, see :func:`shear_branch_values`)."""
+    fields = {
+        "phase": ("phi",), "nutrient": ("c",), "shear_fast": ("vx", "tau_xy"),
+        "shear_slow": ("vx", "tau_xy"), "stress_xx": ("tau_xx",), "stress_yy": ("tau_yy",),
+        "stress_zz": ("tau_zz",),
+    }
+    families = {"nutrient": "half", "shear_fast": "sin"}
+    out = []
+    for name in SHEAR_NAMES:
+        def f(k: Array, name: str = name) -> NDArray:
+            shape = np.shape(k)
+            v = shear_branch_values(model, params, np.ravel(k), phi0, gdot)[name]
+            return np.reshape(v, shape)
+
+        out.append(Branch(name, fields[name], families.get(name, "cos"),
+                          1 if name == "shear_fast" else 0, f,
+                          description="normal-mode eigenvalue at steady shear (numerical)"))
+    return out
+
+
+def branches(
+    model: int, state: str, params: Mapping[str, Any], phi0: float | None = None,
+    c0: float | None = None,
+) -> list[Branch]:
+    """The branches of ``state`` in ``('uniform', 'solvent', 'shear')``."""
+    if model not in (1, 2, 3):
+        raise ValueError(f"model must be 1, 2 or 3, got {model!r}")
+    if state == "uniform":
+        return uniform_branches(model, params, 0.2 if phi0 is None else phi0)
+    if state == "solvent":
+        return solvent_branches(model, params, 1.0 if c0 is None else c0)
+    if state == "shear":
+        return shear_branches(model, params, 0.2 if phi0 is None else phi0)
+    raise ValueError(
+        f"state = {state!r} has no analytic branches: one of 'uniform', 'solvent', 'shear'"
+    )
+
+
+def symbolic_branches(
+    model: int, state: str, params: Mapping[str, Any], k: ArrayLike, phi0: float | None = None,
+    c0: float | None = None,
+) -> dict[str, NDArray] | None:
+    """``symbolic.dispersion.evaluate_branches`` if that module is importable, else ``None``."""
+    try:
+        from symbolic.dispersion import evaluate_branches
+    except ImportError:
+        return None
+    return evaluate_branches(model, state, params, np.asarray(k, dtype=float), phi0, c0)
+
+
+# ---------------------------------------------------------------------------------------------
+# neutral curves, critical and fastest-growing wavenumbers, spinodal
+# ---------------------------------------------------------------------------------------------
+
+
+def spinodal_h2(phi0: ArrayLike, chi: ArrayLike, N: float) -> NDArray:
+    """``h''(phi0)`` on a grid; the spinodal region is ``h'' < 0``."""
+    return h2(phi0, N, chi)
+
+
+def spinodal_chi(phi0: ArrayLike, N: float) -> NDArray:
+    """The spinodal curve ``chi_s(phi0) = (1/(N phi0) + 1/(1 - phi0)) / 2`` (``h'' = 0``)."""
+    phi0 = np.asarray(phi0, dtype=float)
+    return 0.5 * (1.0 / (N * phi0) + 1.0 / (1.0 - phi0))
+
+
+def spinodal_phi(chi: float, N: float) -> tuple[float, float] | None:
+    """The two roots ``phi_-(chi) < phi_+(chi)`` of ``h'' = 0`` (``None`` above the critical point).
+
+    ``h'' = 0``  <=>  ``2 chi N phi^2 - (2 chi N + 1 - N) phi + 1 = 0`` ... solved exactly.
+    """
+    # 1/(N phi) + 1/(1-phi) = 2 chi  <=>  (1 - phi) + N phi = 2 chi N phi (1 - phi)
+    a2 = 2.0 * chi * N
+    a1 = -(2.0 * chi * N - N + 1.0)
+    a0 = 1.0
+    disc = a1 * a1 - 4.0 * a2 * a0
+    if disc < 0 or a2 <= 0:
+        return None
+    r = np.sqrt(disc)
+    q = -0.5 * (a1 + np.sign(a1) * r)
+    roots = sorted([q / a2, a0 / q])
+    return float(roots[0]), float(roots[1])
+
+
+def critical_chi(N: float) -> tuple[float, float]:
+    """Critical point of the Flory-Huggins spinodal: ``phi_c = 1/(1 + sqrt N)``,
+    ``chi_c = (1 + 1/sqrt N)^2 / 2``."""
+    s = np.sqrt(N)
+    return 1.0 / (1.0 + s), 0.5 * (1.0 + 1.0 / s) ** 2
+
+
+def neutral_wavenumber(params: Mapping[str, Any], phi0: ArrayLike, **over: Any) -> NDArray:
+    """``k_c = sqrt(-Gamma2 h''(phi0) / Gamma1)`` where the phase branch changes sign (NaN if
+    stable: ``h'' >= 0``)."""
+    G1 = over.get("Gamma1", params["Gamma1"])
+    G2 = over.get("Gamma2", params["Gamma2"])
+    hh = h2(phi0, over.get("N", params["N"]), over.get("chi", params["chi"]))
+    with np.errstate(invalid="ignore"):
+        return np.where(hh < 0, np.sqrt(np.maximum(-G2 * hh / G1, 0.0)), np.nan)
+
+
+def fastest_wavenumber(params: Mapping[str, Any], phi0: ArrayLike, **over: Any) -> NDArray:
+    """``k_max = k_c / sqrt 2`` maximising the phase branch; NaN if stable."""
+    return neutral_wavenumber(params, phi0, **over) / np.sqrt(2.0)
+
+
+def fastest_rate(params: Mapping[str, Any], phi0: ArrayLike, **over: Any) -> NDArray:
+    """``lambda(k_max) = Lambda phi0 (Gamma2 h'')^2 / (4 Gamma1)`` (NaN if stable)."""
+    G1 = over.get("Gamma1", params["Gamma1"])
+    G2 = over.get("Gamma2", params["Gamma2"])
+    L = over.get("Lambda", params["Lambda"])
+    hh = h2(phi0, over.get("N", params["N"]), over.get("chi", params["chi"]))
+    return np.where(hh < 0, L * np.asarray(phi0) * (G2 * hh) ** 2 / (4.0 * G1), np.nan)
+
+
+def unstable_modes(params: Mapping[str, Any], phi0: float, **over: Any) -> NDArray[np.int_]:
+    """Mode numbers ``n >= 1`` with ``n pi < k_c``: the wall-allowed unstable phase modes."""
+    kc = float(neutral_wavenumber(params, phi0, **over))
+    if not np.isfinite(kc):
+        return np.zeros(0, dtype=int)
+    return np.arange(1, int(np.ceil(kc / np.pi)))
+
+
+def neutral_curve(
+    params: Mapping[str, Any], phi0: ArrayLike, chi: float | None = None
+) -> NDArray:
+    """``k_c(phi0)`` at fixed ``chi`` (the neutral curve of the phase branch in ``(phi0, k)``)."""
+    over = {} if chi is None else {"chi": chi}
+    return neutral_wavenumber(params, phi0, **over)

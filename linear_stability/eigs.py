@@ -1,0 +1,272 @@
+"""Solvers for the generalised eigenproblem ``A x = lambda B x`` of the linearised collocation.
+
+``B`` is singular (boundary rows and the auxiliary ``w`` rows are algebraic), so the pencil has
+exactly ``n_alg = #{B_ii = 0}`` infinite eigenvalues; they are removed by count (the ``n_alg``
+eigenvalues with the smallest ``|beta| / |alpha|`` of the QZ output).
+
+Three things make the small eigenvalues accurate next to huge ones (the viscous modes reach
+``nu M^4 ~ 1e15`` while the biomass rates are ~1e-6 at Table-1 values):
+
+1. *Block decomposition.*  The unknowns (fields) form a directed coupling graph (``A_ij != 0``
+   for the block of field ``i`` and field ``j``).  Its strongly connected components order the
+   pencil block-triangularly (e.g. at a uniform state: ``{phi, w}``, ``{c}``,
+   ``{vx, tau_xy}``, ``{tau_xx}``, ...), so the spectrum is the union of the spectra of the
+   diagonal blocks, each solved on its own.  This is exact, not an approximation: the
+   neglected off-diagonal blocks are below ``coupling_tol`` after equilibration (structural
+   zeros, or rounding-level couplings at a numerically computed steady state).
+2. *Two-sided equilibration* (diagonal row and column scaling of ``(A, B)`` together, a few
+   sweeps of max-norm balancing as in LAPACK's ``xGGBAL``): the eigenvalues of
+   ``(Dr A Dc, Dr B Dc)`` are those of ``(A, B)``; the scaled pencil has entries of order one,
+   which is what QZ's backward error is relative to.
+3. *The mixed biomass formulation* of :mod:`linear_stability.operators` (no M^8 entries).
+
+Sparse: :func:`eigs_near` finds the ``k`` eigenvalues nearest a target ``sigma`` by
+shift-invert Arnoldi (``scipy.sparse.linalg.eigs`` on ``(A - sigma B)^-1 B``, the LU computed
+once on the equilibrated pencil).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sps
+import scipy.sparse.csgraph as csgraph
+import scipy.sparse.linalg as spla
+from numpy.typing import NDArray
+
+from linear_stability.operators import UNKNOWNS, Discretisation
+
+Array = NDArray[np.float64]
+CArray = NDArray[np.complex128]
+
+
+def equilibrate(A: Array, B: Array, sweeps: int = 8) -> tuple[Array, Array]:
+    """Row and column scalings ``r, c`` so that ``r A c`` and ``r B c`` have O(1) max-norms.
+
+    Alternating square-root max-norm sweeps on ``|A| + |B|``; powers of two, so the scaling is
+    exact in floating point.
+    """
+    S = np.abs(A) + np.abs(B)
+    m, n = S.shape
+    r = np.ones(m)
+    c = np.ones(n)
+    for _ in range(sweeps):
+        rowmax = (S * c[None, :]).max(axis=1) * r
+        rowmax[rowmax == 0] = 1.0
+        r = r / np.sqrt(rowmax)
+        colmax = (S * r[:, None]).max(axis=0) * c
+        colmax[colmax == 0] = 1.0
+        c = c / np.sqrt(colmax)
+    r = 2.0 ** np.round(np.log2(r))
+    c = 2.0 ** np.round(np.log2(c))
+    return r, c
+
+
+def field_blocks(
+    A: Array, B: Array, disc: Discretisation, coupling_tol: float = 1e-14
+) -> list[tuple[str, ...]]:
+    """Strongly connected groups of unknowns, in an order that makes the pencil block-triangular.
+
+    Two fields are coupled when the equilibrated off-diagonal block exceeds ``coupling_tol``.
+    """
+    r, c = equilibrate(A, B)
+    As = A * r[:, None] * c[None, :]
+    names = list(UNKNOWNS)
+    nf = len(names)
+    G = np.zeros((nf, nf))
+    for i, a in enumerate(names):
+        for j, b in enumerate(names):
+            if i != j:
+                G[i, j] = np.abs(As[disc.slices[a], disc.slices[b]]).max()
+    adj = sps.csr_matrix(G > coupling_tol)
+    ncomp, labels = csgraph.connected_components(adj, directed=True, connection="strong")
+    groups: list[tuple[str, ...]] = []
+    for comp in range(ncomp):
+        groups.append(tuple(names[i] for i in range(nf) if labels[i] == comp))
+    return groups
+
+
+@dataclass
+class RawSpectrum:
+    """Finite eigenvalues of a pencil with their (block-local) right eigenvectors.
+
+    ``vectors[:, j]`` is the eigenvector of ``values[j]`` restricted to the unknowns of its
+    block (zero elsewhere), in the original (unscaled) variables; ``scaled_vectors`` the same
+    in the equilibrated variables (comparable magnitudes across fields); ``block[j]`` indexes
+    ``blocks``.
+    """
+
+    values: CArray
+    vectors: CArray | None
+    scaled_vectors: CArray | None
+    block: NDArray[np.int_]
+    blocks: list[tuple[str, ...]]
+    n_infinite: int
+
+    def __len__(self) -> int:
+        return int(self.values.size)
+
+
+def _block_indices(disc: Discretisation, group: tuple[str, ...]) -> NDArray[np.int_]:
+    return np.concatenate([np.arange(disc.slices[f].start, disc.slices[f].stop) for f in group])
+
+
+def dense_spectrum(
+    disc: Discretisation,
+    A: Array,
+    B: Array,
+    vectors: bool = True,
+    decompose: bool = True,
+) -> RawSpectrum:
+    """All finite eigenvalues of ``(A, B)`` by QZ (``scipy.linalg.eig``), block by block."""
+    groups = field_blocks(A, B, disc) if decompose else [tuple(UNKNOWNS)]
+    vals: list[CArray] = []
+    vecs: list[CArray] = []
+    svecs: list[CArray] = []
+    blk: list[NDArray[np.int_]] = []
+    n_inf_total = 0
+    for ib, group in enumerate(groups):
+        idx = _block_indices(disc, group)
+        Ab, Bb = A[np.ix_(idx, idx)], B[np.ix_(idx, idx)]
+        n_alg = int(np.sum(np.abs(np.diag(Bb)) == 0.0)) if _is_diagonal(Bb) else _rank_deficit(Bb)
+        if n_alg == idx.size:
+            n_inf_total += n_alg
+            continue
+        lam, Vs, c = _qz_block(Ab, Bb, n_alg, vectors, scaling="equilibrate")
+        gap = _largest_gap(lam)
+        if gap is not None:
+            # the block spans many decades (viscous vs elastic modes): QZ's normwise backward
+            # error is relative to the scaled pencil, so the large eigenvalues are taken from a
+            # second solve in the natural (mass-balanced) scaling
+            lam2, Vs2, c2 = _qz_block(Ab, Bb, n_alg, vectors, scaling="mass")
+            lo, hi = np.abs(lam) <= gap, np.abs(lam2) > gap
+            if hi.sum() == (~lo).sum():
+                lam = np.concatenate([lam[lo], lam2[hi]])
+                if vectors:
+                    V1 = Vs[:, lo] * c[:, None]
+                    V2 = Vs2[:, hi] * c2[:, None]
+                    S1 = Vs[:, lo]
+                    r_, c_eq = equilibrate(Ab, Bb)
+                    S2 = V2 / c_eq[:, None]
+                    Vs = np.concatenate([S1, S2], axis=1)
+                    Vu_all = np.concatenate([V1, V2], axis=1)
+                    c = None
+        finite = np.arange(lam.size)
+        n_inf_total += n_alg
+        vals.append(lam)
+        blk.append(np.full(finite.size, ib))
+        if vectors:
+            Vu = Vu_all if c is None else Vs * c[:, None]
+            full = np.zeros((disc.size, finite.size), dtype=complex)
+            full[idx] = Vu / np.linalg.norm(Vu, axis=0, keepdims=True)
+            sfull = np.zeros((disc.size, finite.size), dtype=complex)
+            sfull[idx] = Vs / np.linalg.norm(Vs, axis=0, keepdims=True)
+            vecs.append(full)
+            svecs.append(sfull)
+    values = np.concatenate(vals) if vals else np.zeros(0, dtype=complex)
+    return RawSpectrum(
+        values=values,
+        vectors=np.concatenate(vecs, axis=1) if vectors and vecs else None,
+        scaled_vectors=np.concatenate(svecs, axis=1) if vectors and svecs else None,
+        block=np.concatenate(blk) if blk else np.zeros(0, dtype=int),
+        blocks=groups,
+        n_infinite=n_inf_total,
+    )
+
+
+def _qz_block(
+    Ab: Array, Bb: Array, n_alg: int, vectors: bool, scaling: str
+) -> tuple[CArray, CArray | None, Array]:
+    """Finite eigenvalues (and scaled right vectors, column scaling ``c``) of one block."""
+    if scaling == "equilibrate":
+        r, c = equilibrate(Ab, Bb)
+    else:  # rows with B_ii != 0 keep B = I; algebraic rows to unit max-norm
+        d = np.abs(np.diag(Bb))
+        rowmax = np.abs(Ab).max(axis=1)
+        rowmax[rowmax == 0] = 1.0
+        r = np.where(d > 0, 1.0 / np.where(d > 0, d, 1.0), 1.0 / rowmax)
+        r = 2.0 ** np.round(np.log2(r))
+        c = np.ones(Ab.shape[1])
+    As = Ab * r[:, None] * c[None, :]
+    Bs = Bb * r[:, None] * c[None, :]
+    if vectors:
+        (alpha, beta), V = sla.eig(As, Bs, right=True, homogeneous_eigvals=True)
+    else:
+        alpha, beta = sla.eig(As, Bs, right=False, homogeneous_eigvals=True)
+        V = None
+    ratio = np.abs(beta) / np.maximum(np.abs(alpha), 1e-300)
+    order = np.argsort(ratio)
+    finite = np.sort(order[n_alg:])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = alpha[finite] / beta[finite]
+    return lam, (V[:, finite] if V is not None else None), c
+
+
+def _largest_gap(lam: CArray, ratio: float = 1e6) -> float | None:
+    """A magnitude splitting ``lam`` at its largest gap in ``log |lambda|`` if wider than
+    ``ratio`` (``None`` otherwise)."""
+    a = np.sort(np.abs(lam[np.isfinite(lam)]))
+    a = a[a > 0]
+    if a.size < 2:
+        return None
+    g = np.log(a[1:]) - np.log(a[:-1])
+    i = int(np.argmax(g))
+    if g[i] < np.log(ratio):
+        return None
+    return float(np.sqrt(a[i] * a[i + 1]))
+
+
+def _is_diagonal(B: Array) -> bool:
+    return bool(np.count_nonzero(B - np.diag(np.diag(B))) == 0)
+
+
+def _rank_deficit(B: Array) -> int:
+    s = np.linalg.svd(B, compute_uv=False)
+    return int(np.sum(s <= s.max() * B.shape[0] * np.finfo(float).eps)) if s.size else 0
+
+
+def eigs_near(
+    disc: Discretisation,
+    A: Array,
+    B: Array,
+    sigma: complex,
+    k: int = 10,
+    tol: float = 0.0,
+) -> RawSpectrum:
+    """The ``k`` finite eigenvalues nearest ``sigma``: shift-invert Arnoldi on the full pencil.
+
+    The equilibrated ``A - sigma B`` is factorised once (dense LU: the collocation blocks are
+    dense); ARPACK iterates on ``OP = (A - sigma B)^-1 B``, whose dominant eigenvalues
+    ``1/(lambda - sigma)`` are those nearest the target.  Infinite eigenvalues map to 0.
+    """
+    if k < 1:
+        raise ValueError(f"neigs = {k} must be >= 1")
+    nmax = disc.size - int(np.sum(np.diag(B) == 0)) - 2
+    if k > nmax:
+        raise ValueError(f"neigs = {k} is outside the allowed range [1, {nmax}] for n = {disc.M}")
+    r, c = equilibrate(A, B)
+    As = A * r[:, None] * c[None, :]
+    Bs = B * r[:, None] * c[None, :]
+    complex_shift = complex(sigma).imag != 0.0
+    dtype = complex if complex_shift else float
+    lu = sla.lu_factor((As - sigma * Bs).astype(dtype), check_finite=False)
+
+    def matvec(x: NDArray) -> NDArray:
+        return sla.lu_solve(lu, Bs @ x.astype(dtype), check_finite=False)
+
+    op = spla.LinearOperator(As.shape, matvec=matvec, dtype=dtype)
+    theta, V = spla.eigs(op, k=k, which="LM", tol=tol, ncv=min(disc.size - 1, max(2 * k + 1, 40)))
+    lam = sigma + 1.0 / theta
+    order = np.argsort(np.abs(lam - sigma))
+    lam, V = lam[order], V[:, order]
+    Vu = V * c[:, None]
+    return RawSpectrum(
+        values=lam,
+        vectors=Vu / np.linalg.norm(Vu, axis=0, keepdims=True),
+        scaled_vectors=V / np.linalg.norm(V, axis=0, keepdims=True),
+        block=np.zeros(lam.size, dtype=int),
+        blocks=[tuple(UNKNOWNS)],
+        n_infinite=0,
+    )

@@ -1,0 +1,343 @@
+"""Spectra with labels: branch, mode number, wavenumber, analytic value, convergence.
+
+:func:`compute_spectrum` is the package's main entry point:
+
+1. build the base state (:mod:`linear_stability.base_states`) and the pencil ``(A, B)``
+   (:mod:`linear_stability.operators`) at ``M`` and at ``M2 ~ 1.5 M``;
+2. solve densely (all finite eigenvalues, block by block) or, with ``target``, the ``neigs``
+   eigenvalues nearest it by shift-invert Arnoldi (:mod:`linear_stability.eigs`);
+3. reject spurious eigenvalues by the drift between the two resolutions (as in eigentools,
+   Oishi et al.): for each eigenvalue at ``M`` the nearest one at ``M2`` (same field block);
+   ``converged`` when ``|lambda_M - lambda_M2| <= drift_rtol |lambda_M| + atol`` with
+   ``atol = 1e-16 max |lambda|`` of the block; the eigentools inverse nearest-neighbour drift
+   ratio ``sigma / |lambda_M - lambda_M2|`` (``sigma`` the distance to the nearest distinct
+   neighbour) is reported too;
+4. label each eigenvalue: the dominant field of its eigenvector (compared in the equilibrated
+   variables, where fields have comparable scales), the mode number from the projection of that
+   field on ``cos(n pi y)`` (biomass, stress), ``sin(n pi y)`` (velocity) or
+   ``cos((n + 1/2) pi y)`` (nutrient), and, where analytic branches exist (states uniform,
+   solvent, shear), the one-to-one nearest analytic ``(branch, n)`` among the branches living on
+   the eigenvector's fields; ``rel_error`` is relative to the analytic value.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from linear_stability import analytic
+from linear_stability.base_states import STATES, BaseState, make_base_state
+from linear_stability.eigs import RawSpectrum, dense_spectrum, eigs_near
+from linear_stability.operators import FIELDS, check_resolution
+
+DEFAULT_NAMES: dict[str, dict[str, str]] = {
+    "uniform": {"phi": "phase", "c": "nutrient", "vx": "shear_fast", "tau_xy": "shear_slow",
+                "tau_xx": "stress", "tau_yy": "stress", "tau_zz": "stress"},
+    "solvent": {"phi": "growth", "c": "nutrient", "vx": "velocity", "tau_xy": "stress",
+                "tau_xx": "stress", "tau_yy": "stress", "tau_zz": "stress"},
+    "shear": {"phi": "phase", "c": "nutrient", "vx": "shear_fast", "tau_xy": "shear_slow",
+              "tau_xx": "stress_xx", "tau_yy": "stress_yy", "tau_zz": "stress_zz"},
+}
+DEFAULT_NAMES["steady"] = DEFAULT_NAMES["uniform"]
+
+FIELD_FAMILY: dict[str, str] = {"phi": "cos", "c": "half", "vx": "sin", "tau_xx": "cos",
+                                "tau_xy": "cos", "tau_yy": "cos", "tau_zz": "cos"}
+
+
+@dataclass
+class Eigenvalue:
+    """One labelled eigenvalue."""
+
+    value: complex
+    branch: str
+    mode: int | None
+    k: float | None
+    field: str
+    analytic: complex | None = None
+    rel_error: float | None = None
+    converged: bool = False
+    drift: float = math.inf
+    inverse_drift: float = 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        a = self.analytic
+        return {
+            "re": float(self.value.real),
+            "im": float(self.value.imag),
+            "branch": self.branch,
+            "mode": None if self.mode is None else int(self.mode),
+            "k": None if self.k is None else float(self.k),
+            "analytic_re": None if a is None else float(np.real(a)),
+            "analytic_im": None if a is None else float(np.imag(a)),
+            "rel_error": None if self.rel_error is None else float(self.rel_error),
+            "converged": bool(self.converged),
+        }
+
+
+@dataclass
+class Spectrum:
+    """A labelled spectrum of model ``model`` about base state ``state`` on ``M + 1`` nodes."""
+
+    model: int
+    state: str
+    M: int
+    M2: int
+    eigenvalues: list[Eigenvalue]
+    base: BaseState
+    params: Mapping[str, Any]
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        """``{"model", "state", "parameters", "n", "eigenvalues": [...]}`` (the CLI's format)."""
+        if hasattr(self.params, "to_attrs"):
+            pars = self.params.to_attrs()
+        else:
+            pars = {k: (v if isinstance(v, str) else float(v)) for k, v in self.params.items()}
+        return {
+            "model": self.model,
+            "state": self.state,
+            "parameters": pars,
+            "n": self.M,
+            "eigenvalues": [e.to_json() for e in self.eigenvalues],
+        }
+
+    def values(self) -> NDArray[np.complex128]:
+        return np.array([e.value for e in self.eigenvalues])
+
+    def branch(self, name: str) -> list[Eigenvalue]:
+        """Eigenvalues labelled ``name``, by mode number."""
+        out = [e for e in self.eigenvalues if e.branch == name and e.mode is not None]
+        return sorted(out, key=lambda e: (e.mode, -e.value.real))
+
+    def branch_errors(self, nmodes: int = 10, converged_only: bool = False) -> dict[str, float]:
+        """Max relative error per analytic branch over its first ``nmodes`` modes.
+
+        Each wall-allowed mode ``n_min ... n_min + nmodes - 1`` (with its multiplicity) must be
+        matched; a missing one gives ``inf``.  Zero analytic values count by absolute error
+        relative to the branch's next mode.
+        """
+        out: dict[str, float] = {}
+        for b in self.info.get("branches", []):
+            errs = []
+            for n in range(b.n_min, b.n_min + nmodes):
+                got = [e for e in self.eigenvalues if e.branch == b.name and e.mode == n
+                       and e.rel_error is not None and (e.converged or not converged_only)]
+                if len(got) < b.multiplicity:
+                    errs.append(math.inf)
+                    continue
+                errs.extend(e.rel_error if e.rel_error is not None else math.inf for e in got)
+            out[b.name] = max(errs) if errs else math.inf
+        return out
+
+
+# ---------------------------------------------------------------------------------------------
+# building blocks
+# ---------------------------------------------------------------------------------------------
+
+
+def mode_basis(family: str, y: NDArray, nmax: int) -> NDArray:
+    """Columns ``b_n(y)``, ``n = 0 .. nmax``: ``cos(n pi y)``, ``sin(n pi y)`` or
+    ``cos((n + 1/2) pi y)``."""
+    n = np.arange(nmax + 1)
+    if family == "sin":
+        return np.sin(np.pi * np.outer(y, n))
+    if family == "half":
+        return np.cos(np.pi * np.outer(y, n + 0.5))
+    return np.cos(np.pi * np.outer(y, n))
+
+
+def mode_number(values: NDArray, family: str, y: NDArray, weights: NDArray) -> tuple[int, float]:
+    """``(n, purity)``: the dominant mode of ``values`` and its share of the (quadrature) norm."""
+    nmax = y.size - 1
+    Bm = mode_basis(family, y, nmax)
+    norms = weights @ (Bm**2)
+    norms[norms == 0] = np.inf
+    coef = (weights * values) @ Bm / norms
+    energy = np.abs(coef) ** 2 * norms
+    if family == "sin":
+        energy[0] = 0.0
+    j = int(np.argmax(energy))
+    total = float(np.real(weights @ np.abs(values) ** 2))
+    return j, float(energy[j] / total) if total > 0 else 0.0
+
+
+def _drift(
+    raw: RawSpectrum, raw2: RawSpectrum, rtol: float
+) -> tuple[NDArray, NDArray, NDArray]:
+    """Per eigenvalue at ``M``: relative drift, eigentools inverse drift, converged flag."""
+    lam = raw.values
+    n = lam.size
+    drift = np.full(n, np.inf)
+    inv = np.zeros(n)
+    conv = np.zeros(n, dtype=bool)
+    groups2 = {tuple(g): i for i, g in enumerate(raw2.blocks)}
+    for j in range(n):
+        g = tuple(raw.blocks[raw.block[j]])
+        if g in groups2:
+            cand = raw2.values[raw2.block == groups2[g]]
+            same = raw.values[raw.block == raw.block[j]]
+        else:
+            cand = raw2.values
+            same = raw.values
+        if cand.size == 0:
+            continue
+        d = np.abs(cand - lam[j])
+        i = int(np.argmin(d))
+        atol = 1e-16 * float(np.max(np.abs(same)))
+        scale = max(abs(lam[j]), atol)
+        drift[j] = d[i] / scale if scale > 0 else np.inf
+        conv[j] = d[i] <= rtol * abs(lam[j]) + atol
+        others = np.abs(same - lam[j])
+        others = others[others > 1e-10 * max(abs(lam[j]), atol)]
+        sigma = float(others.min()) if others.size else abs(lam[j])
+        inv[j] = sigma / d[i] if d[i] > 0 else np.inf
+    return drift, inv, conv
+
+
+def _analytic_table(
+    branches: list[analytic.Branch], nmax: int
+) -> list[tuple[str, int, float, complex, tuple[str, ...], float]]:
+    """Rows ``(branch, n, k, value, fields, scale)``; ``scale`` is ``|value|``, or for a zero
+    value (the conserved-mass mode) the largest magnitude of the branch's first 10 modes."""
+    rows = []
+    for b in branches:
+        n = np.arange(b.n_min, b.n_min + nmax + 1)
+        k = analytic.wavenumber(b.family, n)
+        vals = np.asarray(b(k), dtype=complex)
+        fallback = float(np.max(np.abs(vals[: min(10, vals.size)]))) or 1.0
+        for ni, ki, vi in zip(n[:-1], k[:-1], vals[:-1], strict=True):
+            scale = abs(vi) if vi != 0 else fallback
+            for _ in range(b.multiplicity):
+                rows.append((b.name, int(ni), float(ki), complex(vi), b.fields, scale))
+    return rows
+
+
+def _match(
+    labels: list[Eigenvalue],
+    raw: RawSpectrum,
+    table: list[tuple[str, int, float, complex, tuple[str, ...], float]],
+    max_rel: float = 1e-2,
+) -> None:
+    """Greedy one-to-one matching of numerical eigenvalues to analytic ``(branch, n)``."""
+    if not table:
+        return
+    ana = np.array([t[3] for t in table])
+    ascale = np.array([t[5] for t in table])
+    lam = np.array([e.value for e in labels])
+    scale = np.maximum(ascale[None, :], np.abs(lam)[:, None])
+    scale = np.where(scale > 0, scale, 1.0)
+    cost = np.abs(lam[:, None] - ana[None, :]) / scale
+    # only branches living on the eigenvector's block
+    for j, _e in enumerate(labels):
+        fields = set(raw.blocks[raw.block[j]])
+        ok = np.array([bool(fields & set(t[4])) for t in table])
+        cost[j, ~ok] = np.inf
+    pairs = np.argwhere(cost <= max_rel)
+    order = np.argsort(cost[pairs[:, 0], pairs[:, 1]], kind="stable")
+    used_l, used_a = set(), set()
+    # converged eigenvalues take their partners first
+    pairs = pairs[order]
+    pairs = sorted(pairs.tolist(), key=lambda p: (not labels[p[0]].converged, cost[p[0], p[1]]))
+    for jl, ja in pairs:
+        if jl in used_l or ja in used_a:
+            continue
+        used_l.add(jl)
+        used_a.add(ja)
+        name, n, k, val, _, sc = table[ja]
+        e = labels[jl]
+        e.branch, e.mode, e.k, e.analytic = name, n, k, val
+        e.rel_error = abs(e.value - val) / sc
+
+
+def _labels(
+    raw: RawSpectrum, base: BaseState, state: str, drift: NDArray, inv: NDArray, conv: NDArray
+) -> list[Eigenvalue]:
+    disc = base.disc
+    y = disc.y
+    wq = np.asarray(disc.grid.weights)
+    names = DEFAULT_NAMES[state]
+    out = []
+    for j in range(raw.values.size):
+        sv = raw.scaled_vectors[:, j] if raw.scaled_vectors is not None else None
+        v = raw.vectors[:, j] if raw.vectors is not None else None
+        fields = [f for f in raw.blocks[raw.block[j]] if f in FIELDS]
+        if sv is not None:
+            norms = {f: float(np.linalg.norm(sv[disc.slices[f]])) for f in FIELDS}
+            fields_here = [f for f in FIELDS if norms[f] > 0] or fields
+            dom = max(fields_here, key=lambda f: norms[f])
+        else:
+            dom = fields[0] if fields else "phi"
+        mode, k = None, None
+        if v is not None:
+            fam = FIELD_FAMILY[dom]
+            mode, _purity = mode_number(v[disc.slices[dom]], fam, y, wq)
+            k = float(analytic.wavenumber(fam, mode))
+        out.append(Eigenvalue(value=complex(raw.values[j]), branch=names[dom], mode=mode, k=k,
+                              field=dom, converged=bool(conv[j]), drift=float(drift[j]),
+                              inverse_drift=float(inv[j])))
+    return out
+
+
+def _solve(base: BaseState, target: complex | None, neigs: int | None,
+           vectors: bool) -> RawSpectrum:
+    A, B = base.disc.pencil(base.X)
+    if target is None:
+        return dense_spectrum(base.disc, A, B, vectors=vectors)
+    return eigs_near(base.disc, A, B, target, k=neigs or 10)
+
+
+# ---------------------------------------------------------------------------------------------
+# the entry point
+# ---------------------------------------------------------------------------------------------
+
+
+def compute_spectrum(
+    model: int,
+    state: str,
+    params: Mapping[str, Any],
+    M: int = 64,
+    phi0: float | None = None,
+    c0: float | None = None,
+    M2: int | None = None,
+    target: complex | None = None,
+    neigs: int | None = None,
+    drift_rtol: float = 1e-6,
+    nmodes_table: int | None = None,
+) -> Spectrum:
+    """The labelled spectrum (see the module docstring).  Raises ``ValueError`` on bad input."""
+    if model not in (1, 2, 3):
+        raise ValueError(f"model must be 1, 2 or 3, got {model!r}")
+    if state not in STATES:
+        raise ValueError(f"state = {state!r} is not one of {', '.join(STATES)}")
+    M = check_resolution(M)
+    M2 = check_resolution(M2 if M2 is not None else int(round(1.5 * M)), "M2")
+    if target is not None and neigs is not None and neigs < 1:
+        raise ValueError(f"neigs = {neigs} is outside the allowed range [1, inf)")
+    base = make_base_state(model, state, params, M, phi0=phi0, c0=c0)
+    base2 = make_base_state(model, state, params, M2, phi0=phi0, c0=c0,
+                            guess=_interp(base, M2) if state == "steady" else None)
+    raw = _solve(base, target, neigs, vectors=True)
+    raw2 = _solve(base2, target, None if neigs is None else 2 * neigs, vectors=False)
+    drift, inv, conv = _drift(raw, raw2, drift_rtol)
+    labels = _labels(raw, base, state, drift, inv, conv)
+    branches: list[analytic.Branch] = []
+    if state in ("uniform", "solvent", "shear"):
+        branches = analytic.branches(model, state, base.params, phi0=phi0, c0=c0)
+        table = _analytic_table(branches, nmodes_table or max(12, M // 3))
+        _match(labels, raw, table)
+    labels.sort(key=lambda e: (-e.value.real, -abs(e.value.imag)))
+    info = {"branches": branches, "n_infinite": raw.n_infinite, "blocks": raw.blocks,
+            "base": base.info}
+    return Spectrum(model, state, M, M2, labels, base, base.params, info)
+
+
+def _interp(base: BaseState, M2: int) -> NDArray:
+    from linear_stability.operators import chebyshev_grid
+
+    y2 = chebyshev_grid(M2).y
+    return np.asarray(base.disc.grid.interpolate(base.fields()["phi"], y2))
