@@ -119,6 +119,68 @@ def test_h_derivatives_and_closure_by_sympy():
         assert closure_min_eig(*t, G) == pytest.approx(np.linalg.eigvalsh(A).min(), rel=1e-12)
 
 
+def test_pointwise_against_symbolic_models():
+    """Hand-written terms vs the sympy terms of ``symbolic`` (the pieces that
+    ``symbolic.models.model(n).pointwise`` is assembled from)."""
+    models = pytest.importorskip("symbolic.models")
+    rng = np.random.default_rng(6)
+    n = 40
+    vals = {
+        "phi": rng.uniform(0.01, 0.9, n),
+        "c": rng.uniform(0.0, 2.0, n),
+        "tau_xx": rng.normal(size=n),
+        "tau_xy": rng.normal(size=n),
+        "tau_yy": rng.normal(size=n),
+        "tau_zz": rng.normal(size=n),
+        "gdot": rng.normal(size=n),
+        "e": rng.normal(size=n),
+        "N": 1000.0,
+        "chi": 0.55,
+        "a": 0.92,
+        "Lambda1": 50.0,
+        "Re_n": 5e-5,
+        "mu_r": 0.3,
+        "K_c": 0.1,
+        "A": 40.0,
+        "K_0": 0.5,
+        "G": 16.7,
+        "Re_s": 1e-3,
+        "Re_ps": 2.3e-9,
+        "phi_v": 1e-3,
+    }
+
+    def ev(expr):
+        syms = sorted(expr.free_symbols, key=lambda s: s.name)
+        return sp.lambdify(syms, expr, "numpy")(*[vals[s.name] for s in syms])
+
+    fe = pytest.importorskip("symbolic.free_energy")
+    km = pytest.importorskip("symbolic.kinematics")
+    G = sp.Symbol("G")
+    pw = {
+        "h": fe.mixing_energy(),
+        "dh": fe.h_derivative(1),
+        "d2h": fe.h_derivative(2),
+        "closure": fe.closure_term(fe.stress_matrix(), G),
+        "growth": models.growth(),
+        "consumption": models.consumption(),
+    }
+    pw.update({f"F_{k[4:]}": v for k, v in km.stress_source().items()})
+    v = vals
+    tau = (v["tau_xx"], v["tau_xy"], v["tau_yy"], v["tau_zz"])
+    np.testing.assert_allclose(ev(pw["dh"]), h_prime(v["phi"], v["N"], v["chi"]), rtol=1e-12)
+    np.testing.assert_allclose(ev(pw["d2h"]), h_second(v["phi"], v["N"], v["chi"]), rtol=1e-12)
+    np.testing.assert_allclose(ev(pw["h"]), h_energy(v["phi"], v["N"], v["chi"]), rtol=1e-12)
+    F = stress_rhs(*tau, v["gdot"], v["e"], v["a"], v["Lambda1"], v["Re_n"])
+    for name, got in zip(("F_xx", "F_xy", "F_yy", "F_zz"), F, strict=True):
+        np.testing.assert_allclose(got, ev(pw[name]), rtol=1e-10, atol=1e-8)
+    ok = closure_min_eig(*tau, v["G"]) > 0
+    np.testing.assert_allclose(closure_q(*tau, v["G"])[ok], ev(pw["closure"])[ok], rtol=1e-12)
+    gr = v["mu_r"] * v["phi"] * v["c"] / (v["K_c"] + v["c"])
+    np.testing.assert_allclose(ev(pw["growth"]), gr, rtol=1e-12)
+    co = v["A"] * v["phi"] * v["c"] / (v["K_0"] + v["c"])
+    np.testing.assert_allclose(ev(pw["consumption"]), co, rtol=1e-12)
+
+
 @pytest.mark.skipif(
     importlib.util.find_spec("symbolic.pointwise") is None,
     reason="symbolic/pointwise.py not written yet",

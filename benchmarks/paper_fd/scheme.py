@@ -67,13 +67,35 @@ Deviations from section 6 (the paper is silent or the printed scheme does not ru
    ``phi`` (harmonic mean at half points, so ``P_{j+1/2}/P_j <= 2`` and the explicit step
    stays stable); it is the exact operator wherever ``phi >= phi_v``.
 6. Model 1 flux (see above) and the wall condition (6.4), which the paper does not discretise.
+7. The ``ln(1 - phi)`` part.  (6.6) prints ``phi^{n+theta} d_y ln(1 - bar phi^{n+theta})``:
+   the gradient, i.e. the diffusion ``Lambda Gamma2 phi/(1-phi) phi_y``, is *explicit* inside
+   a Crank-Nicolson step.  For ``dt Lambda Gamma2 phi/(1-phi) (pi/dy)^2 > ~4/3`` the CN modes
+   with amplification ~ -1 (stiff fourth-order part) are pushed beyond 1: on fig1, M = 128,
+   dt = 0.05 a 4-cell zigzag grows in the bulk of the biofilm and ``phi < 0`` at t ~ 30
+   (t ~ 44 with the start-up of 8).  We write the whole ``Gamma2/N + ln(1-phi)`` part as the
+   diffusion ``d_y((1/N + q/(1 - q)) d_y phi^{n+theta})``, ``q = max(bar phi^{n+theta}, 0)``
+   at the half points: same linearisation order, coefficient extrapolated, gradient implicit.
+8. Start-up.  The first 2 steps are Rannacher steps (2 implicit-Euler half steps each, for
+   every implicit equation).  Crank-Nicolson does not damp the stiff end: the initial
+   ``vx = v_shear y^2`` is far from the quasi-static profile in the biofilm (viscosity 4e8),
+   and with pure CN that deviation flips sign every step for ever (amplification
+   ``1 - 2/(dt eta k^2) ~ -1 + 1e-9``), feeding a sign-alternating ``gdot`` to the stress;
+   likewise the initial consumption layer of ``c`` (``A phi/K_0 dt ~ 80``).  Two damped steps
+   at the start remove these initial layers without changing the order.
 
 Variant ``"o2"`` changes only the stress/velocity coupling so the *whole* scheme is second
 order for smooth solutions ((6.11) is first order in time and space): ``tau`` by
 Crank-Nicolson at every node, transport in central differences, velocity gradients at ``n`` and
 ``n+1``; ``vx`` with the elastic source at ``n+1/2`` (extrapolated ``tau``).
-Variant ``"as-printed"`` drops deviations 1, 2 and 4-5 (arithmetic mean of the raw ``phi``,
-explicit ``g_c``, no ``ve`` cut-off, plain ``1/phi``) to show where (6.6)-(6.11) fail.
+Variant ``"paper"`` keeps (6.10)-(6.11) exactly, so its stress is first order in ``dt`` and
+``dy``; worse, forward Euler amplifies the rotation of the stress under shear (eigenvalues
+``~ +-i gdot sqrt(1 - a^2)`` for the Gordon-Schowalter derivative with ``a = 0.92``) by
+``exp(omega^2 dt t / 2)``: on fig1 in the solvent (``gdot ~ 2``) that is a factor ~25 by
+``t = 200`` at ``dt = 0.05``.  Use ``"o2"`` for the stress and velocity.
+Variant ``"as-printed"`` drops deviations 1, 2, 4, 5, 7 and 8 (arithmetic mean of the raw
+``phi``, explicit ``g_c``, unclipped rates, no ``ve`` cut-off, plain ``1/phi``, explicit
+``ln(1-phi)`` gradient, no start-up) to show where (6.6)-(6.11) fail; single options can be
+switched with ``options={...}`` (see :data:`OPTION_CHOICES`).
 """
 
 from __future__ import annotations
