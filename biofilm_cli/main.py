@@ -6,6 +6,13 @@ Every sub-command exits non-zero with a one-line ``biofilm: error: ...`` message
 
 from __future__ import annotations
 
+import os
+
+# The matrices here are small (10^2-10^3): BLAS threads only contend on a shared machine
+# (measured: a 129x129 product 25x slower with two threads under load). Set before numpy loads.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 import argparse
 import importlib.metadata
 import json
@@ -211,15 +218,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 #: Sub-commands registered by other modules (transient runs, eigenvalue problems, figures).
-_EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
+def _register_run(sub: argparse._SubParsersAction) -> None:
+    from spectral.biofilm.cli import register
+
+    register(sub)
+
+
+_EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_register_run]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(argv) if argv is not None else sys.argv[1:]
     try:
         return int(args.handler(args) or 0)
-    except (ParameterError, CLIError) as exc:
+    except (ParameterError, CLIError, ValueError) as exc:
         print(f"biofilm: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # pragma: no cover - e.g. `biofilm derive | head`

@@ -1,0 +1,78 @@
+"""``biofilm run``: argument parsing for the transient solver (numerics in :mod:`.run`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+
+def _times(text: str) -> list[float]:
+    try:
+        return [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated times, got '{text}'") from None
+
+
+def register(sub: Any) -> None:
+    """Add the ``run`` sub-command to the ``biofilm`` parser."""
+    from biofilm_cli.main import _add_parameter_options
+
+    p = sub.add_parser("run", help="a transient run of one model, written to netCDF")
+    p.add_argument("--model", type=int, choices=[1, 2, 3], required=True)
+    _add_parameter_options(p)
+    p.add_argument("--n", type=int, default=128, metavar="M", help="Chebyshev intervals")
+    p.add_argument("--t-end", type=float, default=None, help="end time (default: the preset's)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--save-times", type=_times, default=None, metavar="T1,T2,...")
+    g.add_argument("--save-every", type=float, default=None, metavar="DT")
+    p.add_argument("--scheme", default=None, help="time stepper (see spectral.timestepping)")
+    s = p.add_mutually_exclusive_group()
+    s.add_argument("--rtol", type=float, default=None, help="adaptive steps with this tolerance")
+    s.add_argument("--dt", type=float, default=None, help="fixed step size")
+    p.add_argument("--out", required=True, metavar="FILE.nc")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(handler=cmd_run)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from biofilm_cli.main import CLIError, _parameters
+    from spectral.biofilm.monitors import RunStoppedError
+    from spectral.biofilm.run import DEFAULT_DT, DEFAULT_SCHEME, run
+    from spectral.timestepping import available_schemes
+    from spectral.timestepping.exceptions import IntegrationError
+
+    params = _parameters(args)
+    scheme = args.scheme or DEFAULT_SCHEME
+    if scheme not in available_schemes():
+        names = ", ".join(available_schemes())
+        raise CLIError(f"--scheme '{scheme}' unknown; choose one of {names}")
+    t_end = args.t_end if args.t_end is not None else params.t_end
+    if t_end is None:
+        raise CLIError("--t-end is required without --preset")
+    try:
+        ds = run(
+            args.model,
+            params,
+            M=args.n,
+            t_end=t_end,
+            save_times=args.save_times,
+            save_every=args.save_every,
+            scheme=scheme,
+            rtol=args.rtol,
+            dt=args.dt if args.dt is not None or args.rtol is not None else DEFAULT_DT,
+            out=args.out,
+            quiet=args.quiet,
+            command_line="biofilm " + " ".join(args.argv),
+        )
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    except (RunStoppedError, IntegrationError) as exc:
+        print(f"biofilm: run stopped: {exc} (snapshots so far kept in {args.out})",
+              file=sys.stderr)
+        return 3
+    if not args.quiet:
+        print(f"wrote {args.out}: {ds.sizes['t']} snapshots, t = {float(ds.t[-1]):g}, "
+              f"steps {ds.attrs.get('stats_steps')}, mass budget error "
+              f"{float(ds.mass_budget_error[-1]):.2e}")
+    return 0

@@ -1,0 +1,252 @@
+"""Run one biofilm model: build the problem, step it, write snapshots as it goes.
+
+:func:`run` is the Python API behind ``biofilm run``; it returns the run as an
+``xarray.Dataset`` with coordinates ``t``, ``y``, the fields ``phi, c, vx, ve, tau_xx, tau_xy,
+tau_yy, tau_zz`` (plus ``ve_c``, the stress kinematics) and the monitors of
+:mod:`spectral.biofilm.monitors`; its attributes record every parameter, the model, the grid,
+the scheme, the tolerances, the safeguards, the initial data, the package version and the
+command line.  The file is written snapshot by snapshot, so a run that stops early (a failed
+check, an interrupt) keeps what it wrote; its ``status`` attribute says why it ended.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import sys
+import tempfile
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from spectral.biofilm.initial import Profile, initial_state
+from spectral.biofilm.monitors import RunStoppedError, check_state, monitors
+from spectral.biofilm.output import SnapshotWriter, check_writable, open_run
+from spectral.biofilm.problem import FIELDS, BiofilmProblem, Safeguards
+from spectral.timestepping import IMEXSolver
+from spectral.timestepping.exceptions import IntegrationError
+
+#: Variables written per snapshot (MODEL.md names; ``ve_c`` is what the stress equation sees).
+OUTPUT_FIELDS: tuple[str, ...] = (
+    "phi",
+    "c",
+    "vx",
+    "ve",
+    "ve_c",
+    "tau_xx",
+    "tau_xy",
+    "tau_yy",
+    "tau_zz",
+)
+
+DEFAULT_SCHEME = "sbdf2"
+DEFAULT_RTOL = 1e-6
+#: The default step when neither ``rtol`` nor ``dt`` is given.  Adaptive stepping is available
+#: (``rtol=...``) but its start-up on the stiff viscous layer still underflows (see README).
+DEFAULT_DT = 0.01
+DEFAULT_M = 128
+#: A Chebyshev tail of the initial ``phi`` above this means the grid cannot hold the step.
+INITIAL_TAIL_LIMIT = 1e-4
+
+
+def version() -> str:
+    try:
+        return importlib.metadata.version("biofilm-kinetics")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover
+        return "0+unknown"
+
+
+def save_schedule(
+    t_end: float, save_times: Sequence[float] | None, save_every: float | None
+) -> np.ndarray:
+    """The output times (always including 0 and ``t_end``), validated."""
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise ValueError(f"t_end = {t_end!r} must be a positive number")
+    if save_times is not None and save_every is not None:
+        raise ValueError("give either save_times or save_every, not both")
+    if save_every is not None:
+        if not (np.isfinite(save_every) and save_every > 0):
+            raise ValueError(f"save_every = {save_every!r} must be > 0")
+        n = int(np.floor(t_end / save_every + 1e-9))
+        times = save_every * np.arange(1, n + 1)
+    elif save_times is not None:
+        times = np.asarray(sorted(float(s) for s in save_times))
+        bad = times[(times < 0) | (times > t_end) | ~np.isfinite(times)]
+        if bad.size:
+            raise ValueError(f"save time {bad[0]:g} is outside [0, t_end = {t_end:g}]")
+    else:
+        times = np.array([t_end])
+    times = np.unique(np.concatenate([[0.0], times, [t_end]]))
+    return times
+
+
+def run(
+    model: int,
+    params: Any,
+    *,
+    M: int = DEFAULT_M,
+    t_end: float | None = None,
+    save_times: Sequence[float] | None = None,
+    save_every: float | None = None,
+    scheme: str = DEFAULT_SCHEME,
+    rtol: float | None = DEFAULT_RTOL,
+    atol: float | None = None,
+    dt: float | None = None,
+    out: str | Path | None = None,
+    quiet: bool = True,
+    profiles: Mapping[str, Profile] | None = None,
+    safeguards: Safeguards | None = None,
+    command_line: str | None = None,
+) -> xr.Dataset:
+    """Integrate model ``model`` from the initial data to ``t_end``; return the snapshots.
+
+    ``dt`` fixes the step (then ``rtol`` is ignored); otherwise steps are adaptive with
+    ``rtol``/``atol``.  ``t_end`` defaults to the preset's end time.  Raises
+    :class:`RunStoppedError` when a check fails (the file keeps the snapshots so far).
+    """
+    if t_end is None:
+        t_end = getattr(params, "t_end", None)
+        if t_end is None:
+            raise ValueError("t_end is required (no preset end time)")
+    times = save_schedule(float(t_end), save_times, save_every)
+    if dt is not None and not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt = {dt!r} must be > 0")
+    if dt is None and not (rtol is not None and np.isfinite(rtol) and rtol > 0):
+        raise ValueError(f"rtol = {rtol!r} must be > 0")
+    if out is not None:
+        out = check_writable(out)
+    problem = BiofilmProblem(model, params, M, safeguards=safeguards)
+    fields0, init_desc = initial_state(problem.y, params, profiles)
+    tail0 = problem.grid.tail(fields0["phi"])
+    if tail0 > INITIAL_TAIL_LIMIT:
+        raise ValueError(
+            f"M = {M} is too small for the initial interface width w = {params['w']:g}: the "
+            f"Chebyshev tail of phi(y, 0) is {tail0:.1e} > {INITIAL_TAIL_LIMIT:g}; increase M "
+            f"or w"
+        )
+    X0 = problem.join(fields0)
+    if atol is None:
+        atol = 1e-3 * (rtol if rtol is not None else 1e-6)
+
+    attrs: dict[str, Any] = {f"param_{k}": v for k, v in params.to_attrs().items()}
+    attrs.update(
+        {
+            "model": model,
+            "model_name": {1: "separable model 1", 2: "separable model 2", 3: "nonseparable"}[
+                model
+            ],
+            "M": M,
+            "grid": "Chebyshev-Gauss-Lobatto, single domain, y in [0, 1]",
+            "scheme": scheme,
+            "step_control": "fixed" if dt is not None else "adaptive",
+            "dt": dt if dt is not None else "",
+            "rtol": rtol if dt is None else "",
+            "atol": atol if dt is None else "",
+            "t_end": float(t_end),
+            "initial_data": init_desc,
+            "initial_tail_phi": tail0,
+            "version": version(),
+            "command_line": command_line or " ".join(sys.argv),
+            "notes": " | ".join(getattr(params, "notes", ())),
+            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        }
+    )
+    attrs.update(problem.safeguards.to_attrs())
+
+    tmp = None
+    if out is None:
+        tmp = tempfile.TemporaryDirectory()
+        out = Path(tmp.name) / "run.nc"
+    writer = SnapshotWriter(out, problem.y, OUTPUT_FIELDS, attrs)
+    m0 = problem.mass(X0)
+
+    def snapshot(t: float, X: np.ndarray, solver: IMEXSolver | None) -> None:
+        f = problem.split(X)
+        fields = dict(f)
+        fields.update(problem.derived(X))
+        mon = monitors(problem, X)
+        mon["growth_integral"] = float(X[problem.iQ])
+        mon["mass_budget_error"] = (mon["mass"] - m0 - mon["growth_integral"]) / m0
+        if solver is not None:
+            mon["dt"] = solver.last_dt
+            mon["steps"] = solver.n_steps
+        writer.write(t, {k: fields[k] for k in OUTPUT_FIELDS}, mon)
+
+    check_state(problem, X0, 0.0)
+    snapshot(0.0, X0, None)
+    solver = IMEXSolver(
+        _Checked(problem),
+        X0,
+        0.0,
+        scheme,
+        dt=dt,
+        rtol=rtol if rtol is not None else 1e-6,
+        atol=atol,
+        t_bound=float(t_end),
+        # the viscous layer of the biofilm (1/Re_ps ~ 4e8) relaxes the initial vx on time
+        # scales down to ~1e-16: the adaptive steps start there and grow geometrically
+        first_step=1e-16 * float(t_end) if dt is None else None,
+        dt_min=1e-20 * float(t_end) if dt is None else None,
+    )
+    bar = None
+    if not quiet:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=float(t_end), unit="t", desc=f"model {model}", leave=True)
+    status = "completed"
+    try:
+        for t_save in times[1:]:
+            while solver.t < t_save:
+                solver.step(t_max=t_save)
+                if bar is not None:
+                    bar.n = solver.t
+                    bar.set_postfix(
+                        t=f"{solver.t:.4g}", dt=f"{solver.last_dt:.2e}", steps=solver.n_steps,
+                        refresh=False,
+                    )
+                    bar.refresh()
+            snapshot(float(t_save), solver.X, solver)
+    except (RunStoppedError, IntegrationError) as exc:
+        status = f"failed: {exc}"
+        raise
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+        stats = solver.stats
+        writer.close(status, **{f"stats_{k}": v for k, v in stats.items()})
+    ds = open_run(out)
+    if tmp is not None:
+        tmp.cleanup()
+    return ds
+
+
+class _Checked:
+    """The problem plus the stopping checks, in the time stepper's protocol."""
+
+    def __init__(self, problem: BiofilmProblem) -> None:
+        self._p = problem
+        self.linear_is_constant = False
+
+    def mass_matrix(self):
+        return self._p.mass_matrix()
+
+    def linear_operator(self, X_star, t):
+        return self._p.linear_operator(X_star, t)
+
+    def rhs(self, X, t):
+        return self._p.rhs(X, t)
+
+    def error_weights(self):
+        return self._p.error_weights()
+
+    def check(self, X, t):
+        check_state(self._p, X, t)
+
+
+__all__ = ["FIELDS", "OUTPUT_FIELDS", "RunStoppedError", "run", "save_schedule"]

@@ -1,0 +1,124 @@
+"""Short transient runs: exact identities of the three models, output and failure handling."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from biofilm_cli.main import main
+from spectral.biofilm.monitors import RunStoppedError
+from spectral.biofilm.output import open_run
+from spectral.biofilm.run import OUTPUT_FIELDS, run
+from symbolic.parameters import make_parameters
+
+# a wide interface so that a coarse grid resolves it: the tests stay fast
+FAST = {"w": 0.05}
+M = 48
+
+
+@pytest.fixture(scope="module")
+def runs_23():
+    p = make_parameters("fig1", FAST)
+    return {m: run(m, p, M=M, t_end=1.0, dt=0.02, save_every=0.25) for m in (2, 3)}
+
+
+def test_models_2_and_3_have_the_same_phi_and_c(runs_23):
+    a, b = runs_23[2], runs_23[3]
+    for name in ("phi", "c"):
+        scale = float(np.abs(a[name]).max())
+        assert float(np.abs(a[name] - b[name]).max()) <= 1e-12 * scale
+    # ... but not the same stress (model 3 diffuses it)
+    assert float(np.abs(a["tau_xy"] - b["tau_xy"]).max()) > 1e-8
+
+
+def test_output_layout_and_metadata(runs_23):
+    ds = runs_23[2]
+    assert list(ds.t.values) == [0.0, 0.25, 0.5, 0.75, 1.0]
+    for name in ("phi", "c", "vx", "ve", "tau_xx", "tau_xy", "tau_yy", "tau_zz"):
+        assert ds[name].dims == ("t", "y")
+        assert np.all(np.isfinite(ds[name].values)) or name == "ve"
+    for key in ("model", "M", "scheme", "initial_data", "version", "param_Lambda", "param_chi",
+                "safeguard_phi_v", "safeguard_mobility_floor", "status"):
+        assert key in ds.attrs
+    assert ds.attrs["status"] == "completed"
+    assert ds.attrs["param_phi_v"] == 1e-3
+    assert "smoothed step" in ds.attrs["initial_data"]
+
+
+@pytest.mark.parametrize("model", [1, 2, 3])
+def test_mass_is_conserved_without_growth(model):
+    p = make_parameters("fig1", {**FAST, "mu_r": 0.0})
+    ds = run(model, p, M=M, t_end=1.0, dt=0.02, save_every=0.5)
+    mass = ds.mass.values
+    assert np.max(np.abs(mass - mass[0])) <= 1e-10 * mass[0]
+
+
+def test_mass_budget_with_growth_is_exact():
+    p = make_parameters("fig1", {**FAST, "mu_r": 0.05})
+    ds = run(2, p, M=M, t_end=1.0, dt=0.02, save_every=0.5)
+    assert ds.growth_integral.values[-1] > 1e-4 * ds.mass.values[0]
+    assert np.max(np.abs(ds.mass_budget_error.values)) < 1e-11
+
+
+def test_free_energy_does_not_increase_without_growth_or_shear():
+    """Spinodal decomposition (chi = 0.65, phi0 = 0.2) from a positive smooth profile."""
+    p = make_parameters("fig5", {"mu_r": 0.0, "v_shear": 0.0, "Lambda": 2.5e-5})
+    profiles = {
+        "phi": lambda y: 0.2 + 0.01 * np.cos(np.pi * y) + 0.005 * np.cos(4 * np.pi * y),
+        "vx": lambda y: 0.0 * y,
+    }
+    ds = run(2, p, M=M, t_end=2.0, dt=0.02, save_every=0.1, profiles=profiles)
+    assert float(ds.min_phi.min()) > 0
+    F = ds.free_energy.values
+    assert F[-1] < F[0]
+    assert np.all(np.diff(F) <= 1e-12 * abs(F[0]))
+
+
+def test_failed_run_keeps_its_snapshots(tmp_path):
+    """mu_r = 50 drives phi towards 1: the run stops with a message, the file keeps data."""
+    p = make_parameters("fig1", {**FAST, "mu_r": 50.0, "A": 0.0})
+    out = tmp_path / "fail.nc"
+    with pytest.raises(RunStoppedError, match="ln\\(1 - phi\\)"):
+        run(2, p, M=M, t_end=10.0, dt=0.01, save_every=0.01, out=out)
+    ds = open_run(out)
+    assert ds.sizes["t"] >= 2
+    assert ds.attrs["status"].startswith("failed")
+    assert np.all(np.isfinite(ds.phi.values))
+
+
+def test_grid_too_coarse_for_interface_is_rejected_before_stepping(tmp_path):
+    with pytest.raises(ValueError, match="too small for the initial interface width"):
+        run(2, make_parameters("fig1"), M=32, t_end=1.0, dt=0.1, out=tmp_path / "x.nc")
+    assert not (tmp_path / "x.nc").exists() or (tmp_path / "x.nc").stat().st_size == 0
+
+
+def test_cli_run_writes_netcdf(tmp_path, capsys):
+    out = tmp_path / "r.nc"
+    rc = main(["run", "--model", "2", "--preset", "fig1", "--set", "w=0.05", "--n", "48",
+               "--t-end", "0.1", "--dt", "0.02", "--save-every", "0.05", "--out", str(out),
+               "--quiet"])
+    assert rc == 0
+    ds = open_run(out)
+    assert set(OUTPUT_FIELDS) <= set(ds.data_vars)
+    assert ds.attrs["command_line"].startswith("biofilm run")
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["--set", "phi_b=1.5"], "'phi_b'"),
+        (["--set", "y_i=0"], "'y_i'"),
+        (["--set", "bogus=1"], "unknown parameter 'bogus'"),
+        (["--n", "16"], "too small"),
+        (["--out", "/nonexistent/dir/x.nc"], "does not exist"),
+    ],
+)
+def test_cli_run_bad_input(tmp_path, capsys, argv, fragment):
+    base = ["run", "--model", "2", "--preset", "fig1", "--t-end", "0.1", "--dt", "0.05",
+            "--out", str(tmp_path / "x.nc"), "--quiet"]
+    # later options override earlier ones
+    rc = main(base + argv)
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert fragment in err
+    assert err.count("\n") == 1
