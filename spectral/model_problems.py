@@ -1,0 +1,311 @@
+"""Model problems for the spectral core: a degenerate Cahn-Hilliard equation in flux form and
+manufactured problems with exact solutions, in the ``M dX/dt + L(X*) X = F(X, t)`` form of
+:mod:`spectral.timestepping`.  Used by the tests and by ``benchmarks/``.
+
+Cahn-Hilliard with degenerate mobility (the biomass equation of MODEL.md section 3 in
+miniature), on ``[y0, y1]`` with ``u_y = 0`` and zero flux at both walls:
+
+    u_t = d_y( m(u) d_y mu ),   mu = f'(u) - kappa u_yy,   m(u) = max(u (1 - u), m_floor),
+    f(u) = (u - a)^2 (u - b)^2 / 4                                                    (1)
+
+(double well with minima ``a < b`` inside (0, 1)), in the flux form of
+:func:`spectral.boundary.cahn_hilliard_operator` with the coefficients at the extrapolated
+state ``X*`` (see :class:`CahnHilliardProblem` for the two splits offered).
+
+*Manufactured* variants add a source ``s(t)`` chosen so that a given smooth function is the
+exact solution **of the semi-discretisation** (``s = du_ex/dt - G_h(u_ex)`` with the discrete
+right-hand side ``G_h``): the time-stepping error is then measured exactly, free of spatial
+error, at any ``M``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from spectral.boundary import (
+    RowReplacement,
+    dirichlet,
+    neumann_second_derivative,
+    zero_flux_divergence,
+)
+from spectral.chebyshev import MIN_M_FOURTH_ORDER, ChebyshevGrid, check_M
+
+Array = NDArray[np.float64]
+ExactSolution = Callable[[Array, float], tuple[Array, Array]]
+
+
+class CahnHilliardProblem:
+    """Degenerate Cahn-Hilliard equation (1) on a :class:`ChebyshevGrid` (``M >= 8``).
+
+    ``bulk`` chooses the split of ``d_y(m d_y f'(u))``:
+
+    * ``"implicit"`` (default): ``f'(u) = q(u) u + f'(0)`` with the quadratic ``q``, and
+      ``L(X*) = -D Z m* D (diag(q(X*)) - kappa N2)`` carries the whole operator, ``F`` only
+      the source.  The explicit part is then non-stiff, which every scheme (also the
+      Kennedy-Carpenter ARKs, whose final update is not damped) needs.
+    * ``"explicit"``: ``L(X*) = -D Z m* D (S - kappa N2)``, ``F = D Z m D (f'(u) - S u)``:
+      the classical split (only the fourth-order term implicit, optional stabilisation ``S``);
+      fine for SBDF and ARS443, unstable for large steps with ARK324/ARK436.
+
+    Implements the :class:`spectral.timestepping.Problem` protocol plus the optional
+    ``apply_linear``, ``apply_linear_difference`` and (``conserve=True``)
+    ``enforce_invariants`` hooks, and, for other solvers, :meth:`full_rhs` (the ODE
+    right-hand side ``G = F - L(X) X``) with its analytic :meth:`jacobian`.
+    """
+
+    linear_is_constant = False
+
+    def __init__(
+        self,
+        grid: ChebyshevGrid,
+        kappa: float = 1e-3,
+        wells: tuple[float, float] = (0.15, 0.85),
+        bulk: str = "implicit",
+        stabilization: float = 0.0,
+        mobility_floor: float = 0.0,
+        conserve: bool = False,
+    ) -> None:
+        check_M(grid.M, MIN_M_FOURTH_ORDER, "the Cahn-Hilliard problem")
+        if not (np.isfinite(kappa) and kappa > 0):
+            raise ValueError(f"kappa must be > 0, got {kappa!r}")
+        a, b = (float(w) for w in wells)
+        if not 0 <= a < b <= 1:
+            raise ValueError(f"wells must satisfy 0 <= a < b <= 1, got {wells!r}")
+        if bulk not in ("implicit", "explicit"):
+            raise ValueError(f"bulk must be 'implicit' or 'explicit', got {bulk!r}")
+        if not (np.isfinite(stabilization) and stabilization >= 0):
+            raise ValueError(f"stabilization must be >= 0, got {stabilization!r}")
+        if bulk == "implicit" and stabilization:
+            raise ValueError("stabilization applies to bulk='explicit' only")
+        if not (np.isfinite(mobility_floor) and mobility_floor >= 0):
+            raise ValueError(f"mobility_floor must be >= 0, got {mobility_floor!r}")
+        self.grid = grid
+        self.kappa = float(kappa)
+        self.wells = (a, b)
+        self.bulk = bulk
+        self.S = float(stabilization)
+        self.mobility_floor = float(mobility_floor)
+        self.conserve = bool(conserve)
+        self.n = grid.n
+        self.D = grid.D(1)
+        self.DZ = zero_flux_divergence(grid)
+        self.N2 = neumann_second_derivative(grid)
+        self.weights = grid.weights
+        self._eye = np.eye(self.n)
+        self._kP = self.kappa * (self.D @ self.N2)
+        # f'(u) = (u - a)(u - b)(u - (a + b)/2) = q(u) u + f'(0), q quadratic
+        self._df_coef = tuple(np.polynomial.polynomial.polyfromroots([a, b, 0.5 * (a + b)]))
+        if conserve:
+            self.enforce_invariants = self._enforce_mass
+
+    # ------------------------------------------------------------------ pointwise functions
+    def mobility(self, u: Array) -> Array:
+        """``m(u) = max(u (1 - u), m_floor)`` (protected: never negative)."""
+        return np.maximum(u * (1.0 - u), self.mobility_floor)
+
+    def mobility_derivative(self, u: Array) -> Array:
+        m = u * (1.0 - u)
+        return np.where(m > self.mobility_floor, 1.0 - 2.0 * u, 0.0)
+
+    def f(self, u: Array) -> Array:
+        a, b = self.wells
+        return 0.25 * (u - a) ** 2 * (u - b) ** 2
+
+    def df(self, u: Array) -> Array:
+        c0, c1, c2, c3 = self._df_coef
+        return ((c3 * u + c2) * u + c1) * u + c0
+
+    def d2f(self, u: Array) -> Array:
+        _, c1, c2, c3 = self._df_coef
+        return (3.0 * c3 * u + 2.0 * c2) * u + c1
+
+    def bulk_coefficient(self, X_star: Array) -> Array | float:
+        """``b`` of the implicit operator: ``q(X*)`` with ``f'(u) = q(u) u + f'(0)`` (implicit
+        bulk) or the stabilisation ``S`` (explicit bulk)."""
+        if self.bulk == "explicit":
+            return self.S
+        _, c1, c2, c3 = self._df_coef
+        return (c3 * X_star + c2) * X_star + c1
+
+    def initial_condition(self, amplitudes: tuple[float, ...] = (0.1, 0.0, 0.01, 0.005)) -> Array:
+        """``u0 = 0.5 + sum_k A_k cos(k pi (y - y0)/(y1 - y0))`` (satisfies ``u_y = 0``)."""
+        s = (self.grid.y - self.grid.y0) / self.grid.length
+        u = 0.5 * np.ones(self.n)
+        for k, A in enumerate(amplitudes, start=1):
+            u += A * np.cos(k * np.pi * s)
+        return u
+
+    # ------------------------------------------------------------------ protocol
+    def mass_matrix(self) -> Array:
+        return self._eye
+
+    def linear_operator(self, X_star: Array, t: float) -> Array:
+        """``-D Z m* D (b* - kappa N2)`` (:func:`spectral.boundary.cahn_hilliard_operator`,
+        assembled here from cached factors: it is rebuilt every step)."""
+        inner = self._kP - self.D * self.bulk_coefficient(X_star)[None, :] if self.bulk == (
+            "implicit"
+        ) else (self._kP - self.S * self.D if self.S else self._kP)
+        return (self.DZ * self.mobility(X_star)[None, :]) @ inner
+
+    def _potential(self, b: Array | float, X: Array) -> Array:
+        """``b X - kappa N2 X``: the part of ``mu`` carried by ``L``."""
+        return b * X - self.kappa * (self.N2 @ X)
+
+    def apply_linear(self, X_star: Array, X: Array, t: float) -> Array:
+        mu = self._potential(self.bulk_coefficient(X_star), X)
+        return -(self.DZ @ (self.mobility(X_star) * (self.D @ mu)))
+
+    def apply_linear_difference(
+        self, X_a: Array, X_b: Array, X: Array, t_a: float, t_b: float
+    ) -> Array:
+        m_a, m_b = self.mobility(X_a), self.mobility(X_b)
+        b_a = self.bulk_coefficient(X_a)
+        flux = (m_a - m_b) * (self.D @ self._potential(b_a, X))
+        if self.bulk == "implicit":
+            flux += m_b * (self.D @ ((b_a - self.bulk_coefficient(X_b)) * X))
+        return -(self.DZ @ flux)
+
+    def source(self, t: float) -> Array | None:
+        """Additional forcing (``None`` here; manufactured variants override)."""
+        return None
+
+    def rhs(self, X: Array, t: float) -> Array:
+        s = self.source(t)
+        if self.bulk == "implicit":
+            return np.zeros(self.n) if s is None else s
+        F = self.DZ @ (self.mobility(X) * (self.D @ (self.df(X) - self.S * X)))
+        return F if s is None else F + s
+
+    # ------------------------------------------------------------------ diagnostics/others
+    def chemical_potential(self, X: Array) -> Array:
+        return self.df(X) - self.kappa * (self.N2 @ X)
+
+    def full_rhs(self, X: Array, t: float) -> Array:
+        """The ODE right-hand side ``G(X, t) = F(X, t) - L(X) X``."""
+        G = self.DZ @ (self.mobility(X) * (self.D @ self.chemical_potential(X)))
+        s = self.source(t)
+        return G if s is None else G + s
+
+    def jacobian(self, X: Array, t: float) -> Array:
+        """Analytic ``dG/dX`` (dense), for implicit ODE solvers."""
+        Dmu = self.D @ self.chemical_potential(X)
+        dmu = self.d2f(X)[None, :] * self._eye - self.kappa * self.N2
+        inner = np.diag(self.mobility_derivative(X) * Dmu) + self.mobility(X)[:, None] * (
+            self.D @ dmu
+        )
+        return self.DZ @ inner
+
+    def mass(self, X: Array) -> float:
+        """Clenshaw-Curtis integral of ``u``."""
+        return float(self.weights @ X)
+
+    def free_energy(self, X: Array) -> float:
+        """``int f(u) + kappa/2 u_y^2`` (Clenshaw-Curtis)."""
+        return float(self.weights @ (self.f(X) + 0.5 * self.kappa * (self.D @ X) ** 2))
+
+    def _enforce_mass(self, X: Array, X_ref: Array) -> Array:
+        """Remove the rounding drift of the mass by a uniform shift (rounding-level)."""
+        return X + (self.weights @ X_ref - self.weights @ X) / self.weights.sum()
+
+
+def _cosine_exact(grid: ChebyshevGrid) -> ExactSolution:
+    s = (grid.y - grid.y0) / grid.length
+    c1, c2 = np.cos(np.pi * s), np.cos(2 * np.pi * s)
+
+    def exact(_y: Array, t: float) -> tuple[Array, Array]:
+        u = 0.5 + 0.15 * np.cos(t) * c1 + 0.05 * np.sin(2 * t) * c2
+        ut = -0.15 * np.sin(t) * c1 + 0.1 * np.cos(2 * t) * c2
+        return u, ut
+
+    return exact
+
+
+class ManufacturedCahnHilliard(CahnHilliardProblem):
+    """Cahn-Hilliard (1) plus the source making ``exact(y, t)`` the semi-discrete solution.
+
+    ``exact(y, t) -> (u, u_t)`` defaults to
+    ``u = 0.5 + 0.15 cos t cos(pi s) + 0.05 sin 2t cos(2 pi s)``, ``s = (y - y0)/(y1 - y0)``,
+    which satisfies ``u_y = u_yyy = 0`` at the walls.
+    """
+
+    def __init__(
+        self, grid: ChebyshevGrid, exact: ExactSolution | None = None, **kwargs: Any
+    ) -> None:
+        super().__init__(grid, **kwargs)
+        self.exact_function = exact or _cosine_exact(grid)
+
+    def exact(self, t: float) -> Array:
+        return self.exact_function(self.grid.y, t)[0]
+
+    def source(self, t: float) -> Array:
+        u, ut = self.exact_function(self.grid.y, t)
+        G = self.DZ @ (self.mobility(u) * (self.D @ self.chemical_potential(u)))
+        return ut - G
+
+
+class ManufacturedDiffusion:
+    """Nonlinear diffusion with time-dependent Dirichlet data by row replacement:
+
+        u_t = d_y( nu (1 + u^2) u_y ) + s(y, t),   u(y0) = g0(t),  u(y1) = g1(t),
+
+    with ``L(X*) = -nu D diag(1 + X*^2) D`` (rows replaced by the Dirichlet rows) and ``M`` the
+    identity with the two boundary rows zeroed (singular).  The source makes
+    ``u = 1 + 0.3 sin(pi s + t) + 0.2 s cos(2t)`` the exact semi-discrete solution; its
+    boundary values vary in time.
+    """
+
+    linear_is_constant = False
+
+    def __init__(self, grid: ChebyshevGrid, nu: float = 0.1) -> None:
+        if not (np.isfinite(nu) and nu > 0):
+            raise ValueError(f"nu must be > 0, got {nu!r}")
+        self.grid = grid
+        self.nu = float(nu)
+        self.D = grid.D(1)
+        self._s = (grid.y - grid.y0) / grid.length
+        self.bc = RowReplacement(
+            grid,
+            [dirichlet("left", lambda t: self.exact(t)[0]),
+             dirichlet("right", lambda t: self.exact(t)[-1])],
+        )
+        self._mass = self.bc.mass()
+
+    def exact(self, t: float) -> Array:
+        s = self._s
+        return 1.0 + 0.3 * np.sin(np.pi * s + t) + 0.2 * s * np.cos(2 * t)
+
+    def exact_rate(self, t: float) -> Array:
+        s = self._s
+        return 0.3 * np.cos(np.pi * s + t) - 0.4 * s * np.sin(2 * t)
+
+    def _operator(self, X_star: Array) -> Array:
+        return -self.nu * (self.D * (1.0 + X_star**2)[None, :]) @ self.D
+
+    def mass_matrix(self) -> Array:
+        return self._mass
+
+    def linear_operator(self, X_star: Array, t: float) -> Array:
+        return self.bc.operator(self._operator(X_star))
+
+    def apply_linear(self, X_star: Array, X: Array, t: float) -> Array:
+        out = -self.nu * (self.D @ ((1.0 + X_star**2) * (self.D @ X)))
+        out[self.bc.rows] = self.bc.B @ X
+        return out
+
+    def apply_linear_difference(
+        self, X_a: Array, X_b: Array, X: Array, t_a: float, t_b: float
+    ) -> Array:
+        out = -self.nu * (self.D @ ((X_a**2 - X_b**2) * (self.D @ X)))
+        out[self.bc.rows] = 0.0
+        return out
+
+    def source(self, t: float) -> Array:
+        u = self.exact(t)
+        return self.exact_rate(t) + self._operator(u) @ u
+
+    def rhs(self, X: Array, t: float) -> Array:
+        return self.bc.rhs(self.source(t), t)

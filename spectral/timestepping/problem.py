@@ -1,0 +1,63 @@
+"""The interface a semi-discretised problem implements for the IMEX time steppers.
+
+All schemes solve
+
+    M dX/dt + L(X*) X = F(X, t)                                                    (1)
+
+``M`` may be singular: a zero row makes that equation algebraic, ``L_r X = F_r(t)``; boundary
+rows of row replacement and bordering look like this, their ``F_r`` return the boundary values
+``g(t)``.  ``L`` may depend on the solution through ``X*``, the extrapolated state supplied by
+the scheme; the exact ODE is (1) with ``X* = X``.  Stiff terms belong in ``L``; everything else
+goes into ``F`` (treated explicitly).
+
+Optional methods (looked up with ``getattr``; implement them where they pay):
+
+``check(X, t) -> None``
+    called after every accepted step; raise to stop the run (e.g. ``phi`` leaving (0, 1)).
+``apply_linear(X_star, X, t) -> array``
+    ``L(X_star) @ X`` without assembling the matrix (explicit parts of the RK schemes).
+``apply_linear_difference(X_a, X_b, X, t_a, t_b) -> array``
+    ``(L(X_a, t_a) - L(X_b, t_b)) @ X``.  RK schemes freeze ``L`` at the step start and move this
+    remainder to the explicit side; computing it directly (e.g. from the coefficient
+    difference) keeps its rounding error proportional to ``|X_a - X_b|`` instead of ``||L||``.
+``enforce_invariants(X, X_ref) -> array``
+    return ``X`` with the linear invariants of ``X_ref`` restored (e.g. the mass of a
+    conservative problem), called on every new step value.  The schemes conserve such
+    invariants exactly in exact arithmetic; this removes the rounding drift only.
+``error_weights() -> array``
+    default weights of the error norm (0 excludes a component, e.g. boundary rows).
+
+Algebraic rows: their ``F_r`` should depend on ``t`` only (boundary values).  The schemes
+impose ``L_r X = F_r(t)`` exactly at every stage time.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+import scipy.sparse as sps
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+Matrix = Array | sps.spmatrix | sps.sparray
+
+
+@runtime_checkable
+class Problem(Protocol):
+    """Protocol of a problem ``M dX/dt + L(X*) X = F(X, t)`` (see the module docstring)."""
+
+    #: ``True`` if ``L`` depends neither on ``X_star`` nor on ``t`` (factorisations are reused).
+    linear_is_constant: bool
+
+    def mass_matrix(self) -> Matrix:
+        """The constant matrix ``M`` (dense or scipy.sparse), shape ``(N, N)``."""
+        ...
+
+    def linear_operator(self, X_star: Array, t: float) -> Matrix:
+        """``L`` with its coefficients evaluated at ``X_star`` (dense or scipy.sparse)."""
+        ...
+
+    def rhs(self, X: Array, t: float) -> Array:
+        """``F(X, t)``; algebraic (boundary) rows return their values ``g(t)``."""
+        ...

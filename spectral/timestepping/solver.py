@@ -1,0 +1,278 @@
+"""A stepping object in the style of scipy's ``OdeSolver``: ``IMEXSolver.step()`` advances by
+one accepted step, adaptively (error estimate + PI controller) or with prescribed steps."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from spectral.timestepping.controller import ErrorNorm, NormKind, PIController
+from spectral.timestepping.exceptions import IntegrationError, StepSizeError
+from spectral.timestepping.problem import Array, Problem
+from spectral.timestepping.registry import Scheme, get_scheme
+from spectral.timestepping.system import ImplicitSystem
+
+StepSize = float | Callable[[float], float]
+
+
+def _positive(name: str, value: Any) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
+    if not (np.isfinite(v) and v > 0):
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return v
+
+
+class IMEXSolver:
+    """Integrate ``M dX/dt + L(X*) X = F(X, t)`` one step at a time.
+
+    Parameters
+    ----------
+    problem : an object implementing :class:`~spectral.timestepping.problem.Problem`.
+    X0, t0 : initial state and time.
+    scheme : registered name (see :func:`~spectral.timestepping.available_schemes`) or class.
+    dt : ``None`` for adaptive steps; a positive number for fixed steps; or a function
+        ``t -> h`` prescribing a (variable) step sequence.  Fixed-step multistep schemes start
+        with the order-preserving ramp of :func:`~spectral.timestepping.multistep.startup_ramp`.
+    rtol, atol : tolerances of the local error estimate (adaptive mode).
+    error_weights : weights of the error norm (default: ``problem.error_weights()`` if
+        defined, else 1 with the algebraic rows excluded).
+    norm : ``"rms"`` (default) or ``"max"``; see :mod:`.controller`.
+    first_step : initial step of an adaptive run (default: estimated, Hairer-Norsett-Wanner I,
+        sec. II.4, with the derivative taken from a tiny backward-Euler step).
+    dt_min, dt_max : bounds of the adaptive step; below ``dt_min`` a :class:`StepSizeError`
+        is raised (default ``dt_min = 1e-12 * time_scale``).
+    t_bound : the solver never steps past this time.
+    time_scale : length of the run (start-up ramp, defaults); default ``t_bound - t0``.
+    controller : a :class:`PIController` (default ``PIController()``).
+    error_control : ``"unit-step"`` (default): the local error estimate is divided by
+        ``h / time_scale`` (error per unit step), so the *global* error follows the tolerance
+        (tolerance proportionality); ``"step"``: the usual error per step.
+    """
+
+    def __init__(
+        self,
+        problem: Problem,
+        X0: ArrayLike,
+        t0: float = 0.0,
+        scheme: str | type[Scheme] = "ark436",
+        *,
+        dt: StepSize | None = None,
+        rtol: float = 1e-6,
+        atol: float | ArrayLike = 1e-9,
+        error_weights: ArrayLike | None = None,
+        norm: NormKind = "rms",
+        first_step: float | None = None,
+        dt_min: float | None = None,
+        dt_max: float = np.inf,
+        t_bound: float = np.inf,
+        time_scale: float | None = None,
+        controller: PIController | None = None,
+        error_control: str = "unit-step",
+    ) -> None:
+        X = np.array(X0, dtype=float)
+        if X.ndim != 1 or X.size == 0:
+            raise ValueError(f"X0 must be a non-empty 1-D array, got shape {X.shape}")
+        if not np.all(np.isfinite(X)):
+            raise ValueError("X0 contains non-finite values")
+        if not np.isfinite(t0):
+            raise ValueError(f"t0 must be finite, got {t0!r}")
+        if t_bound <= t0:
+            raise ValueError(f"t_bound = {t_bound!r} must be > t0 = {t0!r}")
+        self.problem = problem
+        self.system = ImplicitSystem(problem, X.size)
+        cls = get_scheme(scheme) if isinstance(scheme, str) else scheme
+        self.scheme: Scheme = cls(self.system)
+        self.t = float(t0)
+        self.t0 = float(t0)
+        self.X = X
+        self.t_bound = float(t_bound)
+        if time_scale is None:
+            time_scale = self.t_bound - self.t0 if np.isfinite(self.t_bound) else None
+        self.adaptive = dt is None
+        if self.adaptive:
+            if not self.scheme.has_error_estimate:
+                raise ValueError(f"scheme {cls.name!r} has no error estimate: give a fixed dt")
+            self._dt_fixed: StepSize | None = None
+        elif callable(dt):
+            self._dt_fixed = dt
+            _positive("dt(t0)", dt(self.t0))
+        else:
+            self._dt_fixed = _positive("dt", dt)
+        if time_scale is None:
+            nominal = self._nominal_fixed_step() if not self.adaptive else 1.0
+            time_scale = 100.0 * nominal
+        self.time_scale = _positive("time_scale", time_scale)
+        self.dt_max = _positive("dt_max", dt_max) if np.isfinite(dt_max) else np.inf
+        self.dt_min = (
+            _positive("dt_min", dt_min) if dt_min is not None else 1e-12 * self.time_scale
+        )
+        if error_weights is None and callable(getattr(problem, "error_weights", None)):
+            error_weights = problem.error_weights()
+        if error_weights is None:
+            error_weights = np.ones(X.size)
+            error_weights[self.system.algebraic] = 0.0
+            if not np.any(error_weights):
+                error_weights[:] = 1.0
+        self.error_norm = ErrorNorm(rtol, atol, X.size, error_weights, norm)
+        self.controller = controller or PIController()
+        if error_control not in ("unit-step", "step"):
+            raise ValueError(f"error_control must be 'unit-step' or 'step', got {error_control!r}")
+        self.per_unit_step = error_control == "unit-step"
+        self._h = _positive("first_step", first_step) if first_step is not None else None
+        self._enforce = getattr(problem, "enforce_invariants", None)
+        self._check = getattr(problem, "check", None)
+        self.n_steps = 0
+        self.n_rejected = 0
+        self.last_dt = np.nan
+        self.wall_time = 0.0
+        self.scheme.start(self.t, self.X)
+
+    # ------------------------------------------------------------------ public
+    @property
+    def stats(self) -> dict[str, Any]:
+        """Work statistics: steps, rejected steps, factorisations, evaluations, wall time."""
+        return {
+            "steps": self.n_steps,
+            "rejected_steps": self.n_rejected,
+            **self.system.stats.as_dict(),
+            "wall_time": self.wall_time,
+        }
+
+    @property
+    def next_dt(self) -> float:
+        """The step the solver will try next (before shortening to an output time)."""
+        if self.adaptive:
+            return np.nan if self._h is None else self._h
+        return self._nominal_fixed_step()
+
+    def step(self, t_max: float | None = None) -> float:
+        """Advance by one accepted step, never past ``t_max`` (nor ``t_bound``); return it."""
+        limit = self.t_bound if t_max is None else min(float(t_max), self.t_bound)
+        if not limit > self.t:
+            raise ValueError(f"t_max = {limit!r} must be > the current time t = {self.t!r}")
+        start = time.perf_counter()
+        try:
+            if self.adaptive:
+                h = self._adaptive_step(limit)
+            else:
+                h = self._fixed_step(limit)
+        finally:
+            self.wall_time += time.perf_counter() - start
+        return h
+
+    # ------------------------------------------------------------------ internals
+    def _nominal_fixed_step(self) -> float:
+        dt = self._dt_fixed
+        h = dt(self.t) if callable(dt) else dt
+        return _positive(f"dt(t = {self.t:g})", h)
+
+    @staticmethod
+    def _shorten(t: float, h: float, limit: float) -> tuple[float, bool]:
+        """Shorten ``h`` to land exactly on ``limit``; avoid a sliver step before it."""
+        rem = limit - t
+        if rem <= h * (1.0 + 1e-6):
+            return rem, True
+        if rem < 2.0 * h:
+            return 0.5 * rem, True
+        return h, False
+
+    def _finish(self, result: Any, X_new: Array, h: float) -> None:
+        self.scheme.accept(result)
+        self.t = result.t_new
+        self.X = X_new
+        self.n_steps += 1
+        self.last_dt = h
+        if self._check is not None:
+            self._check(self.X, self.t)
+
+    def _candidate(self, h: float, estimate: bool) -> tuple[Any, Array]:
+        result = self.scheme.attempt(self.t, self.X, h, estimate)
+        X_new = result.X_new
+        if self._enforce is not None and np.all(np.isfinite(X_new)):
+            X_new = np.asarray(self._enforce(X_new, self.X), dtype=float)
+            result.X_new = X_new
+        return result, X_new
+
+    def _fixed_step(self, limit: float) -> float:
+        h = self.scheme.startup_step(self._nominal_fixed_step(), self.time_scale)
+        h, _ = self._shorten(self.t, h, limit)
+        result, X_new = self._candidate(h, estimate=False)
+        if not np.all(np.isfinite(X_new)):
+            raise IntegrationError(
+                f"non-finite solution after a fixed step dt = {h:.3g} at t = {self.t:.6g} "
+                f"(scheme {self.scheme.name}); reduce dt or use adaptive stepping"
+            )
+        self._finish(result, X_new, h)
+        return h
+
+    def _adaptive_step(self, limit: float) -> float:
+        if self._h is None:
+            self._h = self._initial_step()
+        h = min(self._h, self.dt_max)
+        while True:
+            h_try, clipped = self._shorten(self.t, h, limit)
+            if h_try < self.dt_min and not clipped:
+                raise StepSizeError(
+                    f"step size underflow: dt = {h_try:.3e} < dt_min = {self.dt_min:.3e} at "
+                    f"t = {self.t:.6g} (scheme {self.scheme.name}, {self.n_rejected} rejections)"
+                )
+            result, X_new = self._candidate(h_try, estimate=True)
+            finite = bool(np.all(np.isfinite(X_new)))
+            if finite and result.error is None:
+                # first step of a multistep start-up: no estimate yet, accepted as chosen
+                self._finish(result, X_new, h_try)
+                self._h = h_try if clipped else h
+                return h_try
+            err = self.error_norm(result.error, self.X, X_new) if finite else np.inf
+            q = result.error_order
+            if self.per_unit_step:
+                err *= self.time_scale / h_try
+                q -= 1
+            if err <= 1.0:
+                factor = self.controller.factor(err, q, True, self.scheme.max_growth())
+                self._finish(result, X_new, h_try)
+                self._h = min(h_try * factor, self.dt_max)
+                return h_try
+            self.n_rejected += 1
+            h = h_try * self.controller.factor(err, q, False)
+            if h < self.dt_min:
+                raise StepSizeError(
+                    f"step size underflow: dt = {h:.3e} < dt_min = {self.dt_min:.3e} at "
+                    f"t = {self.t:.6g} (scheme {self.scheme.name}, error norm {err:.3g})"
+                )
+
+    def _derivative(self, X: Array, t: float, eps: float) -> Array:
+        """``dX/dt`` from a backward-Euler step of size ``eps`` (valid for singular ``M``)."""
+        sys = self.system
+        L = sys.operator(X, t)
+        R = sys.mass_apply(X) + eps * sys.rhs(X, t + eps)
+        if sys.algebraic.size:
+            R[sys.algebraic] = eps * sys.rhs(X, t + eps)[sys.algebraic]
+        Y = sys.solve(1.0, eps, L, R)
+        return (Y - X) / eps
+
+    def _initial_step(self) -> float:
+        """Hairer, Norsett & Wanner I, sec. II.4 (as in scipy's ``select_initial_step``)."""
+        norm = self.error_norm
+        p = self.scheme.first_step_order
+        eps = 1e-8 * self.time_scale
+        X0 = self.X
+        d1v = self._derivative(X0, self.t, eps)
+        d0 = norm(X0, X0, X0)
+        d1 = norm(d1v, X0, X0)
+        h0 = 1e-6 * self.time_scale if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+        h0 = min(h0, self.time_scale)
+        X1 = X0 + h0 * d1v
+        d2 = norm(self._derivative(X1, self.t + h0, eps) - d1v, X0, X0) / h0
+        if max(d1, d2) <= 1e-15:
+            h1 = max(1e-6 * self.time_scale, h0 * 1e-3)
+        else:
+            h1 = (0.01 / max(d1, d2)) ** (1.0 / (p + 1))
+        return float(min(100 * h0, h1, self.dt_max, 0.1 * self.time_scale))

@@ -1,0 +1,175 @@
+"""The problem as the schemes see it: ``M``, ``L(X*)``, ``F``, algebraic rows, the implicit
+solves ``(a M + h L) X = R`` and the mass solves ``M d = r``, with work counters."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sps
+
+from spectral.timestepping.linalg import Factorization, FactorizationCache, combine
+from spectral.timestepping.problem import Array, Matrix, Problem
+
+
+@dataclass
+class WorkStats:
+    """Work counters of a run."""
+
+    rhs_evaluations: int = 0
+    operator_assemblies: int = 0
+    factorizations: int = 0
+    linear_solves: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return dict(self.__dict__)
+
+
+class LinearOperator:
+    """An assembled ``L(X*)`` at time ``t``, with an id (``generation``) for the caches."""
+
+    def __init__(self, matrix: Matrix, generation: int, X_star: Array, t: float) -> None:
+        self.matrix = matrix
+        self.generation = generation
+        self.X_star = X_star
+        self.t = t
+
+    def __matmul__(self, X: Array) -> Array:
+        return np.asarray(self.matrix @ X).ravel()
+
+
+class ImplicitSystem:
+    """Wraps a :class:`~spectral.timestepping.problem.Problem` for the schemes."""
+
+    def __init__(self, problem: Problem, size: int) -> None:
+        for name in ("mass_matrix", "linear_operator", "rhs"):
+            if not callable(getattr(problem, name, None)):
+                raise TypeError(
+                    f"problem must implement {name}() (see spectral.timestepping.Problem)"
+                )
+        if not hasattr(problem, "linear_is_constant"):
+            raise TypeError("problem must define the attribute linear_is_constant (bool)")
+        self.problem = problem
+        self.constant = bool(problem.linear_is_constant)
+        M = problem.mass_matrix()
+        if M.shape != (size, size):
+            raise ValueError(f"mass_matrix() has shape {M.shape}, but the state has length {size}")
+        self.M = sps.csc_matrix(M) if sps.issparse(M) else np.asarray(M, dtype=float)
+        self.size = size
+        row_abs = (
+            np.asarray(abs(self.M).sum(axis=1)).ravel()
+            if sps.issparse(self.M)
+            else np.abs(self.M).sum(axis=1)
+        )
+        #: indices of the algebraic rows (zero rows of ``M``)
+        self.algebraic = np.flatnonzero(row_abs == 0)
+        eye = sps.identity(size, format="csc") if sps.issparse(self.M) else np.eye(size)
+        diff = self.M - eye
+        self.mass_is_identity = (
+            diff.count_nonzero() == 0 if sps.issparse(diff) else not np.any(diff)
+        )
+        self.stats = WorkStats()
+        self._implicit = FactorizationCache(maxsize=4)
+        self._mass_cache = FactorizationCache(maxsize=1)
+        self._generation = 0
+        self._constant_L: LinearOperator | None = None
+        self._has_apply = callable(getattr(problem, "apply_linear", None))
+        self._has_diff = callable(getattr(problem, "apply_linear_difference", None))
+
+    # --------------------------------------------------------------- problem evaluations
+    def rhs(self, X: Array, t: float) -> Array:
+        self.stats.rhs_evaluations += 1
+        F = np.asarray(self.problem.rhs(X, t), dtype=float).ravel()
+        if F.shape[0] != self.size:
+            raise ValueError(f"rhs() returned length {F.shape[0]}, expected {self.size}")
+        return F
+
+    def operator(self, X_star: Array, t: float) -> LinearOperator:
+        """``L(X_star, t)``; assembled once if the problem's ``L`` is constant."""
+        if self.constant and self._constant_L is not None:
+            return self._constant_L
+        self.stats.operator_assemblies += 1
+        L = self.problem.linear_operator(X_star, t)
+        if L.shape != (self.size, self.size):
+            raise ValueError(f"linear_operator() has shape {L.shape}, expected {(self.size,) * 2}")
+        L = sps.csc_matrix(L) if sps.issparse(L) else np.asarray(L, dtype=float)
+        self._generation += 1
+        op = LinearOperator(L, self._generation, X_star.copy(), t)
+        if self.constant:
+            self._constant_L = op
+        return op
+
+    def apply_linear(self, X_star: Array, X: Array, t: float) -> Array:
+        """``L(X_star) X`` (matrix-free if the problem provides ``apply_linear``)."""
+        if self._has_apply:
+            return np.asarray(self.problem.apply_linear(X_star, X, t), dtype=float)
+        return self.operator(X_star, t) @ X
+
+    def linear_difference(
+        self, X_a: Array, X_b: Array, X: Array, t_a: float, t_b: float
+    ) -> Array:
+        """``(L(X_a, t_a) - L(X_b, t_b)) X``; zero for a constant operator."""
+        if self.constant:
+            return np.zeros(self.size)
+        if self._has_diff:
+            out = self.problem.apply_linear_difference(X_a, X_b, X, t_a, t_b)
+            return np.asarray(out, dtype=float)
+        return self.apply_linear(X_a, X, t_a) - self.apply_linear(X_b, X, t_b)
+
+    def mass_apply(self, X: Array) -> Array:
+        if self.mass_is_identity:
+            return X.copy()
+        return np.asarray(self.M @ X).ravel()
+
+    # --------------------------------------------------------------- solves
+    def solve(self, a: float, h: float, L: LinearOperator, R: Array) -> Array:
+        """Solve ``(a M + h L) X = R``; factorisations cached by ``(a, h, L)``."""
+        key = (a, h, L.generation)
+
+        def build() -> Factorization:
+            self.stats.factorizations += 1
+            return Factorization(
+                combine(a, self.M, h, L.matrix),
+                what=f"implicit system {a:.6g} M + {h:.6g} L (t = {L.t:.6g})",
+            )
+
+        fac = self._implicit.get(key, build)
+        self.stats.linear_solves += 1
+        X = fac.solve(R)
+        if not np.all(np.isfinite(X)):
+            X = np.full_like(R, np.nan)
+        return X
+
+    def mass_solve(
+        self, r: Array, L: LinearOperator, algebraic_values: Array | None = None
+    ) -> Array:
+        """Solve ``M d = r`` on the differential rows with ``L_alg d = v`` on the algebraic rows
+        (``v = algebraic_values``, default 0).
+
+        Used to turn ``M``-weighted increments (RK updates, embedded error estimates) into
+        state increments without leaving the constraint manifold.
+        """
+        if self.mass_is_identity:
+            return r.copy()
+        if self.algebraic.size == 0 and not sps.issparse(self.M):
+            key: tuple = ("mass",)
+        else:
+            key = ("mass", L.generation if self.algebraic.size else 0)
+
+        def build() -> Factorization:
+            self.stats.factorizations += 1
+            C = self.M.tolil() if sps.issparse(self.M) else self.M.copy()
+            if self.algebraic.size:
+                Lm = L.matrix
+                rows = Lm[self.algebraic]
+                C[self.algebraic] = rows.toarray() if sps.issparse(rows) else rows
+            C = sps.csc_matrix(C) if sps.issparse(self.M) else C
+            return Factorization(
+                C, what="constraint matrix (M with its zero rows replaced by rows of L)"
+            )
+
+        fac = self._mass_cache.get(key, build)
+        rhs = r.copy()
+        rhs[self.algebraic] = 0.0 if algebraic_values is None else algebraic_values
+        self.stats.linear_solves += 1
+        return fac.solve(rhs)
