@@ -44,6 +44,9 @@ Array = NDArray[np.float64]
 
 FIELDS: tuple[str, ...] = ("phi", "c", "vx", "tau_xx", "tau_xy", "tau_yy", "tau_zz")
 STRESS: tuple[str, ...] = ("tau_xx", "tau_xy", "tau_yy", "tau_zz")
+#: ``full``: all seven fields; ``phi_c``: biomass and nutrient only (models 2 and 3, whose
+#: ``phi`` and ``c`` equations involve neither ``tau`` nor ``vx`` in 1-D).
+SUBSYSTEMS: dict[str, tuple[str, ...]] = {"full": FIELDS, "phi_c": ("phi", "c")}
 
 
 @dataclass(frozen=True)
@@ -93,23 +96,37 @@ class BiofilmProblem:
         params: Any,
         M: int,
         safeguards: Safeguards | None = None,
+        subsystem: str = "full",
+        grid: Any | None = None,
     ) -> None:
+        """``grid`` replaces the default ``ChebyshevGrid(M)`` by any grid with the same
+        interface (``y`` ascending, ``n``, ``D(1)``, ``weights``, ``to_coeffs``, ``tail``,
+        ``interpolate``), e.g. a mapped or multi-domain grid that resolves the front."""
         if model not in (1, 2, 3):
             raise ValueError(f"model must be 1, 2 or 3, got {model!r}")
+        if subsystem not in SUBSYSTEMS:
+            raise ValueError(f"subsystem must be one of {tuple(SUBSYSTEMS)}, got {subsystem!r}")
+        if subsystem == "phi_c" and model == 1:
+            raise ValueError("subsystem 'phi_c' exists for models 2 and 3 only (model 1 couples "
+                             "phi to tau through the closure)")
+        self.subsystem = subsystem
+        self.fields = SUBSYSTEMS[subsystem]
         if int(M) != M or M < 16:
             raise ValueError(f"M (number of Chebyshev intervals) = {M} must be an integer >= 16")
         self.model = model
         self.params = params
         self.M = int(M)
         self.safeguards = safeguards or Safeguards(phi_v=float(params["phi_v"]))
-        self.grid = ChebyshevGrid(self.M)
+        self.grid = grid if grid is not None else ChebyshevGrid(self.M)
+        if self.grid.n != self.M + 1:
+            raise ValueError(f"grid has {self.grid.n} nodes, expected M + 1 = {self.M + 1}")
         self.y = self.grid.y
         n = self.n = self.M + 1
         #: the last unknown is the growth integral Q(t) = int_0^t int g_n dy dt, so that the
         #: mass budget int phi(t) - int phi(0) - Q(t) is a linear invariant of the scheme
-        self.size = len(FIELDS) * n + 1
+        self.size = len(self.fields) * n + 1
         self.iQ = self.size - 1
-        self.slices = {f: slice(i * n, (i + 1) * n) for i, f in enumerate(FIELDS)}
+        self.slices = {f: slice(i * n, (i + 1) * n) for i, f in enumerate(self.fields)}
         D = self.D = np.asarray(self.grid.D(1))
         zero_ends = np.ones(n)
         zero_ends[[0, -1]] = 0.0
@@ -130,7 +147,12 @@ class BiofilmProblem:
     # ----------------------------------------------------------------------------------------
 
     def split(self, X: Array) -> dict[str, Array]:
-        return {f: X[s] for f, s in self.slices.items()}
+        """Field views of ``X``; fields outside the subsystem read as zero."""
+        out = {f: X[s] for f, s in self.slices.items()}
+        for f in FIELDS:
+            if f not in out:
+                out[f] = np.zeros(self.n)
+        return out
 
     def join(self, fields: dict[str, Array], Q: float = 0.0) -> Array:
         X = np.empty(self.size)
@@ -142,9 +164,10 @@ class BiofilmProblem:
     def algebraic_rows(self) -> Array:
         """Indices of the boundary rows (zero rows of ``M``)."""
         n = self.n
-        c0 = self.slices["c"].start
-        v0 = self.slices["vx"].start
-        return np.array([c0, c0 + n - 1, v0, v0 + n - 1])
+        rows = [self.slices["c"].start, self.slices["c"].start + n - 1]
+        if "vx" in self.slices:
+            rows += [self.slices["vx"].start, self.slices["vx"].start + n - 1]
+        return np.array(rows)
 
     def error_weights(self) -> Array:
         """Per-unknown weights for the step-size controller: boundary rows excluded."""
@@ -218,8 +241,8 @@ class BiofilmProblem:
         n = self.n
         kin = self.kinematics(X_star)
         coef = kin["coef"]
-        idx = {f: i for i, f in enumerate(FIELDS)}
-        nb = len(FIELDS) + 1
+        idx = {f: i for i, f in enumerate(self.fields)}
+        nb = len(self.fields) + 1
         blocks: list[list[Any]] = [[None] * nb for _ in range(nb)]
         blocks[-1][-1] = sps.csc_matrix((1, 1))  # Q' = int g_n: explicit
 
@@ -234,6 +257,8 @@ class BiofilmProblem:
         Lc[-1, :] = 0.0
         Lc[-1, -1] = 1.0  # c(1) = c_star
         blocks[idx["c"]][idx["c"]] = Lc
+        if self.subsystem == "phi_c":
+            return sps.bmat(blocks, format="csc")
 
         # momentum: rho vx_t = D nu D vx + a D (phi_c tau_xy)
         rho = p["rho"]
@@ -272,7 +297,7 @@ class BiofilmProblem:
         f = self.split(X)
         kin = self.kinematics(X)
         coef = kin["coef"]
-        out = {name: np.zeros(self.n) for name in FIELDS}
+        out = {name: np.zeros(self.n) for name in self.fields}
         c_pos = coef["c_pos"]
         g_n = terms.growth(coef["phi_c"], c_pos, p["mu_r"], p["K_c"])
         F_phi = g_n.copy()
@@ -284,10 +309,11 @@ class BiofilmProblem:
         Fc[0] = 0.0
         Fc[-1] = p["c_star"]
         out["c"] = Fc
-        Fv = np.zeros(self.n)
-        Fv[-1] = p["v_shear"]
-        out["vx"] = Fv
-        out["tau_yy"] = 2.0 * kin["e"] / (p["Lambda1"] * p["Re_n"])
+        if self.subsystem == "full":
+            Fv = np.zeros(self.n)
+            Fv[-1] = p["v_shear"]
+            out["vx"] = Fv
+            out["tau_yy"] = 2.0 * kin["e"] / (p["Lambda1"] * p["Re_n"])
         return self.join(out, Q=float(self.weights @ g_n))
 
     # ----------------------------------------------------------------------------------------

@@ -100,6 +100,7 @@ def run(
     profiles: Mapping[str, Profile] | None = None,
     safeguards: Safeguards | None = None,
     command_line: str | None = None,
+    subsystem: str = "full",
 ) -> xr.Dataset:
     """Integrate model ``model`` from the initial data to ``t_end``; return the snapshots.
 
@@ -118,7 +119,8 @@ def run(
         raise ValueError(f"rtol = {rtol!r} must be > 0")
     if out is not None:
         out = check_writable(out)
-    problem = BiofilmProblem(model, params, M, safeguards=safeguards)
+    problem = BiofilmProblem(model, params, M, safeguards=safeguards, subsystem=subsystem)
+    out_fields = OUTPUT_FIELDS if subsystem == "full" else ("phi", "c", "ve", "ve_c")
     fields0, init_desc = initial_state(problem.y, params, profiles)
     tail0 = problem.grid.tail(fields0["phi"])
     if tail0 > INITIAL_TAIL_LIMIT:
@@ -139,6 +141,7 @@ def run(
                 model
             ],
             "M": M,
+            "subsystem": subsystem,
             "grid": "Chebyshev-Gauss-Lobatto, single domain, y in [0, 1]",
             "scheme": scheme,
             "step_control": "fixed" if dt is not None else "adaptive",
@@ -160,7 +163,7 @@ def run(
     if out is None:
         tmp = tempfile.TemporaryDirectory()
         out = Path(tmp.name) / "run.nc"
-    writer = SnapshotWriter(out, problem.y, OUTPUT_FIELDS, attrs)
+    writer = SnapshotWriter(out, problem.y, out_fields, attrs)
     m0 = problem.mass(X0)
 
     def snapshot(t: float, X: np.ndarray, solver: IMEXSolver | None) -> None:
@@ -173,7 +176,7 @@ def run(
         if solver is not None:
             mon["dt"] = solver.last_dt
             mon["steps"] = solver.n_steps
-        writer.write(t, {k: fields[k] for k in OUTPUT_FIELDS}, mon)
+        writer.write(t, {k: fields[k] for k in out_fields}, mon)
 
     check_state(problem, X0, 0.0)
     snapshot(0.0, X0, None)
