@@ -103,20 +103,17 @@ def test_stress_equations_match_pointwise_source():
 
 
 def test_model3_stress_diffusion_is_conservative_in_q_weight():
-    """(1/q) d_y(q tau_y) with tau_y = 0 at the walls: int q (diffusion) dy = 0."""
+    """(1/q) d_y(q tau_y) with tau_y = 0 at the walls: int q (diffusion) dy = 0 exactly."""
     p = make_parameters("fig1", {"Lambda3": 1.0})
     pb = BiofilmProblem(3, p, 40)
     X = smooth_state(pb)
-    X2 = X.copy()
-    X2[pb.slices["tau_xy"]] += 0.1 * np.cos(5 * np.pi * pb.y)
     L = pb.linear_operator(X).toarray()
     sl = pb.slices["tau_zz"]
     q = np.maximum(X[pb.slices["phi"]], 0) + pb.safeguards.phi_d
-    diff = -(L[sl, sl] - np.eye(pb.n) / p["Lambda1"] - np.diag(np.zeros(pb.n)))
-    # remove the advection part: ve_c D
-    diff = diff + pb.kinematics(X)["ve_c"][:, None] * pb.D
+    diffusion = -(L[sl, sl] - np.eye(pb.n) / p["Lambda1"]) * p["Lambda1"] / p["Lambda3"]
     tau = RNG.standard_normal(pb.n)
-    assert abs(pb.weights @ (q * (diff @ tau))) < 1e-12 * np.abs(q * (diff @ tau)).sum()
+    r = q * (diffusion @ tau)
+    assert abs(pb.weights @ r) < 1e-12 * np.abs(r).sum()
 
 
 def test_models_2_and_3_share_phi_and_c_rows():

@@ -2,8 +2,9 @@
 
 State ``X = [phi, c, vx, tau_xx, tau_xy, tau_yy, tau_zz]`` on the Chebyshev-Gauss-Lobatto nodes
 of ``y in [0, 1]`` (ascending).  The split follows MODEL.md section 8: every stiff term is in
-``L``, with its coefficients evaluated at the extrapolated state ``X*`` supplied by the time
-stepper (order kept: ``L(X*) X - L(X) X = O(dt^k)`` for SBDF-k):
+``L``, which is block diagonal by field (:mod:`spectral.biofilm.blocks`), with its
+coefficients evaluated at the extrapolated state ``X*`` supplied by the time stepper (order
+kept: ``L(X*) X - L(X) X = O(dt^k)`` for SBDF-k):
 
 * biomass (4.3)/(4.5): ``phi_t = d_y J + g_n`` with the flux
   ``J = Lambda [ -Gamma1 m phi_yyy + Gamma2 (phi h'') phi_y ] (+ Lambda m d_y C, model 1)``,
@@ -17,11 +18,11 @@ stepper (order kept: ``L(X*) X - L(X) X = O(dt^k)`` for SBDF-k):
   ``c_t = D_s/(1-phi) d_y((1-phi) c_y) - A phi/((K_0+c)(1-phi)) c + (c g_n - J c_y)/(1-phi)``;
   diffusion and consumption are implicit; ``c_y(0) = 0``, ``c(1) = c_star`` by row replacement.
 * momentum (4.3), (6.8): ``rho vx_t = d_y(nu vx_y + a phi tau_xy)`` with
-  ``nu = phi/Re_ps + (1-phi)/Re_s`` (``phi`` clipped into [0, 1] in ``nu``); all implicit,
-  including the coupling to ``tau_xy``; Dirichlet rows ``vx(0) = 0``, ``vx(1) = v_shear``.
-* stress (4.3)/(4.6): ``tau_t + ve_c tau_y = F(tau)``: relaxation, advection with the frozen
-  kinematics, stretching with frozen ``gdot*``, ``e*`` and the ``gdot/(Lambda1 Re_n)`` source
-  implicit; the ``2 e/(Lambda1 Re_n)`` source explicit.  ``ve_c = ve phi^2/(phi^2 + phi_v^2)``
+  ``nu = phi/Re_ps + (1-phi)/Re_s`` (``phi`` clipped into [0, 1] in ``nu``); viscosity
+  implicit, the elastic force ``a d_y(phi tau_xy)`` explicit (not stiff: the viscosity
+  overdamps it); Dirichlet rows ``vx(0) = 0``, ``vx(1) = v_shear``.
+* stress (4.3)/(4.6): ``tau_t + ve_c tau_y = F(tau)``: relaxation implicit; advection,
+  stretching and the sources ``gdot/(Lambda1 Re_n)``, ``2 e/(Lambda1 Re_n)`` explicit.  ``ve_c = ve phi^2/(phi^2 + phi_v^2)``
   is the stress-kinematics cutoff of MODEL.md section 9.  Model 3's diffusion
   ``(Lambda3/Lambda1) (1/p) d_y(p tau_y)`` uses ``p = max(phi, 0) + phi_d`` (``phi_d`` the
   named regularisation, converging to (4.6) as ``phi_d -> 0``), in flux form with ``tau_y = 0``
@@ -38,6 +39,7 @@ import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from spectral.biofilm import terms
+from spectral.biofilm.blocks import BlockDiagonalOperator
 from spectral.chebyshev import ChebyshevGrid
 
 Array = NDArray[np.float64]
@@ -235,61 +237,53 @@ class BiofilmProblem:
         e = self.D @ ve_c
         return {"J": J, "ve": ve, "ve_c": ve_c, "gdot": gdot, "e": e, "C": C, "coef": coef}
 
-    def linear_operator(self, X_star: Array, t: float = 0.0) -> sps.csc_matrix:
-        """``L(X*)``: every stiff term, coefficients from the extrapolated state ``X*``."""
+    def linear_operator(self, X_star: Array, t: float = 0.0) -> BlockDiagonalOperator:
+        """``L(X*)``: the stiff terms, coefficients from the extrapolated state ``X*``.
+
+        Block diagonal by field (see :mod:`spectral.biofilm.blocks`): the couplings between
+        fields (stress <-> velocity, stretching, advection) are explicit; they are not stiff
+        (MODEL.md section 8): the biofilm's viscosity 1/Re_ps ~ 4e8 overdamps the elastic
+        coupling, whose explicit rate is at most ``a Re_ps / (Lambda1 Re_n) << 1``.
+        """
         p = self.params
-        n = self.n
         kin = self.kinematics(X_star)
         coef = kin["coef"]
-        idx = {f: i for i, f in enumerate(self.fields)}
-        nb = len(self.fields) + 1
-        blocks: list[list[Any]] = [[None] * nb for _ in range(nb)]
-        blocks[-1][-1] = sps.csc_matrix((1, 1))  # Q' = int g_n: explicit
+        blocks: dict[str, Array] = {}
 
         # biomass: phi_t = D Z J_op phi  ->  L = -D Z J_op
-        blocks[idx["phi"]][idx["phi"]] = -(self.DZ @ self.flux_operator(coef))
+        blocks["phi"] = -(self.DZ @ self.flux_operator(coef))
 
         # nutrient: c_t = D_s/s D (s D c) - k_c c  ->  L = -D_s diag(1/s) D diag(s) D + diag(k_c)
         s = coef["s"]
         k_c = p["A"] * coef["phi_c"] / ((p["K_0"] + coef["c_pos"]) * s)
-        Lc = -p["D_s"] * (1.0 / s)[:, None] * (self.D @ (s[:, None] * self.D)) + np.diag(k_c)
+        Lc = -p["D_s"] * (1.0 / s)[:, None] * (self.D @ (s[:, None] * self.D))
+        Lc[np.diag_indices_from(Lc)] += k_c
         Lc[0, :] = self.D[0, :]  # c_y(0) = 0
         Lc[-1, :] = 0.0
         Lc[-1, -1] = 1.0  # c(1) = c_star
-        blocks[idx["c"]][idx["c"]] = Lc
-        if self.subsystem == "phi_c":
-            return sps.bmat(blocks, format="csc")
+        blocks["c"] = Lc
 
-        # momentum: rho vx_t = D nu D vx + a D (phi_c tau_xy)
-        rho = p["rho"]
-        Lv = -(self.D @ (coef["nu"][:, None] * self.D)) / rho
-        Lv[0, :] = 0.0
-        Lv[0, 0] = 1.0
-        Lv[-1, :] = 0.0
-        Lv[-1, -1] = 1.0
-        blocks[idx["vx"]][idx["vx"]] = Lv
-        Lvt = -(p["a"] / rho) * (self.D * coef["phi_c"][None, :])
-        Lvt[[0, -1], :] = 0.0
-        blocks[idx["vx"]][idx["tau_xy"]] = Lvt
-
-        # stress: tau_t + ve_c D tau = F(tau) (+ model 3 diffusion)
-        a, L1, Re_n = p["a"], p["Lambda1"], p["Re_n"]
-        gd, e = kin["gdot"], kin["e"]
-        base = kin["ve_c"][:, None] * self.D + np.eye(n) / L1
-        if self.model == 3:
-            q = np.maximum(X_star[self.slices["phi"]], 0.0) + self.safeguards.phi_d
-            diffusion = (1.0 / q)[:, None] * (self.DZ @ (q[:, None] * self.D))
-            base = base - (p["Lambda3"] / L1) * diffusion
-        for name in STRESS:
-            blocks[idx[name]][idx[name]] = base.copy()
-        blocks[idx["tau_xy"]][idx["tau_xy"]] -= np.diag(a * e)
-        blocks[idx["tau_yy"]][idx["tau_yy"]] -= np.diag(2.0 * a * e)
-        blocks[idx["tau_xx"]][idx["tau_xy"]] = sps.diags(-(1.0 + a) * gd)
-        blocks[idx["tau_xy"]][idx["tau_xx"]] = sps.diags(-0.5 * (a - 1.0) * gd)
-        blocks[idx["tau_xy"]][idx["tau_yy"]] = sps.diags(-0.5 * (a + 1.0) * gd)
-        blocks[idx["tau_yy"]][idx["tau_xy"]] = sps.diags(-(a - 1.0) * gd)
-        blocks[idx["tau_xy"]][idx["vx"]] = -self.D / (L1 * Re_n)
-        return sps.bmat(blocks, format="csc")
+        if self.subsystem == "full":
+            # momentum: rho vx_t = D nu D vx (+ a D(phi tau_xy), explicit)
+            Lv = -(self.D @ (coef["nu"][:, None] * self.D)) / p["rho"]
+            Lv[0, :] = 0.0
+            Lv[0, 0] = 1.0
+            Lv[-1, :] = 0.0
+            Lv[-1, -1] = 1.0
+            blocks["vx"] = Lv
+            # stress: relaxation (+ model 3's diffusion) implicit
+            L1 = p["Lambda1"]
+            if self.model == 3:
+                q = np.maximum(X_star[self.slices["phi"]], 0.0) + self.safeguards.phi_d
+                diffusion = (1.0 / q)[:, None] * (self.DZ @ (q[:, None] * self.D))
+                Ltau = -(p["Lambda3"] / L1) * diffusion
+                Ltau[np.diag_indices_from(Ltau)] += 1.0 / L1
+            else:
+                Ltau = np.full(self.n, 1.0 / L1)
+            for name in STRESS:
+                blocks[name] = Ltau
+        ordered = [blocks[f] for f in self.fields] + [np.zeros(1)]  # Q' = int g_n: explicit
+        return BlockDiagonalOperator(ordered)
 
     def rhs(self, X: Array, t: float = 0.0) -> Array:
         """``F(X)``: the explicit terms; boundary rows carry the boundary values."""
@@ -310,10 +304,18 @@ class BiofilmProblem:
         Fc[-1] = p["c_star"]
         out["c"] = Fc
         if self.subsystem == "full":
-            Fv = np.zeros(self.n)
+            Fv = (p["a"] / p["rho"]) * (self.D @ (coef["phi_c"] * f["tau_xy"]))
+            Fv[0] = 0.0
             Fv[-1] = p["v_shear"]
             out["vx"] = Fv
-            out["tau_yy"] = 2.0 * kin["e"] / (p["Lambda1"] * p["Re_n"])
+            L1 = p["Lambda1"]
+            src = terms.stress_source(
+                f["tau_xx"], f["tau_xy"], f["tau_yy"], f["tau_zz"], kin["gdot"], kin["e"],
+                p["a"], L1, p["Re_n"],
+            )
+            for name, s_ij in zip(STRESS, src, strict=True):
+                # relaxation -tau/Lambda1 is implicit (in L): add it back to the source
+                out[name] = s_ij + f[name] / L1 - kin["ve_c"] * (self.D @ f[name])
         return self.join(out, Q=float(self.weights @ g_n))
 
     # ----------------------------------------------------------------------------------------

@@ -240,7 +240,7 @@ class _Checked:
         return self._p.mass_matrix()
 
     def linear_operator(self, X_star, t):
-        return self._p.linear_operator(X_star, t)
+        return self._p.linear_operator(X_star, t).tocsc()
 
     def rhs(self, X, t):
         return self._p.rhs(X, t)
