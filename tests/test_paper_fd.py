@@ -46,9 +46,16 @@ def smooth_params(**extra):
     return make_parameters(None, {**SMOOTH, **extra})
 
 
-def _run_smooth(model, M, dt, variant="o2", t_end=0.5, **extra):
+def _run_smooth(model, M, dt, variant="o2", t_end=0.5, options=None, **extra):
     return run_paper_fd(
-        model, smooth_params(**extra), M, dt, t_end, variant=variant, initial=SMOOTH_INIT
+        model,
+        smooth_params(**extra),
+        M,
+        dt,
+        t_end,
+        variant=variant,
+        initial=SMOOTH_INIT,
+        options=options,
     )
 
 
@@ -250,8 +257,12 @@ def test_second_order_space_and_time_o2(model):
         assert abs(_order(d[f]) - 2.0) < 0.2, (f, d[f], _order(d[f]))
 
 
-def test_second_order_in_time():
-    runs = [_run_smooth(2, 64, dt) for dt in (0.01, 0.005, 0.0025)]
+@pytest.mark.parametrize("mobility_time", ["paper", "midpoint"])
+def test_second_order_in_time(mobility_time):
+    runs = [
+        _run_smooth(2, 64, dt, options={"mobility_time": mobility_time})
+        for dt in (0.01, 0.005, 0.0025)
+    ]
     d = _differences(runs)
     for f in FIELDS:
         assert abs(_order(d[f]) - 2.0) < 0.2, (f, d[f], _order(d[f]))

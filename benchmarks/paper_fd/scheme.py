@@ -118,6 +118,7 @@ __all__ = ["VARIANTS", "OPTION_CHOICES", "FDGrid", "run_paper_fd"]
 #: Options of the scheme and the values each variant gives them.
 OPTION_CHOICES: dict[str, tuple[Any, ...]] = {
     "mobility": ("clipped", "harmonic", "arithmetic"),
+    "mobility_time": ("paper", "midpoint"),
     "consumption": ("implicit", "explicit"),
     "log_term": ("diffusion", "explicit-gradient"),
     "stress": ("upwind-euler", "cn"),
@@ -131,6 +132,7 @@ OPTION_CHOICES: dict[str, tuple[Any, ...]] = {
 VARIANTS: dict[str, dict[str, Any]] = {
     "paper": {
         "mobility": "clipped",
+        "mobility_time": "paper",
         "consumption": "implicit",
         "log_term": "diffusion",
         "stress": "upwind-euler",
@@ -142,6 +144,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     },
     "o2": {
         "mobility": "clipped",
+        "mobility_time": "paper",
         "consumption": "implicit",
         "log_term": "diffusion",
         "stress": "cn",
@@ -153,6 +156,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     },
     "as-printed": {
         "mobility": "arithmetic",
+        "mobility_time": "paper",
         "consumption": "explicit",
         "log_term": "explicit-gradient",
         "stress": "upwind-euler",
@@ -496,8 +500,11 @@ class _FDSolver:
             Qb1 = 2.0 * self.Q - self.Q_prev
 
         # ---------------- phi: (6.6), linearly implicit ------------------------------------
-        mb1 = self.mobility(phib1)
-        m0 = self.mobility(phi0)
+        if self.o["mobility_time"] == "paper":
+            mb1 = self.mobility(phib1)  # (6.6): bar phi^{n+1} at level n+1, phi^n at level n
+            m0 = self.mobility(phi0)
+        else:
+            mb1 = m0 = self.mobility(phib)  # both levels with bar phi^{n+theta}
         L4 = g.Db @ self.GK.scale_rows(FDGrid.pad(mb1))
         if self.o["log_term"] == "diffusion":
             # Gamma2 part as the diffusion d_y((1/N + bar phi/(1 - bar phi)) d_y phi^{n+theta})
