@@ -52,9 +52,14 @@ class CahnHilliardProblem:
       fine for SBDF and ARS443, unstable for large steps with ARK324/ARK436.
 
     Implements the :class:`spectral.timestepping.Problem` protocol plus the optional
-    ``apply_linear``, ``apply_linear_difference`` and (``conserve=True``)
+    ``apply_linear``, ``apply_linear_difference`` and (``conserve=True``, default)
     ``enforce_invariants`` hooks, and, for other solvers, :meth:`full_rhs` (the ODE
     right-hand side ``G = F - L(X) X``) with its analytic :meth:`jacobian`.
+
+    ``conserve``: the semi-discretisation conserves the mass and the ``T_M`` coefficient
+    exactly (:meth:`invariants`), but rounding errors of the implicit solves make both
+    random-walk (measured at M = 64 over 8000 SBDF4 steps: mass 5e-11, ``a_M`` 4e-9, which
+    is then the attainable accuracy); ``enforce_invariants`` removes that drift.
     """
 
     linear_is_constant = False
@@ -67,7 +72,7 @@ class CahnHilliardProblem:
         bulk: str = "implicit",
         stabilization: float = 0.0,
         mobility_floor: float = 0.0,
-        conserve: bool = False,
+        conserve: bool = True,
     ) -> None:
         check_M(grid.M, MIN_M_FOURTH_ORDER, "the Cahn-Hilliard problem")
         if not (np.isfinite(kappa) and kappa > 0):
@@ -99,6 +104,10 @@ class CahnHilliardProblem:
         self._kP = self.kappa * (self.D @ self.N2)
         # f'(u) = (u - a)(u - b)(u - (a + b)/2) = q(u) u + f'(0), q quadratic
         self._df_coef = tuple(np.polynomial.polynomial.polyfromroots([a, b, 0.5 * (a + b)]))
+        # invariants (mass, T_M coefficient) and the directions restoring them (1, T_M)
+        self._C = np.vstack([self.weights, grid.coeffs_matrix()[-1]])
+        self._V = np.column_stack([np.ones(self.n), grid.vandermonde()[:, -1]])
+        self._CV_inv = np.linalg.inv(self._C @ self._V)
         if conserve:
             self.enforce_invariants = self._enforce_mass
 
@@ -207,9 +216,98 @@ class CahnHilliardProblem:
         """``int f(u) + kappa/2 u_y^2`` (Clenshaw-Curtis)."""
         return float(self.weights @ (self.f(X) + 0.5 * self.kappa * (self.D @ X) ** 2))
 
+    def invariants(self, X: Array) -> Array:
+        """The two linear invariants of the flux-form semi-discretisation: the mass
+        ``weights @ X`` and the coefficient ``a_M`` of ``T_M`` (the null mode of ``N2``, which
+        no ``D Z``-form term can change: their range has degree <= M - 1)."""
+        return self._C @ X
+
     def _enforce_mass(self, X: Array, X_ref: Array) -> Array:
-        """Remove the rounding drift of the mass by a uniform shift (rounding-level)."""
-        return X + (self.weights @ X_ref - self.weights @ X) / self.weights.sum()
+        """Restore the invariants of ``X_ref`` in ``X`` along ``1`` and ``T_M``: removes the
+        rounding drift (a random walk: neither mode is damped) and nothing else."""
+        return X + self._V @ self._CV_inv @ (self._C @ X_ref - self._C @ X)
+
+
+class MixedCahnHilliardProblem(CahnHilliardProblem):
+    """Cahn-Hilliard (1) in the mixed form ``X = [u, mu]`` (a DAE, ``M = diag(I, 0)``):
+
+        u_t = D Z m(u*) D mu,     0 = mu - q(u*) u + kappa N2 u - f'(0),
+
+    i.e. ``L(X*) = [[0, -D Z m* D], [kappa N2 - diag(q*), I]]`` and ``F = [0, f'(0)]``
+    (:func:`spectral.boundary.mixed_cahn_hilliard_operator`).  With
+    ``mu`` eliminated this is exactly the semi-discretisation of :class:`CahnHilliardProblem`
+    (the same ``u(t)``), but the implicit systems only contain products of two first
+    derivatives: their entries grow like ``M^4`` instead of ``M^8``, and so does the rounding
+    error of every solve.  At M = 128 this lowers the attainable accuracy of a run from
+    ~1e-8 to ~1e-12 (MODEL.md section 8 names the mixed form as the well-conditioned route).
+    ``bulk`` is always ``"implicit"``.
+
+    Use it with the SBDF schemes: the algebraic rows depend on ``X*``, which the RK schemes
+    (frozen or stagewise ``L``) only approximate to low order (order reduction).
+    """
+
+    def __init__(self, grid: ChebyshevGrid, **kwargs: Any) -> None:
+        if kwargs.get("bulk", "implicit") != "implicit":
+            raise ValueError("the mixed form treats the bulk term implicitly (bulk='implicit')")
+        super().__init__(grid, **kwargs)
+        n = self.n
+        self.size = 2 * n
+        self._mass = np.zeros((2 * n, 2 * n))
+        self._mass[:n, :n] = np.eye(n)
+        self._kN2 = self.kappa * self.N2
+
+    def state(self, u: Array) -> Array:
+        """The consistent mixed state ``[u, mu(u)]``."""
+        return np.concatenate([u, self.chemical_potential(u)])
+
+    def u_part(self, X: Array) -> Array:
+        return X[: self.n]
+
+    def mass_matrix(self) -> Array:
+        return self._mass
+
+    def linear_operator(self, X_star: Array, t: float) -> Array:
+        n, u = self.n, X_star[: self.n]
+        L = np.zeros((2 * n, 2 * n))
+        L[:n, n:] = -(self.DZ * self.mobility(u)[None, :]) @ self.D
+        L[n:, :n] = self._kN2
+        L[n:, :n][np.diag_indices(n)] -= self.bulk_coefficient(u)
+        L[n:, n:] = self._eye
+        return L
+
+    def apply_linear(self, X_star: Array, X: Array, t: float) -> Array:
+        n, u_s = self.n, X_star[: self.n]
+        u, mu = X[:n], X[n:]
+        top = -(self.DZ @ (self.mobility(u_s) * (self.D @ mu)))
+        return np.concatenate([top, mu - self.bulk_coefficient(u_s) * u + self._kN2 @ u])
+
+    def apply_linear_difference(
+        self, X_a: Array, X_b: Array, X: Array, t_a: float, t_b: float
+    ) -> Array:
+        n = self.n
+        ua, ub, u, mu = X_a[:n], X_b[:n], X[:n], X[n:]
+        top = -(self.DZ @ ((self.mobility(ua) - self.mobility(ub)) * (self.D @ mu)))
+        return np.concatenate([top, -(self.bulk_coefficient(ua) - self.bulk_coefficient(ub)) * u])
+
+    def rhs(self, X: Array, t: float) -> Array:
+        F = np.zeros(2 * self.n)
+        F[self.n :] = self._df_coef[0]
+        s = self.source(t)
+        if s is not None:
+            F[: self.n] += s
+        return F
+
+    def invariants(self, X: Array) -> Array:
+        return self._C @ X[: self.n]
+
+    def _enforce_mass(self, X: Array, X_ref: Array) -> Array:
+        out = X.copy()
+        out[: self.n] = super()._enforce_mass(X[: self.n], X_ref[: self.n])
+        return out
+
+    def error_weights(self) -> Array:
+        """Only ``u`` steers the step (``mu`` is algebraic)."""
+        return np.concatenate([np.ones(self.n), np.zeros(self.n)])
 
 
 def _cosine_exact(grid: ChebyshevGrid) -> ExactSolution:

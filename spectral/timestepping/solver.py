@@ -18,6 +18,9 @@ from spectral.timestepping.system import ImplicitSystem
 
 StepSize = float | Callable[[float], float]
 
+#: largest factor ``time_scale/h`` applied by error-per-unit-step control
+UNIT_STEP_CAP = 1e3
+
 
 def _positive(name: str, value: Any) -> float:
     try:
@@ -53,7 +56,11 @@ class IMEXSolver:
     controller : a :class:`PIController` (default ``PIController()``).
     error_control : ``"unit-step"`` (default): the local error estimate is divided by
         ``h / time_scale`` (error per unit step), so the *global* error follows the tolerance
-        (tolerance proportionality); ``"step"``: the usual error per step.
+        (tolerance proportionality); ``"step"``: the usual error per step.  The lower-order
+        start-up steps of multistep schemes are always controlled per step, and the factor
+        ``time_scale/h`` is capped at :data:`UNIT_STEP_CAP` (steps shorter than
+        ``time_scale/1000`` are controlled per step with ``tol/1000``), which keeps the
+        rounding noise of the estimate from being amplified without bound.
     """
 
     def __init__(
@@ -232,9 +239,14 @@ class IMEXSolver:
                 return h_try
             err = self.error_norm(result.error, self.X, X_new) if finite else np.inf
             q = result.error_order
-            if self.per_unit_step:
-                err *= self.time_scale / h_try
-                q -= 1
+            if self.per_unit_step and result.order >= self.scheme.order:
+                # error per unit step once at full order (the low-order start-up steps of a
+                # multistep scheme are few and controlled per step); the factor is capped so
+                # that tiny steps do not amplify the rounding noise of the estimate
+                scale = self.time_scale / h_try
+                if scale < UNIT_STEP_CAP:
+                    q -= 1
+                err *= min(scale, UNIT_STEP_CAP)
             if err <= 1.0:
                 factor = self.controller.factor(err, q, True, self.scheme.max_growth())
                 self._finish(result, X_new, h_try)

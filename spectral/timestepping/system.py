@@ -68,6 +68,12 @@ class ImplicitSystem:
         self.mass_is_identity = (
             diff.count_nonzero() == 0 if sps.issparse(diff) else not np.any(diff)
         )
+        diag = self.M.diagonal() if sps.issparse(self.M) else np.diag(self.M).copy()
+        off = self.M - (sps.diags(diag) if sps.issparse(self.M) else np.diag(diag))
+        is_diag = off.count_nonzero() == 0 if sps.issparse(off) else not np.any(off)
+        #: diagonal of ``M`` when ``M`` is diagonal (fast paths), else ``None``
+        self.mass_diagonal = diag if is_diag else None
+        self._differential = np.flatnonzero(row_abs != 0)
         self.stats = WorkStats()
         self._implicit = FactorizationCache(maxsize=4)
         self._mass_cache = FactorizationCache(maxsize=1)
@@ -119,6 +125,8 @@ class ImplicitSystem:
     def mass_apply(self, X: Array) -> Array:
         if self.mass_is_identity:
             return X.copy()
+        if self.mass_diagonal is not None:
+            return self.mass_diagonal * X
         return np.asarray(self.M @ X).ravel()
 
     # --------------------------------------------------------------- solves
@@ -151,6 +159,8 @@ class ImplicitSystem:
         """
         if self.mass_is_identity:
             return r.copy()
+        if self.mass_diagonal is not None:
+            return self._diagonal_mass_solve(r, L, algebraic_values)
         if self.algebraic.size == 0 and not sps.issparse(self.M):
             key: tuple = ("mass",)
         else:
@@ -173,3 +183,31 @@ class ImplicitSystem:
         rhs[self.algebraic] = 0.0 if algebraic_values is None else algebraic_values
         self.stats.linear_solves += 1
         return fac.solve(rhs)
+
+    def _diagonal_mass_solve(
+        self, r: Array, L: LinearOperator, algebraic_values: Array | None
+    ) -> Array:
+        """:meth:`mass_solve` for diagonal ``M``: divide on the differential rows, then solve
+        ``L_aa d_a = v - L_ad d_d`` for the algebraic unknowns (``L_aa`` cached per ``L``)."""
+        d = np.zeros_like(r)
+        dif, alg = self._differential, self.algebraic
+        d[dif] = r[dif] / self.mass_diagonal[dif]
+        if alg.size == 0:
+            return d
+        rows = L.matrix[alg]
+        rows = rows.toarray() if sps.issparse(rows) else np.asarray(rows)
+        v = np.zeros(alg.size) if algebraic_values is None else algebraic_values
+        rhs = v - rows[:, dif] @ d[dif]
+        L_aa = rows[:, alg]
+        if np.array_equal(L_aa, np.eye(alg.size)):
+            d[alg] = rhs
+            return d
+
+        def build() -> Factorization:
+            self.stats.factorizations += 1
+            return Factorization(L_aa, what="algebraic block of L (zero rows of M, their columns)")
+
+        fac = self._mass_cache.get(("alg", L.generation), build)
+        self.stats.linear_solves += 1
+        d[alg] = fac.solve(rhs)
+        return d
