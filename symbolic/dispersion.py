@@ -53,6 +53,7 @@ __all__ = [
 
 DEFAULT_PHI0 = 0.2
 DEFAULT_C0 = 1.0
+_CSQRT = sp.Function("csqrt")
 
 
 def _validate_model(model: int) -> int:
@@ -286,7 +287,12 @@ def _compiled(model: int, state: str):
         names = sorted(s.name for s in expr.free_symbols - {S.k, S.phi0, S.c0})
         args = [S.k, S.phi0, S.c0] + [sp.Symbol(n) for n in names]
         expr = b.stable_expr if b.stable_expr is not None else b.expr
-        f = sp.lambdify(args, expr, modules="numpy", cse=True)
+        # principal square root of a *real* discriminant: +i sqrt(-d) for d < 0, so that
+        # shear_plus/shear_minus are complex conjugates (no signed-zero branch-cut ambiguity)
+        expr = expr.replace(
+            lambda e: e.is_Pow and e.exp == sp.S.Half, lambda e: _CSQRT(e.base)
+        )
+        f = sp.lambdify(args, expr, modules=[{"csqrt": np.emath.sqrt}, "numpy"], cse=True)
         out[name] = (f, names, b.may_be_complex)
     return out
 
@@ -316,9 +322,8 @@ def evaluate_branches(
             values = [float(params[n]) for n in names]
         except KeyError as exc:
             raise ParameterError(f"branch '{name}' needs parameter {exc}") from None
-        kin = kk.astype(complex) if cplx else kk
         with np.errstate(divide="ignore", invalid="ignore"):
-            v = np.asarray(f(kin, p0, cc0, *values))
+            v = np.asarray(f(kk, p0, cc0, *values))
         v = np.broadcast_to(v, kk.shape).copy()
         if cplx:
             v = v.astype(complex)

@@ -67,10 +67,12 @@ def mixing_energy(phi: sp.Expr = S.phi) -> sp.Expr:
 
 @cache
 def h_derivative(order: int) -> sp.Expr:
-    """``d^order h / d phi^order`` in the symbol ``S.phi`` (simplified term by term)."""
+    """``d^order h / d phi^order`` in the symbol ``S.phi`` (products distributed)."""
     if order < 0:
         raise ValueError(f"order must be >= 0, got {order}")
-    return sp.expand(sp.diff(mixing_energy(S.phi), S.phi, order))
+    # expand_mul distributes products but keeps powers such as (phi - 1)**(-2) intact (a full
+    # expand would turn it into 1/(phi**2 - 2 phi + 1), which cancels catastrophically near 1)
+    return sp.expand_mul(sp.diff(mixing_energy(S.phi), S.phi, order))
 
 
 def free_energy_density(u: sp.Expr | None = None, var: sp.Symbol = y) -> sp.Expr:
@@ -145,7 +147,7 @@ def regular_mobility_factor(phi: sp.Expr = S.phi) -> sp.Expr:
     The bulk part of the biomass flux is ``Lambda phi d_y(Gamma2 h'(phi)) =
     Lambda Gamma2 [phi h''(phi)] phi_y``; this factor is finite at ``phi = 0`` (MODEL.md s. 3).
     """
-    expr = sp.expand(S.phi * h_derivative(2))
+    expr = sp.expand_mul(S.phi * h_derivative(2))
     return expr.subs(S.phi, phi)
 
 
@@ -275,7 +277,7 @@ def gaussian_closure() -> ClosureDerivation:
     )}, simultaneous=True)
     result = closure_term(T, G)
     remainder = closure_tau - result
-    grads = tuple(sp.simplify(sp.diff(remainder, tij)) for tij in taus)
+    grads = tuple(sp.cancel(sp.together(sp.diff(remainder, tij))) for tij in taus)
     return ClosureDerivation(
         M=M,
         log_density=log_density,
@@ -292,33 +294,31 @@ def gaussian_closure() -> ClosureDerivation:
 def gaussian_moments_diagonal() -> dict[str, sp.Expr]:
     """Explicit Gaussian integrals for a diagonal ``M = diag(m1, m2, m3)`` (any SPD ``M`` is a
     rotation of one, and ``tr``, ``det`` are invariant): normalisation, ``<q_1^2>_q``,
-    ``<q_1 q_2>_q`` and the entropy ``<ln psi_n>_q``, computed by sympy integration."""
+    ``<q_1 q_2>_q`` and the entropy ``<ln psi_n>_q``, computed by sympy integration.
+
+    The density factorises over the axes, so every moment is a product of 1-D integrals; the
+    1-D integrals are computed once for a generic axis ``(q, m)``.
+    """
     ms = sp.symbols("m1 m2 m3", positive=True)
-    qs = sp.symbols("q1 q2 q3", real=True)
-    one_d = [
-        sp.exp(-qi**2 / (2 * mi)) / sp.sqrt(2 * sp.pi * mi) for qi, mi in zip(qs, ms, strict=True)
-    ]
+    q, m = sp.Symbol("q", real=True), sp.Symbol("m", positive=True)
+    dens = sp.exp(-q**2 / (2 * m)) / sp.sqrt(2 * sp.pi * m)
 
-    def mean(g_factors: list[sp.Expr]) -> sp.Expr:
-        out = sp.S.One
-        for dens, qi, g in zip(one_d, qs, g_factors, strict=True):
-            out *= sp.integrate(g * dens, (qi, -sp.oo, sp.oo))
-        return sp.simplify(out)
+    def integral(g: sp.Expr) -> sp.Expr:
+        return sp.simplify(sp.integrate(g * dens, (q, -sp.oo, sp.oo)))
 
-    norm = mean([1, 1, 1])
-    q11 = mean([qs[0] ** 2, 1, 1])
-    q12 = mean([qs[0], qs[1], 1])
-    # entropy: ln psi_n = sum_i ln(one_d_i); <ln one_d_i> computed per axis
-    ent = sp.S.Zero
-    for dens, qi in zip(one_d, qs, strict=True):
-        ent += sp.integrate(sp.expand_log(sp.log(dens), force=True) * dens, (qi, -sp.oo, sp.oo))
-    ent = sp.simplify(ent)
+    one, first, second = integral(1), integral(q), integral(q**2)
+    log_mean = integral(sp.expand_log(sp.log(dens), force=True))
+    norm = sp.Mul(*[one.subs(m, mi) for mi in ms])
+    q11 = second.subs(m, ms[0]) * one.subs(m, ms[1]) * one.subs(m, ms[2])
+    q12 = first.subs(m, ms[0]) * first.subs(m, ms[1]) * one.subs(m, ms[2])
+    # ln psi_n = sum_i ln(dens_i): <ln psi_n> = sum_i <ln dens_i>_i prod_{j != i} <1>_j
+    ent = sp.Add(*[log_mean.subs(m, mi) for mi in ms]) * norm
     expected = -sp.log(ms[0] * ms[1] * ms[2]) / 2 - sp.Rational(3, 2) * (1 + sp.log(2 * sp.pi))
     return {
-        "normalisation": norm,
-        "q1q1": q11,
-        "q1q2": q12,
-        "entropy": ent,
+        "normalisation": sp.simplify(norm),
+        "q1q1": sp.simplify(q11),
+        "q1q2": sp.simplify(q12),
+        "entropy": sp.simplify(ent),
         "entropy_minus_formula": sp.simplify(sp.expand_log(ent - expected, force=True)),
         "m": ms,
     }

@@ -171,9 +171,9 @@ def dumbbell_second_moment() -> dict[str, sp.Expr]:
     return {
         "kappa": kappa,
         "rate": rate,
-        "rate_minus_GS_form": sp.simplify(rate - (W * Ms - Ms * W + a * (D * Ms + Ms * D))),
-        "kappa_at_a1_minus_L": sp.simplify(kappa.subs(a, 1) - Ls),
-        "kappa_at_a0_minus_W": sp.simplify(kappa.subs(a, 0) - W),
+        "rate_minus_GS_form": sp.expand(rate - (W * Ms - Ms * W + a * (D * Ms + Ms * D))),
+        "kappa_at_a1_minus_L": sp.expand(kappa.subs(a, 1) - Ls),
+        "kappa_at_a0_minus_W": sp.expand(kappa.subs(a, 0) - W),
     }
 
 
@@ -203,14 +203,14 @@ def stress_from_conformation() -> dict[str, sp.Expr]:
     m_equation = dM + gs_terms(M) - (2 * G / zeta) * (I3 - 2 * xi * M)  # (2.25), = 0
     tau_equation = sp.expand(2 * xi * G * m_equation)
     # read off: tau_equation = dT + gs_terms(T) + T/lambda1 - 2 eta_n/lambda1 D
-    inv_lam1 = sp.simplify(sp.diff(tau_equation[0, 0], T[0, 0]) - sp.diff(
-        (dT + gs_terms(T))[0, 0], T[0, 0]))
-    lambda1 = sp.simplify(1 / inv_lam1)
-    rest = sp.simplify(tau_equation - (dT + gs_terms(T) + T * inv_lam1))
+    inv_lam1 = sp.cancel(sp.diff(tau_equation[0, 0], T[0, 0]) - sp.diff(
+        sp.expand((dT + gs_terms(T))[0, 0]), T[0, 0]))
+    lambda1 = sp.cancel(1 / inv_lam1)
+    rest = sp.expand(tau_equation - sp.expand(dT + gs_terms(T) + T * inv_lam1))
     # rest = -2 (eta_n/lambda1) D  ->  eta_n
-    coeff = sp.simplify(rest[0, 1] / D[0, 1])
-    eta = sp.simplify(-coeff * lambda1 / 2)
-    modulus = sp.simplify(eta / (a * lambda1))
+    coeff = sp.cancel(rest[0, 1] / D[0, 1])
+    eta = sp.cancel(-coeff * lambda1 / 2)
+    modulus = sp.cancel(eta / (a * lambda1))
     # dimensionless modulus: G h^2/f0 with eta_n = f0 t0/(Re_n h^2), lambda1 = Lambda1 t0
     G_dimless = sp.simplify(
         (eta_n / (a * lam1) * h**2 / f0).subs(
@@ -233,7 +233,7 @@ def stress_from_conformation() -> dict[str, sp.Expr]:
         "lambda1": lambda1,  # zeta/(4 xi G)
         "eta_n": eta,  # a zeta/(4 xi)
         "modulus": modulus,  # eta_n/(a lambda1) = G
-        "residual_check": sp.simplify(rest + 2 * eta / lambda1 * D),  # zero matrix
+        "residual_check": sp.expand(rest + 2 * eta / lambda1 * D),  # zero matrix
         "G_dimensionless": G_dimless,  # 1/(a Re_n Lambda1)
         "lambda3_forms_difference": sp.simplify(lambda3_zeta - lambda3_eta),  # 0
         # lambda3/lambda1 = lambda nu kB T: the stress diffusivity is mobility x modulus

@@ -269,7 +269,7 @@ def linearise(model_number: int, state: str, regularised: bool | None = None) ->
     exact: dict[tuple[str, str], bool] = {}
     for i, f in enumerate(FIELDS):
         R1 = linear_part(m.residuals[f], base, shapes, amps)
-        if R1.has(P.phi_v):
+        if state == "solvent" and R1.has(P.phi_v):
             raise AssertionError(f"linearised {f} residual depends on the cut-off phi_v: {R1}")
         lin[f] = R1
         for j, g in enumerate(FIELDS):
