@@ -102,18 +102,28 @@ def test_stress_equations_match_pointwise_source():
         assert np.max(np.abs(got - expected)) <= 1e-12 * max(1.0, np.max(np.abs(expected)))
 
 
-def test_model3_stress_diffusion_is_conservative_in_q_weight():
-    """(1/q) d_y(q tau_y) with tau_y = 0 at the walls: int q (diffusion) dy = 0 exactly."""
+def test_model3_stress_diffusion_converges_to_the_exact_operator():
+    """The discrete (1/q) d_y(q tau_y) (expanded form) converges spectrally to the exact
+    operator for analytic q = phi + phi_d and tau with tau_y = 0 at the walls."""
     p = make_parameters("fig1", {"Lambda3": 1.0})
-    pb = BiofilmProblem(3, p, 40)
-    X = smooth_state(pb)
-    L = pb.linear_operator(X).toarray()
-    sl = pb.slices["tau_zz"]
-    q = np.maximum(X[pb.slices["phi"]], 0) + pb.safeguards.phi_d
-    diffusion = -(L[sl, sl] - np.eye(pb.n) / p["Lambda1"]) * p["Lambda1"] / p["Lambda3"]
-    tau = RNG.standard_normal(pb.n)
-    r = q * (diffusion @ tau)
-    assert abs(pb.weights @ r) < 1e-12 * np.abs(r).sum()
+    errs = []
+    for M in (16, 24, 32):
+        pb = BiofilmProblem(3, p, M)
+        y = pb.y
+        X = smooth_state(pb)
+        L = pb.linear_operator(X).toarray()
+        sl = pb.slices["tau_zz"]
+        diffusion = -(L[sl, sl] - np.eye(pb.n) / p["Lambda1"]) * p["Lambda1"] / p["Lambda3"]
+        phi = X[pb.slices["phi"]]
+        q = phi + pb.safeguards.phi_d
+        dq = -0.05 * np.pi * np.sin(np.pi * y) - 0.06 * np.pi * np.sin(3 * np.pi * y)
+        tau = np.cos(2 * np.pi * y)
+        tau_y = -2 * np.pi * np.sin(2 * np.pi * y)
+        tau_yy = -4 * np.pi**2 * np.cos(2 * np.pi * y)
+        exact = tau_yy + dq / q * tau_y
+        errs.append(np.max(np.abs(diffusion @ tau - exact)) / np.max(np.abs(exact)))
+    assert errs[-1] < 1e-10
+    assert errs[-1] < 1e-3 * errs[0]
 
 
 def test_models_2_and_3_share_phi_and_c_rows():

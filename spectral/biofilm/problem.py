@@ -22,11 +22,12 @@ kept: ``L(X*) X - L(X) X = O(dt^k)`` for SBDF-k):
   implicit, the elastic force ``a d_y(phi tau_xy)`` explicit (not stiff: the viscosity
   overdamps it); Dirichlet rows ``vx(0) = 0``, ``vx(1) = v_shear``.
 * stress (4.3)/(4.6): ``tau_t + ve_c tau_y = F(tau)``: relaxation implicit; advection,
-  stretching and the sources ``gdot/(Lambda1 Re_n)``, ``2 e/(Lambda1 Re_n)`` explicit.  ``ve_c = ve phi^2/(phi^2 + phi_v^2)``
-  is the stress-kinematics cutoff of MODEL.md section 9.  Model 3's diffusion
+  stretching and the sources ``gdot/(Lambda1 Re_n)``, ``2 e/(Lambda1 Re_n)`` explicit.
+  ``ve_c = ve phi^2/(phi^2 + phi_v^2)`` is the stress-kinematics cutoff of MODEL.md section 9.
+  Model 3's diffusion
   ``(Lambda3/Lambda1) (1/p) d_y(p tau_y)`` uses ``p = max(phi, 0) + phi_d`` (``phi_d`` the
-  named regularisation, converging to (4.6) as ``phi_d -> 0``), in flux form with ``tau_y = 0``
-  at the walls (4.16).
+  named regularisation, converging to (4.6) as ``phi_d -> 0``), expanded as
+  ``tau_yy + (p_y/p) tau_y`` with ``tau_y = 0`` at the walls (4.16).
 """
 
 from __future__ import annotations
@@ -275,7 +276,11 @@ class BiofilmProblem:
             L1 = p["Lambda1"]
             if self.model == 3:
                 q = np.maximum(X_star[self.slices["phi"]], 0.0) + self.safeguards.phi_d
-                diffusion = (1.0 / q)[:, None] * (self.DZ @ (q[:, None] * self.D))
+                # (1/q) d_y(q tau_y) = tau_yy + (q_y/q) tau_y, tau_y = 0 at the walls. The
+                # expanded form is used on purpose: the conservative (1/q) D Z (q D) differentiates
+                # q tau_y, which spans 3 decades, and its aliasing error, divided by q ~ phi_d in
+                # the solvent, grew grid-scale oscillations there (measured: fig1, M = 128).
+                diffusion = self.K + ((self.D @ q) / q * self.Z)[:, None] * self.D
                 Ltau = -(p["Lambda3"] / L1) * diffusion
                 Ltau[np.diag_indices_from(Ltau)] += 1.0 / L1
             else:

@@ -1,0 +1,346 @@
+"""Front-resolved runs: a mapped Chebyshev grid that follows the biofilm front.
+
+:func:`run_front_resolved` is :func:`spectral.biofilm.run.run` on a
+:class:`~spectral.mapped_grid.MappedGrid` whose :class:`~spectral.mapped_grid.SinhMap`
+clusters the nodes at the contact line (MODEL.md section 9) and is re-centred as the front
+moves (:mod:`spectral.biofilm.front`): every ``check_every`` steps the front is detected; when
+it has moved by more than ``recenter * width`` from the map centre, the state is remapped
+(spectral interpolation, biomass restored exactly) onto a grid centred at the new front and
+the time stepper restarts there (its start-up ramp keeps the order).
+
+Output: the snapshots hold the *nodal* values (lossless: the interpolant is known from the
+map), so the ``y`` coordinate of the file is the computational coordinate ``s`` of the
+Chebyshev nodes, and the physical node heights are the variable ``y_node(t, y)``; the map
+parameters of every snapshot are ``map_center``, ``map_width``, ``map_blend`` (the grid
+history), with the detected front ``y_front`` and the remap count ``n_remaps``; every remap
+is listed in ``remap_t``, ``remap_center`` (dimension ``remap``).  :func:`resample` puts a
+run on fixed heights.
+
+Defaults (``DEFAULT_*``, measured in ``benchmarks/front_resolution.py``; see
+``benchmarks/README.md``, section "Front resolution").
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+import xarray as xr
+
+from spectral.biofilm.front import AdaptationPolicy, detect_front, remap
+from spectral.biofilm.initial import Profile, initial_state
+from spectral.biofilm.monitors import RunStoppedError, check_state, monitors
+from spectral.biofilm.output import SnapshotWriter, check_writable, open_run
+from spectral.biofilm.problem import BiofilmProblem, Safeguards
+from spectral.biofilm.run import INITIAL_TAIL_LIMIT, OUTPUT_FIELDS, save_schedule, version
+from spectral.mapped_grid import MappedGrid, make_map
+from spectral.timestepping import IMEXSolver
+from spectral.timestepping.exceptions import IntegrationError
+
+DEFAULT_M = 128
+DEFAULT_SCHEME = "sbdf3"
+DEFAULT_DT = 0.01
+
+#: per-snapshot scalars describing the grid (the grid history)
+GRID_SCALARS: tuple[str, ...] = ("map_center", "map_width", "map_blend", "y_front", "n_remaps")
+
+
+class GridHistoryWriter(SnapshotWriter):
+    """:class:`SnapshotWriter` plus the per-snapshot grid: ``y_node(t, y)`` and the scalars
+    :data:`GRID_SCALARS`; the file's ``y`` is the computational coordinate ``s``."""
+
+    def __init__(self, path, s, fields, attrs) -> None:
+        super().__init__(path, s, tuple(fields) + ("y_node",), attrs)
+        f = self._file
+        f.variables["y"].attrs["long_name"] = (
+            "computational coordinate s of the Chebyshev nodes (physical heights: y_node)"
+        )
+        f.variables["y_node"].attrs["long_name"] = "height of the nodes in the shear cell"
+        for name in GRID_SCALARS:
+            f.create_variable(name, ("t",), float)
+        f.flush()
+
+    def write_grid(self, scalars: Mapping[str, float]) -> None:
+        """The grid scalars of the snapshot just written."""
+        k = self.count - 1
+        for name in GRID_SCALARS:
+            self._file.variables[name][k] = scalars.get(name, np.nan)
+        self._file.flush()
+
+    def close(self, status: str = "completed", remaps=None, **attrs: Any) -> None:
+        if self._file is not None and remaps:
+            f = self._file
+            f.dimensions["remap"] = len(remaps)
+            for j, name in enumerate(("remap_t", "remap_center", "remap_y_front")):
+                v = f.create_variable(name, ("remap",), float)
+                v[:] = [r[j] for r in remaps]
+        super().close(status, **attrs)
+
+
+class _Stepped:
+    """Problem + stopping checks in the stepper's protocol; ``L`` handed over dense (the
+    stepper has no block-diagonal path yet; dense LU beats the sparse one ~1.2-2x here)."""
+
+    def __init__(self, problem: BiofilmProblem) -> None:
+        self._p = problem
+        self.linear_is_constant = False
+
+    def mass_matrix(self):
+        return self._p.mass_matrix()
+
+    def linear_operator(self, X_star, t):
+        L = self._p.linear_operator(X_star, t)
+        blocks = getattr(L, "blocks", None)
+        if blocks is None:
+            return L
+        return sla.block_diag(*[b if b.ndim == 2 else np.diag(b) for b in blocks])
+
+    def rhs(self, X, t):
+        return self._p.rhs(X, t)
+
+    def error_weights(self):
+        return self._p.error_weights()
+
+    def check(self, X, t):
+        check_state(self._p, X, t)
+
+
+def _initial_center(policy: AdaptationPolicy, params: Any, M: int, profiles) -> float:
+    """Front of the initial data, found on a provisional grid (iterated twice)."""
+    center = policy.fallback_center if policy.fallback_center is not None else params["y_i"]
+    for _ in range(3):
+        grid = MappedGrid(M, policy.make_map(center))
+        fields, _ = initial_state(grid.y, params, profiles)
+        yf = detect_front(grid, fields["phi"], float(np.max(fields["phi"])), policy.levels)
+        if yf is None or abs(yf - center) < 1e-3 * policy.width:
+            break
+        center = yf
+    return float(center)
+
+
+def run_front_resolved(
+    model: int,
+    params: Any,
+    *,
+    M: int = DEFAULT_M,
+    t_end: float | None = None,
+    save_times: Sequence[float] | None = None,
+    save_every: float | None = None,
+    scheme: str = DEFAULT_SCHEME,
+    rtol: float | None = None,
+    atol: float | None = None,
+    dt: float | None = DEFAULT_DT,
+    out: str | Path | None = None,
+    quiet: bool = True,
+    profiles: Mapping[str, Profile] | None = None,
+    safeguards: Safeguards | None = None,
+    command_line: str | None = None,
+    subsystem: str = "full",
+    policy: AdaptationPolicy | None = None,
+    **policy_options: Any,
+) -> xr.Dataset:
+    """Integrate model ``model`` on a front-following mapped grid; return the snapshots.
+
+    Arguments as :func:`spectral.biofilm.run.run` (``dt`` fixes the step, ``dt=None`` with
+    ``rtol`` makes it adaptive), plus the adaptation ``policy`` (an
+    :class:`~spectral.biofilm.front.AdaptationPolicy`; or its fields as keywords, e.g.
+    ``width=0.02``).  ``profiles`` must be callables (the grid is chosen from the data).
+    """
+    if policy is None:
+        policy = AdaptationPolicy(**policy_options)
+    elif policy_options:
+        raise ValueError("give either policy or its options, not both")
+    if t_end is None:
+        t_end = getattr(params, "t_end", None)
+        if t_end is None:
+            raise ValueError("t_end is required (no preset end time)")
+    t_end = float(t_end)
+    times = save_schedule(t_end, save_times, save_every)
+    if dt is not None and not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt = {dt!r} must be > 0")
+    if dt is None and not (rtol is not None and np.isfinite(rtol) and rtol > 0):
+        raise ValueError(f"adaptive steps (dt=None) need rtol > 0, got {rtol!r}")
+    for name, prof in (profiles or {}).items():
+        if not callable(prof):
+            raise ValueError(f"profile '{name}' must be a callable y -> values (the grid moves)")
+    if out is not None:
+        out = check_writable(out)
+    if atol is None and rtol is not None:
+        atol = 1e-3 * rtol
+
+    center = _initial_center(policy, params, M, profiles)
+    grid = MappedGrid(M, policy.make_map(center))
+    problem = BiofilmProblem(model, params, M, safeguards=safeguards, subsystem=subsystem,
+                             grid=grid)
+    out_fields = OUTPUT_FIELDS if subsystem == "full" else ("phi", "c", "ve", "ve_c")
+    fields0, init_desc = initial_state(problem.y, params, profiles)
+    tail0 = grid.tail(fields0["phi"])
+    if tail0 > INITIAL_TAIL_LIMIT:
+        raise ValueError(
+            f"M = {M} with map {grid.map!r} cannot hold the initial interface "
+            f"(w = {params['w']:g}): Chebyshev tail of phi(y, 0) is {tail0:.1e} > "
+            f"{INITIAL_TAIL_LIMIT:g}; increase M or the map width"
+        )
+    X = problem.join(fields0)
+    phi_ref = float(np.max(fields0["phi"]))
+
+    attrs: dict[str, Any] = {f"param_{k}": v for k, v in params.to_attrs().items()}
+    attrs.update(
+        {
+            "model": model,
+            "model_name": {1: "separable model 1", 2: "separable model 2", 3: "nonseparable"}[
+                model
+            ],
+            "M": M,
+            "subsystem": subsystem,
+            "grid": "mapped Chebyshev-Gauss-Lobatto (SinhMap) following the biofilm front; "
+            "y = computational coordinate s, node heights in y_node",
+            "scheme": scheme,
+            "step_control": "fixed" if dt is not None else "adaptive",
+            "dt": dt if dt is not None else "",
+            "rtol": rtol if dt is None else "",
+            "atol": atol if dt is None else "",
+            "t_end": t_end,
+            "initial_data": init_desc,
+            "initial_tail_phi": tail0,
+            "version": version(),
+            "command_line": command_line or " ".join(sys.argv),
+            "notes": " | ".join(getattr(params, "notes", ())),
+            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        }
+    )
+    attrs.update(problem.safeguards.to_attrs())
+    attrs.update(policy.to_attrs())
+
+    tmp = None
+    if out is None:
+        tmp = tempfile.TemporaryDirectory()
+        out = Path(tmp.name) / "run.nc"
+    writer = GridHistoryWriter(out, grid.s, out_fields, attrs)
+    m0 = problem.mass(X)
+    state = {"problem": problem, "y_front": center, "n_remaps": 0, "steps": 0}
+    remaps: list[tuple[float, float, float]] = []
+
+    def snapshot(t: float, X: np.ndarray, solver: IMEXSolver | None) -> None:
+        pb = state["problem"]
+        f = pb.split(X)
+        flds = dict(f)
+        flds.update(pb.derived(X))
+        flds["y_node"] = pb.y
+        mon = monitors(pb, X)
+        mon["growth_integral"] = float(X[pb.iQ])
+        mon["mass_budget_error"] = (mon["mass"] - m0 - mon["growth_integral"]) / m0
+        if solver is not None:
+            mon["dt"] = solver.last_dt
+            mon["steps"] = state["steps"]
+        writer.write(t, {k: flds[k] for k in out_fields + ("y_node",)}, mon)
+        mp = pb.grid.params
+        writer.write_grid(
+            {
+                "map_center": mp["center"],
+                "map_width": mp["width"],
+                "map_blend": mp["blend"],
+                "y_front": np.nan if state["y_front"] is None else state["y_front"],
+                "n_remaps": state["n_remaps"],
+            }
+        )
+
+    def new_solver(pb: BiofilmProblem, X: np.ndarray, t: float, h_prev: float | None):
+        first = None
+        if dt is None:
+            first = 1e-6 * t_end if h_prev is None else 1e-3 * h_prev
+        return IMEXSolver(
+            _Stepped(pb), X, t, scheme, dt=dt,
+            rtol=rtol if rtol is not None else 1e-6,
+            atol=atol if atol is not None else 1e-9,
+            t_bound=t_end, first_step=first,
+            dt_min=1e-14 * t_end if dt is None else None,
+        )
+
+    check_state(problem, X, 0.0)
+    snapshot(0.0, X, None)
+    solver = new_solver(problem, X, 0.0, None)
+    wall = cpu = 0.0
+    status = "completed"
+    try:
+        for t_save in times[1:]:
+            while solver.t < t_save:
+                w0, c0 = time.perf_counter(), time.process_time()
+                solver.step(t_max=t_save)
+                state["steps"] += 1
+                if state["steps"] % policy.check_every == 0:
+                    pb = state["problem"]
+                    phi = solver.X[pb.slices["phi"]]
+                    yf = detect_front(pb.grid, phi, phi_ref, policy.levels)
+                    state["y_front"] = yf
+                    c_old = pb.grid.params["center"]
+                    if policy.needs_remap(c_old, yf):
+                        c_new = policy.new_center(c_old, yf)
+                        pb_new = BiofilmProblem(
+                            model, params, M, safeguards=problem.safeguards,
+                            subsystem=subsystem, grid=pb.grid.with_map(policy.make_map(c_new)),
+                        )
+                        X_new = remap(pb, pb_new, solver.X)
+                        check_state(pb_new, X_new, solver.t)
+                        state["problem"] = pb_new
+                        state["n_remaps"] += 1
+                        remaps.append((solver.t, pb_new.grid.params["center"], yf))
+                        solver = new_solver(pb_new, X_new, solver.t, solver.last_dt)
+                wall += time.perf_counter() - w0
+                cpu += time.process_time() - c0
+            snapshot(float(t_save), solver.X, solver)
+    except (RunStoppedError, IntegrationError) as exc:
+        status = f"failed: {exc}"
+        raise
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
+    finally:
+        writer.close(
+            status,
+            remaps=remaps,
+            stats_steps=state["steps"],
+            stats_remaps=state["n_remaps"],
+            stats_wall_time=wall,
+            stats_cpu_time=cpu,
+        )
+    ds = open_run(out)
+    if tmp is not None:
+        tmp.cleanup()
+    return ds
+
+
+def grid_at(ds: xr.Dataset, k: int) -> MappedGrid:
+    """The grid of snapshot ``k`` of a front-resolved run (rebuilt from the grid history)."""
+    p = {
+        "map": "sinh",
+        "center": float(ds.map_center[k]),
+        "width": float(ds.map_width[k]),
+        "blend": float(ds.map_blend[k]),
+    }
+    return MappedGrid(int(ds.sizes["y"]) - 1, make_map(p))
+
+
+def resample(ds: xr.Dataset, y: Sequence[float] | np.ndarray, fields=("phi", "c")) -> xr.Dataset:
+    """The fields of a front-resolved run on fixed heights ``y`` (spectral interpolation)."""
+    y = np.asarray(y, dtype=float)
+    data = {name: np.empty((ds.sizes["t"], y.size)) for name in fields}
+    for k in range(ds.sizes["t"]):
+        g = grid_at(ds, k)
+        for name in fields:
+            data[name][k] = g.interpolate(ds[name].values[k], y)
+    return xr.Dataset(
+        {name: (("t", "y"), v) for name, v in data.items()},
+        coords={"t": ds.t.values, "y": y},
+        attrs=dict(ds.attrs),
+    )
+
+
+__all__ = ["DEFAULT_DT", "DEFAULT_M", "DEFAULT_SCHEME", "grid_at", "resample",
+           "run_front_resolved"]

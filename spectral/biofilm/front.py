@@ -1,0 +1,188 @@
+"""The biofilm front (a contact line, MODEL.md section 9): detection, adaptation, remap.
+
+At the edge of the biofilm ``phi`` falls roughly quadratically, ``phi ~ a (y_f - y)^2``, to an
+exponentially small dip: ``phi`` is C^1 but not C^2 at ``y_f``, so a global Chebyshev
+interpolant converges only algebraically there (error ~ ``a h^2`` with ``h`` the local node
+spacing).  The front-resolving discretisation clusters nodes at ``y_f`` with a
+:class:`~spectral.mapped_grid.SinhMap` and moves the cluster with the front:
+
+* :func:`detect_front`: walking up from ``y = 0``, the first crossings ``y_1 < y_2`` of the
+  levels ``l_1 > l_2`` by the interpolant of ``phi``; since ``sqrt(phi)`` is linear near a
+  quadratic contact line, ``y_f = y_2 + (y_2 - y_1) sqrt(l_2)/(sqrt(l_1) - sqrt(l_2))``.
+* :class:`AdaptationPolicy`: when ``|y_f - center| > recenter * width``, build a new map centred
+  at ``y_f`` (plus ``lead`` times the front displacement since the last map, to anticipate the
+  motion).
+* :func:`remap`: interpolate the state spectrally (barycentric, in the old computational
+  coordinate) onto the new nodes, then restore the biomass exactly: the correction
+  ``dphi = dm phi_+ / int phi_+`` is the minimum-norm correction in the ``1/phi``-weighted
+  ``L^2(W)`` norm of the new Clenshaw-Curtis weights ``W``, so it vanishes where there is no
+  biomass (positivity is not touched) and ``W @ phi_new = W_old @ phi_old`` to rounding.  The
+  growth integral ``Q`` is carried over, so the mass budget stays an exact invariant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import brentq
+
+from spectral.mapped_grid import MappedGrid, SinhMap
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class FrontLevels:
+    """Levels of :func:`detect_front`, relative to ``phi_ref`` (the biofilm level)."""
+
+    upper: float = 1e-2
+    lower: float = 1e-3
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.lower < self.upper < 1.0:
+            raise ValueError(f"need 0 < lower < upper < 1, got {self.lower}, {self.upper}")
+
+
+def _first_crossing(grid: Any, phi: Array, level: float, start: int = 0) -> float | None:
+    """First ``y`` above node ``start`` where the interpolant of ``phi`` falls to ``level``."""
+    below = np.flatnonzero(phi[start:] < level)
+    if below.size == 0:
+        return None
+    j = start + int(below[0])
+    if j == 0:
+        return float(grid.y[0])
+
+    def f(y: float) -> float:
+        return float(grid.interpolate(phi, np.array([y]))[0]) - level
+
+    a, b = float(grid.y[j - 1]), float(grid.y[j])
+    fa, fb = f(a), f(b)
+    if fa * fb > 0:  # the nodal values bracket the level, the interpolant may not (rare)
+        return b
+    return float(brentq(f, a, b, xtol=1e-14, rtol=1e-14))
+
+
+def detect_front(
+    grid: Any, phi: Array, phi_ref: float, levels: FrontLevels | None = None
+) -> float | None:
+    """Contact-line position ``y_f`` (module docstring), or ``None`` if ``phi`` never drops to
+    the levels (no front).  ``phi_ref`` scales the levels (e.g. the initial biofilm level)."""
+    lv = levels or FrontLevels()
+    phi = np.asarray(phi, dtype=float)
+    l1, l2 = lv.upper * phi_ref, lv.lower * phi_ref
+    if phi[0] < l1:
+        return None
+    y1 = _first_crossing(grid, phi, l1)
+    if y1 is None:
+        return None
+    j1 = int(np.searchsorted(grid.y, y1))
+    y2 = _first_crossing(grid, phi, l2, start=max(j1 - 1, 0))
+    if y2 is None:
+        return None
+    r = np.sqrt(l2 / l1)
+    yf = y2 + (y2 - y1) * r / (1.0 - r)
+    return float(min(max(yf, grid.y[1]), grid.y[-2]))
+
+
+@dataclass
+class AdaptationPolicy:
+    """When and how to move the map (defaults: see :mod:`spectral.biofilm.adaptive_run`).
+
+    * ``width``: half-width ``eps`` of the node cluster (the :class:`SinhMap` width).
+    * ``blend``: the :class:`SinhMap` blend ``beta`` (``1`` = pure sinh map).
+    * ``recenter``: remap when the front is more than ``recenter * width`` from the centre.
+    * ``lead``: the new centre is ``y_f + lead * (y_f - previous centre)``.
+    * ``check_every``: detect the front every this many accepted steps.
+    * ``levels``: the :class:`FrontLevels` of the detection.
+    * ``fallback_center``: centre used when no front is detected.
+    """
+
+    width: float = 0.02
+    blend: float = 0.9
+    recenter: float = 0.25
+    lead: float = 0.0
+    check_every: int = 5
+    levels: FrontLevels = field(default_factory=FrontLevels)
+    fallback_center: float | None = None
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.width) and self.width > 0):
+            raise ValueError(f"width = {self.width!r} must be > 0")
+        if not 0.0 < self.blend <= 1.0:
+            raise ValueError(f"blend = {self.blend!r} must lie in (0, 1]")
+        if not self.recenter > 0:
+            raise ValueError(f"recenter = {self.recenter!r} must be > 0")
+        if int(self.check_every) != self.check_every or self.check_every < 1:
+            raise ValueError(f"check_every = {self.check_every!r} must be an integer >= 1")
+
+    def make_map(self, center: float, y0: float = 0.0, y1: float = 1.0) -> SinhMap:
+        margin = 1e-3 * (y1 - y0)
+        c = min(max(center, y0 + margin), y1 - margin)
+        return SinhMap(c, self.width, self.blend, y0=y0, y1=y1)
+
+    def needs_remap(self, center: float, y_front: float | None) -> bool:
+        return y_front is not None and abs(y_front - center) > self.recenter * self.width
+
+    def new_center(self, center: float, y_front: float) -> float:
+        return y_front + self.lead * (y_front - center)
+
+    def to_attrs(self) -> dict[str, Any]:
+        return {
+            "front_width": self.width,
+            "front_blend": self.blend,
+            "front_recenter": self.recenter,
+            "front_lead": self.lead,
+            "front_check_every": int(self.check_every),
+            "front_level_upper": self.levels.upper,
+            "front_level_lower": self.levels.lower,
+        }
+
+
+def conserve_mass(weights: Array, phi: Array, mass: float) -> Array:
+    """``phi + dm phi_+ / (W @ phi_+)`` with ``dm = mass - W @ phi``: the minimum-norm mass
+    correction in the ``1/phi``-weighted ``L^2(W)`` norm (zero where ``phi <= 0``)."""
+    phi = np.asarray(phi, dtype=float)
+    dm = mass - float(weights @ phi)
+    pos = np.maximum(phi, 0.0)
+    denom = float(weights @ pos)
+    if denom <= 0.0:
+        return phi + dm / float(np.sum(weights))
+    out = phi + (dm / denom) * pos
+    # one more pass removes the rounding of the first (W @ out - mass is then ~1 ulp)
+    dm2 = mass - float(weights @ out)
+    return out + (dm2 / denom) * pos
+
+
+def interpolate_fields(old: MappedGrid | Any, new: MappedGrid | Any, values: Array) -> Array:
+    """Values of the old interpolant at the new nodes (end points copied exactly)."""
+    out = np.asarray(old.interpolate(values, new.y), dtype=float)
+    out[0], out[-1] = values[0], values[-1]
+    return out
+
+
+def remap(old_problem: Any, new_problem: Any, X: Array) -> Array:
+    """The state ``X`` of ``old_problem`` on the grid of ``new_problem`` (module docstring).
+
+    Every field is interpolated; ``phi``'s biomass (the Clenshaw-Curtis integral) is kept
+    exactly by :func:`conserve_mass`; the growth integral ``Q`` is copied.
+    """
+    fields = old_problem.split(X)
+    new_fields = {}
+    for name in new_problem.fields:
+        new_fields[name] = interpolate_fields(old_problem.grid, new_problem.grid, fields[name])
+    mass = old_problem.mass(X)
+    new_fields["phi"] = conserve_mass(new_problem.weights, new_fields["phi"], mass)
+    return new_problem.join(new_fields, Q=float(X[old_problem.iQ]))
+
+
+__all__ = [
+    "AdaptationPolicy",
+    "FrontLevels",
+    "conserve_mass",
+    "detect_front",
+    "interpolate_fields",
+    "remap",
+]
