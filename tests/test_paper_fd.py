@@ -369,3 +369,18 @@ def test_dataset_layout():
         assert k in ds.attrs
     assert ds.attrs["model"] == 1 and ds.attrs["M"] == 32 and ds.attrs["variant"] == "paper"
     assert "section 6" in ds.attrs["scheme"]
+
+
+def test_stress_blowup_without_cutoff_raises():
+    p = make_parameters("fig1")
+    with pytest.raises(RuntimeError, match=r"tau_.* exceeds tau_max .* t = "):
+        run_paper_fd(2, p, 128, 0.05, 5.0, variant="o2", options={"ve_cutoff": False})
+
+
+def test_phi_c_independent_of_phi_v():
+    kw = {"save_times": [0, 1.0]}
+    a = run_paper_fd(2, make_parameters("fig1"), 64, 0.05, 1.0, **kw)
+    b = run_paper_fd(2, make_parameters("fig1", {"phi_v": 1e-2}), 64, 0.05, 1.0, **kw)
+    np.testing.assert_array_equal(a.phi.values, b.phi.values)
+    np.testing.assert_array_equal(a.c.values, b.c.values)
+    assert not np.array_equal(a.tau_yy.values, b.tau_yy.values)

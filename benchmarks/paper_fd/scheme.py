@@ -318,6 +318,7 @@ class _FDSolver:
         subsystem: str,
         phi_tol: float,
         c_tol: float,
+        tau_max: float,
     ) -> None:
         self.model = model
         self.p = p
@@ -334,6 +335,7 @@ class _FDSolver:
         self.GK = g.Gb @ (p.Gamma1 * g.Lb + (2.0 * p.Gamma2 * p.chi) * g.Ib)
         self.phi_min_run = math.inf
         self.c_min_run = math.inf
+        self.tau_max = tau_max
         self.c_tol = c_tol * (abs(p.c_star) if p.c_star != 0.0 else 1.0)
         self.phi_min_where = (0.0, 0.0)
 
@@ -422,6 +424,14 @@ class _FDSolver:
                 f"{name} became non-finite ({u[j]}) at y = {self.g.y[j]:.6g}, "
                 f"t = {self.t:.6g}"
             )
+        if name.startswith("tau"):
+            j = int(np.argmax(np.abs(u)))
+            if abs(u[j]) > self.tau_max:
+                raise RuntimeError(
+                    f"{name} = {u[j]:.6g} exceeds tau_max = {self.tau_max:g} at y = "
+                    f"{self.g.y[j]:.6g}, t = {self.t:.6g} (stress blow-up; without the ve "
+                    "cut-off phi_v the stretching terms are unbounded at the contact line)"
+                )
         if name == "c":
             j = int(np.argmin(u))
             self.c_min_run = min(self.c_min_run, float(u[j]))
@@ -787,6 +797,7 @@ def run_paper_fd(
     theta: float = 0.5,
     phi_tol: float = 1e-2,
     c_tol: float = 0.05,
+    tau_max: float = 1e10,
 ) -> xr.Dataset:
     """Integrate model 1, 2 or 3 with the finite-difference scheme of the paper's section 6.
 
@@ -809,6 +820,7 @@ def run_paper_fd(
     phi_tol : a ``RuntimeError`` is raised when ``phi <= -phi_tol`` (or ``phi >= 1``).
     c_tol : ... and when ``c <= -c_tol * c_star`` (a negative nutrient means an unstable
         consumption step, e.g. the explicit ``g_c`` of (6.7) as printed).
+    tau_max : ... and when a stress component exceeds ``tau_max`` in magnitude (blow-up).
 
     Returns
     -------
@@ -819,9 +831,9 @@ def run_paper_fd(
 
     Raises
     ------
-    RuntimeError when ``phi`` leaves ``(-phi_tol, 1)``, ``c <= -c_tol c_star``, a field becomes
-    non-finite, or (model 1) ``tau + G I`` stops being positive definite; the message gives the
-    time and place.
+    RuntimeError when ``phi`` leaves ``(-phi_tol, 1)``, ``c <= -c_tol c_star``,
+    ``|tau| > tau_max``, a field becomes non-finite, or (model 1) ``tau + G I`` stops being
+    positive definite; the message gives the time and place.
     """
     if model not in (1, 2, 3):
         raise ValueError(f"model must be 1, 2 or 3, got {model!r}")
@@ -851,7 +863,7 @@ def run_paper_fd(
     coeffs = _Coeffs.from_params(params, model)
     grid = FDGrid(M)
     solver = _FDSolver(
-        model, coeffs, grid, dt_used, opts, theta, subsystem, phi_tol, c_tol
+        model, coeffs, grid, dt_used, opts, theta, subsystem, phi_tol, c_tol, tau_max
     )
     if model == 3 and opts["stress"] == "upwind-euler" and subsystem == "all":
         kd = coeffs.Lambda3 / coeffs.Lambda1
@@ -908,6 +920,7 @@ def run_paper_fd(
             "phi_min_run": solver.phi_min_run,
             "c_min_run": solver.c_min_run,
             "c_tol": float(c_tol),
+            "tau_max": float(tau_max),
             "phi_min_run_t": solver.phi_min_where[0],
             "phi_min_run_y": solver.phi_min_where[1],
             "wall_time_s": wall,
