@@ -491,12 +491,16 @@ def _comparison() -> tuple[dict, ...]:
          "Gamma2 phi_y/(N phi), of degree 0 in the perturbation."),
     ]
     for name, st, text in omitted:
-        rows.append(dict(
-            branch=name, models=(1, 2, 3), state=st, paper_ref="not given",
-            paper_formula=None, derived=br[(2, st)][name], agrees=False,
-            explanation="not in the paper ('the modes for the velocity and pressure are all "
-            "decay'): " + text,
-        ))
+        groups: dict[sp.Expr, list[int]] = {}
+        for m in (1, 2, 3):
+            groups.setdefault(br[(m, st)][name], []).append(m)
+        for derived, ms in groups.items():
+            rows.append(dict(
+                branch=name, models=tuple(ms), state=st, paper_ref="not given",
+                paper_formula=None, derived=derived, agrees=False,
+                explanation="not in the paper ('the modes for the velocity and pressure are "
+                "all decay'): " + text,
+            ))
     return tuple(rows)
 
 

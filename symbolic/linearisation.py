@@ -310,5 +310,6 @@ def excess_velocity_at_zero_biomass(model_number: int = 2) -> sp.Expr:
     F = field_functions()
     pert = {F["phi"]: EPS * sp.cos(S.k * y)}
     pert.update({F[c]: 0 for c in STRESS_COMPONENTS})
-    ve = _substitute(m.excess_velocity, pert).doit()
-    return sp.simplify(sp.limit(sp.simplify(ve), EPS, 0))
+    ve = sp.cancel(sp.expand(_substitute(m.excess_velocity, pert).doit()))
+    # after cancelling, ve is a rational function of eps that is finite at eps = 0
+    return sp.simplify(ve.subs(EPS, 0))

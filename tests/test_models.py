@@ -242,7 +242,7 @@ def test_pointwise_equals_symbolic_at_random_points(name):
         assert g.shape == (n,)
         for i in range(n):
             subs = {a: sp.Float(float(v[i]), 40) for a, v in zip(args, sample, strict=True)}
-            ref = complex(sp.N(ex.subs(subs), 30))
+            ref = complex(sp.N(ex.xreplace(subs), 30))
             if abs(ref.imag) > 0:  # closure outside its domain: NaN expected
                 assert np.isnan(g[i])
                 continue
