@@ -81,14 +81,27 @@ def bdf_weights(nodes: Sequence[float]) -> Array:
     return np.array(a)
 
 
-def sbdf_coefficients(times: Sequence[float]) -> tuple[Array, Array]:
-    """``(alpha, beta)`` of (1) for ``times = [t_{n+1}, t_n, ..., t_{n+1-k}]``, scaled by ``h``.
+def normalized_nodes(steps: Sequence[float]) -> list[float]:
+    """Nodes ``(t_{n+1-j} - t_{n+1})/h`` from the step sizes ``[h, h_n, h_{n-1}, ...]``.
 
-    Returns ``h alpha_j`` (j = 0..k) and ``beta_j`` (j = 1..k) with ``h = t_{n+1} - t_n``.
+    Built from step *ratios*, so equal steps give exactly ``0, -1, -2, ...`` (and the
+    factorisation cache of a constant operator is hit) despite the rounding of ``t``.
     """
-    t = [float(v) for v in times]
-    h = t[0] - t[1]
-    s = [(tj - t[0]) / h for tj in t]
+    h = float(steps[0])
+    nodes, acc = [0.0], 0.0
+    for hj in steps:
+        acc += float(hj) / h
+        nodes.append(-acc)
+    return nodes
+
+
+def sbdf_coefficients(steps: Sequence[float]) -> tuple[Array, Array]:
+    """``(h alpha_j, beta_j)`` of (1) for the steps ``[h, h_n, ..., h_{n+2-k}]`` (k of them).
+
+    ``h = t_{n+1} - t_n`` is the new step, ``h_n = t_n - t_{n-1}`` the previous one, etc.
+    Returns ``h alpha_j`` (j = 0..k) and ``beta_j`` (j = 1..k).
+    """
+    s = normalized_nodes(steps)
     return bdf_weights(s), interpolation_weights(s[1:], 0.0)
 
 
@@ -120,9 +133,9 @@ class SBDF(Scheme):
 
     def start(self, t0: float, X0: Array) -> None:
         k = self.order
-        #: newest first: (t_j, X_j, F_j)
-        self.history: deque[tuple[float, Array, Array]] = deque(maxlen=k + 1)
-        self.history.appendleft((t0, X0.copy(), self.system.rhs(X0, t0)))
+        #: newest first: (t_j, X_j, F_j, step that led to t_j)
+        self.history: deque[tuple[float, Array, Array, float]] = deque(maxlen=k + 1)
+        self.history.appendleft((t0, X0.copy(), self.system.rhs(X0, t0), np.nan))
         self._ramp: list[tuple[float, int]] | None = None
         self._ramp_index = 0
         self._fixed_order: int | None = None
@@ -138,10 +151,11 @@ class SBDF(Scheme):
     def attempt(self, t: float, X: Array, h: float, estimate: bool) -> StepResult:
         sys = self.system
         p = self._order_now(estimate)
-        past = list(self.history)[:p]
+        hist = list(self.history)
+        past = hist[:p]
         t_new = t + h
-        times = [t_new] + [tj for tj, _, _ in past]
-        alpha, beta = sbdf_coefficients(times)
+        steps = [h] + [entry[3] for entry in hist[: len(hist) - 1]]
+        alpha, beta = sbdf_coefficients(steps[:p])
         X_star = beta[0] * past[0][1]
         F_ext = beta[0] * past[0][2]
         memory = alpha[1] * past[0][1]
@@ -159,25 +173,26 @@ class SBDF(Scheme):
         a0 = float(alpha[0])
         X_new = sys.solve(a0, h, L, R)
         if not (estimate and len(self.history) >= p + 1) or not np.all(np.isfinite(X_new)):
-            return StepResult(t_new, X_new, None, p + 1, p)
+            return StepResult(t_new, X_new, None, p + 1, p, {"h": h})
         # (2): BDF truncation error by Milne's device
-        pred = list(self.history)[: p + 1]
-        w = interpolation_weights([tj for tj, _, _ in pred], t_new)
+        pred = hist[: p + 1]
+        nodes = normalized_nodes(steps[: p + 1])[1:]
+        w = interpolation_weights(nodes, 0.0)
         P = w[0] * pred[0][1]
-        for wj, (_, Xj, _) in zip(w[1:], pred[1:], strict=True):
-            P += wj * Xj
-        error = (h / (t_new - pred[-1][0])) * (X_new - P)
+        for wj, entry in zip(w[1:], pred[1:], strict=True):
+            P += wj * entry[1]
+        error = (-1.0 / nodes[-1]) * (X_new - P)
         # (3): error of the explicit extrapolation, propagated through the implicit solve
         F_new = sys.rhs(X_new, t_new)
         defect = h * (F_ext - F_new) - h * sys.linear_difference(X_star, X_new, X_new, t_new, t_new)
         error += sys.solve(a0, h, L, defect)
-        return StepResult(t_new, X_new, error, p + 1, p, {"F": F_new})
+        return StepResult(t_new, X_new, error, p + 1, p, {"F": F_new, "h": h})
 
     def accept(self, result: StepResult) -> None:
         F = result.data.get("F")
         if F is None:
             F = self.system.rhs(result.X_new, result.t_new)
-        self.history.appendleft((result.t_new, result.X_new.copy(), F))
+        self.history.appendleft((result.t_new, result.X_new.copy(), F, result.data["h"]))
         self._fixed_order = None
 
     @property
