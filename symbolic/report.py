@@ -85,6 +85,31 @@ def _text(expr: sp.Basic) -> str:
     return sp.sstr(expr)
 
 
+def _latex_relation(lhs: str, rel: str, rhs: sp.Basic, width: int = 110) -> str:
+    """``lhs rel rhs``; a long sum is broken over the lines of an ``aligned`` block."""
+    full = _latex(rhs)
+    if not isinstance(rhs, sp.Add) or len(full) <= 1.4 * width:
+        return f"{lhs} {rel} {full}"
+    lines: list[str] = []
+    cur = ""
+    for i, term in enumerate(rhs.as_ordered_terms()):
+        tl = _latex(term).strip()
+        if i == 0:
+            piece = tl
+        elif tl.startswith("-"):
+            piece = " - " + tl[1:].lstrip()
+        else:
+            piece = " + " + tl
+        if cur and len(cur) + len(piece) > width:
+            lines.append(cur)
+            cur = piece
+        else:
+            cur += piece
+    lines.append(cur)
+    rows = [f"{lhs} {rel} {{}}& {lines[0]}"] + [f"& {ln}" for ln in lines[1:]]
+    return r"\begin{aligned}" + " \\\\\n".join(rows) + r"\end{aligned}"
+
+
 # ---------------------------------------------------------------------------------------------
 # A tiny document model
 # ---------------------------------------------------------------------------------------------
@@ -191,7 +216,7 @@ def _render(blocks: list, fmt: str) -> str:
             else:
                 ls = lhs[1] if isinstance(lhs, tuple) else _latex(lhs)
                 rel = {"=": "=", "!=": r"\neq", "<": "<", "~": r"\simeq"}.get(b.rel, b.rel)
-                body = f"{ls} {rel} {_latex(b.rhs)}"
+                body = _latex_relation(ls, rel, b.rhs)
                 if fmt == "markdown":
                     tag = rf" \qquad \text{{{b.tag}}}" if b.tag else ""
                     out.append(f"$${body}{tag}$$")
