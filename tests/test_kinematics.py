@@ -122,3 +122,23 @@ def test_nonseparable_diffusion_in_one_dimension():
     # the regularised drift tends to (4.6) as phi_v -> 0 (phi > 0)
     reg = km.stress_diffusion(tau, phi, P.phi_v)
     assert sp.simplify(sp.limit(reg, P.phi_v, 0) - expected) == 0
+
+
+def test_3d_nonseparable_constitutive_law_reduces_to_the_1d_stress_equation():
+    """(4.6) in tensor form, restricted to the shear cell, is d_t tau + ve d_y tau = F + (Lambda3/
+    Lambda1)(1/phi) d_y(phi d_y tau) component by component."""
+    y, t = sp.symbols("y t")
+    vx, ve, phi = (sp.Function(n)(y, t) for n in ("vx", "ve", "phi"))
+    comps = {"xx": (0, 0), "xy": (0, 1), "yy": (1, 1), "zz": (2, 2)}
+    T = sp.zeros(3, 3)
+    funcs = {c: sp.Function(f"tau_{c}")(y, t) for c in comps}
+    for c, (i, j) in comps.items():
+        T[i, j] = T[j, i] = funcs[c]
+    res = km.constitutive_residual(T, sp.Matrix([vx, ve, 0]), phi, nonseparable=True)
+    F = km.stress_source()
+    subs = {S.gdot: sp.diff(vx, y), S.e: sp.diff(ve, y)}
+    subs.update({getattr(S, f"tau_{c}"): funcs[c] for c in comps})
+    for c, (i, j) in comps.items():
+        expected = (sp.diff(funcs[c], t) + ve * sp.diff(funcs[c], y) - F[f"tau_{c}"].subs(subs)
+                    - P.Lambda3 / P.Lambda1 * km.stress_diffusion(funcs[c], phi))
+        assert sp.simplify(res[i, j] / P.Lambda1 - expected) == 0, c
