@@ -41,6 +41,20 @@ class BlockDiagonalOperator:
             out[s] = b @ X[s] if b.ndim == 2 else b * X[s]
         return out
 
+    def __getitem__(self, rows) -> Array:
+        """Dense rows ``L[rows]`` (integer index array), as the time steppers need them."""
+        rows = np.atleast_1d(np.asarray(rows, dtype=int))
+        out = np.zeros((rows.size, self.shape[1]))
+        for i, r in enumerate(rows):
+            k = int(np.searchsorted(self.offsets, r, side="right") - 1)
+            lo, hi = int(self.offsets[k]), int(self.offsets[k + 1])
+            b = self.blocks[k]
+            if b.ndim == 2:
+                out[i, lo:hi] = b[r - lo]
+            else:
+                out[i, r] = b[r - lo]
+        return out
+
     def tocsc(self) -> sps.csc_matrix:
         return sps.block_diag(
             [sps.csc_matrix(b) if b.ndim == 2 else sps.diags(b) for b in self.blocks],

@@ -47,6 +47,10 @@ DEFAULT_RTOL = 1e-6
 #: The default step when neither ``rtol`` nor ``dt`` is given.  Adaptive stepping is available
 #: (``rtol=...``) but its start-up on the stiff viscous layer still underflows (see README).
 DEFAULT_DT = 0.01
+#: Adaptive runs cross the initial viscous layer with doubling steps from this (x t_end) ...
+STARTUP_FIRST_STEP = 1e-14
+#: ... up to this time (x t_end) before the controller takes over.
+STARTUP_LAYER = 1e-4
 DEFAULT_M = 128
 #: A Chebyshev tail of the initial ``phi`` above this means the grid cannot hold the step.
 INITIAL_TAIL_LIMIT = 1e-4
@@ -180,19 +184,33 @@ def run(
 
     check_state(problem, X0, 0.0)
     snapshot(0.0, X0, None)
+    checked = _Checked(problem)
+    X_start, t_start, startup_steps = X0, 0.0, 0
+    first_step = None
+    if dt is None:
+        # The biofilm's viscosity (1/Re_ps ~ 4e8) relaxes the initial vx within ~1e-9 on time
+        # scales down to ~1e-16: an initial layer.  It is crossed with doubling fixed steps
+        # (SBDF's variable-step formulas, ratio 2), then the adaptive controller takes over.
+        t_layer = min(STARTUP_LAYER * float(t_end), float(times[1]))
+        h0 = STARTUP_FIRST_STEP * float(t_end)
+        start = IMEXSolver(
+            checked, X0, 0.0, scheme if scheme.startswith("sbdf") else "sbdf1",
+            dt=lambda t: max(t, h0), t_bound=t_layer,
+        )
+        while start.t < t_layer:
+            start.step(t_max=t_layer)
+        X_start, t_start, startup_steps = start.X, start.t, start.n_steps
+        first_step = start.last_dt
     solver = IMEXSolver(
-        _Checked(problem),
-        X0,
-        0.0,
+        checked,
+        X_start,
+        t_start,
         scheme,
         dt=dt,
         rtol=rtol if rtol is not None else 1e-6,
         atol=atol,
         t_bound=float(t_end),
-        # the viscous layer of the biofilm (1/Re_ps ~ 4e8) relaxes the initial vx on time
-        # scales down to ~1e-16: the adaptive steps start there and grow geometrically
-        first_step=1e-16 * float(t_end) if dt is None else None,
-        dt_min=1e-20 * float(t_end) if dt is None else None,
+        first_step=first_step,
     )
     bar = None
     if not quiet:
@@ -221,7 +239,8 @@ def run(
     finally:
         if bar is not None:
             bar.close()
-        stats = solver.stats
+        stats = dict(solver.stats)
+        stats["startup_steps"] = startup_steps
         writer.close(status, **{f"stats_{k}": v for k, v in stats.items()})
     ds = open_run(out)
     if tmp is not None:
@@ -240,7 +259,7 @@ class _Checked:
         return self._p.mass_matrix()
 
     def linear_operator(self, X_star, t):
-        return self._p.linear_operator(X_star, t).tocsc()
+        return self._p.linear_operator(X_star, t)
 
     def rhs(self, X, t):
         return self._p.rhs(X, t)

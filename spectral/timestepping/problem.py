@@ -24,6 +24,10 @@ Optional methods (looked up with ``getattr``; implement them where they pay):
     return ``X`` with the linear invariants of ``X_ref`` restored (e.g. the mass of a
     conservative problem), called on every new step value.  The schemes conserve such
     invariants exactly in exact arithmetic; this removes the rounding drift only.
+Structured operators: ``linear_operator`` may return an object with ``shape``, ``@`` (matvec),
+row selection ``L[rows]`` (dense rows) and ``factorize(a, mass_diagonal, h)`` returning an
+object with ``solve(b)``; with a diagonal ``M`` the schemes then use its own factorisation of
+``a M + h L`` (e.g. a block-diagonal operator factorised block by block).
 ``error_weights() -> array``
     default weights of the error norm (0 excludes a component, e.g. boundary rows).
 

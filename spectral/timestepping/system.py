@@ -98,7 +98,8 @@ class ImplicitSystem:
         L = self.problem.linear_operator(X_star, t)
         if L.shape != (self.size, self.size):
             raise ValueError(f"linear_operator() has shape {L.shape}, expected {(self.size,) * 2}")
-        L = sps.csc_matrix(L) if sps.issparse(L) else np.asarray(L, dtype=float)
+        if not callable(getattr(L, "factorize", None)):
+            L = sps.csc_matrix(L) if sps.issparse(L) else np.asarray(L, dtype=float)
         self._generation += 1
         op = LinearOperator(L, self._generation, X_star.copy(), t)
         if self.constant:
@@ -136,6 +137,9 @@ class ImplicitSystem:
 
         def build() -> Factorization:
             self.stats.factorizations += 1
+            if self.mass_diagonal is not None and callable(getattr(L.matrix, "factorize", None)):
+                # a structured operator that factorises a M + h L itself (see problem.py)
+                return L.matrix.factorize(a, self.mass_diagonal, h)
             return Factorization(
                 combine(a, self.M, h, L.matrix),
                 what=f"implicit system {a:.6g} M + {h:.6g} L (t = {L.t:.6g})",
