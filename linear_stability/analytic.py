@@ -220,7 +220,26 @@ def _shear_base(params: Mapping[str, Any], phi0: float, gdot: float) -> dict[str
             "tyy0": t["tau_yy"], "tzz0": t["tau_zz"], "phi_d": 1e-3}
 
 
+_SHEAR_CACHE: dict[tuple, dict[str, NDArray]] = {}
+
+
+def _params_key(params: Mapping[str, Any]) -> tuple:
+    return tuple(sorted((k, v) for k, v in params.items() if isinstance(v, (int, float, str))))
+
+
 def shear_branch_values(
+    model: int, params: Mapping[str, Any], k: ArrayLike, phi0: float, gdot: float | None = None,
+    steps: int = 60,
+) -> dict[str, NDArray]:
+    """Cached :func:`_shear_branch_values` (same arguments)."""
+    kk = np.atleast_1d(np.asarray(k, dtype=float))
+    key = (model, _params_key(params), float(phi0), gdot, steps, kk.tobytes())
+    if key not in _SHEAR_CACHE:
+        _SHEAR_CACHE[key] = _shear_branch_values(model, params, kk, phi0, gdot, steps)
+    return {n: v.copy() for n, v in _SHEAR_CACHE[key].items()}
+
+
+def _shear_branch_values(
     model: int, params: Mapping[str, Any], k: ArrayLike, phi0: float, gdot: float | None = None,
     steps: int = 60,
 ) -> dict[str, NDArray]:
@@ -257,6 +276,13 @@ def shear_branch_values(
             for i in range(k.size):
                 _, cols = linear_sum_assignment(_rel_cost(cur[i], ev[i]))
                 cur[i] = ev[i][cols]
+    # double precision tracked the names; the values are recomputed in 30 digits (the small
+    # biomass eigenvalues sit next to viscous ones 1e15 times larger)
+    exact = dispersion_eigenvalues(model, params, k, _shear_base(params, phi0, gdot),
+                                   precise=True)
+    for i in range(k.size):
+        _, cols = linear_sum_assignment(_rel_cost(cur[i], exact[i]))
+        cur[i] = exact[i][cols]
     out = {name: cur[:, j] for j, name in enumerate(SHEAR_NAMES)}
     return {n: (np.real(v) if np.all(np.imag(v) == 0) else v) for n, v in out.items()}
 

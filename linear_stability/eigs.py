@@ -208,10 +208,16 @@ def _largest_gap(lam: CArray, ratio: float = 1e6) -> float | None:
     """A magnitude splitting ``lam`` at its largest gap in ``log |lambda|`` if wider than
     ``ratio`` (``None`` otherwise)."""
     a = np.sort(np.abs(lam[np.isfinite(lam)]))
+    if a.size == 0:
+        return None
     a = a[a > 0]
-    if a.size < 2:
+    if a.size < 8:
         return None
     g = np.log(a[1:]) - np.log(a[:-1])
+    # a split leaves at least 3 eigenvalues on each side (an isolated conserved mode ~1e-16
+    # is no reason to re-solve)
+    g[:2] = 0.0
+    g[-2:] = 0.0
     i = int(np.argmax(g))
     if g[i] < np.log(ratio):
         return None

@@ -130,7 +130,24 @@ def dispersion_matrix(
 
 
 def dispersion_eigenvalues(
-    model: int, params: Mapping[str, Any], k: Any, base: Mapping[str, float]
+    model: int, params: Mapping[str, Any], k: Any, base: Mapping[str, float],
+    precise: bool = False,
 ) -> np.ndarray:
-    """Eigenvalues of ``M(k)``, shape ``k.shape + (7,)``, unsorted."""
-    return np.linalg.eigvals(dispersion_matrix(model, params, k, base))
+    """Eigenvalues of ``M(k)``, shape ``k.shape + (7,)``, unsorted.
+
+    ``M(k)`` spans ~18 decades (viscous ``nu k^2 ~ 1e9`` next to biomass rates ~1e-6), so the
+    double-precision QR algorithm can lose the small eigenvalues entirely (absolute error
+    ~eps ||M||).  ``precise=True`` computes them in 30-digit arithmetic (``mpmath.eig``, ~0.1 s
+    per wavenumber); the default is exact only where ``M`` is block-triangular (states (a), (b)).
+    """
+    Mk = dispersion_matrix(model, params, k, base)
+    if not precise:
+        return np.linalg.eigvals(Mk)
+    import mpmath as mp
+
+    out = np.empty(Mk.shape[:-1], dtype=complex)
+    with mp.workdps(30):
+        for idx in np.ndindex(Mk.shape[:-2]):
+            A = mp.matrix([[mp.mpc(complex(x)) for x in row] for row in Mk[idx]])
+            out[idx] = [complex(e) for e in mp.eig(A, left=False, right=False)]
+    return out

@@ -58,7 +58,7 @@ from spectral.biofilm import terms
 
 try:  # the project's Chebyshev module (spectral/chebyshev.py)
     from spectral.chebyshev import ChebyshevGrid
-except ImportError:  # pragma: no cover - only while spectral/chebyshev.py is not installed
+except ImportError:  # pragma: no cover - only until spectral/chebyshev.py lands
     ChebyshevGrid = None  # type: ignore[assignment,misc]
 
 Array = NDArray[np.float64]
@@ -78,10 +78,51 @@ MIN_M = 8
 _H = 1e-40
 
 
+class _InterimGrid:  # pragma: no cover - replaced by spectral.chebyshev.ChebyshevGrid
+    """Minimal CGL grid on [0, 1] (Trefethen's cheb.m and clencurt.m), used only while
+    ``spectral/chebyshev.py`` is not installed."""
+
+    def __init__(self, M: int) -> None:
+        self.M, self.n = M, M + 1
+        t = np.pi * np.arange(M + 1) / M
+        x = -np.cos(t)
+        self.y = 0.5 * (x + 1.0)
+        c = np.ones(M + 1)
+        c[[0, -1]] = 2.0
+        c *= (-1.0) ** np.arange(M + 1)
+        dX = x[:, None] - x[None, :]
+        D = np.outer(c, 1.0 / c) / (dX + np.eye(M + 1))
+        D -= np.diag(D.sum(axis=1))
+        self._D1 = 2.0 * D
+        v = np.ones(M - 1)
+        w = np.zeros(M + 1)
+        th = t[1:-1]
+        if M % 2 == 0:
+            w[0] = w[-1] = 1.0 / (M**2 - 1)
+            for k in range(1, M // 2):
+                v -= 2 * np.cos(2 * k * th) / (4 * k * k - 1)
+            v -= np.cos(M * th) / (M**2 - 1)
+        else:
+            w[0] = w[-1] = 1.0 / M**2
+            for k in range(1, (M - 1) // 2 + 1):
+                v -= 2 * np.cos(2 * k * th) / (4 * k * k - 1)
+        w[1:-1] = 2 * v / M
+        self.weights = 0.5 * w
+
+    def D(self, k: int = 1) -> Array:
+        return np.linalg.matrix_power(self._D1, k)
+
+    def to_coeffs(self, values: Array) -> Array:
+        return np.polynomial.chebyshev.chebfit(2 * self.y - 1, values, self.M)
+
+    def interpolate(self, values: Array, points: Array) -> Array:
+        return np.polynomial.chebyshev.chebval(2 * np.asarray(points) - 1, self.to_coeffs(values))
+
+
 def chebyshev_grid(M: int) -> Any:
     """The Chebyshev-Gauss-Lobatto grid of ``spectral.chebyshev`` on ``[0, 1]``."""
     if ChebyshevGrid is None:  # pragma: no cover
-        raise ImportError("spectral.chebyshev is required for the eigenvalue problems")
+        return _InterimGrid(M)
     return ChebyshevGrid(M)
 
 
@@ -174,24 +215,40 @@ class Discretisation:
             return np.zeros_like(txx)
         return terms.closure_term(txx, txy, tyy, tzz, self.G)
 
-    def residual(self, X: NDArray) -> NDArray:
+    def residual(self, X: NDArray, _mode: str = "plain", _rec: dict | None = None) -> NDArray:
         """``R(X)``; ``X`` of shape ``(size,)`` or ``(size, k)`` (columns evaluated at once).
 
-        Real or complex input (complex for the complex-step Jacobian).
+        Real or complex input (complex for the complex-step Jacobian).  The private modes are
+        used by :meth:`perturbation_residual`.
         """
         p = self.params
         D, D2, Z = self.D, self.D2, self.Z
         colshape = (slice(None),) + (None,) * (X.ndim - 1)
         Zc = Z[colshape]
+
+        def d(key: str, F: NDArray, op: NDArray = D) -> NDArray:
+            if _mode == "record":
+                # base value and its derivative; the derivative of a constant is exactly 0
+                _rec[key] = np.array(F, copy=True)
+                const = np.ptp(F) <= 1e-14 * np.max(np.abs(F)) if F.size else True
+                _rec[key + "'"] = np.zeros_like(F) if const else op @ F
+                return _rec[key + "'"]
+            if _mode == "perturb":
+                base, dbase = _rec[key], _rec[key + "'"]
+                if F.ndim > 1:
+                    base, dbase = base[colshape], dbase[colshape]
+                return dbase + op @ (F - base)
+            return op @ F
+
         f = self.split(X)
         phi, c, vx, w = f["phi"], f["c"], f["vx"], f["w"]
         txx, txy, tyy, tzz = f["tau_xx"], f["tau_xy"], f["tau_yy"], f["tau_zz"]
         Lam, G1, G2 = p["Lambda"], p["Gamma1"], p["Gamma2"]
 
-        Dphi = D @ phi
+        Dphi = d("phi", phi)
         C = self.closure(txx, txy, tyy, tzz)
-        DC = D @ C
-        Dw = D @ w
+        DC = d("C", C)
+        Dw = d("w", w)
         b = terms.phi_d2h(phi, p["N"], p["chi"])
         J = Lam * (phi * (Dw + DC) + G2 * b * Dphi)
         g_n = terms.growth(phi, c, p["mu_r"], p["K_c"])
@@ -199,22 +256,22 @@ class Discretisation:
         # phi_t = d_y J: the wall values of J vanish by the boundary rows (phi_y = 0 and
         # w_y + C_y = 0), so no flux zeroing is needed (and none is applied: zeroing them, as
         # the flux form does, adds a spurious null vector T_M)
-        R_phi = D @ J + g_n
-        J = Zc * J
+        R_phi = d("J", J) + g_n
         R_phi[0], R_phi[-1] = Dphi[0], Dphi[-1]
+        J = Zc * J
 
-        R_w = w + G1 * (D2 @ phi)
+        R_w = w + G1 * d("phi2", phi, D2)
         R_w[0], R_w[-1] = Dw[0] + DC[0], Dw[-1] + DC[-1]
 
         s = 1.0 - phi
-        Dc = D @ c
+        Dc = d("c", c)
         g_c = terms.consumption(phi, c, p["A"], p["K_0"])
-        R_c = (D @ (p["D_s"] * s * Dc) - g_c + c * g_n - J * Dc) / s
+        R_c = (d("cflux", p["D_s"] * s * Dc) - g_c + c * g_n - J * Dc) / s
         R_c[0], R_c[-1] = Dc[0], c[-1] - p["c_star"]
 
         nu = terms.mixture_viscosity(phi, p["Re_ps"], p["Re_s"])
-        Dvx = D @ vx
-        R_v = D @ (nu * Dvx + p["a"] * phi * txy) / p["rho"]
+        Dvx = d("vx", vx)
+        R_v = d("momentum", nu * Dvx + p["a"] * phi * txy) / p["rho"]
         R_v[0], R_v[-1] = vx[0], vx[-1] - p["v_shear"]
 
         phi_v = float(p["phi_v"])
@@ -222,18 +279,36 @@ class Discretisation:
             ve = -J * phi / (phi**2 + phi_v**2)
         else:
             ve = -Zc * Lam * (Dw + DC + G2 * (b / phi) * Dphi)
-        e = D @ ve
+        e = d("ve", ve)
         F = terms.stress_source(txx, txy, tyy, tzz, Dvx, e, p["a"], p["Lambda1"], p["Re_n"])
         R_tau = []
         q = phi + self.phi_d
-        for tau, Ft in zip((txx, txy, tyy, tzz), F, strict=True):
-            Dt = D @ tau
+        for name, tau, Ft in zip(STRESS, (txx, txy, tyy, tzz), F, strict=True):
+            Dt = d(name, tau)
             R = Ft - ve * Dt
             if self.model == 3:
-                R = R + (p["Lambda3"] / p["Lambda1"]) * (D @ (q * Dt)) / q
+                R = R + (p["Lambda3"] / p["Lambda1"]) * d(name + "_flux", q * Dt) / q
                 R[0], R[-1] = Dt[0], Dt[-1]
             R_tau.append(R)
         return np.concatenate([R_phi, R_c, R_v, *R_tau, R_w], axis=0)
+
+    def perturbation_residual(self, X_star: Array) -> Any:
+        """``delta -> R(X_star + delta)`` with every derivative split into base and change:
+        ``D F(X_star + delta) := D F(X_star) + D (F(X_star + delta) - F(X_star))``, where the
+        derivative of a constant base quantity is set to exactly 0.
+
+        This is ``R`` itself, without the rounding of ``D @ const`` (~1e-16 M^2 |F|, e.g.
+        ``Gamma1 D2 phi0 ~ 1e-8`` at M = 64), which would otherwise swamp a 1e-8 perturbation.
+        """
+        rec: dict[str, NDArray] = {}
+        self.residual(np.asarray(X_star, dtype=float), _mode="record", _rec=rec)
+        X_star = np.asarray(X_star, dtype=float)
+
+        def R(delta: NDArray) -> NDArray:
+            Xs = X_star if delta.ndim == 1 else X_star[:, None]
+            return self.residual(Xs + delta, _mode="perturb", _rec=rec)
+
+        return R
 
     def rhs(self, X: NDArray) -> NDArray:
         """``R(X)`` (alias used by the transient check)."""

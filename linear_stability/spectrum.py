@@ -158,9 +158,7 @@ def mode_number(values: NDArray, family: str, y: NDArray, weights: NDArray) -> t
     norms = weights @ (Bm**2)
     norms[norms == 0] = np.inf
     coef = (weights * values) @ Bm / norms
-    energy = np.abs(coef) ** 2 * norms
-    if family == "sin":
-        energy[0] = 0.0
+    energy = np.abs(coef) ** 2 * np.where(np.isfinite(norms), norms, 0.0)
     j = int(np.argmax(energy))
     total = float(np.real(weights @ np.abs(values) ** 2))
     return j, float(energy[j] / total) if total > 0 else 0.0
@@ -261,24 +259,38 @@ def _labels(
     y = disc.y
     wq = np.asarray(disc.grid.weights)
     names = DEFAULT_NAMES[state]
+    nval = raw.values.size
+    dom = ["phi"] * nval
+    if raw.scaled_vectors is not None:
+        norms = np.stack([np.linalg.norm(raw.scaled_vectors[disc.slices[f]], axis=0)
+                          for f in FIELDS])
+        idx = np.argmax(norms, axis=0)
+        dom = [FIELDS[i] for i in idx]
+    else:
+        for j in range(nval):
+            fields = [f for f in raw.blocks[raw.block[j]] if f in FIELDS]
+            dom[j] = fields[0] if fields else "phi"
+    modes: list[int | None] = [None] * nval
+    if raw.vectors is not None:
+        bases = {fam: mode_basis(fam, y, y.size - 1) for fam in ("cos", "sin", "half")}
+        for f in FIELDS:
+            cols = [j for j in range(nval) if dom[j] == f]
+            if not cols:
+                continue
+            Bm = bases[FIELD_FAMILY[f]]
+            norms_b = wq @ (Bm**2)
+            norms_b[norms_b == 0] = np.inf
+            V = raw.vectors[disc.slices[f]][:, cols]
+            coef = ((wq[:, None] * V).T @ Bm) / norms_b[None, :]
+            energy = np.abs(coef) ** 2 * np.where(np.isfinite(norms_b), norms_b, 0.0)[None, :]
+            for jj, j in enumerate(cols):
+                modes[j] = int(np.argmax(energy[jj]))
     out = []
-    for j in range(raw.values.size):
-        sv = raw.scaled_vectors[:, j] if raw.scaled_vectors is not None else None
-        v = raw.vectors[:, j] if raw.vectors is not None else None
-        fields = [f for f in raw.blocks[raw.block[j]] if f in FIELDS]
-        if sv is not None:
-            norms = {f: float(np.linalg.norm(sv[disc.slices[f]])) for f in FIELDS}
-            fields_here = [f for f in FIELDS if norms[f] > 0] or fields
-            dom = max(fields_here, key=lambda f: norms[f])
-        else:
-            dom = fields[0] if fields else "phi"
-        mode, k = None, None
-        if v is not None:
-            fam = FIELD_FAMILY[dom]
-            mode, _purity = mode_number(v[disc.slices[dom]], fam, y, wq)
-            k = float(analytic.wavenumber(fam, mode))
-        out.append(Eigenvalue(value=complex(raw.values[j]), branch=names[dom], mode=mode, k=k,
-                              field=dom, converged=bool(conv[j]), drift=float(drift[j]),
+    for j in range(nval):
+        f = dom[j]
+        k = None if modes[j] is None else float(analytic.wavenumber(FIELD_FAMILY[f], modes[j]))
+        out.append(Eigenvalue(value=complex(raw.values[j]), branch=names[f], mode=modes[j], k=k,
+                              field=f, converged=bool(conv[j]), drift=float(drift[j]),
                               inverse_drift=float(inv[j])))
     return out
 
@@ -328,7 +340,8 @@ def compute_spectrum(
     branches: list[analytic.Branch] = []
     if state in ("uniform", "solvent", "shear"):
         branches = analytic.branches(model, state, base.params, phi0=phi0, c0=c0)
-        table = _analytic_table(branches, nmodes_table or max(12, M // 3))
+        nt = nmodes_table or (12 if state == "shear" else max(12, M // 3))
+        table = _analytic_table(branches, nt)
         _match(labels, raw, table)
     labels.sort(key=lambda e: (-e.value.real, -abs(e.value.imag)))
     info = {"branches": branches, "n_infinite": raw.n_infinite, "blocks": raw.blocks,
