@@ -128,7 +128,7 @@ def cmd_derive(args: argparse.Namespace) -> int:
 
 
 def cmd_dispersion(args: argparse.Namespace) -> int:
-    from symbolic.dispersion import evaluate_branches
+    from symbolic.dispersion import DEFAULT_C0, DEFAULT_PHI0, evaluate_branches
 
     params = _parameters(args)
     if args.k is not None:
@@ -156,8 +156,10 @@ def cmd_dispersion(args: argparse.Namespace) -> int:
                 {
                     "model": args.model,
                     "state": args.state,
-                    "phi0": args.phi0,
-                    "c0": args.c0,
+                    "phi0": (args.phi0 if args.phi0 is not None else DEFAULT_PHI0)
+                    if args.state == "uniform" else 0.0,
+                    "c0": (args.c0 if args.c0 is not None else DEFAULT_C0)
+                    if args.state == "solvent" else 0.0,
                     "parameters": params.to_attrs(),
                     "k": k.tolist(),
                     "branches": out,
