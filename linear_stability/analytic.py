@@ -10,7 +10,8 @@ State (a) ``phi = phi0, c = 0, tau = 0, v = 0`` (zero lid speed):
   ``f_hat = -h``: the paper's sign is a typo; with ``f_hat`` a stable mixture would be
   unstable), ``k = n pi``;
 * ``nutrient``: ``-D_s k^2 - A phi0 / (K_0 (1 - phi0))``, ``k = (n + 1/2) pi``;
-* ``shear_fast``, ``shear_slow``: the coupled ``vx``-``tau_xy`` modes (``vx ~ sin``,
+* ``shear_minus`` (viscous), ``shear_plus`` (elastic): the coupled ``vx``-``tau_xy`` modes
+  (the names of ``symbolic.dispersion``: the two signs of the root; ``vx ~ sin``,
   ``tau_xy ~ cos``, ``k = n pi``), roots of
   ``lambda^2 + (nu0 k^2/rho + s) lambda + k^2 (nu0 s + a phi0/(Lambda1 Re_n))/rho = 0`` with
   ``nu0 = phi0/Re_ps + (1-phi0)/Re_s`` and ``s = 1/Lambda1`` (models 1, 2) or
@@ -154,10 +155,10 @@ def uniform_branches(model: int, params: Mapping[str, Any], phi0: float) -> list
                description="biomass, -Lambda phi0 k^2 (Gamma1 k^2 + Gamma2 h''(phi0))"),
         Branch("nutrient", ("c",), "half", 0, nutrient,
                description="nutrient, -D_s k^2 - A phi0/(K_0 (1 - phi0))"),
-        Branch("shear_fast", ("vx", "tau_xy"), "sin", 1,
+        Branch("shear_minus", ("vx", "tau_xy"), "sin", 1,
                lambda k: shear_roots(model, P, k, phi0)[0],
                description="viscous root of the vx-tau_xy quadratic"),
-        Branch("shear_slow", ("vx", "tau_xy"), "cos", 0,
+        Branch("shear_plus", ("vx", "tau_xy"), "cos", 0,
                lambda k: shear_roots(model, P, k, phi0)[1],
                description="elastic root of the vx-tau_xy quadratic"),
         Branch("stress", ("tau_xx", "tau_yy", "tau_zz"), "cos", 0,
@@ -210,7 +211,7 @@ def steady_shear_stress(params: Mapping[str, Any], gdot: float) -> dict[str, flo
 
 
 SHEAR_NAMES: tuple[str, ...] = (
-    "phase", "nutrient", "shear_fast", "shear_slow", "stress_xx", "stress_yy", "stress_zz",
+    "phase", "nutrient", "shear_minus", "shear_plus", "stress_xx", "stress_yy", "stress_zz",
 )
 
 
@@ -261,7 +262,7 @@ def _shear_branch_values(
     ref = uniform_branches(model, params, phi0)
     refv = {b.name: b(k) for b in ref}
     target = np.stack(
-        [refv["phase"], _nutrient_at_k(params, phi0, k), refv["shear_fast"], refv["shear_slow"],
+        [refv["phase"], _nutrient_at_k(params, phi0, k), refv["shear_minus"], refv["shear_plus"],
          refv["stress"], refv["stress"], refv["stress"]], axis=-1
     ).astype(complex)
     cur = np.empty_like(ev0)
@@ -301,11 +302,11 @@ def shear_branches(
 ) -> list[Branch]:
     """State-(d) branches (numerical normal-mode eigenvalues, see :func:`shear_branch_values`)."""
     fields = {
-        "phase": ("phi",), "nutrient": ("c",), "shear_fast": ("vx", "tau_xy"),
-        "shear_slow": ("vx", "tau_xy"), "stress_xx": ("tau_xx",), "stress_yy": ("tau_yy",),
+        "phase": ("phi",), "nutrient": ("c",), "shear_minus": ("vx", "tau_xy"),
+        "shear_plus": ("vx", "tau_xy"), "stress_xx": ("tau_xx",), "stress_yy": ("tau_yy",),
         "stress_zz": ("tau_zz",),
     }
-    families = {"nutrient": "half", "shear_fast": "sin"}
+    families = {"nutrient": "half", "shear_minus": "sin"}
     out = []
     for name in SHEAR_NAMES:
         def f(k: Array, name: str = name) -> NDArray:
@@ -314,7 +315,7 @@ def shear_branches(
             return np.reshape(v, shape)
 
         out.append(Branch(name, fields[name], families.get(name, "cos"),
-                          1 if name == "shear_fast" else 0, f,
+                          1 if name == "shear_minus" else 0, f,
                           description="normal-mode eigenvalue at steady shear (numerical)"))
     return out
 
@@ -335,6 +336,37 @@ def branches(
     raise ValueError(
         f"state = {state!r} has no analytic branches: one of 'uniform', 'solvent', 'shear'"
     )
+
+
+def symbolic_branch_functions(model: int, state: str) -> dict[str, Callable[..., NDArray]]:
+    """``symbolic.dispersion.branches`` compiled to numpy: ``{name: f(k, **values)}``.
+
+    ``values`` give every symbol of the expression by name (``phi0``, ``c0``, ``chi``,
+    ``Lambda``, ...), each a scalar or an array (broadcast): vectorised in ``k`` and in any
+    parameter.  Empty if ``symbolic.dispersion`` is not installed.
+    """
+    try:
+        from symbolic.dispersion import branches as sym_branches
+    except ImportError:
+        return {}
+    import sympy as sp
+
+    out = {}
+    for name, expr in sym_branches(model, state).items():
+        syms = sorted(expr.free_symbols, key=lambda s: s.name)
+        fn = sp.lambdify(syms, expr, modules="numpy")
+        names = [s.name for s in syms]
+
+        def f(k: ArrayLike, _fn: Any = fn, _names: list[str] = names, **values: Any) -> NDArray:
+            vals = dict(values)
+            vals["k"] = np.asarray(k, dtype=float)
+            missing = [n for n in _names if n not in vals]
+            if missing:
+                raise ValueError(f"branch needs values for {', '.join(missing)}")
+            return np.asarray(_fn(*[vals[n] for n in _names]))
+
+        out[name] = f
+    return out
 
 
 def symbolic_branches(

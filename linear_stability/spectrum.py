@@ -36,11 +36,11 @@ from linear_stability.eigs import RawSpectrum, dense_spectrum, eigs_near
 from linear_stability.operators import FIELDS, check_resolution
 
 DEFAULT_NAMES: dict[str, dict[str, str]] = {
-    "uniform": {"phi": "phase", "c": "nutrient", "vx": "shear_fast", "tau_xy": "shear_slow",
+    "uniform": {"phi": "phase", "c": "nutrient", "vx": "shear_minus", "tau_xy": "shear_plus",
                 "tau_xx": "stress", "tau_yy": "stress", "tau_zz": "stress"},
     "solvent": {"phi": "growth", "c": "nutrient", "vx": "velocity", "tau_xy": "stress",
                 "tau_xx": "stress", "tau_yy": "stress", "tau_zz": "stress"},
-    "shear": {"phi": "phase", "c": "nutrient", "vx": "shear_fast", "tau_xy": "shear_slow",
+    "shear": {"phi": "phase", "c": "nutrient", "vx": "shear_minus", "tau_xy": "shear_plus",
               "tau_xx": "stress_xx", "tau_yy": "stress_yy", "tau_zz": "stress_zz"},
 }
 DEFAULT_NAMES["steady"] = DEFAULT_NAMES["uniform"]

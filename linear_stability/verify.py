@@ -1,0 +1,167 @@
+"""``biofilm verify``: the whole chain symbolic -> analytic -> EVP -> transient, as one table.
+
+Each row is a check with the reference ("analytic") value, the computed ("numerical") value,
+the relative error and the tolerance it must meet:
+
+1. *symbolic*: the closed-form branches of :mod:`linear_stability.analytic` against the
+   eigenvalues of the normal-mode matrix derived with sympy from the 1-D equations
+   (:mod:`linear_stability.fourier`), and against ``symbolic.dispersion`` when it is installed;
+2. *EVP*: for models 1, 2, 3 and base states (a) uniform, (b) solvent at M = 64, the largest
+   relative error of the first 10 modes of every branch (tolerance 1e-9);
+3. *transient*: the growth rate measured from the nonlinear system against the analytic rate
+   (phase branch, chi = 0.65, phi0 = 0.2; model-3 stress branch; tolerance 1e-5), and at the
+   sheared state (d), where the reference is the EVP (and the 30-digit normal-mode value).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from linear_stability import analytic
+from linear_stability.fourier import dispersion_eigenvalues
+from linear_stability.spectrum import compute_spectrum
+from linear_stability.transient import measure_rate
+
+
+@dataclass
+class Check:
+    name: str
+    reference: float
+    value: float
+    rel_error: float
+    tol: float
+
+    @property
+    def passed(self) -> bool:
+        return bool(self.rel_error <= self.tol)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"check": self.name, "analytic": self.reference, "numerical": self.value,
+                "rel_error": self.rel_error, "tol": self.tol, "pass": self.passed}
+
+
+def _rel(a: complex, b: complex) -> float:
+    return abs(a - b) / abs(b) if b != 0 else abs(a - b)
+
+
+def symbolic_checks(params: Mapping[str, Any], phi0: float = 0.2) -> list[Check]:
+    out = []
+    k = np.pi * np.arange(1, 11)
+    for model in (1, 2, 3):
+        for state, base in (("uniform", {"phi0": phi0}), ("solvent", {"phi0": 0.0, "c0": 1.0})):
+            ev = dispersion_eigenvalues(model, params, k, base)
+            worst, ref_w, val_w = 0.0, 0.0, 0.0
+            for b in analytic.branches(model, state, params, phi0=phi0, c0=1.0):
+                if b.family == "half":
+                    continue
+                vals = np.asarray(b(k))
+                for i in range(k.size):
+                    j = int(np.argmin(np.abs(ev[i] - vals[i])))
+                    e = _rel(ev[i][j], vals[i])
+                    if e >= worst:
+                        worst, ref_w, val_w = e, float(np.real(vals[i])), float(np.real(ev[i][j]))
+            out.append(Check(f"closed forms = sympy normal modes, model {model}, {state}",
+                             ref_w, val_w, worst, 1e-10))
+        for state in ("uniform", "solvent"):
+            out.extend(_symbolic_module_checks(model, state, params, phi0))
+    return out
+
+
+def _symbolic_module_checks(model: int, state: str, params: Mapping[str, Any],
+                            phi0: float) -> list[Check]:
+    """Every branch of ``symbolic.dispersion`` against the closed forms here (n = 1 ... 10)."""
+    c0 = 1.0
+    try:
+        from symbolic.dispersion import evaluate_modes  # noqa: F401
+    except ImportError:
+        return []
+    out = []
+    for b in analytic.branches(model, state, params, phi0=phi0, c0=c0):
+        n = np.arange(1, 11)
+        k = analytic.wavenumber(b.family, n)
+        sym = analytic.symbolic_branches(model, state, params, k,
+                                         phi0=phi0 if state == "uniform" else None,
+                                         c0=c0 if state == "solvent" else None)
+        if sym is None or b.name not in sym:
+            continue
+        mine = np.asarray(b(k))
+        theirs = np.asarray(sym[b.name])
+        e = float(np.max(np.abs(theirs - mine) / np.abs(mine)))
+        out.append(Check(f"symbolic.dispersion = closed form, model {model} {state} {b.name}",
+                         float(np.real(mine[0])), float(np.real(theirs[0])), e, 1e-12))
+    return out
+
+
+def evp_checks(params: Mapping[str, Any], M: int = 64, phi0: float = 0.2,
+               nmodes: int = 10) -> tuple[list[Check], dict]:
+    out = []
+    spectra = {}
+    for model in (1, 2, 3):
+        for state, kw in (("uniform", {"phi0": phi0}), ("solvent", {"c0": 1.0})):
+            spec = compute_spectrum(model, state, params, M, **kw)
+            spectra[model, state] = spec
+            for b in spec.info["branches"]:
+                worst = None
+                for e in spec.eigenvalues:
+                    if (e.branch == b.name and e.mode is not None and e.rel_error is not None
+                            and b.n_min <= e.mode < b.n_min + nmodes):
+                        if worst is None or e.rel_error > worst.rel_error:
+                            worst = e
+                err = spec.branch_errors(nmodes)[b.name]
+                ref = float(np.real(worst.analytic)) if worst else math.nan
+                val = float(worst.value.real) if worst else math.nan
+                out.append(Check(f"EVP M={M} model {model} {state} {b.name} (first {nmodes})",
+                                 ref, val, err, 1e-9))
+    return out, spectra
+
+
+def transient_checks(params: Mapping[str, Any], phi0: float = 0.2, M: int = 32) -> list[Check]:
+    out = []
+    r = measure_rate(2, "uniform", params, "phase", 1, M=M, phi0=phi0)
+    name = f"transient phase n=1 (models 2/3), chi={params['chi']:g}, phi0={phi0:g}"
+    out.append(Check(name, float(r.analytic.real), r.measured, r.error_vs_analytic, 1e-5))
+    r = measure_rate(1, "uniform", params, "phase", 1, M=M, phi0=phi0)
+    out.append(Check("transient phase n=1 (model 1)", float(r.analytic.real), r.measured,
+                     r.error_vs_analytic, 1e-5))
+    r = measure_rate(3, "uniform", params, "stress", 1, field="tau_xx", M=M, phi0=phi0)
+    out.append(Check("transient model-3 stress n=1", float(r.analytic.real), r.measured,
+                     r.error_vs_analytic, 1e-5))
+    for model in (1, 2):
+        r = measure_rate(model, "shear", params, "phase", 1, M=M, phi0=phi0)
+        out.append(Check(f"transient vs EVP, shear state, model {model} phase n=1",
+                         float(r.eigenvalue.real), r.measured, r.error_vs_evp, 1e-5))
+        if r.analytic is not None:
+            out.append(Check(f"EVP vs normal modes (30 digits), shear, model {model} phase n=1",
+                             float(r.analytic.real), float(r.eigenvalue.real),
+                             _rel(r.eigenvalue.real, r.analytic.real), 1e-8))
+    return out
+
+
+def run_verification(params: Mapping[str, Any] | None = None, M: int = 64) -> list[Check]:
+    """All checks with ``params`` (default: preset ``fig5``, chi = 0.65)."""
+    if params is None:
+        from symbolic.parameters import make_parameters
+
+        params = make_parameters("fig5")
+    checks = symbolic_checks(params)
+    evp, _ = evp_checks(params, M)
+    checks += evp
+    checks += transient_checks(params)
+    return checks
+
+
+def format_table(checks: list[Check]) -> str:
+    w = max(len(c.name) for c in checks)
+    lines = [f"{'check':<{w}}  {'analytic':>15}  {'numerical':>15}  {'rel. error':>10}  "
+             f"{'tol':>7}  result"]
+    for c in checks:
+        lines.append(f"{c.name:<{w}}  {c.reference:>15.8e}  {c.value:>15.8e}  "
+                     f"{c.rel_error:>10.2e}  {c.tol:>7.0e}  {'pass' if c.passed else 'FAIL'}")
+    npass = sum(c.passed for c in checks)
+    lines.append(f"{npass}/{len(checks)} checks passed")
+    return "\n".join(lines)
