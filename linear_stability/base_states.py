@@ -131,8 +131,44 @@ def make_base_state(
     f = _zero_fields(disc.n)
     f["phi"] = phi
     f["w"] = -float(p["Gamma1"]) * (disc.D2 @ phi)
-    info.update({"phi0": phi0, "mu0": mu0})
-    return BaseState(state, disc, disc.join(f), info)
+    X = polish_steady(disc, disc.join(f), phi0)
+    info.update({"phi0": phi0, "mu0": mu0,
+                 "residual_after_polish": float(np.max(np.abs(_phi_w_residual(disc, X))))})
+    return BaseState(state, disc, X, info)
+
+
+def _phi_w_residual(disc: Discretisation, X: Array) -> Array:
+    R = disc.residual(X)
+    return np.concatenate([R[disc.slices["phi"]], R[disc.slices["w"]]])
+
+
+def polish_steady(disc: Discretisation, X: Array, mass: float, iterations: int = 6) -> Array:
+    """Gauss-Newton on the eigenproblem's own residual (``phi`` and ``w`` rows) plus the mass.
+
+    The profile from :func:`steady_profile` solves the chemical-potential form ``mu = mu0`` at
+    the interior nodes; the collocation residual writes the flux as
+    ``Lambda [phi w_y + Gamma2 (phi h'') phi_y]``, which differs from ``Lambda phi d_y mu`` by
+    the discretisation error.  The linearisation must be about a steady state of *its*
+    residual, so the profile is polished (the system is consistent with one degenerate
+    direction, the mass, hence least squares with the constraint appended).
+    """
+    idx = np.r_[np.arange(disc.slices["phi"].start, disc.slices["phi"].stop),
+                np.arange(disc.slices["w"].start, disc.slices["w"].stop)]
+    wq = np.asarray(disc.grid.weights)
+    n = disc.n
+    X = X.copy()
+    for _ in range(iterations):
+        F = np.r_[_phi_w_residual(disc, X), wq @ X[disc.slices["phi"]] - mass]
+        Jfull = disc.jacobian(X, columns=idx)
+        rows = np.r_[np.arange(disc.slices["phi"].start, disc.slices["phi"].stop),
+                     np.arange(disc.slices["w"].start, disc.slices["w"].stop)]
+        J = np.vstack([Jfull[rows], np.r_[wq, np.zeros(n)][None, :]])
+        scale = np.maximum(np.abs(J).max(axis=1), 1e-300)
+        step = np.linalg.lstsq(J / scale[:, None], -F / scale, rcond=None)[0]
+        X[idx] += step
+        if np.max(np.abs(step[:n])) < 1e-15:
+            break
+    return X
 
 
 def steady_profile(

@@ -103,7 +103,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--n", type=int, default=64, metavar="M",
                    help="Chebyshev intervals (M + 1 nodes), >= 8; default 64")
     p.add_argument("--target", default=None, metavar="S",
-                   help="shift for the sparse shift-invert solver (real or complex)")
+                   help="shift for the sparse shift-invert solver (real or complex; "
+                   "write a negative one as --target=-1e-3)")
     p.add_argument("--neigs", type=int, default=None, metavar="K",
                    help="number of eigenvalues nearest the target (default 10)")
     p.add_argument("--max-rows", type=int, default=40, help="table rows (text output)")
