@@ -269,7 +269,7 @@ def test_second_order_in_time(mobility_time):
 
 
 def test_second_order_in_space():
-    runs = [_run_smooth(2, M, 0.002) for M in (16, 32, 64)]
+    runs = [_run_smooth(2, M, 0.004) for M in (16, 32, 64)]
     d = _differences(runs)
     for f in FIELDS:
         assert abs(_order(d[f]) - 2.0) < 0.2, (f, d[f], _order(d[f]))

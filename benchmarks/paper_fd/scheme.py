@@ -28,7 +28,8 @@ step: ``u^{-1} = u^0``); ``bar u^{n+1} = 2 u^n - u^{n-1}``.
   ``bar phi^{n+1}`` at level ``n+1`` (weight theta) and ``phi^n`` at level ``n`` (weight
   ``1-theta``); the ``Gamma2/N`` part written as the regular flux ``Lambda Gamma2 phi_y / N``
   and the ``ln(1-phi)`` part ``phi^{n+theta} d_y ln(1 - bar phi^{n+theta})`` at
-  ``phi^{n+theta} = theta phi^{n+1} + (1-theta) phi^n``.  Growth ``g_n`` explicit at the
+  ``phi^{n+theta} = theta phi^{n+1} + (1-theta) phi^n`` as printed (variant ``"as-printed"``;
+  the default replaces it, deviation 7).  Growth ``g_n`` explicit at the
   extrapolated values.  Model 1's closure flux ``Lambda phi d_y Q``,
   ``Q = 1/2 [tr tau - G ln det(tau + G I)]``, is not in (6.6): it is added explicitly with
   ``bar phi^{n+theta}``, ``bar Q^{n+theta}``.
@@ -57,8 +58,9 @@ Deviations from section 6 (the paper is silent or the printed scheme does not ru
    Rates ``g_n``, ``g_c`` use ``max(phi, 0)`` and ``max(c, 0)``.
 3. Coefficients.  The mixture viscosity uses ``phi`` clipped into ``[0, 1]`` (``1/Re_ps`` is
    4e5 x ``1/Re_s``, so ``phi < -2e-6`` would make it negative); ``ln(1 - phi)`` needs
-   ``phi < 1``: if ``phi`` leaves ``(-phi_tol, 1)`` or anything becomes non-finite, a
-   ``RuntimeError`` names the field, time and place.
+   ``phi < 1``: if ``phi`` leaves ``(-phi_tol, 1)``, ``c < -c_tol c_star``,
+   ``|tau| > tau_max`` or anything becomes non-finite, a ``RuntimeError`` names the field,
+   time and place.
 4. Stress kinematics.  The stress equation sees the cut-off excess velocity
    ``ve phi^2/(phi^2 + phi_v^2)`` (``phi_v = params['phi_v']``), in the transport term and in
    ``e = d_y ve``; at the half points ``phi`` is the mobility mean, so
@@ -72,9 +74,10 @@ Deviations from section 6 (the paper is silent or the printed scheme does not ru
    a Crank-Nicolson step.  For ``dt Lambda Gamma2 phi/(1-phi) (pi/dy)^2 > ~4/3`` the CN modes
    with amplification ~ -1 (stiff fourth-order part) are pushed beyond 1: on fig1, M = 128,
    dt = 0.05 a 4-cell zigzag grows in the bulk of the biofilm and ``phi < 0`` at t ~ 30
-   (t ~ 44 with the start-up of 8).  We write the whole ``Gamma2/N + ln(1-phi)`` part as the
-   diffusion ``d_y((1/N + q/(1 - q)) d_y phi^{n+theta})``, ``q = max(bar phi^{n+theta}, 0)``
-   at the half points: same linearisation order, coefficient extrapolated, gradient implicit.
+   (t ~ 44 with the start-up steps of deviation 8).  We write the whole
+   ``Gamma2/N + ln(1-phi)`` part as the diffusion
+   ``d_y((1/N + q/(1 - q)) d_y phi^{n+theta})``, ``q = max(bar phi^{n+theta}, 0)`` at the
+   half points: same linearisation order, coefficient extrapolated, gradient implicit.
 8. Start-up.  The first 2 steps are Rannacher steps (2 implicit-Euler half steps each, for
    every implicit equation).  Crank-Nicolson does not damp the stiff end: the initial
    ``vx = v_shear y^2`` is far from the quasi-static profile in the biofilm (viscosity 4e8),
@@ -92,7 +95,12 @@ Variant ``"paper"`` keeps (6.10)-(6.11) exactly, so its stress is first order in
 ``~ +-i gdot sqrt(1 - a^2)`` for the Gordon-Schowalter derivative with ``a = 0.92``) by
 ``exp(omega^2 dt t / 2)``: on fig1 in the solvent (``gdot ~ 2``) that is a factor ~25 by
 ``t = 200`` at ``dt = 0.05``.  Use ``"o2"`` for the stress and velocity.
-Variant ``"as-printed"`` drops deviations 1, 2, 4, 5, 7 and 8 (arithmetic mean of the raw
+Option ``mobility_time="midpoint"`` uses ``bar phi^{n+theta}`` for the mobility at *both* CN
+levels (frozen-coefficient amplification <= 1).  The paper's levels (``bar phi^{n+1}`` new,
+``phi^n`` old) give amplification ``~ -m^n/m^{n+1}`` to the stiff modes, > 1 where the
+mobility falls: fig1 at M = 2048 with dt = 0.05 fails at t = 0.5 (``phi = -0.13`` at the
+retracting front), which ``"midpoint"`` runs; with dt refined like 1/M both run.
+Variant ``"as-printed"`` drops deviations 1, 2, 3 (rates), 4, 5, 7 and 8 (arithmetic mean of the raw
 ``phi``, explicit ``g_c``, unclipped rates, no ``ve`` cut-off, plain ``1/phi``, explicit
 ``ln(1-phi)`` gradient, no start-up) to show where (6.6)-(6.11) fail; single options can be
 switched with ``options={...}`` (see :data:`OPTION_CHOICES`).
