@@ -14,6 +14,8 @@ from benchmarks.paper_fd.banded import Banded
 from benchmarks.paper_fd.pointwise import (
     closure_min_eig,
     closure_q,
+    consumption,
+    growth,
     h_energy,
     h_prime,
     h_second,
@@ -181,7 +183,10 @@ def test_pointwise_against_symbolic_models():
     for name, got in zip(("F_xx", "F_xy", "F_yy", "F_zz"), F, strict=True):
         np.testing.assert_allclose(got, ev(pw[name]), rtol=1e-10, atol=1e-8)
     ok = closure_min_eig(*tau, v["G"]) > 0
-    np.testing.assert_allclose(closure_q(*tau, v["G"])[ok], ev(pw["closure"])[ok], rtol=1e-12)
+    with np.errstate(invalid="ignore"):
+        ref_closure = ev(pw["closure"])
+    tok = tuple(x[ok] for x in tau)
+    np.testing.assert_allclose(closure_q(*tok, v["G"]), ref_closure[ok], rtol=1e-12)
     gr = v["mu_r"] * v["phi"] * v["c"] / (v["K_c"] + v["c"])
     np.testing.assert_allclose(ev(pw["growth"]), gr, rtol=1e-12)
     co = v["A"] * v["phi"] * v["c"] / (v["K_0"] + v["c"])
@@ -190,30 +195,40 @@ def test_pointwise_against_symbolic_models():
 
 @pytest.mark.skipif(
     importlib.util.find_spec("symbolic.pointwise") is None,
-    reason="symbolic/pointwise.py not written yet",
+    reason="symbolic/pointwise.py not available",
 )
 def test_pointwise_against_symbolic_pointwise():
-    """Compare the hand-written terms with the lambdified sympy ones at random points.
-
-    TODO: ``symbolic/pointwise.py`` did not exist when this package was written; adapt the
-    attribute names below to its API once it lands.
-    """
+    """The hand-written terms of this package vs ``symbolic.pointwise`` (lambdified sympy) at
+    random points."""
     pw = pytest.importorskip("symbolic.pointwise")
     rng = np.random.default_rng(3)
-    phi = rng.uniform(0.01, 0.9, 50)
-    checked = 0
-    if hasattr(pw, "h_prime"):
-        np.testing.assert_allclose(pw.h_prime(phi, 1000.0, 0.55), h_prime(phi, 1000.0, 0.55),
-                                   rtol=1e-10)
-        checked += 1
-    if hasattr(pw, "stress_rhs"):
-        x = rng.normal(size=(6, 50))
+    n = 200
+    phi = rng.uniform(1e-6, 0.99, n)
+    c = rng.uniform(0.0, 3.0, n)
+    N, chi = 1000.0, rng.uniform(0.3, 0.8)
+    np.testing.assert_allclose(h_energy(phi, N, chi), pw.h(phi, N, chi), rtol=1e-11, atol=1e-14)
+    np.testing.assert_allclose(h_prime(phi, N, chi), pw.dh(phi, N, chi), rtol=1e-11, atol=1e-13)
+    np.testing.assert_allclose(h_second(phi, N, chi), pw.d2h(phi, N, chi), rtol=1e-11)
+    tau = tuple(rng.normal(scale=5.0, size=n) for _ in range(4))
+    gd, e = rng.normal(size=n), rng.normal(size=n)
+    for a, L1, Ren in ((0.92, 2500.0, 5e-5), (rng.uniform(-1, 1), 50.0, 1.0)):
+        ref = pw.stress_source(*tau, gd, e, a, L1, Ren)
+        got = stress_rhs(*tau, gd, e, a, L1, Ren)
+        for g_, r_ in zip(got, ref, strict=True):
+            np.testing.assert_allclose(g_, r_, rtol=1e-11, atol=1e-9 * np.abs(r_).max())
+    for G in (16.7, 8.7):
+        ok = closure_min_eig(*tau, G) > 0
+        np.testing.assert_array_equal(ok, pw.closure_positive_definite(*tau, G))
+        tok = tuple(x[ok] for x in tau)
         np.testing.assert_allclose(
-            pw.stress_rhs(*x, 0.92, 50.0, 5e-5), stress_rhs(*x, 0.92, 50.0, 5e-5), rtol=1e-10
+            closure_q(*tok, G), pw.closure_term(*tok, G), rtol=1e-11, atol=1e-11
         )
-        checked += 1
-    if checked == 0:
-        pytest.skip("symbolic.pointwise exists but exposes none of h_prime/stress_rhs: adapt")
+    np.testing.assert_allclose(
+        growth(phi, c, 0.056, 0.1), pw.growth(phi, c, 0.056, 0.1), rtol=1e-13
+    )
+    np.testing.assert_allclose(
+        consumption(phi, c, 4000.0, 0.5), pw.consumption(phi, c, 4000.0, 0.5), rtol=1e-13
+    )
 
 
 def test_banded_algebra_against_dense():
