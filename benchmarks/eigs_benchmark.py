@@ -1,0 +1,182 @@
+"""Eigenvalue-problem timings (a printed table, never pass/fail).
+
+* full spectrum of all fields (7 fields + the auxiliary w) at M = 128: assembly of the pencil
+  (complex-step Jacobian), dense QZ block by block, and the whole labelled
+  ``compute_spectrum`` (which also solves at M2 = 1.5 M for the drift check);
+* the 10 eigenvalues nearest a target by shift-invert Arnoldi at M = 128;
+* optionally Dedalus 3's EVP on the biomass branch (first-order formulation, as in
+  shared/design/PEERS.md), run in a separate interpreter given by ``--dedalus-python`` (a venv
+  with dedalus installed; never a project dependency), against our biomass block at the same
+  resolution.
+
+Run: ``python -m benchmarks.eigs_benchmark [--M 128] [--repeat 3] [--dedalus-python PATH]``.
+Timings are medians over ``--repeat`` runs; the machines are shared and noisy, so compare
+ratios within one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import textwrap
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+
+def _median_time(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
+    times, out = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+def bench_full(M: int, repeat: int) -> list[dict[str, Any]]:
+    from linear_stability.base_states import make_base_state
+    from linear_stability.eigs import dense_spectrum, eigs_near
+    from linear_stability.spectrum import compute_spectrum
+    from symbolic.parameters import make_parameters
+
+    P = make_parameters("fig5")
+    rows = []
+    for model, state in ((1, "uniform"), (2, "uniform"), (3, "uniform"), (2, "solvent"),
+                         (1, "shear"), (3, "shear")):
+        base = make_base_state(model, state, P, M, phi0=0.2)
+        t_asm, (A, B) = _median_time(lambda b=base: b.disc.pencil(b.X), repeat)
+        t_qz, raw = _median_time(lambda b=base, A=A, B=B: dense_spectrum(b.disc, A, B), repeat)
+        t_all, spec = _median_time(
+            lambda m=model, s=state: compute_spectrum(m, s, P, M, phi0=0.2), 1)
+        target = -1e-3
+        t_sp, near = _median_time(
+            lambda b=base, A=A, B=B, s=target: eigs_near(b.disc, A, B, s, k=10), repeat)
+        dense_near = raw.values[np.argsort(np.abs(raw.values - target))[:10]]
+        agree = max(float(np.min(np.abs(dense_near - v)) / abs(v)) for v in near.values)
+        rows.append({
+            "model": model, "state": state, "unknowns": base.disc.size,
+            "finite": int(raw.values.size), "blocks": len(raw.blocks),
+            "assemble_s": t_asm, "dense_s": t_qz, "full_spectrum_s": t_asm + t_qz,
+            "labelled_s": t_all, "sparse10_s": t_sp, "sparse_vs_dense": agree,
+            "converged": sum(e.converged for e in spec.eigenvalues),
+        })
+    return rows
+
+
+_DEDALUS_SCRIPT = textwrap.dedent(
+    r"""
+    import json, sys, time
+    import numpy as np
+    import dedalus.public as d3
+    N, Lam, G1, G2, phi0, h2 = json.loads(sys.argv[1])
+    coords = d3.Coordinate('y'); dist = d3.Distributor(coords, dtype=np.float64)
+    basis = d3.Chebyshev(coords['y'], size=N, bounds=(0, 1))
+    u = dist.Field(name='u', bases=basis); s = dist.Field(name='s')
+    taus = [dist.Field(name=f't{i}') for i in range(4)]
+    lift_basis = basis.derivative_basis(1)
+    lift = lambda A: d3.Lift(A, lift_basis, -1)
+    dy = lambda A: d3.Differentiate(A, coords['y'])
+    u1 = dy(u) + lift(taus[0]); u2 = dy(u1) + lift(taus[1]); u3 = dy(u2) + lift(taus[2])
+    # divided by the mobility Lambda phi0 (row scaling, PEERS.md)
+    prob = d3.EVP([u, *taus], eigenvalue=s, namespace=locals())
+    prob.add_equation("s*u/(Lam*phi0) + G1*dy(u3) - G2*h2*u2 + lift(taus[3]) = 0")
+    prob.add_equation("u1(y=0) = 0"); prob.add_equation("u1(y=1) = 0")
+    prob.add_equation("u3(y=0) = 0"); prob.add_equation("u3(y=1) = 0")
+    t0 = time.perf_counter(); solver = prob.build_solver(); t_build = time.perf_counter() - t0
+    t0 = time.perf_counter(); solver.solve_dense(solver.subproblems[0])
+    t_solve = time.perf_counter() - t0
+    ev = solver.eigenvalues; ev = ev[np.isfinite(ev)]
+    print(json.dumps({"build_s": t_build, "solve_s": t_solve,
+                      "re": np.real(ev).tolist(), "im": np.imag(ev).tolist()}))
+    """
+)
+
+
+def bench_biomass(M: int, repeat: int, dedalus_python: str | None) -> list[dict[str, Any]]:
+    """First 10 biomass eigenvalues (n = 1 ... 10): ours vs Dedalus, accuracy and time."""
+    from linear_stability import analytic
+    from linear_stability.base_states import make_base_state
+    from linear_stability.eigs import dense_spectrum
+    from symbolic.parameters import make_parameters
+
+    P = make_parameters("fig5")
+    phi0 = 0.2
+    exact = analytic.phase_rate(P, np.pi * np.arange(1, 11), phi0)
+    base = make_base_state(2, "uniform", P, M, phi0=phi0)
+    disc = base.disc
+    A, B = disc.pencil(base.X)
+    idx = np.r_[np.arange(disc.slices["phi"].start, disc.slices["phi"].stop),
+                np.arange(disc.slices["w"].start, disc.slices["w"].stop)]
+    t, raw = _median_time(lambda: dense_spectrum(disc, A, B, vectors=False), repeat)
+    # the biomass block alone (what Dedalus solves)
+    from linear_stability.eigs import _qz_block
+
+    Ab, Bb = A[np.ix_(idx, idx)], B[np.ix_(idx, idx)]
+    n_alg = int(np.sum(np.diag(Bb) == 0))
+    tb, (lam, _, _) = _median_time(lambda: _qz_block(Ab, Bb, n_alg, False, "equilibrate"),
+                                   repeat)
+
+    def err(vals: np.ndarray) -> float:
+        return max(float(np.min(np.abs(vals - e)) / abs(e)) for e in exact)
+
+    rows = [{"solver": f"linear_stability, biomass block (M = {M})", "solve_s": tb,
+             "max_rel_err_10": err(lam)}]
+    if dedalus_python:
+        h2 = float(analytic.h2(phi0, P["N"], P["chi"]))
+        arg = json.dumps([M + 1, P["Lambda"], P["Gamma1"], P["Gamma2"], phi0, h2])
+        try:
+            res = subprocess.run([dedalus_python, "-c", _DEDALUS_SCRIPT, arg], capture_output=True,
+                                 text=True, timeout=600, env={"OMP_NUM_THREADS": "1",
+                                                              "PATH": "/usr/bin:/bin"})
+            d = json.loads(res.stdout.strip().splitlines()[-1])
+            ev = np.array(d["re"]) + 1j * np.array(d["im"])
+            rows.append({"solver": f"Dedalus 3 EVP, first-order form (N = {M + 1})",
+                         "solve_s": d["solve_s"], "build_s": d["build_s"],
+                         "max_rel_err_10": err(ev)})
+        except Exception as exc:  # pragma: no cover - depends on the peer install
+            rows.append({"solver": "Dedalus 3 EVP", "error": f"{type(exc).__name__}: {exc}"})
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--M", type=int, default=128)
+    ap.add_argument("--M-biomass", type=int, default=63,
+                    help="intervals for the biomass comparison (Dedalus size = M + 1)")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--dedalus-python", default=None)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    full = bench_full(args.M, args.repeat)
+    bio = bench_biomass(args.M_biomass, args.repeat, args.dedalus_python)
+    if args.json:
+        print(json.dumps({"full": full, "biomass": bio}, indent=2))
+        return 0
+    print(f"Full spectra, all fields, M = {args.M} (median of {args.repeat}):")
+    print(f"{'model':>5} {'state':>8} {'unknowns':>8} {'finite':>6} {'blocks':>6} "
+          f"{'assemble':>9} {'dense QZ':>9} {'full':>7} {'labelled*':>9} {'sparse 10':>9} "
+          f"{'sparse/dense':>12}")
+    for r in full:
+        print(f"{r['model']:>5} {r['state']:>8} {r['unknowns']:>8} {r['finite']:>6} "
+              f"{r['blocks']:>6} {r['assemble_s']:>8.3f}s {r['dense_s']:>8.3f}s "
+              f"{r['full_spectrum_s']:>6.2f}s {r['labelled_s']:>8.2f}s "
+              f"{r['sparse10_s']:>8.3f}s {r['sparse_vs_dense']:>12.1e}")
+    print("* labelled = compute_spectrum: both resolutions (M and 1.5 M), labels, matching")
+    print("\nBiomass branch, first 10 modes (n = 1..10), fig5, phi0 = 0.2:")
+    for r in bio:
+        if "error" in r:
+            print(f"  {r['solver']}: {r['error']}")
+            continue
+        extra = f", build {r['build_s']:.3f}s" if "build_s" in r else ""
+        print(f"  {r['solver']:<48} solve {r['solve_s']:.4f}s{extra}, "
+              f"max rel. error {r['max_rel_err_10']:.1e}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

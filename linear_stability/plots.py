@@ -1,0 +1,181 @@
+"""Plots of dispersion relations and spectra (matplotlib; vector PDF and PNG).
+
+Style: the Okabe-Ito colour-blind-safe palette, 8-pt type, single journal column (3.4 in) wide,
+axes labelled with the paper's symbols.  :func:`plot_dispersion` is the function behind
+``biofilm dispersion --plot FILE``; :func:`plot_spectrum` behind ``biofilm eigs --plot FILE``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: Okabe & Ito (2008) colour-blind-safe palette.
+OKABE_ITO = ("#000000", "#E69F00", "#56B4E9", "#009E73", "#F0E442", "#0072B2", "#D55E00",
+             "#CC79A7")
+PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
+MARKERS = ("o", "s", "^", "D", "v", "P", "X")
+COLUMN_WIDTH = 3.4  # inches
+
+BRANCH_LABELS = {
+    "phase": r"phase $\sigma_\phi$",
+    "growth": r"growth $\sigma_g$",
+    "nutrient": r"nutrient $\sigma_c$",
+    "shear_minus": r"shear $\sigma_-$ (viscous)",
+    "shear_plus": r"shear $\sigma_+$ (elastic)",
+    "stress": r"stress $-1/\Lambda_1$",
+    "stress_xx": r"stress (xx)",
+    "stress_yy": r"stress (yy)",
+    "stress_zz": r"stress (zz)",
+    "velocity": r"velocity $-k^2/(\rho\,Re_s)$",
+}
+
+
+def style() -> dict[str, Any]:
+    """rcParams for journal-column figures."""
+    return {
+        "font.size": 8, "axes.labelsize": 8, "axes.titlesize": 8, "legend.fontsize": 6.5,
+        "xtick.labelsize": 7, "ytick.labelsize": 7, "lines.linewidth": 1.1,
+        "lines.markersize": 3.5, "axes.prop_cycle": _cycler(), "figure.dpi": 200,
+        "savefig.dpi": 300, "pdf.fonttype": 42, "axes.grid": True, "grid.alpha": 0.25,
+        "legend.frameon": False,
+    }
+
+
+def _cycler() -> Any:
+    from cycler import cycler
+
+    return cycler(color=list(PALETTE))
+
+
+def new_figure(height: float = 2.4, ncols: int = 1, width: float = COLUMN_WIDTH,
+               **kw: Any) -> tuple[Any, Any]:
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update(style())
+    fig, axes = plt.subplots(1, ncols, figsize=(width, height), constrained_layout=True, **kw)
+    return fig, axes
+
+
+def save(fig: Any, file: str | Path, both: bool = False) -> list[Path]:
+    """Save by extension; ``both=True`` (or no extension) writes ``.pdf`` and ``.png``."""
+    path = Path(file)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if both or path.suffix.lower() not in (".pdf", ".png", ".svg", ".eps"):
+        stem = path.with_suffix("") if path.suffix.lower() in (".pdf", ".png") else path
+        out = [stem.with_suffix(".pdf"), stem.with_suffix(".png")]
+    else:
+        out = [path]
+    for p in out:
+        fig.savefig(p, bbox_inches="tight")
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return out
+
+
+def plot_dispersion(
+    model: int,
+    state: str,
+    params: Mapping[str, Any],
+    k: Sequence[float] | np.ndarray | None = None,
+    phi0: float | None = None,
+    c0: float | None = None,
+    branches: Sequence[str] | None = None,
+    file: str | Path | None = None,
+    ax: Any = None,
+    modes: bool = True,
+) -> Any:
+    """Every (or the selected) branch ``Re sigma(k)`` of ``model`` at ``state``.
+
+    The y axis is symmetric-log (the branches span ~1e-6 ... 1e11); the wall-allowed
+    wavenumbers (``k = n pi``, ``(n + 1/2) pi`` for the nutrient) are marked.  Returns the
+    figure; saves it to ``file`` if given.
+    """
+    from linear_stability import analytic
+
+    k = np.linspace(0.0, 12 * np.pi, 400) if k is None else np.asarray(k, dtype=float)
+    br = analytic.branches(model, state, params, phi0=phi0, c0=c0)
+    if branches is not None:
+        unknown = set(branches) - {b.name for b in br}
+        if unknown:
+            raise ValueError(f"unknown branch(es) {sorted(unknown)}; state {state!r} has "
+                             f"{', '.join(b.name for b in br)}")
+        br = [b for b in br if b.name in branches]
+    fig = None
+    if ax is None:
+        fig, ax = new_figure()
+    allvals = []
+    for i, b in enumerate(br):
+        v = np.real(np.asarray(b(k)))
+        allvals.append(v)
+        ax.plot(k, v, color=PALETTE[i % len(PALETTE)], label=BRANCH_LABELS.get(b.name, b.name))
+        if modes:
+            n = np.arange(b.n_min, b.n_min + 200)
+            kn = analytic.wavenumber(b.family, n)
+            kn = kn[kn <= k.max()]
+            if kn.size:
+                ax.plot(kn, np.real(np.asarray(b(kn))), ls="none", marker=MARKERS[i % 7],
+                        color=PALETTE[i % len(PALETTE)], mfc="none")
+    vals = np.concatenate([np.abs(v[np.isfinite(v) & (v != 0)]) for v in allvals] or [[1.0]])
+    ax.set_yscale("symlog", linthresh=max(float(vals.min()), 1e-300))
+    ax.set_xlabel(r"wavenumber $k$")
+    ax.set_ylabel(r"growth rate $\mathrm{Re}\,\sigma$")
+    ax.set_title(f"model {model}, state {state}")
+    ax.legend(loc="best")
+    fig = fig or ax.figure
+    if file is not None:
+        save(fig, file)
+    return fig
+
+
+def plot_spectrum(spectrum: Any, file: str | Path | None = None, ax: Any = None) -> Any:
+    """Converged eigenvalues of a :class:`~linear_stability.spectrum.Spectrum` by branch against
+    ``k`` (``|Re sigma|`` on a log axis; filled = growing), with the analytic branches."""
+
+    fig = None
+    if ax is None:
+        fig, ax = new_figure(height=2.6)
+    names = []
+    for e in spectrum.eigenvalues:
+        if e.converged and e.k is not None and e.branch not in names:
+            names.append(e.branch)
+    kmax = 0.0
+    for i, name in enumerate(names):
+        es = [e for e in spectrum.eigenvalues if e.branch == name and e.converged
+              and e.k is not None and e.mode is not None and e.mode <= 30]
+        if not es:
+            continue
+        kk = np.array([e.k for e in es])
+        vv = np.array([e.value.real for e in es])
+        kmax = max(kmax, float(kk.max()))
+        col = PALETTE[i % len(PALETTE)]
+        grow = vv > 0
+        ax.plot(kk[~grow], np.abs(vv[~grow]), ls="none", marker=MARKERS[i % 7], color=col,
+                mfc="none", label=f"{BRANCH_LABELS.get(name, name)}")
+        if grow.any():
+            ax.plot(kk[grow], vv[grow], ls="none", marker=MARKERS[i % 7], color=col)
+    for i, b in enumerate(spectrum.info.get("branches", [])):
+        if b.name not in names:
+            continue
+        kk = np.linspace(0.0, max(kmax, np.pi), 300)
+        v = np.abs(np.real(np.asarray(b(kk))))
+        col = PALETTE[names.index(b.name) % len(PALETTE)]
+        ax.plot(kk, np.where(v > 0, v, np.nan), color=col, lw=0.8, alpha=0.7)
+        del i
+    ax.set_yscale("log")
+    ax.set_xlabel(r"wavenumber $k$ (from the eigenvector)")
+    ax.set_ylabel(r"$|\mathrm{Re}\,\sigma|$ (filled: $\mathrm{Re}\,\sigma > 0$)")
+    ax.set_title(f"model {spectrum.model}, {spectrum.state}, M = {spectrum.M}: "
+                 "EVP (markers), analytic (lines)")
+    ax.legend(loc="best", ncol=2)
+    fig = fig or ax.figure
+    if file is not None:
+        save(fig, file)
+    return fig
