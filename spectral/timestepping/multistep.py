@@ -28,6 +28,16 @@ of the explicit extrapolations: the SBDF step differs from the fully implicit BD
 ``A = alpha_0 M + h L(X*)`` (already factorised: one extra solve per step).  (2) + (3) is the
 vector estimate; with (2) alone SBDF underestimates its error by factors of 10-1000.
 
+Lagged operator (optional, adaptive mode, ``reuse_operator=True``): the step is solved with
+an older, already factorised ``L~ = L(X~)`` and the difference explicitly on the predictor,
+
+    (alpha_0 M + h L~) X_{n+1} = R - h (L(X*) - L~) X*,                                  (4)
+
+which differs from (1) by ``h (L(X*) - L~)(X_{n+1} - X*) = O(h^(k+1))``: the order is kept.
+That term is part of the error estimate; ``L~`` is refreshed after a rejected step or when
+it dominates the estimate (the solver's policy).  Like the Jacobian reuse of BDF/Radau
+codes, this removes most assemblies and factorisations when ``L`` varies slowly.
+
 Start-up: a geometric ramp of small steps at lower order (ARCHITECTURE.md: full-size
 start-up steps cost SBDF4 its order).  Order ``p < k`` is used only for steps
 ``h <= H_p = dt (dt/T)^((k-p)/(p+1))``, so each start-up error ``h^(p+1)`` is
@@ -44,6 +54,7 @@ import numpy as np
 
 from spectral.timestepping.problem import Array
 from spectral.timestepping.registry import Scheme, StepResult, register_scheme
+from spectral.timestepping.system import LinearOperator
 
 #: Largest step ratio per order: below the constant-ratio zero-stability limits of
 #: variable-step BDF (BDF2: 1 + sqrt 2; BDF3: ~1.62; BDF4: ~1.28).
@@ -139,6 +150,14 @@ class SBDF(Scheme):
         self._ramp: list[tuple[float, int]] | None = None
         self._ramp_index = 0
         self._fixed_order: int | None = None
+        self._lagged: LinearOperator | None = None
+
+    #: reuse the assembled/factorised ``L`` over several steps (adaptive mode; see (4))
+    reuse_operator: bool = False
+
+    def refresh_operator(self) -> None:
+        """Assemble ``L`` afresh at the next step (lagged-operator mode)."""
+        self._lagged = None
 
     def _order_now(self, estimate: bool) -> int:
         n_hist = len(self.history)
@@ -169,7 +188,15 @@ class SBDF(Scheme):
             R[sys.algebraic] = h * F_star[sys.algebraic]
             F_ext = F_ext.copy()
             F_ext[sys.algebraic] = F_star[sys.algebraic]
-        L = sys.operator(X_star, t_new)
+        lag = self.reuse_operator and estimate and not sys.constant
+        lagged = lag and self._lagged is not None
+        if lagged:
+            # (4): lagged operator, the difference to L(X*) explicit on X*
+            L = self._lagged
+            R -= h * sys.linear_difference(X_star, L.X_star, X_star, t_new, L.t)
+        else:
+            L = sys.operator(X_star, t_new)
+            self._lagged = L if lag else None
         a0 = float(alpha[0])
         X_new = sys.solve(a0, h, L, R)
         if not (estimate and len(self.history) >= p + 1) or not np.all(np.isfinite(X_new)):
@@ -185,8 +212,13 @@ class SBDF(Scheme):
         # (3): error of the explicit extrapolation, propagated through the implicit solve
         F_new = sys.rhs(X_new, t_new)
         defect = h * (F_ext - F_new) - h * sys.linear_difference(X_star, X_new, X_new, t_new, t_new)
+        data = {"F": F_new, "h": h}
+        if lagged:
+            lag_defect = h * sys.linear_difference(X_star, L.X_star, X_new - X_star, t_new, L.t)
+            data["lag_error"] = sys.solve(a0, h, L, lag_defect)
+            defect += lag_defect
         error += sys.solve(a0, h, L, defect)
-        return StepResult(t_new, X_new, error, p + 1, p, {"F": F_new, "h": h})
+        return StepResult(t_new, X_new, error, p + 1, p, data)
 
     def accept(self, result: StepResult) -> None:
         F = result.data.get("F")

@@ -20,6 +20,10 @@ StepSize = float | Callable[[float], float]
 
 #: largest factor ``time_scale/h`` applied by error-per-unit-step control
 UNIT_STEP_CAP = 1e3
+#: lagged operator: refresh when its share of the error norm exceeds this (of the tolerance)
+LAG_SHARE = 0.2
+#: lagged operator: step-size increases smaller than this are not taken
+HOLD_FACTOR = 1.25
 
 
 def _positive(name: str, value: Any) -> float:
@@ -54,6 +58,11 @@ class IMEXSolver:
     t_bound : the solver never steps past this time.
     time_scale : length of the run (start-up ramp, defaults); default ``t_bound - t0``.
     controller : a :class:`PIController` (default ``PIController()``).
+    reuse_operator : SBDF only, adaptive mode: keep an assembled and factorised ``L`` over
+        several steps, the difference to ``L(X*)`` explicit (order kept, eq. (4) of
+        :mod:`.multistep`).  ``L`` is refreshed after a rejection or when its share of the error
+        estimate exceeds 20 % of the tolerance; the step size is then only increased by
+        factors >= 1.25 (each change of ``h`` costs a factorisation).
     error_control : ``"unit-step"`` (default): the local error estimate is divided by
         ``h / time_scale`` (error per unit step), so the *global* error follows the tolerance
         (tolerance proportionality); ``"step"``: the usual error per step.  The lower-order
@@ -82,6 +91,7 @@ class IMEXSolver:
         time_scale: float | None = None,
         controller: PIController | None = None,
         error_control: str = "unit-step",
+        reuse_operator: bool = False,
     ) -> None:
         X = np.array(X0, dtype=float)
         if X.ndim != 1 or X.size == 0:
@@ -132,6 +142,15 @@ class IMEXSolver:
         if error_control not in ("unit-step", "step"):
             raise ValueError(f"error_control must be 'unit-step' or 'step', got {error_control!r}")
         self.per_unit_step = error_control == "unit-step"
+        if reuse_operator:
+            if not hasattr(self.scheme, "reuse_operator"):
+                raise ValueError(
+                    f"reuse_operator is available for the SBDF schemes, not {cls.name!r}"
+                )
+            if not self.adaptive:
+                raise ValueError("reuse_operator needs adaptive steps (its error is estimated)")
+            self.scheme.reuse_operator = True
+        self.reuse_operator = bool(reuse_operator) and not self.system.constant
         self._h = _positive("first_step", first_step) if first_step is not None else None
         self._enforce = getattr(problem, "enforce_invariants", None)
         self._check = getattr(problem, "check", None)
@@ -247,8 +266,20 @@ class IMEXSolver:
                 if scale < UNIT_STEP_CAP:
                     q -= 1
                 err *= min(scale, UNIT_STEP_CAP)
+            if self.reuse_operator:
+                lag_error = result.data.get("lag_error")
+                if err > 1.0 or (
+                    lag_error is not None
+                    and self.error_norm(lag_error, self.X, X_new) * err / max(
+                        self.error_norm(result.error, self.X, X_new), 1e-300
+                    ) > LAG_SHARE
+                ):
+                    self.scheme.refresh_operator()
             if err <= 1.0:
-                factor = self.controller.factor(err, q, True, self.scheme.max_growth())
+                growth = self.scheme.max_growth()
+                factor = self.controller.factor(err, q, True, growth)
+                if self.reuse_operator and 1.0 <= factor < min(HOLD_FACTOR, growth):
+                    factor = 1.0  # keep h: the factorisation stays valid
                 self._finish(result, X_new, h_try)
                 self._h = min(h_try * factor, self.dt_max)
                 return h_try
