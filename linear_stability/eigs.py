@@ -140,25 +140,30 @@ def dense_spectrum(
             # the block spans many decades (viscous vs elastic modes): QZ's normwise backward
             # error is relative to the scaled pencil, so the large eigenvalues are taken from a
             # second solve in the natural (mass-balanced) scaling
-            lam2, Vs2, c2 = _qz_block(Ab, Bb, n_alg, vectors, scaling="mass")
+            lam2, _, _ = _qz_block(Ab, Bb, n_alg, False, scaling="mass")
             lo, hi = np.abs(lam) <= gap, np.abs(lam2) > gap
-            if hi.sum() == (~lo).sum():
+            if Vs is None:
                 lam = np.concatenate([lam[lo], lam2[hi]])
-                if vectors:
-                    V1 = Vs[:, lo] * c[:, None]
-                    V2 = Vs2[:, hi] * c2[:, None]
-                    S1 = Vs[:, lo]
-                    r_, c_eq = equilibrate(Ab, Bb)
-                    S2 = V2 / c_eq[:, None]
-                    Vs = np.concatenate([S1, S2], axis=1)
-                    Vu_all = np.concatenate([V1, V2], axis=1)
-                    c = None
+            else:
+                # eigenvalues from the second solve, eigenvectors from the first (paired by
+                # relative distance; the vectors only serve for labelling; an unpaired
+                # extreme eigenvalue of either solve is dropped)
+                from scipy.optimize import linear_sum_assignment
+
+                i1 = np.flatnonzero(~lo)
+                l1, l2 = lam[i1], lam2[hi]
+                cost = np.abs(l1[:, None] - l2[None, :]) / np.maximum(
+                    np.abs(l1)[:, None], np.abs(l2)[None, :])
+                rows, cols = linear_sum_assignment(cost)
+                keep = np.r_[np.flatnonzero(lo), i1[rows]]
+                lam = np.r_[lam[lo], l2[cols]]
+                Vs = Vs[:, keep]
         finite = np.arange(lam.size)
         n_inf_total += n_alg
         vals.append(lam)
         blk.append(np.full(finite.size, ib))
         if vectors:
-            Vu = Vu_all if c is None else Vs * c[:, None]
+            Vu = Vs * c[:, None]
             full = np.zeros((disc.size, finite.size), dtype=complex)
             full[idx] = Vu / np.linalg.norm(Vu, axis=0, keepdims=True)
             sfull = np.zeros((disc.size, finite.size), dtype=complex)
@@ -201,6 +206,10 @@ def _qz_block(
     finite = np.sort(order[n_alg:])
     with np.errstate(divide="ignore", invalid="ignore"):
         lam = alpha[finite] / beta[finite]
+    # at large M a few of the huge viscous eigenvalues (~1e16) can come out as beta = 0: drop
+    # them (they fail the drift test anyway)
+    ok = np.isfinite(lam)
+    finite, lam = finite[ok], lam[ok]
     return lam, (V[:, finite] if V is not None else None), c
 
 
@@ -239,13 +248,14 @@ def eigs_near(
     B: Array,
     sigma: complex,
     k: int = 10,
-    tol: float = 0.0,
+    tol: float = 1e-11,
 ) -> RawSpectrum:
     """The ``k`` finite eigenvalues nearest ``sigma``: shift-invert Arnoldi on the full pencil.
 
     The equilibrated ``A - sigma B`` is factorised once (dense LU: the collocation blocks are
     dense); ARPACK iterates on ``OP = (A - sigma B)^-1 B``, whose dominant eigenvalues
     ``1/(lambda - sigma)`` are those nearest the target.  Infinite eigenvalues map to 0.
+    ``tol`` is ARPACK's relative residual tolerance on ``1/(lambda - sigma)``.
     """
     if k < 1:
         raise ValueError(f"neigs = {k} must be >= 1")
@@ -263,7 +273,10 @@ def eigs_near(
         return sla.lu_solve(lu, Bs @ x.astype(dtype), check_finite=False)
 
     op = spla.LinearOperator(As.shape, matvec=matvec, dtype=dtype)
-    theta, V = spla.eigs(op, k=k, which="LM", tol=tol, ncv=min(disc.size - 1, max(2 * k + 1, 40)))
+    # tol = 0 (machine precision) makes ARPACK crawl through the near-degenerate elastic
+    # clusters (hundreds of eigenvalues within 1e-13 of -1/Lambda1): 40 s instead of 0.5 s
+    ncv = min(disc.size - 1, max(2 * k + 1, 40))
+    theta, V = spla.eigs(op, k=k, which="LM", tol=tol, ncv=ncv)
     lam = sigma + 1.0 / theta
     order = np.argsort(np.abs(lam - sigma))
     lam, V = lam[order], V[:, order]

@@ -193,7 +193,7 @@ def _drift(
         others = np.abs(same - lam[j])
         others = others[others > 1e-10 * max(abs(lam[j]), atol)]
         sigma = float(others.min()) if others.size else abs(lam[j])
-        inv[j] = sigma / d[i] if d[i] > 0 else np.inf
+        inv[j] = sigma / d[i] if d[i] > 0 else np.inf  # eigentools' inverse drift ratio
     return drift, inv, conv
 
 
@@ -229,7 +229,9 @@ def _match(
     lam = np.array([e.value for e in labels])
     scale = np.maximum(ascale[None, :], np.abs(lam)[:, None])
     scale = np.where(scale > 0, scale, 1.0)
-    cost = np.abs(lam[:, None] - ana[None, :]) / scale
+    with np.errstate(invalid="ignore", over="ignore"):
+        cost = np.abs(lam[:, None] - ana[None, :]) / scale
+    cost[~np.isfinite(cost)] = np.inf
     # only branches living on the eigenvector's block
     for j, _e in enumerate(labels):
         fields = set(raw.blocks[raw.block[j]])
@@ -335,7 +337,8 @@ def compute_spectrum(
                             guess=_interp(base, M2) if state == "steady" else None)
     raw = _solve(base, target, neigs, vectors=True)
     raw2 = _solve(base2, target, None if neigs is None else 2 * neigs, vectors=False)
-    drift, inv, conv = _drift(raw, raw2, drift_rtol)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        drift, inv, conv = _drift(raw, raw2, drift_rtol)
     labels = _labels(raw, base, state, drift, inv, conv)
     branches: list[analytic.Branch] = []
     if state in ("uniform", "solvent", "shear"):

@@ -73,3 +73,16 @@ def test_model1_shear_phase_rate_differs_from_models_2_3() -> None:
     assert np.allclose(v2, analytic.phase_rate(PARAMS, k, 0.2), rtol=1e-10)
     assert np.allclose(v3, v2, rtol=1e-10)
     assert np.all(np.abs(v1 - v2) > 1e-3 * np.abs(v2))  # the closure term couples at (d)
+
+
+def test_plot_dispersion_writes_vector_and_raster(tmp_path) -> None:
+    from linear_stability.plots import plot_dispersion
+
+    k = np.linspace(0, 10, 50)
+    plot_dispersion(2, "uniform", PARAMS, k, phi0=0.2, file=tmp_path / "d.pdf")
+    plot_dispersion(3, "solvent", PARAMS, k, c0=1.0, branches=["growth", "stress"],
+                    file=tmp_path / "s")
+    assert (tmp_path / "d.pdf").stat().st_size > 1000
+    assert (tmp_path / "s.pdf").exists() and (tmp_path / "s.png").exists()
+    with pytest.raises(ValueError, match="unknown branch"):
+        plot_dispersion(2, "uniform", PARAMS, k, branches=["nonsense"])
