@@ -75,12 +75,12 @@ _DEDALUS_SCRIPT = textwrap.dedent(
     import dedalus.public as d3
     N, Lam, G1, G2, phi0, h2 = json.loads(sys.argv[1])
     coords = d3.Coordinate('y'); dist = d3.Distributor(coords, dtype=np.float64)
-    basis = d3.Chebyshev(coords['y'], size=N, bounds=(0, 1))
+    basis = d3.Chebyshev(coords, size=N, bounds=(0, 1))
     u = dist.Field(name='u', bases=basis); s = dist.Field(name='s')
     taus = [dist.Field(name=f't{i}') for i in range(4)]
     lift_basis = basis.derivative_basis(1)
     lift = lambda A: d3.Lift(A, lift_basis, -1)
-    dy = lambda A: d3.Differentiate(A, coords['y'])
+    dy = lambda A: d3.Differentiate(A, coords)
     u1 = dy(u) + lift(taus[0]); u2 = dy(u1) + lift(taus[1]); u3 = dy(u2) + lift(taus[2])
     # divided by the mobility Lambda phi0 (row scaling, PEERS.md)
     prob = d3.EVP([u, *taus], eigenvalue=s, namespace=locals())

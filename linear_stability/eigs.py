@@ -27,6 +27,7 @@ once on the equilibrated pencil).
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,6 +38,8 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from linear_stability.operators import UNKNOWNS, Discretisation
+
+_POOL = ThreadPoolExecutor(max_workers=2)
 
 Array = NDArray[np.float64]
 CArray = NDArray[np.complex128]
@@ -134,13 +137,18 @@ def dense_spectrum(
         if n_alg == idx.size:
             n_inf_total += n_alg
             continue
+        # blocks holding the velocity span many decades (viscous ~1e15 vs elastic ~1e-4 modes):
+        # QZ's normwise backward error is relative to the scaled pencil, so their large
+        # eigenvalues are taken from a second solve in the natural (mass-balanced) scaling,
+        # run concurrently (LAPACK releases the GIL)
+        second = None
+        if "vx" in group and idx.size > 2 * disc.n:
+            second = _POOL.submit(_qz_block, Ab, Bb, n_alg, False, "mass")
         lam, Vs, c = _qz_block(Ab, Bb, n_alg, vectors, scaling="equilibrate")
         gap = _largest_gap(lam)
         if gap is not None:
-            # the block spans many decades (viscous vs elastic modes): QZ's normwise backward
-            # error is relative to the scaled pencil, so the large eigenvalues are taken from a
-            # second solve in the natural (mass-balanced) scaling
-            lam2, _, _ = _qz_block(Ab, Bb, n_alg, False, scaling="mass")
+            lam2 = (second.result() if second is not None
+                    else _qz_block(Ab, Bb, n_alg, False, scaling="mass"))[0]
             lo, hi = np.abs(lam) <= gap, np.abs(lam2) > gap
             if Vs is None:
                 lam = np.concatenate([lam[lo], lam2[hi]])
@@ -249,43 +257,83 @@ def eigs_near(
     sigma: complex,
     k: int = 10,
     tol: float = 1e-11,
+    decompose: bool = True,
 ) -> RawSpectrum:
-    """The ``k`` finite eigenvalues nearest ``sigma``: shift-invert Arnoldi on the full pencil.
+    """The ``k`` finite eigenvalues nearest ``sigma``: shift-invert Arnoldi.
 
-    The equilibrated ``A - sigma B`` is factorised once (dense LU: the collocation blocks are
-    dense); ARPACK iterates on ``OP = (A - sigma B)^-1 B``, whose dominant eigenvalues
-    ``1/(lambda - sigma)`` are those nearest the target.  Infinite eigenvalues map to 0.
-    ``tol`` is ARPACK's relative residual tolerance on ``1/(lambda - sigma)``.
+    Block by block (the strongly connected field groups of :func:`field_blocks`): on each block
+    the equilibrated ``A - sigma B`` is factorised once (dense LU: collocation blocks are dense)
+    and ARPACK (``scipy.sparse.linalg.eigs``) iterates on ``OP = (A - sigma B)^-1 B``, whose
+    dominant eigenvalues ``1/(lambda - sigma)`` are those nearest the target (infinite
+    eigenvalues map to 0); a block whose pencil is diagonal (the pointwise stress equations of
+    models 1, 2) is read off directly -- Arnoldi breaks down on its one-dimensional Krylov
+    spaces.  The ``k`` nearest of all blocks are returned.  ``tol`` is ARPACK's relative
+    residual tolerance (``tol = 0``, machine precision, makes ARPACK crawl through the
+    near-degenerate elastic clusters: 40 s instead of 0.5 s at M = 128).
     """
     if k < 1:
         raise ValueError(f"neigs = {k} must be >= 1")
     nmax = disc.size - int(np.sum(np.diag(B) == 0)) - 2
     if k > nmax:
         raise ValueError(f"neigs = {k} is outside the allowed range [1, {nmax}] for n = {disc.M}")
-    r, c = equilibrate(A, B)
-    As = A * r[:, None] * c[None, :]
-    Bs = B * r[:, None] * c[None, :]
-    complex_shift = complex(sigma).imag != 0.0
-    dtype = complex if complex_shift else float
+    groups = field_blocks(A, B, disc) if decompose else [tuple(UNKNOWNS)]
+    vals, vecs, svecs, blk = [], [], [], []
+    for ib, group in enumerate(groups):
+        idx = _block_indices(disc, group)
+        Ab, Bb = A[np.ix_(idx, idx)], B[np.ix_(idx, idx)]
+        dB = np.diag(Bb)
+        n_fin = int(np.sum(dB != 0))
+        if n_fin == 0:
+            continue
+        if _is_diagonal(Ab) and _is_diagonal(Bb):
+            sel = np.flatnonzero(dB != 0)
+            lam = np.diag(Ab)[sel] / dB[sel]
+            order = sel[np.argsort(np.abs(lam - sigma))[:k]]
+            lam = np.diag(Ab)[order] / dB[order]
+            V = np.zeros((idx.size, order.size))
+            V[order, np.arange(order.size)] = 1.0
+            Vs_b, Vu_b = V, V
+        else:
+            kb = min(k, n_fin - 2)
+            if kb < 1:
+                continue
+            lam, Vs_b, c = _arnoldi(Ab, Bb, sigma, kb, tol)
+            Vu_b = Vs_b * c[:, None]
+        full = np.zeros((disc.size, lam.size), dtype=complex)
+        full[idx] = Vu_b / np.linalg.norm(Vu_b, axis=0, keepdims=True)
+        sfull = np.zeros((disc.size, lam.size), dtype=complex)
+        sfull[idx] = Vs_b / np.linalg.norm(Vs_b, axis=0, keepdims=True)
+        vals.append(np.asarray(lam, dtype=complex))
+        vecs.append(full)
+        svecs.append(sfull)
+        blk.append(np.full(lam.size, ib))
+    values = np.concatenate(vals)
+    order = np.argsort(np.abs(values - sigma))[:k]
+    return RawSpectrum(
+        values=values[order],
+        vectors=np.concatenate(vecs, axis=1)[:, order],
+        scaled_vectors=np.concatenate(svecs, axis=1)[:, order],
+        block=np.concatenate(blk)[order],
+        blocks=groups,
+        n_infinite=0,
+    )
+
+
+def _arnoldi(Ab: Array, Bb: Array, sigma: complex, k: int, tol: float
+             ) -> tuple[CArray, CArray, Array]:
+    r, c = equilibrate(Ab, Bb)
+    As = Ab * r[:, None] * c[None, :]
+    bdiag = np.diag(Bb) * r * c if _is_diagonal(Bb) else None
+    Bs = Bb * r[:, None] * c[None, :]
+    dtype = complex if complex(sigma).imag != 0.0 else float
     lu = sla.lu_factor((As - sigma * Bs).astype(dtype), check_finite=False)
 
     def matvec(x: NDArray) -> NDArray:
-        return sla.lu_solve(lu, Bs @ x.astype(dtype), check_finite=False)
+        bx = bdiag * x if bdiag is not None else Bs @ x
+        return sla.lu_solve(lu, bx.astype(dtype), check_finite=False)
 
+    n = As.shape[0]
     op = spla.LinearOperator(As.shape, matvec=matvec, dtype=dtype)
-    # tol = 0 (machine precision) makes ARPACK crawl through the near-degenerate elastic
-    # clusters (hundreds of eigenvalues within 1e-13 of -1/Lambda1): 40 s instead of 0.5 s
-    ncv = min(disc.size - 1, max(2 * k + 1, 40))
+    ncv = min(n - 1, max(2 * k + 1, 40))
     theta, V = spla.eigs(op, k=k, which="LM", tol=tol, ncv=ncv)
-    lam = sigma + 1.0 / theta
-    order = np.argsort(np.abs(lam - sigma))
-    lam, V = lam[order], V[:, order]
-    Vu = V * c[:, None]
-    return RawSpectrum(
-        values=lam,
-        vectors=Vu / np.linalg.norm(Vu, axis=0, keepdims=True),
-        scaled_vectors=V / np.linalg.norm(V, axis=0, keepdims=True),
-        block=np.zeros(lam.size, dtype=int),
-        blocks=[tuple(UNKNOWNS)],
-        n_infinite=0,
-    )
+    return sigma + 1.0 / theta, V, c
