@@ -150,6 +150,11 @@ def cmd_dispersion(args: argparse.Namespace) -> int:
         out[name] = np.real(values).astype(float).tolist()
         if np.iscomplexobj(values):
             out[f"{name}_imag"] = np.imag(values).astype(float).tolist()
+    if args.plot:
+        from linear_stability.plots import plot_dispersion
+
+        plot_dispersion(args.model, args.state, params, k=k, phi0=args.phi0, c0=args.c0,
+                        file=args.plot)
     if args.json:
         print(
             json.dumps(
@@ -212,6 +217,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--kmax", type=float, default=None)
     p.add_argument("--nk", type=int, default=None)
     p.add_argument("--json", action="store_true")
+    p.add_argument("--plot", default=None, metavar="FILE",
+                   help="draw the branches (PDF/PNG/SVG by extension)")
     p.set_defaults(handler=cmd_dispersion)
 
     for extra in _EXTRA_COMMANDS:
@@ -226,7 +233,16 @@ def _register_run(sub: argparse._SubParsersAction) -> None:
     register(sub)
 
 
-_EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_register_run]
+def _register_stability(sub: argparse._SubParsersAction) -> None:
+    from linear_stability.cli import register
+
+    register(sub)
+
+
+_EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
+    _register_run,
+    _register_stability,
+]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
