@@ -14,9 +14,21 @@ from linear_stability.spectrum import compute_spectrum
 from symbolic.parameters import make_parameters
 
 
+def _registered() -> bool:
+    import argparse
+
+    parser = cli_main.build_parser()
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            return "eigs" in action.choices
+    return False
+
+
 @pytest.fixture(autouse=True)
 def _hooked(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(cli_main, "_EXTRA_COMMANDS", [*cli_main._EXTRA_COMMANDS, register])
+    """Hook ``register`` into the CLI unless ``biofilm_cli.main`` already does."""
+    if not _registered():
+        monkeypatch.setattr(cli_main, "_EXTRA_COMMANDS", [*cli_main._EXTRA_COMMANDS, register])
 
 
 def run(capsys: pytest.CaptureFixture, *argv: str) -> tuple[int, str, str]:
