@@ -218,3 +218,54 @@ def analytic_rate(model: int, state: str, params: Mapping[str, Any], branch: str
         if b.name == branch:
             return complex(b.modes(mode))
     raise ValueError(f"no analytic branch {branch!r} for state {state!r}")
+
+
+def measure_rate_spectral(
+    model: int,
+    params: Mapping[str, Any],
+    field: str = "phi",
+    mode: int = 1,
+    phi0: float = 0.2,
+    M: int = 32,
+    amplitude: float = 1e-4,
+    span: float = 0.5,
+    steps: int = 200,
+    scheme: str = "sbdf4",
+) -> tuple[float, float]:
+    """The rate of ``cos(mode pi y)`` in ``field`` about state (a), measured with the project's
+    transient solver (``spectral.biofilm.problem.BiofilmProblem`` stepped by
+    ``spectral.timestepping.IMEXSolver``, fixed step); returns ``(measured, analytic)``.
+
+    That solver evaluates the full state, so rounding (``D @ phi0`` ~ 1e-16 M^2) limits the
+    measurable rate to ~1e-3 relative at amplitude 1e-8 and ~1e-5 at 1e-6 (measured); the
+    default amplitude 1e-4 keeps the nonlinear correction and the rounding both below 1e-5.
+    """
+    from spectral.biofilm.problem import BiofilmProblem
+    from spectral.timestepping import IMEXSolver
+
+    p = params.replace(c_star=0.0, v_shear=0.0) if hasattr(params, "replace") else params
+    pb = BiofilmProblem(model, p, M)
+    y = pb.y
+    fields = {f: np.zeros(pb.n) for f in pb.slices}
+    fields["phi"] = np.full(pb.n, phi0)
+    b = np.cos(mode * np.pi * y)
+    fields[field] = fields[field] + amplitude * b
+    X0 = pb.join(fields)
+    if field == "phi":
+        lam = float(analytic.phase_rate(p, mode * np.pi, phi0))
+    elif field in ("tau_xx", "tau_zz"):
+        lam = float(-analytic.stress_decay(model, p, mode * np.pi))
+    else:
+        raise ValueError(f"field = {field!r}: 'phi', 'tau_xx' or 'tau_zz'")
+    T = span / abs(lam)
+    w = np.asarray(pb.grid.weights)
+    nb = float(w @ b**2)
+    base = fields[field] - amplitude * b
+    solver = IMEXSolver(pb, X0, 0.0, scheme=scheme, dt=T / steps, t_bound=T)
+    ts, amps = [0.0], [amplitude]
+    while solver.t < T * (1 - 1e-12):
+        solver.step(T)
+        ts.append(solver.t)
+        amps.append(float(w @ ((solver.X[pb.slices[field]] - base) * b)) / nb)
+    slope = float(np.polyfit(ts, np.log(np.abs(amps)), 1)[0])
+    return slope, lam

@@ -9,7 +9,9 @@ the relative error and the tolerance it must meet:
 2. *EVP*: for models 1, 2, 3 and base states (a) uniform, (b) solvent at M = 64, the largest
    relative error of the first 10 modes of every branch (tolerance 1e-9);
 3. *transient*: the growth rate measured from the nonlinear system against the analytic rate
-   (phase branch, chi = 0.65, phi0 = 0.2; model-3 stress branch; tolerance 1e-5), and at the
+   (phase branch, chi = 0.65, phi0 = 0.2; model-3 stress branch; tolerance 1e-5) -- once with
+   this package's Radau IIA integration of the collocation residual (amplitude 1e-8), once with
+   the project's transient solver (``spectral.biofilm`` + SBDF4, amplitude 1e-4) -- and at the
    sheared state (d), where the reference is the EVP (and the 30-digit normal-mode value).
 """
 
@@ -131,6 +133,16 @@ def transient_checks(params: Mapping[str, Any], phi0: float = 0.2, M: int = 32) 
     r = measure_rate(3, "uniform", params, "stress", 1, field="tau_xx", M=M, phi0=phi0)
     out.append(Check("transient model-3 stress n=1", float(r.analytic.real), r.measured,
                      r.error_vs_analytic, 1e-5))
+    try:
+        from linear_stability.transient import measure_rate_spectral
+
+        for model, field in ((1, "phi"), (2, "phi"), (3, "phi"), (3, "tau_xx")):
+            got, ref = measure_rate_spectral(model, params, field, 1, phi0=phi0, M=M)
+            what = "phase" if field == "phi" else "stress"
+            out.append(Check(f"transient, spectral.biofilm solver (SBDF4), model {model} {what} "
+                             "n=1", ref, got, _rel(got, ref), 1e-5))
+    except ImportError:  # pragma: no cover - the transient solver is not installed
+        pass
     for model in (1, 2):
         r = measure_rate(model, "shear", params, "phase", 1, M=M, phi0=phi0)
         out.append(Check(f"transient vs EVP, shear state, model {model} phase n=1",

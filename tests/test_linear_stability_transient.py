@@ -34,3 +34,12 @@ def test_shear_state_evp_and_transient_agree() -> None:
     assert r.error_vs_evp <= 1e-5
     # the 30-digit normal-mode eigenvalue (continuum) agrees with the EVP
     assert abs(r.eigenvalue.real - r.analytic.real) <= 1e-8 * abs(r.analytic.real)
+
+
+@pytest.mark.parametrize(("model", "field"), [(2, "phi"), (3, "tau_xx")])
+def test_project_transient_solver_rate(model: int, field: str) -> None:
+    """The same check with spectral.biofilm's solver (SBDF4, fixed step, amplitude 1e-4)."""
+    from linear_stability.transient import measure_rate_spectral
+
+    got, ref = measure_rate_spectral(model, PARAMS, field, 1, phi0=0.2, M=24)
+    assert abs(got - ref) <= 1e-5 * abs(ref)
