@@ -10,15 +10,14 @@
   resolution.
 
 Run: ``python -m benchmarks.eigs_benchmark [--M 128] [--repeat 3] [--dedalus-python PATH]``.
-Timings are medians over ``--repeat`` runs; the machines are shared and noisy, so compare
-ratios within one run.
+Timings are the best of ``--repeat`` runs (the machines are shared and the noise is additive);
+compare ratios within one run.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import subprocess
 import sys
 import textwrap
@@ -30,12 +29,13 @@ import numpy as np
 
 
 def _median_time(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
+    """Best of ``repeat`` wall times (the machines are shared: the noise is additive)."""
     times, out = [], None
     for _ in range(repeat):
         t0 = time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
+    return min(times), out
 
 
 def bench_full(M: int, repeat: int) -> list[dict[str, Any]]:
@@ -157,7 +157,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps({"full": full, "biomass": bio}, indent=2))
         return 0
-    print(f"Full spectra, all fields, M = {args.M} (median of {args.repeat}):")
+    print(f"Full spectra, all fields, M = {args.M} (best of {args.repeat}):")
     print(f"{'model':>5} {'state':>8} {'unknowns':>8} {'finite':>6} {'blocks':>6} "
           f"{'assemble':>9} {'dense QZ':>9} {'full':>7} {'labelled*':>9} {'sparse 10':>9} "
           f"{'sparse/dense':>12}")
