@@ -3,7 +3,7 @@
 :func:`run_front_resolved` is :func:`spectral.biofilm.run.run` on a
 :class:`~spectral.mapped_grid.MappedGrid` whose :class:`~spectral.mapped_grid.SinhMap`
 clusters the nodes at the contact line (MODEL.md section 9) and is re-centred as the front
-moves (:mod:`spectral.biofilm.front`): every ``check_every`` steps the front is detected; when
+moves (:mod:`spectral.biofilm.front`): at intervals set by its speed the front is detected; when
 it has moved by more than ``recenter * width`` from the map centre, the state is remapped
 (spectral interpolation, biomass restored exactly) onto a grid centred at the new front and
 the time stepper restarts there (its start-up ramp keeps the order).
@@ -25,12 +25,11 @@ from __future__ import annotations
 import sys
 import tempfile
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 import xarray as xr
 
 from spectral.biofilm.front import AdaptationPolicy, detect_front, remap
@@ -84,8 +83,7 @@ class GridHistoryWriter(SnapshotWriter):
 
 
 class _Stepped:
-    """Problem + stopping checks in the stepper's protocol; ``L`` handed over dense (the
-    stepper has no block-diagonal path yet; dense LU beats the sparse one ~1.2-2x here)."""
+    """The problem plus the stopping checks, in the time stepper's protocol."""
 
     def __init__(self, problem: BiofilmProblem) -> None:
         self._p = problem
@@ -95,11 +93,7 @@ class _Stepped:
         return self._p.mass_matrix()
 
     def linear_operator(self, X_star, t):
-        L = self._p.linear_operator(X_star, t)
-        blocks = getattr(L, "blocks", None)
-        if blocks is None:
-            return L
-        return sla.block_diag(*[b if b.ndim == 2 else np.diag(b) for b in blocks])
+        return self._p.linear_operator(X_star, t)
 
     def rhs(self, X, t):
         return self._p.rhs(X, t)
@@ -109,6 +103,78 @@ class _Stepped:
 
     def check(self, X, t):
         check_state(self._p, X, t)
+
+
+class _Landing:
+    """The prescribed step ``h(t)`` (a number or a callable), shortened evenly so that the
+    steps land on ``target``: ``h = (target - t)/ceil((target - t)/h(t))``.  Avoids the
+    uneven last step before an output time, which costs SBDF3 its accuracy."""
+
+    def __init__(self, step: float | Callable[[float], float]) -> None:
+        self.step = step
+        self.target = np.inf
+
+    def __call__(self, t: float) -> float:
+        h = float(self.step(t)) if callable(self.step) else float(self.step)
+        rem = self.target - t
+        if not (np.isfinite(rem) and rem > 0):
+            return h
+        return rem / max(1, int(np.ceil(rem / h - 1e-9)))
+
+    def __repr__(self) -> str:
+        return repr(self.step)
+
+
+class GradedStep:
+    """Prescribed steps ``h(t) = min(h_max, max(h_min, rate * t))``.
+
+    The front of the fig1 run slows down like ``dy_f/dt ~ 1/t``, so ``h ~ t`` keeps the front
+    displacement per step (in units of the local node spacing) roughly constant; ``h_min``
+    resolves the initial layer (the tail of the step is drawn back within ``t ~ 0.1``).
+    """
+
+    def __init__(self, rate: float, h_min: float, h_max: float) -> None:
+        if not (rate > 0 and 0 < h_min <= h_max):
+            raise ValueError(f"need rate > 0 and 0 < h_min <= h_max, got {rate}, {h_min}, "
+                             f"{h_max}")
+        self.rate, self.h_min, self.h_max = float(rate), float(h_min), float(h_max)
+
+    def __call__(self, t: float) -> float:
+        return min(self.h_max, max(self.h_min, self.rate * t))
+
+    def __repr__(self) -> str:
+        return f"GradedStep(rate={self.rate:g}, h_min={self.h_min:g}, h_max={self.h_max:g})"
+
+
+def carry_history(old: IMEXSolver, new: IMEXSolver, old_pb: BiofilmProblem,
+                  new_pb: BiofilmProblem) -> bool:
+    """Give ``new`` (just built on ``new_pb`` at the remapped current state) the step history
+    of ``old``, every past state remapped by :func:`spectral.biofilm.front.remap` (each keeps
+    its own biomass, so the mass budget stays a linear invariant); the step size carries over.
+
+    Works for the SBDF schemes (their ``history`` of ``(t, X, F)``); returns ``False`` (the
+    new solver then restarts with its start-up ramp) for schemes without one.
+    NOTE: uses the schemes' internal state (``history``, ``_ramp``), see the module README.
+    """
+    hist_old = getattr(old.scheme, "history", None)
+    hist_new = getattr(new.scheme, "history", None)
+    if hist_old is None or hist_new is None or len(hist_old) < 2:
+        return False
+    entries = []
+    for j, entry in enumerate(hist_old):  # (t_j, X_j, F_j, ...) newest first
+        tj, Xj = entry[0], entry[1]
+        Xn = new.X if j == 0 else remap(old_pb, new_pb, Xj)
+        entries.append((tj, Xn.copy(), new.system.rhs(Xn, tj)) + tuple(entry[3:]))
+    hist_new.clear()
+    hist_new.extend(entries)
+    new.scheme._ramp = []  # fixed steps: no start-up ramp
+    new.scheme._ramp_index = 0
+    new.scheme._fixed_order = None
+    if callable(getattr(new.scheme, "refresh_operator", None)):
+        new.scheme.refresh_operator()
+    if new.adaptive:
+        new._h = old._h
+    return True
 
 
 def _initial_center(policy: AdaptationPolicy, params: Any, M: int, profiles) -> float:
@@ -135,7 +201,7 @@ def run_front_resolved(
     scheme: str = DEFAULT_SCHEME,
     rtol: float | None = None,
     atol: float | None = None,
-    dt: float | None = DEFAULT_DT,
+    dt: float | Callable[[float], float] | None = DEFAULT_DT,
     out: str | Path | None = None,
     quiet: bool = True,
     profiles: Mapping[str, Profile] | None = None,
@@ -143,6 +209,9 @@ def run_front_resolved(
     command_line: str | None = None,
     subsystem: str = "full",
     policy: AdaptationPolicy | None = None,
+    log: Callable[[str], None] | None = None,
+    transfer_history: bool = True,
+    remap_schedule: Sequence[tuple[float, float]] | None = None,
     **policy_options: Any,
 ) -> xr.Dataset:
     """Integrate model ``model`` on a front-following mapped grid; return the snapshots.
@@ -151,6 +220,12 @@ def run_front_resolved(
     ``rtol`` makes it adaptive), plus the adaptation ``policy`` (an
     :class:`~spectral.biofilm.front.AdaptationPolicy`; or its fields as keywords, e.g.
     ``width=0.02``).  ``profiles`` must be callables (the grid is chosen from the data).
+    ``log`` receives a line per remap and per snapshot (progress).  ``transfer_history``: at
+    a remap, a multistep scheme keeps its step history (every stored state remapped, see
+    :func:`carry_history`) instead of restarting with its start-up ramp.  ``remap_schedule``:
+    ``(t, centre)`` pairs (e.g. ``zip(ds.remap_t, ds.remap_center)`` of an earlier run) to
+    replay instead of detecting (each remap after the first step that reaches its time): the
+    same grid sequence, e.g. to measure the time-stepping error alone.
     """
     if policy is None:
         policy = AdaptationPolicy(**policy_options)
@@ -162,8 +237,8 @@ def run_front_resolved(
             raise ValueError("t_end is required (no preset end time)")
     t_end = float(t_end)
     times = save_schedule(t_end, save_times, save_every)
-    if dt is not None and not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt = {dt!r} must be > 0")
+    if dt is not None and not callable(dt) and not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt = {dt!r} must be > 0 (or a callable t -> step)")
     if dt is None and not (rtol is not None and np.isfinite(rtol) and rtol > 0):
         raise ValueError(f"adaptive steps (dt=None) need rtol > 0, got {rtol!r}")
     for name, prof in (profiles or {}).items():
@@ -203,7 +278,7 @@ def run_front_resolved(
             "y = computational coordinate s, node heights in y_node",
             "scheme": scheme,
             "step_control": "fixed" if dt is not None else "adaptive",
-            "dt": dt if dt is not None else "",
+            "dt": (repr(dt) if callable(dt) else dt) if dt is not None else "",
             "rtol": rtol if dt is None else "",
             "atol": atol if dt is None else "",
             "t_end": t_end,
@@ -224,7 +299,7 @@ def run_front_resolved(
         out = Path(tmp.name) / "run.nc"
     writer = GridHistoryWriter(out, grid.s, out_fields, attrs)
     m0 = problem.mass(X)
-    state = {"problem": problem, "y_front": center, "n_remaps": 0, "steps": 0}
+    state = {"problem": problem, "y_front": center, "n_remaps": 0, "steps": 0, "restarts": 0}
     remaps: list[tuple[float, float, float]] = []
 
     def snapshot(t: float, X: np.ndarray, solver: IMEXSolver | None) -> None:
@@ -256,45 +331,87 @@ def run_front_resolved(
         if dt is None:
             first = 1e-6 * t_end if h_prev is None else 1e-3 * h_prev
         return IMEXSolver(
-            _Stepped(pb), X, t, scheme, dt=dt,
+            _Stepped(pb), X, t, scheme, dt=landing if dt is not None else None,
             rtol=rtol if rtol is not None else 1e-6,
             atol=atol if atol is not None else 1e-9,
-            t_bound=t_end, first_step=first,
+            t_bound=t_end, first_step=first, time_scale=t_end,
             dt_min=1e-14 * t_end if dt is None else None,
         )
 
+    def do_remap(solver: IMEXSolver, c_new: float, yf: float | None, c_old: float):
+        pb = state["problem"]
+        grid_new = pb.grid.with_map(policy.make_map(c_new))
+        pb_new = BiofilmProblem(
+            model, params, M, safeguards=problem.safeguards, subsystem=subsystem, grid=grid_new
+        )
+        X_new = remap(pb, pb_new, solver.X)
+        check_state(pb_new, X_new, solver.t)
+        state["problem"] = pb_new
+        state["n_remaps"] += 1
+        remaps.append((solver.t, grid_new.params["center"], np.nan if yf is None else yf))
+        if log is not None:
+            log(f"remap {state['n_remaps']} at t = {solver.t:.6g}: front {yf}, centre "
+                f"{c_old:.6f} -> {c_new:.6f}, steps {state['steps']}, dt {solver.last_dt:.3g}")
+        new = new_solver(pb_new, X_new, solver.t, solver.last_dt)
+        carried = transfer_history and carry_history(solver, new, pb, pb_new)
+        state["restarts"] += not carried
+        return new
+
+    landing = _Landing(dt) if dt is not None else None
     check_state(problem, X, 0.0)
     snapshot(0.0, X, None)
     solver = new_solver(problem, X, 0.0, None)
+
+    def interval(speed: float) -> float:
+        h = policy.check_interval(speed)
+        if dt is not None and not callable(dt):  # a multiple of the fixed step
+            h = max(1, round(h / dt)) * dt
+        return h
+
+    last = {"t": 0.0, "y": center, "speed": np.nan}
+    replay = None
+    if remap_schedule is not None:
+        replay = sorted((float(t), float(c)) for t, c in remap_schedule if t < t_end)
+        if any(not t > 0.0 for t, _ in replay):
+            raise ValueError("remap_schedule times must be > 0")
+    next_check = replay[0][0] if replay else interval(np.nan)
     wall = cpu = 0.0
     status = "completed"
     try:
         for t_save in times[1:]:
             while solver.t < t_save:
                 w0, c0 = time.perf_counter(), time.process_time()
+                # land on the output times with evenly spread steps; front checks (and
+                # replayed remaps) happen after the step that reaches their time
+                if landing is not None:
+                    landing.target = t_save
                 solver.step(t_max=t_save)
                 state["steps"] += 1
-                if state["steps"] % policy.check_every == 0:
+                if solver.t >= next_check * (1 - 1e-12) and solver.t < t_end:
                     pb = state["problem"]
                     phi = solver.X[pb.slices["phi"]]
                     yf = detect_front(pb.grid, phi, phi_ref, policy.levels)
                     state["y_front"] = yf
+                    if yf is not None:
+                        if solver.t > last["t"]:
+                            last["speed"] = (yf - last["y"]) / (solver.t - last["t"])
+                        last["t"], last["y"] = solver.t, yf
                     c_old = pb.grid.params["center"]
-                    if policy.needs_remap(c_old, yf):
-                        c_new = policy.new_center(c_old, yf)
-                        pb_new = BiofilmProblem(
-                            model, params, M, safeguards=problem.safeguards,
-                            subsystem=subsystem, grid=pb.grid.with_map(policy.make_map(c_new)),
-                        )
-                        X_new = remap(pb, pb_new, solver.X)
-                        check_state(pb_new, X_new, solver.t)
-                        state["problem"] = pb_new
-                        state["n_remaps"] += 1
-                        remaps.append((solver.t, pb_new.grid.params["center"], yf))
-                        solver = new_solver(pb_new, X_new, solver.t, solver.last_dt)
+                    if replay is not None:
+                        c_new = replay.pop(0)[1] if replay else None
+                        next_check = replay[0][0] if replay else np.inf
+                    else:
+                        c_new = (policy.new_center(yf, last["speed"])
+                                 if policy.needs_remap(c_old, yf) else None)
+                        next_check = solver.t + interval(last["speed"])
+                    if c_new is not None:
+                        solver = do_remap(solver, c_new, yf, c_old)
                 wall += time.perf_counter() - w0
                 cpu += time.process_time() - c0
             snapshot(float(t_save), solver.X, solver)
+            if log is not None:
+                log(f"snapshot t = {t_save:.6g}: steps {state['steps']}, remaps "
+                    f"{state['n_remaps']}, dt {solver.last_dt:.3g}, cpu {cpu:.1f} s")
     except (RunStoppedError, IntegrationError) as exc:
         status = f"failed: {exc}"
         raise
@@ -307,6 +424,7 @@ def run_front_resolved(
             remaps=remaps,
             stats_steps=state["steps"],
             stats_remaps=state["n_remaps"],
+            stats_restarts=state["restarts"],
             stats_wall_time=wall,
             stats_cpu_time=cpu,
         )
@@ -342,5 +460,5 @@ def resample(ds: xr.Dataset, y: Sequence[float] | np.ndarray, fields=("phi", "c"
     )
 
 
-__all__ = ["DEFAULT_DT", "DEFAULT_M", "DEFAULT_SCHEME", "grid_at", "resample",
+__all__ = ["GradedStep", "DEFAULT_DT", "DEFAULT_M", "DEFAULT_SCHEME", "grid_at", "resample",
            "run_front_resolved"]

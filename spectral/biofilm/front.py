@@ -9,9 +9,9 @@ spacing).  The front-resolving discretisation clusters nodes at ``y_f`` with a
 * :func:`detect_front`: walking up from ``y = 0``, the first crossings ``y_1 < y_2`` of the
   levels ``l_1 > l_2`` by the interpolant of ``phi``; since ``sqrt(phi)`` is linear near a
   quadratic contact line, ``y_f = y_2 + (y_2 - y_1) sqrt(l_2)/(sqrt(l_1) - sqrt(l_2))``.
-* :class:`AdaptationPolicy`: when ``|y_f - center| > recenter * width``, build a new map centred
-  at ``y_f`` (plus ``lead`` times the front displacement since the last map, to anticipate the
-  motion).
+* :class:`AdaptationPolicy`: the front is detected at intervals set by its measured speed;
+  when ``|y_f - center| > recenter * width``, a new map is centred at ``y_f`` (optionally a
+  little ahead of it, ``lead``).
 * :func:`remap`: interpolate the state spectrally (barycentric, in the old computational
   coordinate) onto the new nodes, then restore the biomass exactly: the correction
   ``dphi = dm phi_+ / int phi_+`` is the minimum-norm correction in the ``1/phi``-weighted
@@ -94,17 +94,23 @@ class AdaptationPolicy:
     * ``width``: half-width ``eps`` of the node cluster (the :class:`SinhMap` width).
     * ``blend``: the :class:`SinhMap` blend ``beta`` (``1`` = pure sinh map).
     * ``recenter``: remap when the front is more than ``recenter * width`` from the centre.
-    * ``lead``: the new centre is ``y_f + lead * (y_f - previous centre)``.
-    * ``check_every``: detect the front every this many accepted steps.
+    * ``lead``: the new centre is put ``lead * recenter * width`` ahead of the front, in the
+      direction it moves (``lead = 1``: the front crosses the whole tolerance band between
+      two remaps).
+    * ``check_fraction``, ``check_min``, ``check_max``: the front is detected at times spaced
+      by ``check_fraction * recenter * width / |v|`` (``v`` the measured front speed), kept in
+      ``[check_min, check_max]`` (with fixed steps: rounded to a multiple of ``dt``).
     * ``levels``: the :class:`FrontLevels` of the detection.
-    * ``fallback_center``: centre used when no front is detected.
+    * ``fallback_center``: centre used when no front is detected in the initial data.
     """
 
-    width: float = 0.02
-    blend: float = 0.9
+    width: float = 0.005
+    blend: float = 1.0
     recenter: float = 0.25
     lead: float = 0.0
-    check_every: int = 5
+    check_fraction: float = 0.5
+    check_min: float = 1e-3
+    check_max: float = 1.0
     levels: FrontLevels = field(default_factory=FrontLevels)
     fallback_center: float | None = None
 
@@ -115,8 +121,14 @@ class AdaptationPolicy:
             raise ValueError(f"blend = {self.blend!r} must lie in (0, 1]")
         if not self.recenter > 0:
             raise ValueError(f"recenter = {self.recenter!r} must be > 0")
-        if int(self.check_every) != self.check_every or self.check_every < 1:
-            raise ValueError(f"check_every = {self.check_every!r} must be an integer >= 1")
+        if not 0.0 <= self.lead <= 1.0:
+            raise ValueError(f"lead = {self.lead!r} must lie in [0, 1]")
+        if not self.check_fraction > 0:
+            raise ValueError(f"check_fraction = {self.check_fraction!r} must be > 0")
+        if not 0 < self.check_min <= self.check_max:
+            raise ValueError(
+                f"need 0 < check_min <= check_max, got {self.check_min!r}, {self.check_max!r}"
+            )
 
     def make_map(self, center: float, y0: float = 0.0, y1: float = 1.0) -> SinhMap:
         margin = 1e-3 * (y1 - y0)
@@ -126,8 +138,15 @@ class AdaptationPolicy:
     def needs_remap(self, center: float, y_front: float | None) -> bool:
         return y_front is not None and abs(y_front - center) > self.recenter * self.width
 
-    def new_center(self, center: float, y_front: float) -> float:
-        return y_front + self.lead * (y_front - center)
+    def new_center(self, y_front: float, speed: float) -> float:
+        return y_front + self.lead * self.recenter * self.width * float(np.sign(speed))
+
+    def check_interval(self, speed: float) -> float:
+        """Time to the next front detection for a front moving at ``speed``."""
+        if not np.isfinite(speed) or speed == 0.0:
+            return self.check_min
+        dt = self.check_fraction * self.recenter * self.width / abs(speed)
+        return float(min(max(dt, self.check_min), self.check_max))
 
     def to_attrs(self) -> dict[str, Any]:
         return {
@@ -135,7 +154,9 @@ class AdaptationPolicy:
             "front_blend": self.blend,
             "front_recenter": self.recenter,
             "front_lead": self.lead,
-            "front_check_every": int(self.check_every),
+            "front_check_fraction": self.check_fraction,
+            "front_check_min": self.check_min,
+            "front_check_max": self.check_max,
             "front_level_upper": self.levels.upper,
             "front_level_lower": self.levels.lower,
         }
