@@ -33,8 +33,14 @@ def _complex(text: str) -> complex:
 
 
 def cmd_eigs(args: argparse.Namespace) -> int:
+    from linear_stability.base_states import STATES
     from linear_stability.spectrum import compute_spectrum
 
+    if args.model not in ("1", "2", "3"):
+        raise ParameterError(f"--model = {args.model!r} is not one of 1, 2, 3")
+    args.model = int(args.model)
+    if args.state not in STATES:
+        raise ParameterError(f"--state = {args.state!r} is not one of {', '.join(STATES)}")
     params = _parameters(args)
     if args.neigs is not None and args.target is None:
         raise ParameterError("--neigs needs --target S (the shift of the sparse solver)")
@@ -92,8 +98,8 @@ def register(subparsers: Any) -> None:
     """Add ``eigs`` and ``verify`` to the ``biofilm`` command line."""
     p = subparsers.add_parser(
         "eigs", help="Chebyshev eigenvalues of the linearised system, labelled by branch")
-    p.add_argument("--model", type=int, choices=[1, 2, 3], required=True)
-    p.add_argument("--state", choices=["uniform", "solvent", "steady", "shear"], required=True,
+    p.add_argument("--model", required=True, metavar="{1,2,3}")
+    p.add_argument("--state", required=True, metavar="{uniform,solvent,steady,shear}",
                    help="(a) uniform phi0, (b) solvent phi = 0, c = c0, (c) non-uniform steady "
                    "biomass profile of mean phi0, (d) steady Couette shear at v_shear")
     p.add_argument("--phi0", type=float, default=None,

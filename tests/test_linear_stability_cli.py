@@ -79,10 +79,12 @@ def test_eigs_bad_input(capsys: pytest.CaptureFixture, argv: list[str], needle: 
     assert err.startswith("biofilm: error:") and needle in err and err.count("\n") == 1
 
 
-def test_unknown_state_rejected_by_parser() -> None:
-    with pytest.raises(SystemExit) as exc:
-        cli_main.main(["eigs", "--model", "1", "--state", "nonsense"])
-    assert exc.value.code == 2
+@pytest.mark.parametrize(("argv", "needle"), [(["--model", "1", "--state", "nonsense"], "--state"),
+                                             (["--model", "4", "--state", "uniform"], "--model")])
+def test_unknown_state_or_model(capsys: pytest.CaptureFixture, argv: list[str],
+                                needle: str) -> None:
+    code, _, err = run(capsys, "eigs", *argv)
+    assert code == 2 and needle in err and err.count("\n") == 1
 
 
 def test_steady_state_newton_and_spectrum() -> None:
