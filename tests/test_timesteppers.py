@@ -292,6 +292,21 @@ def test_adaptive_steps_grow_once_the_transient_has_decayed(name: str) -> None:
     assert solver.t == 5.0
 
 
+@pytest.mark.parametrize("name", ["sbdf3", "sbdf4"])
+def test_lagged_operator_keeps_accuracy_with_few_assemblies(name: str, cahn_hilliard: dict) -> None:
+    d = cahn_hilliard
+    rtol = 1e-6
+    r = integrate(d["problem"], d["u0"], (0, d["T"]), name, rtol=rtol, atol=rtol,
+                  reuse_operator=True)
+    assert np.abs(r.X_final - d["ref_rk"]).max() < 10 * rtol
+    assert r.stats["operator_assemblies"] < r.stats["steps"] / 5
+    assert r.stats["factorizations"] < r.stats["steps"]
+    with pytest.raises(ValueError, match="SBDF"):
+        IMEXSolver(d["problem"], d["u0"], 0.0, "ark436", reuse_operator=True)
+    with pytest.raises(ValueError, match="adaptive"):
+        IMEXSolver(d["problem"], d["u0"], 0.0, name, dt=0.1, reuse_operator=True)
+
+
 def test_max_norm_and_error_weights() -> None:
     """Excluded components do not steer the step; the max norm is stricter than the RMS."""
     p = ManufacturedCahnHilliard(ChebyshevGrid(12), kappa=1e-3)

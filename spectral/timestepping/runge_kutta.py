@@ -62,7 +62,7 @@ class IMEXRungeKutta(Scheme):
 
     def start(self, t0: float, X0: Array) -> None:
         self._LX_start: Array | None = None  # L(X_n, t_n) X_n at the current step start
-        self._op_key: tuple[float, int] | None = None
+        self._op_key: tuple[float, Array] | None = None
         self._op: LinearOperator | None = None
         self._fsal = bool(
             np.array_equal(self.b_I, self.A_I[-1])
@@ -82,10 +82,11 @@ class IMEXRungeKutta(Scheme):
 
     # ------------------------------------------------------------------ frozen operator (1)-(2)
     def _frozen_operator(self, t: float, X: Array) -> LinearOperator:
-        key = (t, id(X))
-        if self._op_key != key or self._op is None:
+        """``L(X, t)``, reused while the step start is the same (rejected attempts)."""
+        key = self._op_key
+        if self._op is None or key is None or key[0] != t or key[1] is not X:
             self._op = self.system.operator(X, t)
-            self._op_key = key
+            self._op_key = (t, X)  # holds X: its identity stays meaningful
         return self._op
 
     def _advance_frozen(

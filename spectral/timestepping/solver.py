@@ -56,7 +56,9 @@ class IMEXSolver:
     dt_min, dt_max : bounds of the adaptive step; below ``dt_min`` a :class:`StepSizeError`
         is raised (default ``dt_min = 1e-12 * time_scale``).
     t_bound : the solver never steps past this time.
-    time_scale : length of the run (start-up ramp, defaults); default ``t_bound - t0``.
+    time_scale : length of the run, used by the fixed-step start-up ramp, by error-per-unit-
+        step control and for the default ``dt_min``; default ``t_bound - t0`` (or 100 fixed
+        steps, or 100, without a ``t_bound``).
     controller : a :class:`PIController` (default ``PIController()``).
     reuse_operator : SBDF only, adaptive mode: keep an assembled and factorised ``L`` over
         several steps, the difference to ``L(X*)`` explicit (order kept, eq. (4) of
