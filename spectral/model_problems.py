@@ -57,9 +57,11 @@ class CahnHilliardProblem:
     right-hand side ``G = F - L(X) X``) with its analytic :meth:`jacobian`.
 
     ``conserve``: the semi-discretisation conserves the mass and the ``T_M`` coefficient
-    exactly (:meth:`invariants`), but rounding errors of the implicit solves make both
+    exactly (:meth:`invariants`), but rounding errors of plain LU solves make both
     random-walk (measured at M = 64 over 8000 SBDF4 steps: mass 5e-11, ``a_M`` 4e-9, which
-    is then the attainable accuracy); ``enforce_invariants`` removes that drift.
+    is then the attainable accuracy); ``enforce_invariants`` removes that drift.  The
+    refinement of the solves (``refine``, on by default because this class has
+    ``apply_linear``) removes it as well.
     """
 
     linear_is_constant = False

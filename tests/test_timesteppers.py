@@ -424,18 +424,37 @@ def test_mass_conserved_over_ten_thousand_steps_by_the_flux_form() -> None:
     assert np.abs(r.X[-1] - u0).max() > 0.02  # the solution did evolve
 
 
-def test_invariants_restored_at_large_M() -> None:
-    """At M = 64 rounding of the solves makes mass and the T_M coefficient random-walk;
-    enforce_invariants removes the drift."""
-    g = ChebyshevGrid(64)
-    p = CahnHilliardProblem(g, kappa=1e-3)
+def test_refinement_removes_the_rounding_floor_of_the_fourth_order_form() -> None:
+    """M = 128: without refinement the LU backward error of I + dt L (entries ~M^8) limits a
+    run to ~1e-8; one refinement step with the matrix-free residual restores convergence."""
+    p = CahnHilliardProblem(ChebyshevGrid(128), kappa=1e-3)
     u0 = p.initial_condition()
-    r = integrate(p, u0, (0, 1.0), "sbdf2", dt=2e-3)
-    kept = np.abs(p.invariants(r.X_final) - p.invariants(u0)).max()
-    assert kept < 1e-13
-    free = CahnHilliardProblem(g, kappa=1e-3, conserve=False)
-    r = integrate(free, u0, (0, 1.0), "sbdf2", dt=2e-3)
-    assert np.abs(free.invariants(r.X_final) - free.invariants(u0)).max() > 10 * kept
+    diffs = {}
+    for refine in (False, True):
+        a, b = (
+            integrate(p, u0, (0, 0.5), "sbdf4", dt=0.5 / N, refine=refine).X_final
+            for N in (125, 250)
+        )
+        diffs[refine] = np.abs(a - b).max()
+    assert diffs[False] > 3e-9  # the floor
+    assert diffs[True] < diffs[False] / 10  # now the time error, ~h^4
+    with pytest.raises(ValueError, match="apply_linear"):
+        integrate(HeatProblem(), HeatProblem().exact(0.0), (0, 1), "sbdf2", dt=0.1, refine=True)
+
+
+def test_invariants_kept_at_large_M() -> None:
+    """At M = 64 the rounding of the LU solves makes mass and the T_M coefficient random-walk
+    (~1e-10 after 500 steps); either remedy keeps them to rounding: refinement of the solves
+    (default when the problem has apply_linear) or restoring them (conserve=True)."""
+    g = ChebyshevGrid(64)
+    drift = {}
+    for conserve, refine in ((False, False), (True, False), (False, True)):
+        p = CahnHilliardProblem(g, kappa=1e-3, conserve=conserve)
+        u0 = p.initial_condition()
+        r = integrate(p, u0, (0, 1.0), "sbdf2", dt=2e-3, refine=refine)
+        drift[conserve, refine] = np.abs(p.invariants(r.X_final) - p.invariants(u0)).max()
+    assert drift[False, False] > 1e-12
+    assert drift[True, False] < 1e-13 and drift[False, True] < 1e-13
 
 
 # --------------------------------------------------------------------- bad input

@@ -65,6 +65,8 @@ class IMEXSolver:
         :mod:`.multistep`).  ``L`` is refreshed after a rejection or when its share of the error
         estimate exceeds 20 % of the tolerance; the step size is then only increased by
         factors >= 1.25 (each change of ``h`` costs a factorisation).
+    refine : one step of iterative refinement per implicit solve, with the residual from the
+        problem's matrix-free ``apply_linear`` (default: on when the problem has it).
     error_control : ``"unit-step"`` (default): the local error estimate is divided by
         ``h / time_scale`` (error per unit step), so the *global* error follows the tolerance
         (tolerance proportionality); ``"step"``: the usual error per step.  The lower-order
@@ -94,6 +96,7 @@ class IMEXSolver:
         controller: PIController | None = None,
         error_control: str = "unit-step",
         reuse_operator: bool = False,
+        refine: bool | None = None,
     ) -> None:
         X = np.array(X0, dtype=float)
         if X.ndim != 1 or X.size == 0:
@@ -105,7 +108,7 @@ class IMEXSolver:
         if t_bound <= t0:
             raise ValueError(f"t_bound = {t_bound!r} must be > t0 = {t0!r}")
         self.problem = problem
-        self.system = ImplicitSystem(problem, X.size)
+        self.system = ImplicitSystem(problem, X.size, refine=refine)
         cls = get_scheme(scheme) if isinstance(scheme, str) else scheme
         self.scheme: Scheme = cls(self.system)
         self.t = float(t0)
