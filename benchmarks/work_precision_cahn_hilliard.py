@@ -16,6 +16,9 @@ Reference: SBDF4 (mixed form) with dt = T/4000, checked against SBDF3 with dt = 
 SBDF4 runs are measured against the SBDF3 reference (a different scheme), all others against
 the SBDF4 one.  Wall times are the minimum over repeats (short runs), single-threaded BLAS.
 
+A method's tighter settings are skipped once one of its runs takes more than 5 s.
+Implicit solves use the default one-step refinement (the problems provide ``apply_linear``).
+
 Run:  python benchmarks/work_precision_cahn_hilliard.py [--M 64 128] [--T 4] [--quick]
 """
 
@@ -148,7 +151,7 @@ def benchmark(M: int, T: float, quick: bool) -> tuple[list[Run], float]:
         runs.append(Run(method, knob, err, sec, steps, facs))
         print(f"{method:32s} {knob:12s} err {err:8.1e}  {sec:8.3f} s  steps {steps:6d}  "
               f"LU {facs:6d}", flush=True)
-        if sec > (20.0 if not quick else 5.0):
+        if sec > (5.0 if not quick else 2.0):
             skip.add(method)  # tighter settings would only take longer
     return runs, ref_diff
 
