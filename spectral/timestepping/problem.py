@@ -15,7 +15,10 @@ Optional methods (looked up with ``getattr``; implement them where they pay):
 ``check(X, t) -> None``
     called after every accepted step; raise to stop the run (e.g. ``phi`` leaving (0, 1)).
 ``apply_linear(X_star, X, t) -> array``
-    ``L(X_star) @ X`` without assembling the matrix (explicit parts of the RK schemes).
+    ``L(X_star) @ X`` without assembling the matrix (explicit parts of the RK schemes).  Its
+    presence also switches on one step of iterative refinement per implicit solve, with this
+    residual: for collocation operators of order 2k the LU backward error (entries ~M^(2k))
+    otherwise limits the accuracy of a run (~1e-8 for fourth order at M = 128).
 ``apply_linear_difference(X_a, X_b, X, t_a, t_b) -> array``
     ``(L(X_a, t_a) - L(X_b, t_b)) @ X``.  RK schemes freeze ``L`` at the step start and move this
     remainder to the explicit side; computing it directly (e.g. from the coefficient

@@ -24,6 +24,25 @@ The step ends at ``X_{n+1} = X_s`` when both tableaux are stiffly accurate (ARS)
 ``M (X_{n+1} - X_s) = h sum_j [(b^E_j - a^E_sj) Ft_j - (b^I_j - a^I_sj) L_n X_j]``; the embedded
 estimate is ``M err = h sum_j [(b^E - bh^E)_j Ft_j - (b^I - bh^I)_j L_n X_j]``.  Schemes without
 an embedded pair estimate their error by step doubling (Richardson).
+
+(1)-(2) suits ARS(4,4,3), whose stages are all damped and whose last stage is the solution.
+For the Kennedy-Carpenter ESDIRKs it is unstable when ``L`` varies: their second stage is a
+trapezoidal step (not damped), and the final update adds ``h (b_j - a^E_sj) Ft_j`` undamped,
+so the stiff remainder in ``Ft_2`` grows (measured: blow-up on Cahn-Hilliard at M = 24).
+They use the *stagewise* (partitioned) form instead (Boscarino, Filbet & Russo 2016):
+
+    K_j = F(Y^E_j) - L(Y^E_j) Y_j,   M Y^E_i = M X_n + h sum_{j<i} a^E_ij K_j,
+    (M + h a^I_ii L(Y^E_i)) Y_i = M X_n + h sum_{j<i} a^I_ij K_j + h a^I_ii F(Y^E_i),       (3)
+    X_{n+1} = Y_s  (stiffly accurate, b^I = a^I_s),  M err = h sum_j (b - bh)_j K_j.
+
+With ``b^E = b^I`` its order conditions are those of the additive pair (the partitioned
+N-trees coincide), so the order is kept; the price is one assembly and factorisation per
+implicit stage.  For a constant ``L`` (1) and (3) coincide and one factorisation per step
+size is used.
+
+Limitations (measured, see the tests): with time-dependent Dirichlet rows the RK schemes lose
+order towards stage order + 1 (the classical order reduction); algebraic rows whose ``L`` rows
+depend on ``X*`` (the mixed Cahn-Hilliard form) are only approximated to low order: use SBDF.
 """
 
 from __future__ import annotations
