@@ -55,11 +55,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from spectral.biofilm import terms
-
-try:  # the project's Chebyshev module (spectral/chebyshev.py)
-    from spectral.chebyshev import ChebyshevGrid
-except ImportError:  # pragma: no cover - only until spectral/chebyshev.py lands
-    ChebyshevGrid = None  # type: ignore[assignment,misc]
+from spectral.chebyshev import ChebyshevGrid
 
 Array = NDArray[np.float64]
 
@@ -78,51 +74,8 @@ MIN_M = 8
 _H = 1e-40
 
 
-class _InterimGrid:  # pragma: no cover - replaced by spectral.chebyshev.ChebyshevGrid
-    """Minimal CGL grid on [0, 1] (Trefethen's cheb.m and clencurt.m), used only while
-    ``spectral/chebyshev.py`` is not installed."""
-
-    def __init__(self, M: int) -> None:
-        self.M, self.n = M, M + 1
-        t = np.pi * np.arange(M + 1) / M
-        x = -np.cos(t)
-        self.y = 0.5 * (x + 1.0)
-        c = np.ones(M + 1)
-        c[[0, -1]] = 2.0
-        c *= (-1.0) ** np.arange(M + 1)
-        dX = x[:, None] - x[None, :]
-        D = np.outer(c, 1.0 / c) / (dX + np.eye(M + 1))
-        D -= np.diag(D.sum(axis=1))
-        self._D1 = 2.0 * D
-        v = np.ones(M - 1)
-        w = np.zeros(M + 1)
-        th = t[1:-1]
-        if M % 2 == 0:
-            w[0] = w[-1] = 1.0 / (M**2 - 1)
-            for k in range(1, M // 2):
-                v -= 2 * np.cos(2 * k * th) / (4 * k * k - 1)
-            v -= np.cos(M * th) / (M**2 - 1)
-        else:
-            w[0] = w[-1] = 1.0 / M**2
-            for k in range(1, (M - 1) // 2 + 1):
-                v -= 2 * np.cos(2 * k * th) / (4 * k * k - 1)
-        w[1:-1] = 2 * v / M
-        self.weights = 0.5 * w
-
-    def D(self, k: int = 1) -> Array:
-        return np.linalg.matrix_power(self._D1, k)
-
-    def to_coeffs(self, values: Array) -> Array:
-        return np.polynomial.chebyshev.chebfit(2 * self.y - 1, values, self.M)
-
-    def interpolate(self, values: Array, points: Array) -> Array:
-        return np.polynomial.chebyshev.chebval(2 * np.asarray(points) - 1, self.to_coeffs(values))
-
-
 def chebyshev_grid(M: int) -> Any:
     """The Chebyshev-Gauss-Lobatto grid of ``spectral.chebyshev`` on ``[0, 1]``."""
-    if ChebyshevGrid is None:  # pragma: no cover
-        return _InterimGrid(M)
     return ChebyshevGrid(M)
 
 
