@@ -326,6 +326,8 @@ def _arnoldi(Ab: Array, Bb: Array, sigma: complex, k: int, tol: float
     bdiag = np.diag(Bb) * r * c if _is_diagonal(Bb) else None
     Bs = Bb * r[:, None] * c[None, :]
     dtype = complex if complex(sigma).imag != 0.0 else float
+    if dtype is float:
+        sigma = complex(sigma).real
     lu = sla.lu_factor((As - sigma * Bs).astype(dtype), check_finite=False)
 
     def matvec(x: NDArray) -> NDArray:
