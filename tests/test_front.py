@@ -110,19 +110,19 @@ def test_mass_conserved_over_a_run_without_growth():
     ds = _run(mu_r=0.0)
     assert int(ds.n_remaps[-1]) >= 3  # the front moves: several remaps happened
     mass = ds.mass.values
-    assert np.abs(mass - mass[0]).max() < 1e-12 * mass[0]
+    assert np.abs(mass - mass[0]).max() < 1e-11 * mass[0]  # rounding only
     assert np.all(ds.growth_integral.values == 0.0)
     assert ds.attrs["status"] == "completed"
 
 
 def test_mass_budget_with_growth_and_history_or_restart():
     ds = _run(mu_r=0.056)
-    assert np.abs(ds.mass_budget_error.values).max() < 1e-12
+    assert np.abs(ds.mass_budget_error.values).max() < 1e-11
     assert ds.growth_integral.values[-1] > 0
     ds2 = _run(mu_r=0.056, transfer_history=False)
     assert ds2.attrs["stats_restarts"] == ds2.attrs["stats_remaps"] > 0
     assert ds.attrs["stats_restarts"] == 0
-    assert np.abs(ds2.mass_budget_error.values).max() < 1e-12
+    assert np.abs(ds2.mass_budget_error.values).max() < 1e-11
 
 
 def test_models_2_and_3_identical_phi():

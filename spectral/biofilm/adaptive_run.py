@@ -16,8 +16,18 @@ history), with the detected front ``y_front`` and the remap count ``n_remaps``; 
 is listed in ``remap_t``, ``remap_center`` (dimension ``remap``).  :func:`resample` puts a
 run on fixed heights.
 
-Defaults (``DEFAULT_*``, measured in ``benchmarks/front_resolution.py``; see
-``benchmarks/README.md``, section "Front resolution").
+Defaults (measured with ``benchmarks/front_resolution.py``; ``benchmarks/README.md``,
+section "Front resolution"): ``M = 128``; the map of
+:class:`~spectral.biofilm.front.AdaptationPolicy` (pure sinh map, ``width = 0.005``: the
+node spacing at the front is ~1/20 of the plain grid's; re-centred when the front has moved
+by ``width/4``, ~150 remaps to t = 200 on fig1); SBDF2 with the prescribed steps
+``h = 0.0025 t`` in ``[2.5e-4, 10]`` (:class:`GradedStep`: the front slows down like ``1/t``;
+3466 steps to t = 200).  On fig1 (models 2, 3) this gives ``max |phi - phi_ref| <= 1e-6`` at
+t = 20, 60, 200.  SBDF2 beats SBDF3/4 here: the contact line crossing the nodes makes the
+semi-discrete system non-smooth in time at the 1e-7 level (the clipped mobility switches on),
+which costs the higher orders their advantage.  Adaptive steps (``dt=None, rtol=...``) work
+but the controller reacts to that non-smoothness at the nodes next to the contact line:
+SBDF3 with ``rtol=1e-4, atol=1e-5`` took 8616 steps (2.5x) for errors 5e-7, 2e-7, 2.5e-7.
 """
 
 from __future__ import annotations
@@ -38,13 +48,12 @@ from spectral.biofilm.monitors import RunStoppedError, check_state, monitors
 from spectral.biofilm.output import SnapshotWriter, check_writable, open_run
 from spectral.biofilm.problem import BiofilmProblem, Safeguards
 from spectral.biofilm.run import INITIAL_TAIL_LIMIT, OUTPUT_FIELDS, save_schedule, version
-from spectral.mapped_grid import MappedGrid, make_map
+from spectral.mapped_grid import IdentityMap, Map, MappedGrid, make_map
 from spectral.timestepping import IMEXSolver
 from spectral.timestepping.exceptions import IntegrationError
 
 DEFAULT_M = 128
-DEFAULT_SCHEME = "sbdf3"
-DEFAULT_DT = 0.01
+DEFAULT_SCHEME = "sbdf2"
 
 #: per-snapshot scalars describing the grid (the grid history)
 GRID_SCALARS: tuple[str, ...] = ("map_center", "map_width", "map_blend", "y_front", "n_remaps")
@@ -146,6 +155,10 @@ class GradedStep:
         return f"GradedStep(rate={self.rate:g}, h_min={self.h_min:g}, h_max={self.h_max:g})"
 
 
+#: default steps ``h = 0.0025 t`` in ``[2.5e-4, 10]`` (module docstring)
+DEFAULT_DT = GradedStep(0.0025, 2.5e-4, 10.0)
+
+
 def carry_history(old: IMEXSolver, new: IMEXSolver, old_pb: BiofilmProblem,
                   new_pb: BiofilmProblem) -> bool:
     """Give ``new`` (just built on ``new_pb`` at the remapped current state) the step history
@@ -212,6 +225,7 @@ def run_front_resolved(
     log: Callable[[str], None] | None = None,
     transfer_history: bool = True,
     remap_schedule: Sequence[tuple[float, float]] | None = None,
+    mapping: Map | None = None,
     **policy_options: Any,
 ) -> xr.Dataset:
     """Integrate model ``model`` on a front-following mapped grid; return the snapshots.
@@ -225,7 +239,9 @@ def run_front_resolved(
     :func:`carry_history`) instead of restarting with its start-up ramp.  ``remap_schedule``:
     ``(t, centre)`` pairs (e.g. ``zip(ds.remap_t, ds.remap_center)`` of an earlier run) to
     replay instead of detecting (each remap after the first step that reaches its time): the
-    same grid sequence, e.g. to measure the time-stepping error alone.
+    same grid sequence, e.g. to measure the time-stepping error alone.  ``mapping``: a fixed
+    map instead of the front-following one (no remaps); ``IdentityMap()`` gives the plain
+    single Chebyshev grid through the same driver (for like-for-like comparisons).
     """
     if policy is None:
         policy = AdaptationPolicy(**policy_options)
@@ -249,8 +265,13 @@ def run_front_resolved(
     if atol is None and rtol is not None:
         atol = 1e-3 * rtol
 
-    center = _initial_center(policy, params, M, profiles)
-    grid = MappedGrid(M, policy.make_map(center))
+    if mapping is not None:
+        remap_schedule = []
+        grid = MappedGrid(M, mapping)
+        center = float(mapping.params.get("center", np.nan))
+    else:
+        center = _initial_center(policy, params, M, profiles)
+        grid = MappedGrid(M, policy.make_map(center))
     problem = BiofilmProblem(model, params, M, safeguards=safeguards, subsystem=subsystem,
                              grid=grid)
     out_fields = OUTPUT_FIELDS if subsystem == "full" else ("phi", "c", "ve", "ve_c")
@@ -274,8 +295,10 @@ def run_front_resolved(
             ],
             "M": M,
             "subsystem": subsystem,
-            "grid": "mapped Chebyshev-Gauss-Lobatto (SinhMap) following the biofilm front; "
-            "y = computational coordinate s, node heights in y_node",
+            "grid": (f"mapped Chebyshev-Gauss-Lobatto, fixed map {grid.params}"
+                     if mapping is not None else
+                     "mapped Chebyshev-Gauss-Lobatto (SinhMap) following the biofilm front")
+            + "; y = computational coordinate s, node heights in y_node",
             "scheme": scheme,
             "step_control": "fixed" if dt is not None else "adaptive",
             "dt": (repr(dt) if callable(dt) else dt) if dt is not None else "",
@@ -318,9 +341,9 @@ def run_front_resolved(
         mp = pb.grid.params
         writer.write_grid(
             {
-                "map_center": mp["center"],
-                "map_width": mp["width"],
-                "map_blend": mp["blend"],
+                "map_center": mp.get("center", np.nan),
+                "map_width": mp.get("width", np.nan),
+                "map_blend": mp.get("blend", np.nan),
                 "y_front": np.nan if state["y_front"] is None else state["y_front"],
                 "n_remaps": state["n_remaps"],
             }
@@ -396,7 +419,7 @@ def run_front_resolved(
                         if solver.t > last["t"]:
                             last["speed"] = (yf - last["y"]) / (solver.t - last["t"])
                         last["t"], last["y"] = solver.t, yf
-                    c_old = pb.grid.params["center"]
+                    c_old = pb.grid.params.get("center", np.nan)
                     if replay is not None:
                         c_new = replay.pop(0)[1] if replay else None
                         next_check = replay[0][0] if replay else np.inf
@@ -436,6 +459,8 @@ def run_front_resolved(
 
 def grid_at(ds: xr.Dataset, k: int) -> MappedGrid:
     """The grid of snapshot ``k`` of a front-resolved run (rebuilt from the grid history)."""
+    if np.isnan(float(ds.map_center[k])):  # a fixed identity map (single grid)
+        return MappedGrid(int(ds.sizes["y"]) - 1, IdentityMap())
     p = {
         "map": "sinh",
         "center": float(ds.map_center[k]),
