@@ -5,8 +5,9 @@
 clusters the nodes at the contact line (MODEL.md section 9) and is re-centred as the front
 moves (:mod:`spectral.biofilm.front`): at intervals set by its speed the front is detected; when
 it has moved by more than ``recenter * width`` from the map centre, the state is remapped
-(spectral interpolation, biomass restored exactly) onto a grid centred at the new front and
-the time stepper restarts there (its start-up ramp keeps the order).
+(spectral interpolation, biomass restored exactly) onto a grid centred at the new front; a
+multistep scheme keeps its step history, every stored state remapped the same way
+(:func:`carry_history`), so the run continues without a restart.
 
 Output: the snapshots hold the *nodal* values (lossless: the interpolant is known from the
 map), so the ``y`` coordinate of the file is the computational coordinate ``s`` of the
@@ -22,8 +23,9 @@ section "Front resolution"): ``M = 128``; the map of
 node spacing at the front is ~1/20 of the plain grid's; re-centred when the front has moved
 by ``width/4``, ~150 remaps to t = 200 on fig1); SBDF2 with the prescribed steps
 ``h = 0.0025 t`` in ``[2.5e-4, 10]`` (:class:`GradedStep`: the front slows down like ``1/t``;
-3466 steps to t = 200).  On fig1 (models 2, 3) this gives ``max |phi - phi_ref| <= 1e-6`` at
-t = 20, 60, 200.  SBDF2 beats SBDF3/4 here: the contact line crossing the nodes makes the
+3459 steps to t = 200, 8.3 s CPU).  On fig1 (models 2, 3) this gives
+``max |phi - phi_ref|`` = 3.9e-7, 8.7e-7, 2.7e-7 at t = 20, 60, 200 (``c``: 1.2e-6, 3.0e-7,
+1.9e-7).  SBDF2 beats SBDF3/4 here: the contact line crossing the nodes makes the
 semi-discrete system non-smooth in time at the 1e-7 level (the clipped mobility switches on),
 which costs the higher orders their advantage.  Adaptive steps (``dt=None, rtol=...``) work
 but the controller reacts to that non-smoothness at the nodes next to the contact line:
@@ -167,7 +169,9 @@ def carry_history(old: IMEXSolver, new: IMEXSolver, old_pb: BiofilmProblem,
 
     Works for the SBDF schemes (their ``history`` of ``(t, X, F)``); returns ``False`` (the
     new solver then restarts with its start-up ramp) for schemes without one.
-    NOTE: uses the schemes' internal state (``history``, ``_ramp``), see the module README.
+    NOTE: this reaches into the scheme's internal state (``history``, ``_ramp``,
+    ``_ramp_index``, ``_fixed_order``, the solver's ``_h``); the time stepper has no public
+    hook for a change of grid yet.
     """
     hist_old = getattr(old.scheme, "history", None)
     hist_new = getattr(new.scheme, "history", None)
