@@ -96,7 +96,7 @@ def test_cli_run_writes_netcdf(tmp_path, capsys):
     out = tmp_path / "r.nc"
     rc = main(["run", "--model", "2", "--preset", "fig1", "--set", "w=0.05", "--n", "48",
                "--t-end", "0.1", "--dt", "0.02", "--save-every", "0.05", "--out", str(out),
-               "--quiet"])
+               "--quiet", "--grid", "single"])
     assert rc == 0
     ds = open_run(out)
     assert set(OUTPUT_FIELDS) <= set(ds.data_vars)
@@ -115,10 +115,23 @@ def test_cli_run_writes_netcdf(tmp_path, capsys):
 )
 def test_cli_run_bad_input(tmp_path, capsys, argv, fragment):
     base = ["run", "--model", "2", "--preset", "fig1", "--t-end", "0.1", "--dt", "0.05",
-            "--out", str(tmp_path / "x.nc"), "--quiet"]
+            "--out", str(tmp_path / "x.nc"), "--quiet", "--grid", "single"]
     # later options override earlier ones
     rc = main(base + argv)
     err = capsys.readouterr().err
     assert rc == 2
     assert fragment in err
     assert err.count("\n") == 1
+
+
+def test_cli_run_front_grid_is_the_default(tmp_path):
+    """The default `biofilm run` uses the front-following mapped grid; its metadata says so."""
+    out = tmp_path / "front.nc"
+    rc = main(["run", "--model", "3", "--preset", "fig1", "--t-end", "0.05",
+               "--save-every", "0.025", "--out", str(out), "--quiet"])
+    assert rc == 0
+    ds = open_run(out)
+    assert ds.sizes["t"] == 3
+    assert ds.attrs["status"] == "completed"
+    assert abs(float(ds.mass_budget_error[-1])) < 1e-10
+    assert "map" in " ".join(str(v) for v in ds.attrs.values()).lower()

@@ -30,6 +30,9 @@ def register(sub: Any) -> None:
     s = p.add_mutually_exclusive_group()
     s.add_argument("--rtol", type=float, default=None, help="adaptive steps with this tolerance")
     s.add_argument("--dt", type=float, default=None, help="fixed step size")
+    p.add_argument("--grid", choices=["front", "single"], default="front",
+                   help="front: Chebyshev grid mapped to follow the biofilm front (default); "
+                   "single: one plain Chebyshev grid")
     p.add_argument("--out", required=True, metavar="FILE.nc")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(handler=cmd_run)
@@ -37,6 +40,8 @@ def register(sub: Any) -> None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from biofilm_cli.main import CLIError, _parameters
+    from spectral.biofilm.adaptive_run import DEFAULT_DT as FRONT_DEFAULT_DT
+    from spectral.biofilm.adaptive_run import run_front_resolved
     from spectral.biofilm.monitors import RunStoppedError
     from spectral.biofilm.run import DEFAULT_DT, DEFAULT_SCHEME, run
     from spectral.timestepping import available_schemes
@@ -50,8 +55,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     t_end = args.t_end if args.t_end is not None else params.t_end
     if t_end is None:
         raise CLIError("--t-end is required without --preset")
+    if args.grid == "front":
+        runner, default_dt = run_front_resolved, FRONT_DEFAULT_DT
+    else:
+        runner, default_dt = run, DEFAULT_DT
     try:
-        ds = run(
+        ds = runner(
             args.model,
             params,
             M=args.n,
@@ -60,7 +69,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             save_every=args.save_every,
             scheme=scheme,
             rtol=args.rtol,
-            dt=args.dt if args.dt is not None or args.rtol is not None else DEFAULT_DT,
+            dt=args.dt if args.dt is not None or args.rtol is not None else default_dt,
             out=args.out,
             quiet=args.quiet,
             command_line="biofilm " + " ".join(args.argv),
