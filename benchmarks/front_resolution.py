@@ -163,9 +163,11 @@ def main() -> None:
     print("\nwork-precision (CPU seconds of the cheapest run reaching the level):")
     for family in ("single", "front"):
         for level in (1e-5, 1e-6):
-            for which, times in (("t = 200", (t_end,)), ("t = 20, 60, 200", TIMES)):
+            both = tuple(t for t in TIMES if t <= t_end)
+            for which, times in ((f"t = {t_end:g}", (t_end,)),
+                                 ("t = " + ", ".join(f"{t:g}" for t in both), both)):
                 ok = [r["cpu"] for cfg, r, ep in rows if cfg["label"].startswith(family)
-                      and all(ep.get(t, np.inf) <= level for t in times if t <= t_end)]
+                      and all(ep.get(t, np.inf) <= level for t in times)]
                 best = f"{min(ok):.1f} s" if ok else "not reached by the runs above"
                 print(f"  {family:6s} {level:.0e} at {which}: {best}")
 
