@@ -49,7 +49,13 @@ from spectral.biofilm.initial import Profile, initial_state
 from spectral.biofilm.monitors import RunStoppedError, check_state, monitors
 from spectral.biofilm.output import SnapshotWriter, check_writable, open_run
 from spectral.biofilm.problem import BiofilmProblem, Safeguards
-from spectral.biofilm.run import INITIAL_TAIL_LIMIT, OUTPUT_FIELDS, save_schedule, version
+from spectral.biofilm.run import (
+    INITIAL_TAIL_LIMIT,
+    OUTPUT_FIELDS,
+    CheckedProblem,
+    save_schedule,
+    version,
+)
 from spectral.mapped_grid import IdentityMap, Map, MappedGrid, make_map
 from spectral.timestepping import IMEXSolver
 from spectral.timestepping.exceptions import IntegrationError
@@ -91,29 +97,6 @@ class GridHistoryWriter(SnapshotWriter):
                 v = f.create_variable(name, ("remap",), float)
                 v[:] = [r[j] for r in remaps]
         super().close(status, **attrs)
-
-
-class _Stepped:
-    """The problem plus the stopping checks, in the time stepper's protocol."""
-
-    def __init__(self, problem: BiofilmProblem) -> None:
-        self._p = problem
-        self.linear_is_constant = False
-
-    def mass_matrix(self):
-        return self._p.mass_matrix()
-
-    def linear_operator(self, X_star, t):
-        return self._p.linear_operator(X_star, t)
-
-    def rhs(self, X, t):
-        return self._p.rhs(X, t)
-
-    def error_weights(self):
-        return self._p.error_weights()
-
-    def check(self, X, t):
-        check_state(self._p, X, t)
 
 
 class _Landing:
@@ -358,7 +341,7 @@ def run_front_resolved(
         if dt is None:
             first = 1e-6 * t_end if h_prev is None else 1e-3 * h_prev
         return IMEXSolver(
-            _Stepped(pb), X, t, scheme, dt=landing if dt is not None else None,
+            CheckedProblem(pb), X, t, scheme, dt=landing if dt is not None else None,
             rtol=rtol if rtol is not None else 1e-6,
             atol=atol if atol is not None else 1e-9,
             t_bound=t_end, first_step=first, time_scale=t_end,

@@ -184,7 +184,7 @@ def run(
 
     check_state(problem, X0, 0.0)
     snapshot(0.0, X0, None)
-    checked = _Checked(problem)
+    checked = CheckedProblem(problem)
     X_start, t_start, startup_steps = X0, 0.0, 0
     first_step = None
     if dt is None:
@@ -248,7 +248,7 @@ def run(
     return ds
 
 
-class _Checked:
+class CheckedProblem:
     """The problem plus the stopping checks, in the time stepper's protocol."""
 
     def __init__(self, problem: BiofilmProblem) -> None:
@@ -271,4 +271,6 @@ class _Checked:
         check_state(self._p, X, t)
 
 
-__all__ = ["FIELDS", "OUTPUT_FIELDS", "RunStoppedError", "run", "save_schedule"]
+__all__ = [
+    "FIELDS", "OUTPUT_FIELDS", "CheckedProblem", "RunStoppedError", "run", "save_schedule",
+]
