@@ -135,3 +135,18 @@ def test_cli_run_front_grid_is_the_default(tmp_path):
     assert ds.attrs["status"] == "completed"
     assert abs(float(ds.mass_budget_error[-1])) < 1e-10
     assert "map" in " ".join(str(v) for v in ds.attrs.values()).lower()
+
+
+def test_stress_cutoff_phi_v_leaves_phi_and_c_untouched_and_vx_almost():
+    """MODEL.md s. 9: the cutoff phi_v enters only the stress kinematics, so phi, c of models 2
+    and 3 do not depend on it; vx feels it only through a d_y(phi tau_xy) / viscosity."""
+    runs = {}
+    for phi_v in (1e-3, 1e-2):
+        p = make_parameters("fig1", {**FAST, "phi_v": phi_v})
+        runs[phi_v] = run(2, p, M=M, t_end=0.5, dt=0.02, save_every=0.25)
+    a, b = runs[1e-3], runs[1e-2]
+    assert a.attrs["safeguard_phi_v"] == 1e-3 and b.attrs["safeguard_phi_v"] == 1e-2
+    for name in ("phi", "c"):
+        assert np.array_equal(a[name].values, b[name].values)
+    assert float(np.abs(a.tau_yy - b.tau_yy).max()) > 1e-8  # the stress does see it
+    assert float(np.abs(a.vx - b.vx).max()) <= 1e-10
