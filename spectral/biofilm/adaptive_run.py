@@ -34,7 +34,6 @@ SBDF3 with ``rtol=1e-4, atol=1e-5`` took 8616 steps (2.5x) for errors 5e-7, 2e-7
 
 from __future__ import annotations
 
-import sys
 import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -53,8 +52,8 @@ from spectral.biofilm.run import (
     INITIAL_TAIL_LIMIT,
     OUTPUT_FIELDS,
     CheckedProblem,
+    run_attributes,
     save_schedule,
-    version,
 )
 from spectral.mapped_grid import IdentityMap, Map, MappedGrid, make_map
 from spectral.timestepping import IMEXSolver
@@ -273,34 +272,16 @@ def run_front_resolved(
     X = problem.join(fields0)
     phi_ref = float(np.max(fields0["phi"]))
 
-    attrs: dict[str, Any] = {f"param_{k}": v for k, v in params.to_attrs().items()}
-    attrs.update(
-        {
-            "model": model,
-            "model_name": {1: "separable model 1", 2: "separable model 2", 3: "nonseparable"}[
-                model
-            ],
-            "M": M,
-            "subsystem": subsystem,
-            "grid": (f"mapped Chebyshev-Gauss-Lobatto, fixed map {grid.params}"
-                     if mapping is not None else
-                     "mapped Chebyshev-Gauss-Lobatto (SinhMap) following the biofilm front")
-            + "; y = computational coordinate s, node heights in y_node",
-            "scheme": scheme,
-            "step_control": "fixed" if dt is not None else "adaptive",
-            "dt": (repr(dt) if callable(dt) else dt) if dt is not None else "",
-            "rtol": rtol if dt is None else "",
-            "atol": atol if dt is None else "",
-            "t_end": t_end,
-            "initial_data": init_desc,
-            "initial_tail_phi": tail0,
-            "version": version(),
-            "command_line": command_line or " ".join(sys.argv),
-            "notes": " | ".join(getattr(params, "notes", ())),
-            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        }
+    grid_desc = (
+        f"mapped Chebyshev-Gauss-Lobatto, fixed map {grid.params}"
+        if mapping is not None
+        else "mapped Chebyshev-Gauss-Lobatto (SinhMap) following the biofilm front"
+    ) + "; y = computational coordinate s, node heights in y_node"
+    attrs = run_attributes(
+        model, params, problem, subsystem=subsystem, grid=grid_desc, scheme=scheme, dt=dt,
+        rtol=rtol, atol=atol, t_end=t_end, initial_data=init_desc, initial_tail=tail0,
+        command_line=command_line,
     )
-    attrs.update(problem.safeguards.to_attrs())
     attrs.update(policy.to_attrs())
 
     tmp = None

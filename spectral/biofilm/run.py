@@ -87,6 +87,52 @@ def save_schedule(
     return times
 
 
+def run_attributes(
+    model: int,
+    params: Any,
+    problem: BiofilmProblem,
+    *,
+    subsystem: str,
+    grid: str,
+    scheme: str,
+    dt: Any,
+    rtol: float | None,
+    atol: float | None,
+    t_end: float,
+    initial_data: str,
+    initial_tail: float,
+    command_line: str | None,
+) -> dict[str, Any]:
+    """The metadata every run records: parameters, model, grid, scheme, tolerances,
+    safeguards, initial data, version and command line."""
+    attrs: dict[str, Any] = {f"param_{k}": v for k, v in params.to_attrs().items()}
+    attrs.update(
+        {
+            "model": model,
+            "model_name": {1: "separable model 1", 2: "separable model 2", 3: "nonseparable"}[
+                model
+            ],
+            "M": problem.M,
+            "subsystem": subsystem,
+            "grid": grid,
+            "scheme": scheme,
+            "step_control": "fixed" if dt is not None else "adaptive",
+            "dt": (repr(dt) if callable(dt) else dt) if dt is not None else "",
+            "rtol": rtol if dt is None else "",
+            "atol": atol if dt is None else "",
+            "t_end": t_end,
+            "initial_data": initial_data,
+            "initial_tail_phi": initial_tail,
+            "version": version(),
+            "command_line": command_line or " ".join(sys.argv),
+            "notes": " | ".join(getattr(params, "notes", ())),
+            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        }
+    )
+    attrs.update(problem.safeguards.to_attrs())
+    return attrs
+
+
 def run(
     model: int,
     params: Any,
@@ -137,31 +183,12 @@ def run(
     if atol is None:
         atol = 1e-3 * (rtol if rtol is not None else 1e-6)
 
-    attrs: dict[str, Any] = {f"param_{k}": v for k, v in params.to_attrs().items()}
-    attrs.update(
-        {
-            "model": model,
-            "model_name": {1: "separable model 1", 2: "separable model 2", 3: "nonseparable"}[
-                model
-            ],
-            "M": M,
-            "subsystem": subsystem,
-            "grid": "Chebyshev-Gauss-Lobatto, single domain, y in [0, 1]",
-            "scheme": scheme,
-            "step_control": "fixed" if dt is not None else "adaptive",
-            "dt": dt if dt is not None else "",
-            "rtol": rtol if dt is None else "",
-            "atol": atol if dt is None else "",
-            "t_end": float(t_end),
-            "initial_data": init_desc,
-            "initial_tail_phi": tail0,
-            "version": version(),
-            "command_line": command_line or " ".join(sys.argv),
-            "notes": " | ".join(getattr(params, "notes", ())),
-            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        }
+    attrs = run_attributes(
+        model, params, problem, subsystem=subsystem,
+        grid="Chebyshev-Gauss-Lobatto, single domain, y in [0, 1]", scheme=scheme, dt=dt,
+        rtol=rtol, atol=atol, t_end=float(t_end), initial_data=init_desc, initial_tail=tail0,
+        command_line=command_line,
     )
-    attrs.update(problem.safeguards.to_attrs())
 
     tmp = None
     if out is None:
@@ -272,5 +299,6 @@ class CheckedProblem:
 
 
 __all__ = [
-    "FIELDS", "OUTPUT_FIELDS", "CheckedProblem", "RunStoppedError", "run", "save_schedule",
+    "FIELDS", "OUTPUT_FIELDS", "CheckedProblem", "RunStoppedError", "run", "run_attributes",
+    "save_schedule",
 ]
