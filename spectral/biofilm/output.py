@@ -107,7 +107,18 @@ class SnapshotWriter:
         self._file = None
 
 
+def _read_engine() -> str:
+    """``netcdf4`` when importable: it reads these files ~20x faster than h5netcdf (measured
+    1.36 s vs 0.064 s for a 3-snapshot run: h5netcdf re-derives the size of the unlimited
+    dimension for every variable)."""
+    try:
+        import netCDF4  # noqa: F401
+    except ImportError:  # pragma: no cover - netCDF4 is an optional speed-up
+        return "h5netcdf"
+    return "netcdf4"
+
+
 def open_run(path: str | Path) -> xr.Dataset:
     """Open a run written by :class:`SnapshotWriter` (loaded into memory, file closed)."""
-    with xr.open_dataset(path, engine="h5netcdf") as ds:
+    with xr.open_dataset(path, engine=_read_engine()) as ds:
         return ds.load()
