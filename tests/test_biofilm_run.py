@@ -150,3 +150,17 @@ def test_stress_cutoff_phi_v_leaves_phi_and_c_untouched_and_vx_almost():
         assert np.array_equal(a[name].values, b[name].values)
     assert float(np.abs(a.tau_yy - b.tau_yy).max()) > 1e-8  # the stress does see it
     assert float(np.abs(a.vx - b.vx).max()) <= 1e-10
+
+
+@pytest.mark.parametrize("grid", ["front", "single"])
+def test_cli_run_shows_progress_with_time_and_step_unless_quiet(tmp_path, capsys, grid):
+    """Both drivers show a bar with simulated time, step size and step count on stderr;
+    ``--quiet`` silences it."""
+    base = ["run", "--model", "2", "--preset", "fig1", "--t-end", "0.02", "--out",
+            str(tmp_path / "p.nc"), "--grid", grid] + (["--set", "w=0.05", "--n", "48"]
+                                                        if grid == "single" else [])
+    assert main(base) == 0
+    err = capsys.readouterr().err
+    assert "model 2" in err and "t=0.02" in err and "dt=" in err and "steps=" in err
+    assert main(base + ["--quiet"]) == 0
+    assert capsys.readouterr().err == ""

@@ -48,6 +48,7 @@ from spectral.biofilm.initial import Profile, initial_state
 from spectral.biofilm.monitors import RunStoppedError, check_state, monitors
 from spectral.biofilm.output import SnapshotWriter, check_writable, open_run
 from spectral.biofilm.problem import BiofilmProblem, Safeguards
+from spectral.biofilm.progress import RunProgress
 from spectral.biofilm.run import (
     INITIAL_TAIL_LIMIT,
     OUTPUT_FIELDS,
@@ -368,6 +369,7 @@ def run_front_resolved(
     next_check = replay[0][0] if replay else interval(np.nan)
     wall = cpu = 0.0
     status = "completed"
+    bar = RunProgress(t_end, f"model {model}", quiet=quiet)
     try:
         for t_save in times[1:]:
             while solver.t < t_save:
@@ -399,6 +401,7 @@ def run_front_resolved(
                         solver = do_remap(solver, c_new, yf, c_old)
                 wall += time.perf_counter() - w0
                 cpu += time.process_time() - c0
+                bar.update(solver.t, solver.last_dt, state["steps"], remaps=state["n_remaps"])
             snapshot(float(t_save), solver.X, solver)
             if log is not None:
                 log(f"snapshot t = {t_save:.6g}: steps {state['steps']}, remaps "
@@ -410,6 +413,7 @@ def run_front_resolved(
         status = "interrupted"
         raise
     finally:
+        bar.close()
         writer.close(
             status,
             remaps=remaps,

@@ -26,6 +26,7 @@ from spectral.biofilm.initial import Profile, initial_state
 from spectral.biofilm.monitors import RunStoppedError, check_state, monitors
 from spectral.biofilm.output import SnapshotWriter, check_writable, open_run
 from spectral.biofilm.problem import FIELDS, BiofilmProblem, Safeguards
+from spectral.biofilm.progress import RunProgress
 from spectral.timestepping import IMEXSolver
 from spectral.timestepping.exceptions import IntegrationError
 
@@ -239,23 +240,13 @@ def run(
         t_bound=float(t_end),
         first_step=first_step,
     )
-    bar = None
-    if not quiet:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=float(t_end), unit="t", desc=f"model {model}", leave=True)
+    bar = RunProgress(float(t_end), f"model {model}", quiet=quiet)
     status = "completed"
     try:
         for t_save in times[1:]:
             while solver.t < t_save:
                 solver.step(t_max=t_save)
-                if bar is not None:
-                    bar.n = solver.t
-                    bar.set_postfix(
-                        t=f"{solver.t:.4g}", dt=f"{solver.last_dt:.2e}", steps=solver.n_steps,
-                        refresh=False,
-                    )
-                    bar.refresh()
+                bar.update(solver.t, solver.last_dt, solver.n_steps)
             snapshot(float(t_save), solver.X, solver)
     except (RunStoppedError, IntegrationError) as exc:
         status = f"failed: {exc}"
@@ -264,8 +255,7 @@ def run(
         status = "interrupted"
         raise
     finally:
-        if bar is not None:
-            bar.close()
+        bar.close()
         stats = dict(solver.stats)
         stats["startup_steps"] = startup_steps
         writer.close(status, **{f"stats_{k}": v for k, v in stats.items()})
