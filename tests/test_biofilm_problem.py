@@ -181,6 +181,38 @@ def test_boundary_rows():
     assert abs(r[v.stop - 1] - (X[v][-1] - p["v_shear"])) < 1e-14
 
 
+@pytest.mark.parametrize("subsystem", ["full", "phi_c"])
+def test_algebraic_rhs_is_rhs_on_the_zero_rows_of_M(subsystem):
+    """The cheap boundary values the schemes use at X* equal the full rhs on those rows, in
+    the order of the zero rows of M."""
+    p = make_parameters("fig1", {"v_shear": 0.37, "c_star": 0.81})
+    pb = BiofilmProblem(3, p, 32, subsystem=subsystem)
+    X = smooth_state(pb) if subsystem == "full" else smooth_state(
+        BiofilmProblem(3, p, 32))[: pb.size - 1]
+    if subsystem == "phi_c":
+        X = np.append(X, 0.0)
+    zero_rows = np.flatnonzero(pb.mass_matrix().diagonal() == 0)
+    np.testing.assert_array_equal(pb.algebraic_rhs(X), pb.rhs(X)[zero_rows])
+
+
+def test_identical_blocks_are_factorised_once_and_solve_exactly():
+    """Model 3's four stress blocks are one matrix: factorised once, and the block solve
+    agrees with a dense solve of the assembled a M + h L."""
+    p = make_parameters("fig1")
+    pb = BiofilmProblem(3, p, 24)
+    X = smooth_state(pb)
+    L = pb.linear_operator(X)
+    mass = pb.mass_matrix().diagonal()
+    fac = L.factorize(1.5, mass, 0.01)
+    lus = [id(f) for _, f in fac.parts[3:7]]
+    assert len(set(lus)) == 1
+    R = RNG.standard_normal(pb.size)
+    A = 1.5 * np.diag(mass) + 0.01 * L.toarray()
+    x = fac.solve(R)
+    backward = np.max(np.abs(A @ x - R)) / (np.max(np.abs(A)) * np.max(np.abs(x)))
+    assert backward < 1e-13
+
+
 def test_ve_cutoff_limits():
     """ve_c -> ve where phi >> phi_v, and -> 0 where phi << phi_v."""
     p = make_parameters("fig1")

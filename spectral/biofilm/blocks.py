@@ -74,24 +74,34 @@ class BlockFactorization:
 
     def __init__(self, op: BlockDiagonalOperator, a: float, mass: Array, h: float) -> None:
         self.parts: list[tuple[slice, object]] = []
+        done: dict[tuple[int, bytes], object] = {}  # identical blocks (e.g. the 4 stresses)
         for b, s in op._slices():
             m = a * mass[s]
+            key = (id(b), m.tobytes())
+            if key in done:
+                self.parts.append((s, done[key]))
+                continue
             if b.ndim == 1:
                 d = m + h * b
                 if np.any(d == 0) or not np.all(np.isfinite(d)):
                     raise np.linalg.LinAlgError("singular diagonal block in the implicit system")
+                done[key] = d
                 self.parts.append((s, d))
             else:
                 A = h * b
-                A[np.diag_indices_from(A)] += m
-                lu = sla.lu_factor(A, check_finite=True)
+                A.flat[:: A.shape[0] + 1] += m
+                if not np.isfinite(A).all():
+                    raise np.linalg.LinAlgError("non-finite block in the implicit system")
+                lu = sla.lu_factor(A, overwrite_a=True, check_finite=False)
                 if np.any(np.diag(lu[0]) == 0):
                     raise np.linalg.LinAlgError("singular block in the implicit system")
+                done[key] = lu
                 self.parts.append((s, lu))
 
     def solve(self, R: Array) -> Array:
         R = np.asarray(R, dtype=float)
         X = np.empty_like(R)
         for s, f in self.parts:
-            X[s] = R[s] / f if isinstance(f, np.ndarray) else sla.lu_solve(f, R[s])
+            X[s] = R[s] / f if isinstance(f, np.ndarray) else sla.lu_solve(f, R[s],
+                                                                            check_finite=False)
         return X

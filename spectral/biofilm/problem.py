@@ -247,8 +247,7 @@ class BiofilmProblem:
         coupling, whose explicit rate is at most ``a Re_ps / (Lambda1 Re_n) << 1``.
         """
         p = self.params
-        kin = self.kinematics(X_star)
-        coef = kin["coef"]
+        coef = self.coefficients(X_star)
         blocks: dict[str, Array] = {}
 
         # biomass: phi_t = D Z J_op phi  ->  L = -D Z J_op
@@ -289,6 +288,15 @@ class BiofilmProblem:
                 blocks[name] = Ltau
         ordered = [blocks[f] for f in self.fields] + [np.zeros(1)]  # Q' = int g_n: explicit
         return BlockDiagonalOperator(ordered)
+
+    def algebraic_rhs(self, X: Array, t: float = 0.0) -> Array:
+        """``F`` on :meth:`algebraic_rows` (the boundary values (4.6)-(4.8): ``c_y(0) = 0``,
+        ``c(1) = c_star``, ``vx(0) = 0``, ``vx(1) = v_shear``), as in :meth:`rhs`."""
+        p = self.params
+        vals = [0.0, p["c_star"]]
+        if "vx" in self.slices:
+            vals += [0.0, p["v_shear"]]
+        return np.array(vals, dtype=float)
 
     def rhs(self, X: Array, t: float = 0.0) -> Array:
         """``F(X)``: the explicit terms; boundary rows carry the boundary values."""

@@ -281,6 +281,9 @@ class CheckedProblem:
     def rhs(self, X, t):
         return self._p.rhs(X, t)
 
+    def algebraic_rhs(self, X, t):
+        return self._p.algebraic_rhs(X, t)
+
     def error_weights(self):
         return self._p.error_weights()
 

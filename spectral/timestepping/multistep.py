@@ -184,10 +184,10 @@ class SBDF(Scheme):
             memory += alpha[j + 1] * past[j][1]
         R = h * F_ext - sys.mass_apply(memory)
         if sys.algebraic.size:
-            F_star = sys.rhs(X_star, t_new)
-            R[sys.algebraic] = h * F_star[sys.algebraic]
+            F_alg = sys.rhs_algebraic(X_star, t_new)
+            R[sys.algebraic] = h * F_alg
             F_ext = F_ext.copy()
-            F_ext[sys.algebraic] = F_star[sys.algebraic]
+            F_ext[sys.algebraic] = F_alg
         lag = self.reuse_operator and estimate and not sys.constant
         lagged = lag and self._lagged is not None
         if lagged:

@@ -31,6 +31,10 @@ Structured operators: ``linear_operator`` may return an object with ``shape``, `
 row selection ``L[rows]`` (dense rows) and ``factorize(a, mass_diagonal, h)`` returning an
 object with ``solve(b)``; with a diagonal ``M`` the schemes then use its own factorisation of
 ``a M + h L`` (e.g. a block-diagonal operator factorised block by block).
+``algebraic_rhs(X, t) -> array``
+    ``F(X, t)`` on the algebraic rows only (in the order of the zero rows of ``M``): the
+    boundary values, without evaluating the whole right-hand side (the schemes need them at
+    the extrapolated state of every step).  Must equal ``rhs(X, t)`` on those rows.
 ``error_weights() -> array``
     default weights of the error norm (0 excludes a component, e.g. boundary rows).
 

@@ -122,7 +122,7 @@ class IMEXRungeKutta(Scheme):
             g, ti = A_I[i, i], t + c[i] * h
             R = MX + h * (self._combine(A_E[i, :i], Ft, n) - self._combine(A_I[i, :i], LX, n))
             if sys.algebraic.size:
-                R[sys.algebraic] = h * g * sys.rhs(Xi, ti)[sys.algebraic]
+                R[sys.algebraic] = h * g * sys.rhs_algebraic(Xi, ti)
             Xi = sys.solve(1.0, h * g, L, R)
             if not np.all(np.isfinite(Xi)):
                 return Xi, None, {}

@@ -302,7 +302,7 @@ class IMEXSolver:
         L = sys.operator(X, t)
         R = sys.mass_apply(X) + eps * sys.rhs(X, t + eps)
         if sys.algebraic.size:
-            R[sys.algebraic] = eps * sys.rhs(X, t + eps)[sys.algebraic]
+            R[sys.algebraic] = eps * sys.rhs_algebraic(X, t + eps)
         Y = sys.solve(1.0, eps, L, R)
         return (Y - X) / eps
 

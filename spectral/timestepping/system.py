@@ -81,6 +81,7 @@ class ImplicitSystem:
         self._constant_L: LinearOperator | None = None
         self._has_apply = callable(getattr(problem, "apply_linear", None))
         self._has_diff = callable(getattr(problem, "apply_linear_difference", None))
+        self._has_alg = callable(getattr(problem, "algebraic_rhs", None))
         #: one step of iterative refinement with the matrix-free residual (``apply_linear``)
         self.refine = self._has_apply if refine is None else bool(refine)
         if self.refine and not self._has_apply:
@@ -93,6 +94,17 @@ class ImplicitSystem:
         if F.shape[0] != self.size:
             raise ValueError(f"rhs() returned length {F.shape[0]}, expected {self.size}")
         return F
+
+    def rhs_algebraic(self, X: Array, t: float) -> Array:
+        """``F(X, t)`` on the algebraic rows only (the boundary values), by the problem's
+        optional ``algebraic_rhs(X, t)`` (cheap) or else from the whole ``rhs``."""
+        if self._has_alg:
+            out = np.asarray(self.problem.algebraic_rhs(X, t), dtype=float).ravel()
+            if out.shape != self.algebraic.shape:
+                raise ValueError(f"algebraic_rhs() returned length {out.shape[0]}, expected "
+                                 f"{self.algebraic.size} (the zero rows of M)")
+            return out
+        return self.rhs(X, t)[self.algebraic]
 
     def operator(self, X_star: Array, t: float) -> LinearOperator:
         """``L(X_star, t)``; assembled once if the problem's ``L`` is constant."""
