@@ -412,6 +412,9 @@ def run_front_resolved(
     except KeyboardInterrupt:
         status = "interrupted"
         raise
+    except Exception as exc:  # e.g. a singular implicit system: the file must not say completed
+        status = f"failed: t = {solver.t:.6g}: {type(exc).__name__}: {exc}"
+        raise
     finally:
         bar.close()
         writer.close(
