@@ -239,9 +239,16 @@ def _register_stability(sub: argparse._SubParsersAction) -> None:
     register(sub)
 
 
+def _register_comparison(sub: argparse._SubParsersAction) -> None:
+    from comparison.cli import register
+
+    register(sub)
+
+
 _EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _register_run,
     _register_stability,
+    _register_comparison,
 ]
 
 

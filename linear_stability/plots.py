@@ -1,8 +1,9 @@
 """Plots of dispersion relations and spectra (matplotlib; vector PDF and PNG).
 
-Style: the Okabe-Ito colour-blind-safe palette, 8-pt type, single journal column (3.4 in) wide,
-axes labelled with the paper's symbols.  :func:`plot_dispersion` is the function behind
-``biofilm dispersion --plot FILE``; :func:`plot_spectrum` behind ``biofilm eigs --plot FILE``.
+Style: the project's one style file (:mod:`comparison.style`: Okabe-Ito colour-blind-safe
+palette, 8-pt type, single journal column 3.4 in wide), axes labelled with the paper's symbols.
+:func:`plot_dispersion` is the function behind ``biofilm dispersion --plot FILE``;
+:func:`plot_spectrum` behind ``biofilm eigs --plot FILE``.
 """
 
 from __future__ import annotations
@@ -13,12 +14,8 @@ from typing import Any
 
 import numpy as np
 
-#: Okabe & Ito (2008) colour-blind-safe palette.
-OKABE_ITO = ("#000000", "#E69F00", "#56B4E9", "#009E73", "#F0E442", "#0072B2", "#D55E00",
-             "#CC79A7")
-PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
-MARKERS = ("o", "s", "^", "D", "v", "P", "X")
-COLUMN_WIDTH = 3.4  # inches
+from comparison.style import COLUMN_WIDTH, MARKERS, PALETTE, rc_params
+from comparison.style import OKABE_ITO as OKABE_ITO  # re-exported
 
 BRANCH_LABELS = {
     "phase": r"phase $\sigma_\phi$",
@@ -35,20 +32,9 @@ BRANCH_LABELS = {
 
 
 def style() -> dict[str, Any]:
-    """rcParams for journal-column figures."""
-    return {
-        "font.size": 8, "axes.labelsize": 8, "axes.titlesize": 8, "legend.fontsize": 6.5,
-        "xtick.labelsize": 7, "ytick.labelsize": 7, "lines.linewidth": 1.1,
-        "lines.markersize": 3.5, "axes.prop_cycle": _cycler(), "figure.dpi": 200,
-        "savefig.dpi": 300, "pdf.fonttype": 42, "axes.grid": True, "grid.alpha": 0.25,
-        "legend.frameon": False,
-    }
-
-
-def _cycler() -> Any:
-    from cycler import cycler
-
-    return cycler(color=list(PALETTE))
+    """rcParams for journal-column figures: the project's one style file
+    (``comparison/biofilm.mplstyle``, see :mod:`comparison.style`)."""
+    return rc_params()
 
 
 def new_figure(height: float = 2.4, ncols: int = 1, width: float = COLUMN_WIDTH,

@@ -1,0 +1,9 @@
+"""The paper's model comparison (section 7) and the publication figures.
+
+* :mod:`comparison.style`: the one figure style (``biofilm.mplstyle``);
+* :mod:`comparison.runs`: models 1, 2, 3 of a preset in parallel processes;
+* :mod:`comparison.summary`: the quantitative comparison, from the netCDF files;
+* :mod:`comparison.figures`: the six-panel, difference and blow-up figures;
+* :mod:`comparison.gallery`: ``biofilm figures`` (every published figure);
+* :mod:`comparison.cli`: the ``compare`` and ``figures`` sub-commands.
+"""

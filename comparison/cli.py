@@ -1,0 +1,91 @@
+"""``biofilm compare`` and ``biofilm figures``: argument parsing (work in
+:mod:`comparison.compare` and :mod:`comparison.gallery`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+
+def register(sub: Any) -> None:
+    """Add the ``compare`` and ``figures`` sub-commands to the ``biofilm`` parser."""
+    from biofilm_cli.main import _add_parameter_options
+    from comparison.gallery import GROUPS
+    from comparison.runs import default_jobs
+
+    p = sub.add_parser("compare", help="run models 1, 2, 3 of a preset and compare them "
+                       "(figures, summary.json, summary.md, netCDF files)")
+    _add_parameter_options(p)
+    p.add_argument("--n", type=int, default=128, metavar="M", help="Chebyshev intervals")
+    p.add_argument("--t-end", type=float, default=None, help="end time (default: the preset's)")
+    p.add_argument("--jobs", type=int, default=default_jobs(), metavar="J",
+                   help=f"runs in parallel (default {default_jobs()} = min(3, cores))")
+    p.add_argument("--no-variants", action="store_true",
+                   help="only models 1, 2, 3 (no model 1 with the consistent closure modulus "
+                   "when the preset uses Gamma2/N)")
+    p.add_argument("--out-dir", required=True, metavar="DIR")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(handler=cmd_compare)
+
+    p = sub.add_parser("figures", help="regenerate every published figure (figures/)")
+    p.add_argument("--out-dir", default="figures", metavar="DIR")
+    p.add_argument("--run-dir", default="out/figures-runs", metavar="DIR",
+                   help="where the runs' netCDF files go (git-ignored)")
+    p.add_argument("--only", choices=list(GROUPS), default=None, metavar="NAME",
+                   help=f"one group: {', '.join(GROUPS)}")
+    p.add_argument("--jobs", type=int, default=default_jobs(), metavar="J")
+    p.add_argument("--reuse-runs", action="store_true",
+                   help="keep finished run files in --run-dir (only re-draw)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(handler=cmd_figures)
+
+
+def _reporter(quiet: bool):
+    from comparison.runs import RunOutcome
+
+    def report(o: RunOutcome) -> None:
+        if not quiet and o.error is None:
+            print(f"  {o.name}: {o.status} ({o.wall_time:.1f} s) -> {o.path}", flush=True)
+
+    return None if quiet else report
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from biofilm_cli.main import CLIError
+    from comparison.compare import compare
+    from symbolic.parameters import parse_assignments
+
+    if args.jobs < 1:
+        raise CLIError(f"--jobs must be >= 1, got {args.jobs}")
+    if args.preset is None and args.t_end is None:
+        raise CLIError("--t-end is required without --preset")
+    try:
+        res = compare(args.preset, parse_assignments(args.assignments), args.out_dir, M=args.n,
+                      t_end=args.t_end, jobs=args.jobs, variants=not args.no_variants,
+                      command_line="biofilm " + " ".join(args.argv),
+                      report=_reporter(args.quiet))
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    if not args.quiet:
+        for name, r in res.summary["runs"].items():
+            if r["stopped"]:
+                print(f"  note: {name} stopped: {r['status']}", file=sys.stderr)
+        print(f"wrote {len(res.files)} files to {res.out_dir} in {res.wall_time:.1f} s "
+              f"(runs {res.run_wall_time:.1f} s)")
+    return 0
+
+
+def cmd_figures(args: argparse.Namespace) -> int:
+    from biofilm_cli.main import CLIError
+    from comparison.gallery import make_figures
+
+    if args.jobs < 1:
+        raise CLIError(f"--jobs must be >= 1, got {args.jobs}")
+    try:
+        make_figures(args.out_dir, args.run_dir, only=args.only, jobs=args.jobs,
+                     reuse=args.reuse_runs, quiet=args.quiet,
+                     command_line="biofilm " + " ".join(args.argv))
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    return 0
