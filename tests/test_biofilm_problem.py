@@ -250,3 +250,27 @@ def test_bad_safeguards():
         Safeguards(phi_tol=0.0)
     with pytest.raises(ValueError, match="phi_v"):
         Safeguards(phi_v=-1.0)
+
+
+def test_model1_loss_of_positive_definiteness_is_a_clear_stop():
+    """tau + G I indefinite at one place: the state check and the assembly of L(X*) both stop
+    with the time, the place and the suggestion of the consistent modulus (never a NaN or a
+    LinAlgError from the closure's log of a negative determinant)."""
+    from spectral.biofilm.monitors import RunStoppedError, check_state
+
+    p = make_parameters("fig1")
+    pb = BiofilmProblem(1, p, 32)
+    X = smooth_state(pb)
+    y = pb.y
+    j = int(np.argmin(np.abs(y - 0.3)))
+    X[pb.slices["tau_xx"]] = -1.2 * pb.G * np.exp(-(((y - y[j]) / 0.05) ** 2))
+    with pytest.raises(RunStoppedError) as exc:
+        check_state(pb, X, 4.5)
+    assert exc.value.t == 4.5 and exc.value.y == pytest.approx(y[j])
+    msg = str(exc.value)
+    assert "positive definiteness" in msg and "closure_modulus=consistent" in msg
+    with pytest.raises(RunStoppedError, match="extrapolated state"):
+        pb.linear_operator(X, 4.5)
+    X[pb.slices["tau_xx"]] *= 0.5  # now inside: no stop
+    check_state(pb, X, 4.5)
+    assert np.all(np.isfinite(pb.linear_operator(X, 4.5) @ X))

@@ -53,19 +53,27 @@ def check_state(problem: BiofilmProblem, X: np.ndarray, t: float) -> None:
             float(y[j]),
         )
     if problem.model == 1:
-        d1, d2, d3 = terms.closure_determinant_factors(
-            f["tau_xx"], f["tau_xy"], f["tau_yy"], f["tau_zz"], problem.G
+        check_closure(problem, X, t)
+
+
+def check_closure(problem: BiofilmProblem, X: np.ndarray, t: float, where: str = "") -> None:
+    """Model 1: raise :class:`RunStoppedError` unless ``tau + G I`` is positive definite at
+    every node (the closure (4.5) ``ln det(tau + G I)`` exists only then).  ``where`` tells
+    which state failed (e.g. the extrapolated state of a step)."""
+    f = problem.split(X)
+    d1, d2, d3 = terms.closure_determinant_factors(
+        f["tau_xx"], f["tau_xy"], f["tau_yy"], f["tau_zz"], problem.G
+    )
+    worst = np.minimum(np.minimum(d1, d2 / problem.G), d3)
+    j = int(np.argmin(worst))
+    if not worst[j] > 0.0:
+        raise RunStoppedError(
+            f"tau + G I lost positive definiteness{where} (G = {problem.G:.4g}, "
+            f"closure_modulus = {problem.params['closure_modulus']!r}): model 1's closure "
+            f"ln det(tau + G I) does not exist; try --set closure_modulus=consistent",
+            t,
+            float(problem.y[j]),
         )
-        worst = np.minimum(np.minimum(d1, d2 / problem.G), d3)
-        j = int(np.argmin(worst))
-        if worst[j] <= 0.0:
-            raise RunStoppedError(
-                f"tau + G I lost positive definiteness (G = {problem.G:.4g}, "
-                f"closure_modulus = {problem.params['closure_modulus']!r}): model 1's closure "
-                f"ln det(tau + G I) does not exist; try --set closure_modulus=consistent",
-                t,
-                float(y[j]),
-            )
 
 
 def monitors(problem: BiofilmProblem, X: np.ndarray) -> dict[str, float]:

@@ -247,6 +247,10 @@ class BiofilmProblem:
         coupling, whose explicit rate is at most ``a Re_ps / (Lambda1 Re_n) << 1``.
         """
         p = self.params
+        if self.model == 1:
+            from spectral.biofilm.monitors import check_closure  # (monitors imports this module)
+
+            check_closure(self, X_star, t, where=" at the extrapolated state X* of a step")
         coef = self.coefficients(X_star)
         blocks: dict[str, Array] = {}
 
