@@ -101,6 +101,6 @@ def compare(
     files = write_summary(summary, out)
     runs = load_runs(out, names)
     for t, prefix in figure_times:
-        files += comparison_figures(runs, t, figure_dir or out, prefix=prefix)
+        files += comparison_figures(runs, t, figure_dir or out, prefix=prefix, summary=summary)
     files += [out / s.file for s in specs]
     return CompareResult(out, outcomes, summary, files, time.perf_counter() - w0, run_wall)

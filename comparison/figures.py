@@ -4,7 +4,9 @@
   against ``y``, every run overlaid, with the initial profile;
 * :func:`differences_figure`: ``phi_1 - phi_2`` (paper figures 2, 7), ``phi_2 - phi_3`` and
   every model-1 variant against model 2, at several common times;
-* :func:`vx_biofilm_figure`: ``vx`` inside the biofilm (paper figure 4).
+* :func:`vx_biofilm_figure`: ``vx`` inside the biofilm (paper figure 4);
+* :func:`difference_history_figure`: ``max |phi_a - phi_b|`` and ``max |phi tau_xy|``
+  differences against time (from the summary).
 
 All curves are on fixed heights (a uniform grid joined with the run's nodes; spectral
 interpolation, :func:`comparison.data.on_heights`).  A run that stopped is drawn at its last
@@ -83,6 +85,8 @@ def profiles_figure(runs: Mapping[str, xr.Dataset], t: float, file: str | Path) 
     y0 = plot_grid(ref, 0)
     init = on_heights(ref, 0, y0, PANELS)
     for ax, f in zip(axes.flat, PANELS, strict=True):
+        if f == "ve":  # the initial step's ve (~0.25) would hide every later profile (~1e-3)
+            continue
         st = _run_style("initial")
         ax.plot(y0, init[f], color=st["color"], ls=st["ls"], lw=0.9, label=st["label"])
     for name, ds in runs.items():
@@ -101,7 +105,7 @@ def profiles_figure(runs: Mapping[str, xr.Dataset], t: float, file: str | Path) 
         ax.set_xlim(0.0, 1.0)
     for ax in axes[1]:
         ax.set_xlabel(r"height $y$")
-    axes[1][0].set_title(r"$v^e_y$ where $\phi > 10^{-3}$", fontsize=7)
+    axes[1][0].set_title(r"$v^e_y$ where $\phi > 10^{-3}$ ($t = 0$ not shown)", fontsize=7)
     handles, labels = axes[0][0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside upper center", ncols=min(len(labels), 5))
     fig.suptitle(rf"$t = {t:g}$: " + _title(ref), fontsize=8, y=0.0, va="top")
@@ -154,6 +158,47 @@ def differences_figure(runs: Mapping[str, xr.Dataset], t: float, file: str | Pat
     return save(fig, file, both=True)
 
 
+def difference_history_figure(summary: Mapping[str, Any], file: str | Path,
+                              fields: Sequence[str] = ("phi", "phi_tau_xy")) -> list[Path]:
+    """``max_y |f_a - f_b|`` against ``t`` for every compared pair (log scale; from the
+    summary, i.e. the comparison grid of :mod:`comparison.summary`).  A pair that is
+    identical (model 2 and 3 in ``phi``) has no points on the log axis and says so."""
+    fig, axes = new_figure(height=2.4, ncols=len(fields), width=PAGE_WIDTH if len(fields) > 1
+                           else COLUMN_WIDTH, squeeze=False)
+    names = {n: r for n, r in summary["runs"].items()}
+    for ax, f in zip(axes[0], fields, strict=True):
+        zero = []
+        for i, (pair, d) in enumerate(summary["differences"].items()):
+            if d["b"] != "model2" and pair != "model2-model3":
+                continue
+            t = np.array([r["t"] for r in d["per_time"] if f in r["max_abs_difference"]])
+            v = np.array([r["max_abs_difference"][f]["max"] for r in d["per_time"]
+                          if f in r["max_abs_difference"]])
+            keep = (t > 0) & (v > 0)
+            ra, rb = names[d["a"]], names[d["b"]]
+            label = f"model {ra['model']}"
+            if ra["model"] == 1:
+                label += ", " + MODULUS_LABELS.get(ra["closure_modulus"], ra["closure_modulus"])
+            label += f" $-$ model {rb['model']}"
+            if not keep.any():
+                if t.size > 1:
+                    zero.append(f"model {ra['model']} $-$ model {rb['model']}")
+                continue
+            ax.plot(t[keep], v[keep], color=PALETTE[i % len(PALETTE)],
+                    marker=("o", "s", "^", "D", "v")[i % 5], ms=2.5, lw=0.9, label=label)
+        ax.set_yscale("log")
+        ax.set_xlabel(r"time $t$")
+        ax.set_ylabel(r"$\max_y |(" + SYMBOLS[f].strip("$") + r")_a - ("
+                      + SYMBOLS[f].strip("$") + r")_b|$")
+        if zero:
+            ax.set_title("identically zero: " + ", ".join(zero), fontsize=6.5)
+        ax.legend(loc="best", fontsize=6)
+    fig.suptitle(f"preset {summary['preset']}: differences between models on "
+                 f"{summary['comparison_grid']['n']} equally spaced heights", fontsize=7, y=0.0,
+                 va="top")
+    return save(fig, file, both=True)
+
+
 def vx_biofilm_figure(runs: Mapping[str, xr.Dataset], t: float, file: str | Path,
                       margin: float = 1.05) -> list[Path]:
     """``vx`` inside the biofilm at time ``t``: heights up to ``margin`` x the interface
@@ -193,7 +238,7 @@ def vx_biofilm_figure(runs: Mapping[str, xr.Dataset], t: float, file: str | Path
 
 
 def comparison_figures(runs: Mapping[str, xr.Dataset], t: float, out_dir: str | Path,
-                       prefix: str = "") -> list[Path]:
+                       prefix: str = "", summary: Mapping[str, Any] | None = None) -> list[Path]:
     """Every comparison figure at time ``t`` into ``out_dir`` (file names ``prefix + ...``;
     a prefix ending in ``/`` is a sub-directory)."""
     out = Path(out_dir)
@@ -201,4 +246,6 @@ def comparison_figures(runs: Mapping[str, xr.Dataset], t: float, out_dir: str | 
     d = differences_figure(runs, t, out / f"{prefix}differences")
     paths += d or []
     paths += vx_biofilm_figure(runs, t, out / f"{prefix}vx_biofilm")
+    if summary is not None and summary["differences"]:
+        paths += difference_history_figure(summary, out / f"{prefix}difference_history")
     return paths

@@ -23,6 +23,8 @@ import numpy as np
 
 #: Snapshot intervals of a comparison run (``t_end / N_INTERVALS`` apart, plus 0 and t_end).
 N_INTERVALS = 40
+#: Early snapshots, as fractions of ``t_end`` (model 1 often stops early: MODEL.md section 9).
+EARLY_FRACTIONS: tuple[float, ...] = (1e-4, 1e-3, 2.5e-3, 5e-3, 1e-2)
 
 
 @dataclass(frozen=True)
@@ -68,10 +70,12 @@ def plan_runs(params: Any, variants: bool = True) -> list[RunSpec]:
 
 
 def snapshot_times(t_end: float, extra: Sequence[float] = ()) -> list[float]:
-    """``N_INTERVALS + 1`` equally spaced times on ``[0, t_end]`` plus ``extra`` ones."""
+    """``N_INTERVALS + 1`` equally spaced times on ``[0, t_end]``, the early ones
+    ``EARLY_FRACTIONS * t_end`` and ``extra`` ones."""
     if not (np.isfinite(t_end) and t_end > 0):
         raise ValueError(f"t_end = {t_end!r} must be a positive number")
     times = set(np.round(np.linspace(0.0, t_end, N_INTERVALS + 1), 12).tolist())
+    times.update(float(np.round(f * t_end, 12)) for f in EARLY_FRACTIONS)
     times.update(float(t) for t in extra if 0 <= t <= t_end)
     return sorted(times)
 

@@ -1,6 +1,6 @@
 """``biofilm compare`` / ``biofilm figures``: files, summary consistency, identities, errors.
 
-One small comparison (fig1, M = 96, t = 0.2) is run once for the module and checked against
+One small comparison (fig1, M = 96, t = 0.1) is run once for the module and checked against
 values recomputed from its netCDF files by an independent path
 (:func:`spectral.biofilm.adaptive_run.resample`, the files' own monitors).
 """
@@ -18,7 +18,7 @@ from spectral.biofilm.adaptive_run import resample
 from spectral.biofilm.output import open_run
 
 M_SMALL = 96
-T_END = 0.2
+T_END = 0.1
 RUNS = ("model1", "model2", "model3", "model1_consistent")
 FIGURES = ("profiles", "differences", "vx_biofilm")
 
@@ -191,3 +191,14 @@ def test_a_stopped_model_is_kept_and_reported(tmp_path: Path) -> None:
     assert m1["t_last"] <= m1["stopped"]["t"]
     assert s["runs"]["model2"]["completed"]
     assert s["differences"]["model1-model2"]["common_times"][-1] == pytest.approx(m1["t_last"])
+
+
+@pytest.mark.slow
+def test_figures_only_stability_writes_the_stability_figures(tmp_path: Path) -> None:
+    """``biofilm figures --only stability`` (~40 s): every stability figure as PDF + PNG."""
+    rc = main(["figures", "--only", "stability", "--quiet", "--out-dir", str(tmp_path),
+               "--run-dir", str(tmp_path / "runs")])
+    assert rc == 0
+    pngs = sorted(p.stem for p in (tmp_path / "stability").glob("*.png"))
+    pdfs = sorted(p.stem for p in (tmp_path / "stability").glob("*.pdf"))
+    assert pngs == pdfs and len(pngs) >= 5
