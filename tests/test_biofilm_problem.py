@@ -84,10 +84,28 @@ def test_split_form_converges_to_pointwise_form(model):
     assert errs[-1] < 1e-4 * errs[0]
 
 
-def test_stress_equations_match_pointwise_source():
+@pytest.mark.parametrize("model", [1, 2, 3])
+def test_implicit_and_explicit_stress_advection_are_the_same_equations(model):
+    """Moving ve_c d_y tau between L(X*) and F changes the split, not the equations:
+    -L(X) X + F(X) agrees to rounding at any state."""
+    p = make_parameters("fig1")
+    a, b = (BiofilmProblem(model, p, 40, stress_advection=k) for k in ("implicit", "explicit"))
+    X = smooth_state(a) + 1e-3 * RNG.standard_normal(a.size)
+    ra, rb = full_rhs(a, X), full_rhs(b, X)
+    for name in FIELDS:
+        sl = a.slices[name]
+        scale = max(1.0, np.max(np.abs(rb[sl])))
+        assert np.max(np.abs(ra[sl] - rb[sl])) <= 1e-12 * scale, name
+    assert not np.allclose(a.linear_operator(X).toarray(), b.linear_operator(X).toarray())
+    with pytest.raises(ValueError, match="stress_advection"):
+        BiofilmProblem(model, p, 40, stress_advection="upwind")
+
+
+@pytest.mark.parametrize("stress_advection", ["implicit", "explicit"])
+def test_stress_equations_match_pointwise_source(stress_advection):
     """Stress rows of -L X + F equal -ve_c tau_y + F(tau) with the hand-written source."""
     p = make_parameters("fig1")
-    pb = BiofilmProblem(2, p, 40)
+    pb = BiofilmProblem(2, p, 40, stress_advection=stress_advection)
     X = smooth_state(pb)
     dX = full_rhs(pb, X)
     f = pb.split(X)
@@ -113,7 +131,9 @@ def test_model3_stress_diffusion_converges_to_the_exact_operator():
         X = smooth_state(pb)
         L = pb.linear_operator(X).toarray()
         sl = pb.slices["tau_zz"]
-        diffusion = -(L[sl, sl] - np.eye(pb.n) / p["Lambda1"]) * p["Lambda1"] / p["Lambda3"]
+        transport = pb.kinematics(X)["ve_c"][:, None] * pb.D  # the implicit stress advection
+        diffusion = -(L[sl, sl] - np.eye(pb.n) / p["Lambda1"] - transport) * p["Lambda1"] / p[
+            "Lambda3"]
         phi = X[pb.slices["phi"]]
         q = phi + pb.safeguards.phi_d
         dq = -0.05 * np.pi * np.sin(np.pi * y) - 0.06 * np.pi * np.sin(3 * np.pi * y)

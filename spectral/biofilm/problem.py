@@ -101,10 +101,23 @@ class BiofilmProblem:
         safeguards: Safeguards | None = None,
         subsystem: str = "full",
         grid: Any | None = None,
+        stress_advection: str = "implicit",
     ) -> None:
         """``grid`` replaces the default ``ChebyshevGrid(M)`` by any grid with the same
         interface (``y`` ascending, ``n``, ``D(1)``, ``weights``, ``to_coeffs``, ``tail``,
-        ``interpolate``), e.g. a mapped or multi-domain grid that resolves the front."""
+        ``interpolate``), e.g. a mapped or multi-domain grid that resolves the front.
+
+        ``stress_advection``: the transport ``ve_c d_y tau`` of the stress equations in
+        ``L(X*)`` (``"implicit"``, default: coefficient ``ve_c`` from ``X*``; the four stress
+        fields share one dense block, one LU per step) or in ``F`` (``"explicit"``).
+        Explicit, it has a CFL limit ``h |ve_c| < ~dy`` that the graded steps of a long run
+        violate on the fine front grid (``h = 0.0025 t`` reaches 0.5 at t = 200 where the node
+        spacing at the front is ~6e-4 at M = 128): measured on fig1, model 2, t = 200, max
+        ``|phi tau_xy|`` grew with M (0.07, 0.08, 0.96, 5e3 at M = 96, 128, 192, 256)."""
+        if stress_advection not in ("implicit", "explicit"):
+            raise ValueError(f"stress_advection must be 'implicit' or 'explicit', got "
+                             f"{stress_advection!r}")
+        self.stress_advection = stress_advection
         if model not in (1, 2, 3):
             raise ValueError(f"model must be 1, 2 or 3, got {model!r}")
         if subsystem not in SUBSYSTEMS:
@@ -251,7 +264,9 @@ class BiofilmProblem:
             from spectral.biofilm.monitors import check_closure  # (monitors imports this module)
 
             check_closure(self, X_star, t, where=" at the extrapolated state X* of a step")
-        coef = self.coefficients(X_star)
+        implicit_transport = self.subsystem == "full" and self.stress_advection == "implicit"
+        kin = self.kinematics(X_star) if implicit_transport else None
+        coef = kin["coef"] if kin is not None else self.coefficients(X_star)
         blocks: dict[str, Array] = {}
 
         # biomass: phi_t = D Z J_op phi  ->  L = -D Z J_op
@@ -286,8 +301,12 @@ class BiofilmProblem:
                 diffusion = self.K + ((self.D @ q) / q * self.Z)[:, None] * self.D
                 Ltau = -(p["Lambda3"] / L1) * diffusion
                 Ltau[np.diag_indices_from(Ltau)] += 1.0 / L1
+            elif implicit_transport:
+                Ltau = np.diag(np.full(self.n, 1.0 / L1))
             else:
                 Ltau = np.full(self.n, 1.0 / L1)
+            if implicit_transport:
+                Ltau += kin["ve_c"][:, None] * self.D
             for name in STRESS:
                 blocks[name] = Ltau
         ordered = [blocks[f] for f in self.fields] + [np.zeros(1)]  # Q' = int g_n: explicit
@@ -332,7 +351,9 @@ class BiofilmProblem:
             )
             for name, s_ij in zip(STRESS, src, strict=True):
                 # relaxation -tau/Lambda1 is implicit (in L): add it back to the source
-                out[name] = s_ij + f[name] / L1 - kin["ve_c"] * (self.D @ f[name])
+                out[name] = s_ij + f[name] / L1
+                if self.stress_advection == "explicit":
+                    out[name] -= kin["ve_c"] * (self.D @ f[name])
         return self.join(out, Q=float(self.weights @ g_n))
 
     # ----------------------------------------------------------------------------------------

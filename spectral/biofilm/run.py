@@ -115,6 +115,7 @@ def run_attributes(
             ],
             "M": problem.M,
             "subsystem": subsystem,
+            "stress_advection": problem.stress_advection,
             "grid": grid,
             "scheme": scheme,
             "step_control": "fixed" if dt is not None else "adaptive",
