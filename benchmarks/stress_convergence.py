@@ -29,7 +29,12 @@ import numpy as np
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from spectral.biofilm.adaptive_run import GradedStep, resample, run_front_resolved  # noqa: E402
+from spectral.biofilm.adaptive_run import (  # noqa: E402
+    H_MAX,
+    GradedStep,
+    resample,
+    run_front_resolved,
+)
 from spectral.biofilm.monitors import RunStoppedError  # noqa: E402
 from symbolic.parameters import make_parameters  # noqa: E402
 
@@ -40,8 +45,8 @@ DEFAULT_RATE = 0.0025
 
 
 def step(rate: float) -> GradedStep:
-    """The default step sequence ``h = rate t`` in ``[rate/10, 10]``."""
-    return GradedStep(rate, 0.1 * rate, 10.0)
+    """The default step sequence ``h = rate t`` in ``[rate/10, H_MAX]``."""
+    return GradedStep(rate, 0.1 * rate, H_MAX)
 
 
 def run(model: int, M: int, rate: float, t_end: float, cache: Path | None,

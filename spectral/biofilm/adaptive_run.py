@@ -22,7 +22,7 @@ section "Front resolution"): ``M = 128``; the map of
 :class:`~spectral.biofilm.front.AdaptationPolicy` (pure sinh map, ``width = 0.005``: the
 node spacing at the front is ~1/20 of the plain grid's; re-centred when the front has moved
 by ``width/4``, ~150 remaps to t = 200 on fig1); SBDF2 with the prescribed steps
-``h = 0.0025 t`` in ``[2.5e-4, 10]`` (:class:`GradedStep`: the front slows down like ``1/t``;
+``h = 0.0025 t`` in ``[2.5e-4, 0.5]`` (:class:`GradedStep`: the front slows down like ``1/t``;
 3459 steps to t = 200, 8.3 s CPU).  On fig1 (models 2, 3) this gives
 ``max |phi - phi_ref|`` = 3.9e-7, 8.7e-7, 2.7e-7 at t = 20, 60, 200 (``c``: 1.2e-6, 3.0e-7,
 1.9e-7).  SBDF2 beats SBDF3/4 here: the contact line crossing the nodes makes the
@@ -140,8 +140,14 @@ class GradedStep:
         return f"GradedStep(rate={self.rate:g}, h_min={self.h_min:g}, h_max={self.h_max:g})"
 
 
-#: default steps ``h = 0.0025 t`` in ``[2.5e-4, 10]`` (module docstring)
-DEFAULT_DT = GradedStep(0.0025, 2.5e-4, 10.0)
+#: the largest default step.  The stress stretching ``gdot tau`` is explicit, and SBDF2's
+#: explicit part amplifies its rotation (eigenvalues ``+-i gdot sqrt(1 - a^2)``, ``gdot ~ 1.6`` in
+#: the solvent on fig1) at large steps: with ``h = 0.01 t`` uncapped, the stress of fig1 model 2
+#: overflowed at t = 154 (h = 1.5); the default run to t = 200 reaches h = 0.5 and completes.
+H_MAX = 0.5
+
+#: default steps ``h = 0.0025 t`` in ``[2.5e-4, H_MAX]`` (module docstring)
+DEFAULT_DT = GradedStep(0.0025, 2.5e-4, H_MAX)
 
 
 def carry_history(old: IMEXSolver, new: IMEXSolver, old_pb: BiofilmProblem,
