@@ -12,7 +12,8 @@ Groups (MODEL.md section 7; one comparison per distinct parameter set, runs reus
 * ``stability``: :func:`linear_stability.figures.make_stability_figures`.
 
 Figures go to ``out_dir/<group>/``, the runs' netCDF files to ``run_dir/<group>/``
-(git-ignored), with each comparison's ``summary.md`` copied next to its figures.
+(git-ignored), with each comparison's ``summary.md`` copied next to its figures; the numbers
+behind the paper's claims go to ``out_dir/claims.md`` (:mod:`comparison.claims`).
 """
 
 from __future__ import annotations
@@ -101,6 +102,10 @@ def make_figures(out_dir: str | Path = "figures", run_dir: str | Path = "out/fig
         if not quiet:
             print(f"[{name}] {len(files)} files in {timings[name]['wall_time']:.1f} s",
                   flush=True)
+    if any(g in timings for g in GROUPS if g not in ("mesh", "stability")):
+        from comparison.claims import write_claims
+
+        write_claims(run_dir, out)
     total = time.perf_counter() - t_all
     timings["total"] = {"wall_time": total,
                         "files": sum(v["files"] for v in timings.values())}

@@ -115,6 +115,19 @@ def test_model1_differs_from_model2_in_phi(summary: dict) -> None:
     assert 0.0 < v < 1e-2
 
 
+def test_claims_report_quotes_the_summary(compared: Path, summary: dict, tmp_path: Path) -> None:
+    """``figures/claims.md`` takes its numbers from the summaries (here: the fig1 group)."""
+    from comparison.claims import claims_report
+
+    (tmp_path / "fig1").symlink_to(compared, target_is_directory=True)
+    text = claims_report(tmp_path, tmp_path / "no-figures")
+    d = summary["differences"]["model1-model2"]["per_time"]
+    first = next(r for r in d if r["t"] > 0)
+    assert f"{first['t']:g}: {first['max_abs_difference']['phi']['max']:.1e}" in text
+    mbe = max(r["mass_budget_error_max"] for r in summary["runs"].values())
+    assert f"max mass budget error {mbe:.1e}" in text
+
+
 def _error_line(capsys: pytest.CaptureFixture[str]) -> str:
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1, err
