@@ -37,7 +37,9 @@ from symbolic.parameters import make_parameters  # noqa: E402
 
 TIMES = (20.0, 60.0, 200.0)
 OURS = ((80, 0.01), (96, 0.005), (96, 0.0025), (128, 0.0025))  # (M, rate) in [rate/10, H_MAX]
-FD = ((128, 0.05), (256, 0.05), (512, 0.05), (1024, 0.025))  # (M, dt)
+#: (M, dt): dt = 0.05 * 128 / M as in ``benchmarks.paper_fd.study`` (with dt = 0.05 the full
+#: system blows up in tau_yy at M = 512, t = 0.7)
+FD = ((128, 0.05), (256, 0.025), (512, 0.0125), (1024, 0.00625))
 
 
 def errors_ours(M: int, rate: float, ref: dict, y: np.ndarray) -> tuple[list[float], float]:
@@ -91,7 +93,11 @@ def main() -> None:
         print(f"| front grid, full | {label} | {cpu:.1f} | " + " | ".join(f"{x:.1e}" for x in e)
               + " |", flush=True)
     for M, dt in FD:
-        e, cpu = errors_fd(M, dt, ref, y)
+        try:
+            e, cpu = errors_fd(M, dt, ref, y)
+        except RuntimeError as exc:  # the FD scheme's own stop (e.g. a stress blow-up)
+            print(f"| paper FD, full | M = {M}, dt = {dt:g} | stopped: {exc} | | | |")
+            continue
         label = f"M = {M}, dt = {dt:g}"
         rows["fd"].append((label, e, cpu))
         print(f"| paper FD, full | {label} | {cpu:.1f} | " + " | ".join(f"{x:.1e}" for x in e)
