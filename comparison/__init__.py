@@ -2,8 +2,12 @@
 
 * :mod:`comparison.style`: the one figure style (``biofilm.mplstyle``);
 * :mod:`comparison.runs`: models 1, 2, 3 of a preset in parallel processes;
+* :mod:`comparison.data`: the run files read back, fields on fixed heights;
 * :mod:`comparison.summary`: the quantitative comparison, from the netCDF files;
-* :mod:`comparison.figures`: the six-panel, difference and blow-up figures;
+* :mod:`comparison.figures`: the six-panel, difference, history and ``vx`` figures;
+* :mod:`comparison.compare`: one comparison (``biofilm compare``);
+* :mod:`comparison.mesh`: the mesh study of fig6;
+* :mod:`comparison.claims`: the numbers behind the paper's claims (``figures/claims.md``);
 * :mod:`comparison.gallery`: ``biofilm figures`` (every published figure);
 * :mod:`comparison.cli`: the ``compare`` and ``figures`` sub-commands.
 """

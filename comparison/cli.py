@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
 
 
@@ -68,9 +67,6 @@ def cmd_compare(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     if not args.quiet:
-        for name, r in res.summary["runs"].items():
-            if r["stopped"]:
-                print(f"  note: {name} stopped: {r['status']}", file=sys.stderr)
         print(f"wrote {len(res.files)} files to {res.out_dir} in {res.wall_time:.1f} s "
               f"(runs {res.run_wall_time:.1f} s)")
     return 0

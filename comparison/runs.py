@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -101,8 +102,13 @@ def run_one(
     path = Path(out_dir) / spec.file
     w0 = time.perf_counter()
     try:
-        ds = run_front_resolved(spec.model, params, M=M, t_end=t_end, save_times=save_times,
-                                out=path, quiet=True, command_line=command_line)
+        with warnings.catch_warnings():
+            # ln det(tau + G I) of model 1 warns once positive definiteness is lost; the solver
+            # stops on it and the file records when and where (the warning only adds noise)
+            warnings.filterwarnings("ignore", "invalid value encountered", RuntimeWarning)
+            ds = run_front_resolved(spec.model, params, M=M, t_end=t_end,
+                                    save_times=save_times, out=path, quiet=True,
+                                    command_line=command_line)
         status = str(ds.attrs.get("status", "completed"))
     except (RunStoppedError, IntegrationError, np.linalg.LinAlgError) as exc:
         status = f"failed: {exc}"
