@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from comparison.style import COLUMN_WIDTH, MARKERS, PALETTE, rc_params
+from comparison.style import MARKERS, PALETTE, new_figure, rc_params, save
 from comparison.style import OKABE_ITO as OKABE_ITO  # re-exported
 
 BRANCH_LABELS = {
@@ -35,35 +35,6 @@ def style() -> dict[str, Any]:
     """rcParams for journal-column figures: the project's one style file
     (``comparison/biofilm.mplstyle``, see :mod:`comparison.style`)."""
     return rc_params()
-
-
-def new_figure(height: float = 2.4, ncols: int = 1, width: float = COLUMN_WIDTH,
-               **kw: Any) -> tuple[Any, Any]:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    plt.rcParams.update(style())
-    fig, axes = plt.subplots(1, ncols, figsize=(width, height), constrained_layout=True, **kw)
-    return fig, axes
-
-
-def save(fig: Any, file: str | Path, both: bool = False) -> list[Path]:
-    """Save by extension; ``both=True`` (or no extension) writes ``.pdf`` and ``.png``."""
-    path = Path(file)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if both or path.suffix.lower() not in (".pdf", ".png", ".svg", ".eps"):
-        stem = path.with_suffix("") if path.suffix.lower() in (".pdf", ".png") else path
-        out = [stem.with_suffix(".pdf"), stem.with_suffix(".png")]
-    else:
-        out = [path]
-    for p in out:
-        fig.savefig(p, bbox_inches="tight")
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
-    return out
 
 
 def plot_dispersion(
