@@ -37,9 +37,10 @@ from symbolic.parameters import make_parameters  # noqa: E402
 
 TIMES = (20.0, 60.0, 200.0)
 OURS = ((80, 0.01), (96, 0.005), (96, 0.0025), (128, 0.0025))  # (M, rate) in [rate/10, H_MAX]
-#: (M, dt): dt = 0.05 * 128 / M as in ``benchmarks.paper_fd.study`` (with dt = 0.05 the full
-#: system blows up in tau_yy at M = 512, t = 0.7)
-FD = ((128, 0.05), (256, 0.025), (512, 0.0125), (1024, 0.00625))
+#: (M, dt): dt = 0.05 * 128 / M as in ``benchmarks.paper_fd.study``, plus the largest steps
+#: that run at M = 1024 (the full system blows up in tau_yy with dt = 0.05 at M = 512, t = 0.7,
+#: and with dt = 0.025 at M = 1024, t = 0.33)
+FD = ((128, 0.05), (256, 0.025), (512, 0.0125), (1024, 0.025), (1024, 0.0125), (1024, 0.00625))
 
 
 def errors_ours(M: int, rate: float, ref: dict, y: np.ndarray) -> tuple[list[float], float]:
