@@ -32,17 +32,24 @@ Y = np.linspace(0.0, 1.0, 4001)
 T = 20.0
 RATE = 0.00125
 FRONT_MS = (32, 48, 64, 96, 128, 192)
+#: a wider map for the small M that cannot hold the initial interface with the default width
+WIDE = 0.02
 SINGLE_MS = (64, 96, 128, 192, 256)
 
 
 def run(M: int, single: bool, cache: Path | None, scheme: str = "sbdf2",
-        rate: float = RATE) -> dict:
+        rate: float = RATE, width: float | None = None) -> dict:
+    """One run (``width``: the front map's width instead of the default 0.005)."""
     name = f"{'single' if single else 'front'}_M{M}_{scheme}_r{rate:g}_T{T:g}"
+    if width is not None:
+        name += f"_w{width:g}"
     path = cache / f"{name}.npz" if cache is not None else None
     if path is not None and path.exists():
         d = np.load(path)
         return {k: d[k] for k in d.files}
-    opts = {"mapping": IdentityMap()} if single else {}
+    opts: dict = {"mapping": IdentityMap()} if single else {}
+    if width is not None:
+        opts["width"] = width
     c0 = time.process_time()
     try:
         ds = run_front_resolved(2, make_parameters("fig1"), M=M, t_end=T, save_times=[T],
@@ -66,17 +73,19 @@ def main() -> None:
     ref = run(256, False, a.cache, scheme="sbdf3", rate=0.000625)
     print(f"fig1, model 2, t = {T:g}: max |phi_M - phi_ref| (reference M = 256 front grid, "
           f"SBDF3, rate 0.000625)\n")
-    print("| M | front grid | CPU s | single grid | CPU s |")
-    print("|---|---|---|---|---|")
+    print(f"| M | front grid | CPU s | front grid, width {WIDE:g} | CPU s | single grid | CPU s |")
+    print("|---|---|---|---|---|---|---|")
     for M in sorted(set(FRONT_MS) | set(SINGLE_MS)):
         cells = []
-        for single, Ms in ((False, FRONT_MS), (True, SINGLE_MS)):
+        for single, Ms, width in ((False, FRONT_MS, None), (False, FRONT_MS, WIDE),
+                                  (True, SINGLE_MS, None)):
             if M not in Ms:
                 cells += ["", ""]
                 continue
-            r = run(M, single, a.cache)
+            r = run(M, single, a.cache, width=width)
             if "error" in r:
-                cells += [f"rejected: {str(r['error'])[:60]}", ""]
+                tail = str(r["error"]).split("tail of phi(y, 0) is ")[-1].split(" ")[0]
+                cells += [f"rejected (initial tail {tail})", ""]
             else:
                 cells += [f"{np.abs(r['phi'] - ref['phi']).max():.2e}", f"{float(r['cpu']):.1f}"]
         print(f"| {M} | " + " | ".join(cells) + " |")
