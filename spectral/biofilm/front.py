@@ -178,10 +178,28 @@ def conserve_mass(weights: Array, phi: Array, mass: float) -> Array:
 
 
 def interpolate_fields(old: MappedGrid | Any, new: MappedGrid | Any, values: Array) -> Array:
-    """Values of the old interpolant at the new nodes (end points copied exactly)."""
-    out = np.asarray(old.interpolate(values, new.y), dtype=float)
+    """Values of the old interpolant at the new nodes (end points copied exactly); ``values``
+    may hold several fields as columns (shape ``(n, k)``)."""
+    out = _transfer_matrix(old, new) @ np.asarray(values, dtype=float)
     out[0], out[-1] = values[0], values[-1]
     return out
+
+
+_TRANSFER: dict[tuple[int, int], tuple[Any, Any, Array]] = {}
+
+
+def _transfer_matrix(old: Any, new: Any) -> Array:
+    """The barycentric interpolation matrix from ``old``'s nodes to ``new``'s, cached for the
+    last pair of grids (a remap moves the state and every stored step with the same one)."""
+    key = (id(old), id(new))
+    hit = _TRANSFER.get(key)
+    if hit is not None and hit[0] is old and hit[1] is new:
+        return hit[2]
+    P = (old.interpolation_matrix(new.y) if hasattr(old, "interpolation_matrix")
+         else np.stack([old.interpolate(e, new.y) for e in np.eye(old.n)], axis=1))
+    _TRANSFER.clear()
+    _TRANSFER[key] = (old, new, P)
+    return P
 
 
 def remap(old_problem: Any, new_problem: Any, X: Array) -> Array:
@@ -191,9 +209,10 @@ def remap(old_problem: Any, new_problem: Any, X: Array) -> Array:
     exactly by :func:`conserve_mass`; the growth integral ``Q`` is copied.
     """
     fields = old_problem.split(X)
-    new_fields = {}
-    for name in new_problem.fields:
-        new_fields[name] = interpolate_fields(old_problem.grid, new_problem.grid, fields[name])
+    names = list(new_problem.fields)
+    moved = interpolate_fields(old_problem.grid, new_problem.grid,
+                               np.stack([fields[name] for name in names], axis=1))
+    new_fields = {name: moved[:, k] for k, name in enumerate(names)}
     mass = old_problem.mass(X)
     new_fields["phi"] = conserve_mass(new_problem.weights, new_fields["phi"], mass)
     return new_problem.join(new_fields, Q=float(X[old_problem.iQ]))
