@@ -270,6 +270,9 @@ def test_bad_safeguards():
         Safeguards(phi_tol=0.0)
     with pytest.raises(ValueError, match="phi_v"):
         Safeguards(phi_v=-1.0)
+    for bad in (0.0, 1.5, float("nan")):
+        with pytest.raises(ValueError, match="tail_limit"):
+            Safeguards(tail_limit=bad)
 
 
 def test_model1_loss_of_positive_definiteness_is_a_clear_stop():

@@ -164,3 +164,47 @@ def test_cli_run_shows_progress_with_time_and_step_unless_quiet(tmp_path, capsys
     assert "model 2" in err and "t=0.02" in err and "dt=" in err and "steps=" in err
     assert main(base + ["--quiet"]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_unresolved_field_stops_the_run_and_keeps_its_snapshots(tmp_path):
+    """tail_limit below the tail the grid actually has: the first check stops the run with
+    the field, its tail and the limit; the default limit stops nothing on the same run."""
+    from spectral.biofilm.problem import Safeguards
+
+    p = make_parameters("fig1", FAST)
+    out = tmp_path / "tail.nc"
+    ds0 = run(2, p, M=M, t_end=0.3, dt=0.01, save_every=0.05, out=out)  # checked every 20 steps
+    tail = float(np.nanmax(ds0.tail_phi.values[1:]))
+    assert ds0.attrs["status"] == "completed" and 0 < tail < Safeguards().tail_limit
+    assert float(np.nanmax(ds0.tail_vx.values)) < Safeguards().tail_limit
+    with pytest.raises(RunStoppedError, match="is no longer resolved") as exc:
+        run(2, p, M=M, t_end=0.3, dt=0.01, save_every=0.05, out=out,
+            safeguards=Safeguards(tail_limit=0.5 * tail))
+    assert exc.value.t > 0  # the initial data passed (its tail is smaller), a step did not
+    ds = open_run(out)
+    assert ds.attrs["status"].startswith("failed") and ds.sizes["t"] >= 1
+    assert ds.attrs["safeguard_tail_limit"] == pytest.approx(0.5 * tail)
+
+
+def test_unresolved_stress_is_a_warning_in_the_output(tmp_path):
+    """The stress tails do not stop a run; a tail above tail_limit is recorded."""
+    from spectral.biofilm.output import SnapshotWriter
+
+    for tail_tau, warned in ((0.3, True), (1e-4, False)):
+        path = tmp_path / f"w{tail_tau}.nc"
+        w = SnapshotWriter(path, np.linspace(0, 1, 5), ("phi",),
+                           {"safeguard_tail_limit": 1e-2})
+        w.write(0.0, {"phi": np.zeros(5)}, {"tail_tau": tail_tau})
+        w.close()
+        attrs = open_run(path).attrs
+        assert ("warning" in attrs) == warned
+        if warned:
+            assert "stress not resolved" in attrs["warning"] and "0.3" in attrs["warning"]
+
+
+def test_save_every_that_does_not_divide_t_end_exactly_in_floating_point():
+    """0.05 * 6 = 0.30000000000000004: the schedule ends exactly at t_end, no duplicate."""
+    from spectral.biofilm.run import save_schedule
+
+    times = save_schedule(0.3, None, 0.05)
+    assert times[-1] == 0.3 and len(times) == 7 and np.all(np.diff(times) > 0)

@@ -81,6 +81,8 @@ def cmd_run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 3
     if not args.quiet:
+        if "warning" in ds.attrs:
+            print(f"biofilm: warning: {ds.attrs['warning']}", file=sys.stderr)
         print(f"wrote {args.out}: {ds.sizes['t']} snapshots, t = {float(ds.t[-1]):g}, "
               f"steps {ds.attrs.get('stats_steps')}, mass budget error "
               f"{float(ds.mass_budget_error[-1]):.2e}")

@@ -26,8 +26,10 @@ class RunStoppedError(RuntimeError):
         self.reason, self.t, self.y = reason, t, y
 
 
-def check_state(problem: BiofilmProblem, X: np.ndarray, t: float) -> None:
-    """Raise :class:`RunStoppedError` if the state left the model's domain of definition."""
+def check_state(problem: BiofilmProblem, X: np.ndarray, t: float,
+                resolution: bool = True) -> None:
+    """Raise :class:`RunStoppedError` if the state left the model's domain of definition (and,
+    with ``resolution``, if a field is no longer resolved: :func:`check_resolution`)."""
     y = problem.y
     if not np.all(np.isfinite(X)):
         bad = np.flatnonzero(~np.isfinite(X))[0]
@@ -54,6 +56,37 @@ def check_state(problem: BiofilmProblem, X: np.ndarray, t: float) -> None:
         )
     if problem.model == 1:
         check_closure(problem, X, t)
+    if resolution:
+        check_resolution(problem, f, t)
+
+
+#: the fields whose resolution is checked every step (the stress: a warning, see Safeguards)
+RESOLVED_FIELDS: tuple[str, ...] = ("phi", "c", "vx")
+
+
+def check_resolution(problem: BiofilmProblem, fields: dict[str, np.ndarray], t: float) -> None:
+    """Raise :class:`RunStoppedError` if the Chebyshev tail of ``phi``, ``c`` or ``vx`` exceeds
+    ``safeguards.tail_limit`` (the grid no longer resolves the field)."""
+    limit = problem.safeguards.tail_limit
+    for name in RESOLVED_FIELDS:
+        if name not in problem.slices:
+            continue
+        tail = problem.grid.tail(fields[name])
+        if not tail <= limit:
+            raise RunStoppedError(
+                f"'{name}' is no longer resolved: its Chebyshev tail {tail:.2e} exceeds "
+                f"tail_limit = {limit:g} (increase --n)",
+                t,
+            )
+
+
+def stress_warning(max_tail_tau: float, limit: float) -> str | None:
+    """The output's ``warning`` when the stress tails exceeded ``tail_limit`` (or ``None``)."""
+    if not max_tail_tau > limit:
+        return None
+    return (f"stress not resolved: the Chebyshev tail of tau reached {max_tail_tau:.2g} > "
+            f"tail_limit = {limit:g} (its values near the front and the substratum are not "
+            f"grid-converged; docs/transient.md, 'Stress')")
 
 
 def check_closure(problem: BiofilmProblem, X: np.ndarray, t: float, where: str = "") -> None:

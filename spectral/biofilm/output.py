@@ -83,6 +83,7 @@ class SnapshotWriter:
             f.attrs[k] = _attr(v)
         f.attrs["status"] = "running"
         self.count = 0
+        self.max_tail_tau = 0.0
         f.flush()
 
     def write(self, t: float, fields: Mapping[str, np.ndarray], monitors: Mapping[str, float]):
@@ -94,12 +95,19 @@ class SnapshotWriter:
             f.variables[name][k, :] = fields[name]
         for name in MONITORS:
             f.variables[name][k] = monitors.get(name, np.nan)
+        self.max_tail_tau = max(self.max_tail_tau, float(monitors.get("tail_tau", 0.0) or 0.0))
         self.count += 1
         f.flush()
 
     def close(self, status: str = "completed", **attrs: Any) -> None:
         if self._file is None:
             return
+        from spectral.biofilm.monitors import stress_warning
+
+        limit = self._file.attrs.get("safeguard_tail_limit")
+        warning = stress_warning(self.max_tail_tau, float(limit)) if limit is not None else None
+        if warning is not None:
+            self._file.attrs["warning"] = warning
         for k, v in attrs.items():
             self._file.attrs[k] = _attr(v)
         self._file.attrs["status"] = status

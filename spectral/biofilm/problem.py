@@ -62,6 +62,13 @@ class Safeguards:
     * ``phi_d``: model 3's stress-diffusion regularisation ``p = max(phi, 0) + phi_d``.
     * ``solvent_floor``: ``1 - phi`` is at least this in the nutrient coefficients.
     * ``phi_tol``: the run stops if ``phi < -phi_tol`` or ``phi > 1 - phi_tol``.
+    * ``tail_limit``: resolution.  The run stops if the Chebyshev tail (relative size of the
+      last coefficients, :meth:`~spectral.chebyshev.ChebyshevGrid.tail`) of ``phi``, ``c`` or
+      ``vx`` exceeds it (checked every 20 steps and after every remap); for the stress, whose
+      tails are routinely large near the front (docs/transient.md, "Stress"), the output gets
+      a ``warning`` attribute instead.  On the fig1 ... fig9 runs of ``biofilm figures`` the
+      largest tails were 1.5e-5 (phi), 3e-8 (c), 5e-4 (vx) and 0.03 ... 1 (tau): the default
+      1e-2 stops none of them.
     """
 
     mobility_floor: float = 0.0
@@ -69,6 +76,7 @@ class Safeguards:
     phi_d: float = 1e-3
     solvent_floor: float = 1e-6
     phi_tol: float = 1e-3
+    tail_limit: float = 1e-2
 
     def __post_init__(self) -> None:
         for name in ("mobility_floor", "phi_v", "phi_d"):
@@ -79,6 +87,8 @@ class Safeguards:
             raise ValueError(f"safeguard 'solvent_floor' = {self.solvent_floor:g} not in (0, 1)")
         if not (0 < self.phi_tol < 0.5):
             raise ValueError(f"safeguard 'phi_tol' = {self.phi_tol:g} not in (0, 0.5)")
+        if not (0 < self.tail_limit <= 1):
+            raise ValueError(f"safeguard 'tail_limit' = {self.tail_limit:g} not in (0, 1]")
 
     def to_attrs(self) -> dict[str, float]:
         return {f"safeguard_{k}": float(v) for k, v in self.__dict__.items()}

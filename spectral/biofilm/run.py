@@ -84,8 +84,13 @@ def save_schedule(
             raise ValueError(f"save time {bad[0]:g} is outside [0, t_end = {t_end:g}]")
     else:
         times = np.array([t_end])
-    times = np.unique(np.concatenate([[0.0], times, [t_end]]))
-    return times
+    times = np.unique(np.concatenate([[0.0], np.minimum(times, t_end), [t_end]]))
+    # merge times that differ by rounding only (0.05 * 6 = 0.30000000000000004 vs t_end = 0.3)
+    keep = np.concatenate([np.diff(times) > 1e-12 * t_end, [True]])
+    keep[0] = True
+    out = times[keep]
+    out[-1] = t_end
+    return out
 
 
 def run_attributes(
@@ -269,9 +274,14 @@ def run(
 class CheckedProblem:
     """The problem plus the stopping checks, in the time stepper's protocol."""
 
+    #: the resolution check (three Chebyshev transforms, ~12 % of a step) runs every this
+    #: many steps; the other checks run every step
+    RESOLUTION_EVERY = 20
+
     def __init__(self, problem: BiofilmProblem) -> None:
         self._p = problem
         self.linear_is_constant = False
+        self._n_checks = 0
 
     def mass_matrix(self):
         return self._p.mass_matrix()
@@ -289,7 +299,8 @@ class CheckedProblem:
         return self._p.error_weights()
 
     def check(self, X, t):
-        check_state(self._p, X, t)
+        self._n_checks += 1
+        check_state(self._p, X, t, resolution=self._n_checks % self.RESOLUTION_EVERY == 0)
 
 
 __all__ = [
