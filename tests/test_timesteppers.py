@@ -554,3 +554,23 @@ def test_model_problems_implement_the_protocol() -> None:
     for p in (CahnHilliardProblem(g), ManufacturedDiffusion(g), MixedCahnHilliardProblem(g)):
         assert isinstance(p, Problem)
     assert issubclass(get_scheme("ark436"), IMEXRungeKutta)
+
+
+@pytest.mark.parametrize("name", ["sbdf2", "sbdf3", "ars443"])
+def test_continue_from_transfers_the_history_exactly(name: str) -> None:
+    """A solver rebuilt at the current state that takes over the history with the identity
+    ``move`` continues exactly as the original would (multistep: bitwise; a one-step scheme
+    has nothing to transfer and says so)."""
+    grid = ChebyshevGrid(16)
+    problem = CahnHilliardProblem(grid, kappa=1e-3)
+    X0 = problem.initial_condition()
+    a = IMEXSolver(problem, X0, 0.0, name, dt=0.01, t_bound=1.0)
+    while a.t < 0.3:  # past the start-up ramp (the transfer skips the ramp)
+        a.step()
+    b = IMEXSolver(problem, a.X, a.t, name, dt=0.01, t_bound=1.0)
+    carried = b.continue_from(a, lambda j, X: X)
+    assert carried == (name != "ars443")
+    if carried:
+        a.step()
+        b.step()
+        assert b.t == a.t and np.array_equal(b.X, a.X)

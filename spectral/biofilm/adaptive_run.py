@@ -154,33 +154,14 @@ def carry_history(old: IMEXSolver, new: IMEXSolver, old_pb: BiofilmProblem,
                   new_pb: BiofilmProblem) -> bool:
     """Give ``new`` (just built on ``new_pb`` at the remapped current state) the step history
     of ``old``, every past state remapped by :func:`spectral.biofilm.front.remap` (each keeps
-    its own biomass, so the mass budget stays a linear invariant); the step size carries over.
+    its own biomass, so the mass budget stays a linear invariant); the step size carries over
+    (:meth:`~spectral.timestepping.IMEXSolver.continue_from`).  Returns ``False`` (the new
+    solver then restarts with its start-up ramp) for schemes without a step history."""
 
-    Works for the SBDF schemes (their ``history`` of ``(t, X, F)``); returns ``False`` (the
-    new solver then restarts with its start-up ramp) for schemes without one.
-    NOTE: this reaches into the scheme's internal state (``history``, ``_ramp``,
-    ``_ramp_index``, ``_fixed_order``, the solver's ``_h``); the time stepper has no public
-    hook for a change of grid yet.
-    """
-    hist_old = getattr(old.scheme, "history", None)
-    hist_new = getattr(new.scheme, "history", None)
-    if hist_old is None or hist_new is None or len(hist_old) < 2:
-        return False
-    entries = []
-    for j, entry in enumerate(hist_old):  # (t_j, X_j, F_j, ...) newest first
-        tj, Xj = entry[0], entry[1]
-        Xn = new.X if j == 0 else remap(old_pb, new_pb, Xj)
-        entries.append((tj, Xn.copy(), new.system.rhs(Xn, tj)) + tuple(entry[3:]))
-    hist_new.clear()
-    hist_new.extend(entries)
-    new.scheme._ramp = []  # fixed steps: no start-up ramp
-    new.scheme._ramp_index = 0
-    new.scheme._fixed_order = None
-    if callable(getattr(new.scheme, "refresh_operator", None)):
-        new.scheme.refresh_operator()
-    if new.adaptive:
-        new._h = old._h
-    return True
+    def move(j: int, X: np.ndarray) -> np.ndarray:
+        return new.X if j == 0 else remap(old_pb, new_pb, X)
+
+    return new.continue_from(old, move)
 
 
 def _initial_center(policy: AdaptationPolicy, params: Any, M: int, profiles) -> float:

@@ -47,7 +47,7 @@ start-up steps cost SBDF4 its order).  Order ``p < k`` is used only for steps
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import ClassVar
 
 import numpy as np
@@ -158,6 +158,27 @@ class SBDF(Scheme):
     def refresh_operator(self) -> None:
         """Assemble ``L`` afresh at the next step (lagged-operator mode)."""
         self._lagged = None
+
+    def transfer_history(self, old: SBDF, move: Callable[[int, Array], Array]) -> bool:
+        """Continue from the step history of ``old`` after a change of discretisation (e.g.
+        a remapped grid): every stored state ``X_j`` (newest first, ``j = 0`` the current
+        one) becomes ``move(j, X_j)``, its ``F`` is re-evaluated with this scheme's system,
+        and the start-up ramp is skipped (the history already holds the order's steps).
+        Returns ``False`` (nothing changed: the scheme then starts up afresh) when ``old``
+        holds fewer than two states."""
+        if len(old.history) < 2:
+            return False
+        entries = []
+        for j, (tj, Xj, _F, hj) in enumerate(old.history):
+            Xn = np.asarray(move(j, Xj), dtype=float).copy()
+            entries.append((tj, Xn, self.system.rhs(Xn, tj), hj))
+        self.history.clear()
+        self.history.extend(entries)
+        self._ramp = []
+        self._ramp_index = 0
+        self._fixed_order = None
+        self.refresh_operator()
+        return True
 
     def _order_now(self, estimate: bool) -> int:
         n_hist = len(self.history)

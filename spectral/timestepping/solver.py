@@ -183,6 +183,21 @@ class IMEXSolver:
             return np.nan if self._h is None else self._h
         return self._nominal_fixed_step()
 
+    def continue_from(self, old: IMEXSolver, move: Callable[[int, Array], Array]) -> bool:
+        """Take over the step history and step size of ``old`` after a change of
+        discretisation (this solver was just built at the moved current state): a multistep
+        scheme's stored states are mapped by ``move(j, X_j)`` (``j = 0`` the current state,
+        see ``SBDF.transfer_history``), so the run continues without a start-up.  Returns
+        ``False`` when the scheme keeps no history to transfer (it then starts afresh)."""
+        transfer = getattr(self.scheme, "transfer_history", None)
+        if transfer is None or type(old.scheme) is not type(self.scheme):
+            return False
+        if not transfer(old.scheme, move):
+            return False
+        if self.adaptive:
+            self._h = old._h
+        return True
+
     def step(self, t_max: float | None = None) -> float:
         """Advance by one accepted step, never past ``t_max`` (nor ``t_bound``); return it."""
         limit = self.t_bound if t_max is None else min(float(t_max), self.t_bound)
