@@ -208,3 +208,15 @@ def test_save_every_that_does_not_divide_t_end_exactly_in_floating_point():
 
     times = save_schedule(0.3, None, 0.05)
     assert times[-1] == 0.3 and len(times) == 7 and np.all(np.diff(times) > 0)
+
+
+@pytest.mark.parametrize(
+    "kwargs, fragment",
+    [({"dt": 0.0}, "dt = 0.0 must be > 0"), ({"dt": None, "rtol": None}, "need rtol > 0"),
+     ({"dt": lambda t: 0.01}, "callable step")],
+)
+def test_bad_step_options_fail_before_stepping(tmp_path, kwargs, fragment):
+    out = tmp_path / "x.nc"
+    with pytest.raises(ValueError, match=fragment):
+        run(2, make_parameters("fig1", FAST), M=M, t_end=0.1, out=out, **kwargs)
+    assert not out.exists()

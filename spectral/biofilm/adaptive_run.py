@@ -46,7 +46,7 @@ import xarray as xr
 from spectral.biofilm.front import AdaptationPolicy, detect_front, remap
 from spectral.biofilm.initial import Profile, initial_state
 from spectral.biofilm.monitors import RunStoppedError, check_state, monitors
-from spectral.biofilm.output import SnapshotWriter, check_writable, open_run
+from spectral.biofilm.output import SnapshotWriter, open_run
 from spectral.biofilm.problem import BiofilmProblem, Safeguards
 from spectral.biofilm.progress import RunProgress
 from spectral.biofilm.run import (
@@ -54,7 +54,7 @@ from spectral.biofilm.run import (
     OUTPUT_FIELDS,
     CheckedProblem,
     run_attributes,
-    save_schedule,
+    run_inputs,
 )
 from spectral.mapped_grid import IdentityMap, Map, MappedGrid, make_map
 from spectral.timestepping import IMEXSolver
@@ -221,21 +221,10 @@ def run_front_resolved(
         policy = AdaptationPolicy(**policy_options)
     elif policy_options:
         raise ValueError("give either policy or its options, not both")
-    if t_end is None:
-        t_end = getattr(params, "t_end", None)
-        if t_end is None:
-            raise ValueError("t_end is required (no preset end time)")
-    t_end = float(t_end)
-    times = save_schedule(t_end, save_times, save_every)
-    if dt is not None and not callable(dt) and not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt = {dt!r} must be > 0 (or a callable t -> step)")
-    if dt is None and not (rtol is not None and np.isfinite(rtol) and rtol > 0):
-        raise ValueError(f"adaptive steps (dt=None) need rtol > 0, got {rtol!r}")
+    t_end, times, out = run_inputs(params, t_end, save_times, save_every, dt, rtol, out)
     for name, prof in (profiles or {}).items():
         if not callable(prof):
             raise ValueError(f"profile '{name}' must be a callable y -> values (the grid moves)")
-    if out is not None:
-        out = check_writable(out)
     if atol is None and rtol is not None:
         atol = 1e-3 * rtol
 

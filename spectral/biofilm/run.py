@@ -93,6 +93,32 @@ def save_schedule(
     return out
 
 
+def run_inputs(
+    params: Any,
+    t_end: float | None,
+    save_times: Sequence[float] | None,
+    save_every: float | None,
+    dt: Any,
+    rtol: float | None,
+    out: str | Path | None,
+) -> tuple[float, np.ndarray, Path | None]:
+    """The checks both drivers make before any stepping: the end time (default: the
+    preset's), the output times, a fixed step ``dt`` (a number > 0, or a callable ``t ->
+    step``) or adaptive steps with ``rtol > 0``, a writable ``out``.  Returns ``(t_end,
+    times, out)``."""
+    if t_end is None:
+        t_end = getattr(params, "t_end", None)
+        if t_end is None:
+            raise ValueError("t_end is required (no preset end time)")
+    t_end = float(t_end)
+    times = save_schedule(t_end, save_times, save_every)
+    if dt is not None and not callable(dt) and not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt = {dt!r} must be > 0 (or a callable t -> step)")
+    if dt is None and not (rtol is not None and np.isfinite(rtol) and rtol > 0):
+        raise ValueError(f"adaptive steps (dt=None) need rtol > 0, got {rtol!r}")
+    return t_end, times, check_writable(out) if out is not None else None
+
+
 def run_attributes(
     model: int,
     params: Any,
@@ -165,17 +191,10 @@ def run(
     ``rtol``/``atol``.  ``t_end`` defaults to the preset's end time.  Raises
     :class:`RunStoppedError` when a check fails (the file keeps the snapshots so far).
     """
-    if t_end is None:
-        t_end = getattr(params, "t_end", None)
-        if t_end is None:
-            raise ValueError("t_end is required (no preset end time)")
-    times = save_schedule(float(t_end), save_times, save_every)
-    if dt is not None and not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt = {dt!r} must be > 0")
-    if dt is None and not (rtol is not None and np.isfinite(rtol) and rtol > 0):
-        raise ValueError(f"rtol = {rtol!r} must be > 0")
-    if out is not None:
-        out = check_writable(out)
+    if callable(dt):
+        raise ValueError("dt must be a number on the single grid (a callable step: use "
+                         "run_front_resolved)")
+    t_end, times, out = run_inputs(params, t_end, save_times, save_every, dt, rtol, out)
     problem = BiofilmProblem(model, params, M, safeguards=safeguards, subsystem=subsystem)
     out_fields = OUTPUT_FIELDS if subsystem == "full" else ("phi", "c", "ve", "ve_c")
     fields0, init_desc = initial_state(problem.y, params, profiles)
@@ -305,5 +324,6 @@ class CheckedProblem:
 
 __all__ = [
     "FIELDS", "OUTPUT_FIELDS", "CheckedProblem", "RunStoppedError", "run", "run_attributes",
+    "run_inputs",
     "save_schedule",
 ]
