@@ -19,6 +19,7 @@ J. A. C. Weideman & S. C. Reddy, ACM TOMS 26 (2000) 465-519, eqs. (2.13)-(2.15).
 
 from __future__ import annotations
 
+import functools
 import warnings
 from collections.abc import Callable
 from typing import Literal
@@ -95,11 +96,14 @@ def _node_angles(M: int) -> Array:
     return np.pi * np.arange(M + 1) / M
 
 
+@functools.lru_cache(maxsize=16)
 def barycentric_weights(M: int) -> Array:
-    """Barycentric weights of the M+1 CGL nodes: ``(-1)^j``, halved at both ends."""
+    """Barycentric weights of the M+1 CGL nodes: ``(-1)^j``, halved at both ends (cached,
+    read-only)."""
     w = (-1.0) ** np.arange(M + 1)
     w[0] *= 0.5
     w[-1] *= 0.5
+    w.setflags(write=False)
     return w
 
 
@@ -126,6 +130,37 @@ def _reference_differentiation(M: int, k: int) -> Array:
         np.fill_diagonal(Dk_new, -Dk_new.sum(axis=1))
         Dk = Dk_new
     return Dk
+
+
+@functools.lru_cache(maxsize=16)
+def _reference_differentiation_cached(M: int, k: int) -> Array:
+    """:func:`_reference_differentiation`, computed once per ``(M, k)`` (read-only): grids
+    that are rebuilt with the same ``M`` (a remapped front grid) reuse it."""
+    Dk = _reference_differentiation(M, k)
+    Dk.setflags(write=False)
+    return Dk
+
+
+@functools.lru_cache(maxsize=16)
+def _clenshaw_curtis(M: int) -> Array:
+    """Clenshaw-Curtis weights of the M+1 CGL nodes on [-1, 1] (``clencurt.m``, Trefethen
+    2000, ch. 12), computed once per ``M`` (read-only)."""
+    theta = _node_angles(M)
+    w = np.zeros(M + 1)
+    inner = theta[1:-1]
+    v = np.ones(M - 1)
+    if M % 2 == 0:
+        w[0] = w[-1] = 1.0 / (M**2 - 1)
+        for k in range(1, M // 2):
+            v -= 2.0 * np.cos(2 * k * inner) / (4 * k**2 - 1)
+        v -= np.cos(M * inner) / (M**2 - 1)
+    else:
+        w[0] = w[-1] = 1.0 / M**2
+        for k in range(1, (M - 1) // 2 + 1):
+            v -= 2.0 * np.cos(2 * k * inner) / (4 * k**2 - 1)
+    w[1:-1] = 2.0 * v / M
+    w.setflags(write=False)
+    return w
 
 
 class ChebyshevGrid:
@@ -188,7 +223,7 @@ class ChebyshevGrid:
         key = (k, method)
         if key not in self._D:
             if method == "barycentric":
-                Dk = _reference_differentiation(self.M, k)
+                Dk = _reference_differentiation_cached(self.M, k).copy()
             elif method == "coefficients":
                 Dk = self._coefficient_differentiation(k)
             else:
@@ -211,22 +246,7 @@ class ChebyshevGrid:
     def weights(self) -> Array:
         """Clenshaw-Curtis weights on ``[y0, y1]`` (``clencurt.m``, Trefethen 2000, ch. 12)."""
         if self._weights is None:
-            M = self.M
-            theta = _node_angles(M)
-            w = np.zeros(M + 1)
-            inner = theta[1:-1]
-            v = np.ones(M - 1)
-            if M % 2 == 0:
-                w[0] = w[-1] = 1.0 / (M**2 - 1)
-                for k in range(1, M // 2):
-                    v -= 2.0 * np.cos(2 * k * inner) / (4 * k**2 - 1)
-                v -= np.cos(M * inner) / (M**2 - 1)
-            else:
-                w[0] = w[-1] = 1.0 / M**2
-                for k in range(1, (M - 1) // 2 + 1):
-                    v -= 2.0 * np.cos(2 * k * inner) / (4 * k**2 - 1)
-            w[1:-1] = 2.0 * v / M
-            w *= 0.5 * self.length
+            w = _clenshaw_curtis(self.M) * (0.5 * self.length)
             w.setflags(write=False)
             self._weights = w
         return self._weights

@@ -74,27 +74,27 @@ class GridHistoryWriter(SnapshotWriter):
     def __init__(self, path, s, fields, attrs) -> None:
         super().__init__(path, s, tuple(fields) + ("y_node",), attrs)
         f = self._file
-        f.variables["y"].attrs["long_name"] = (
+        f.variables["y"].long_name = (
             "computational coordinate s of the Chebyshev nodes (physical heights: y_node)"
         )
-        f.variables["y_node"].attrs["long_name"] = "height of the nodes in the shear cell"
+        f.variables["y_node"].long_name = "height of the nodes in the shear cell"
         for name in GRID_SCALARS:
-            f.create_variable(name, ("t",), float)
-        f.flush()
+            self.create_variable(name, ("t",))
+        f.sync()
 
     def write_grid(self, scalars: Mapping[str, float]) -> None:
         """The grid scalars of the snapshot just written."""
         k = self.count - 1
         for name in GRID_SCALARS:
             self._file.variables[name][k] = scalars.get(name, np.nan)
-        self._file.flush()
+        self._file.sync()
 
     def close(self, status: str = "completed", remaps=None, **attrs: Any) -> None:
         if self._file is not None and remaps:
             f = self._file
-            f.dimensions["remap"] = len(remaps)
+            f.createDimension("remap", len(remaps))
             for j, name in enumerate(("remap_t", "remap_center", "remap_y_front")):
-                v = f.create_variable(name, ("remap",), float)
+                v = self.create_variable(name, ("remap",))
                 v[:] = [r[j] for r in remaps]
         super().close(status, **attrs)
 

@@ -3,6 +3,9 @@
 With the split of :mod:`spectral.biofilm.problem` every field's implicit operator acts on that
 field alone, so ``a M + h L`` is block diagonal: one dense LU per field (a diagonal block is
 divided directly).  On 2 cores this is ~5x cheaper than a sparse LU of the assembled matrix.
+The LU factors come from LAPACK's ``getrf``/``getrs`` directly: for blocks of ~100 rows the
+argument checks of :func:`scipy.linalg.lu_factor`/``lu_solve`` cost more than the arithmetic
+(measured 160/28 us against 77/6 us per factorisation/solve at n = 81).
 """
 
 from __future__ import annotations
@@ -10,9 +13,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sps
 from numpy.typing import NDArray
+from scipy.linalg.lapack import dgetrf, dgetrs
 
 Array = NDArray[np.float64]
 
@@ -92,9 +95,10 @@ class BlockFactorization:
                 A.flat[:: A.shape[0] + 1] += m
                 if not np.isfinite(A).all():
                     raise np.linalg.LinAlgError("non-finite block in the implicit system")
-                lu = sla.lu_factor(A, overwrite_a=True, check_finite=False)
-                if np.any(np.diag(lu[0]) == 0):
+                lu, piv, info = dgetrf(A, overwrite_a=1)
+                if info != 0:  # info > 0: an exactly zero pivot
                     raise np.linalg.LinAlgError("singular block in the implicit system")
+                lu = (lu, piv)
                 done[key] = lu
                 self.parts.append((s, lu))
 
@@ -102,6 +106,5 @@ class BlockFactorization:
         R = np.asarray(R, dtype=float)
         X = np.empty_like(R)
         for s, f in self.parts:
-            X[s] = R[s] / f if isinstance(f, np.ndarray) else sla.lu_solve(f, R[s],
-                                                                            check_finite=False)
+            X[s] = R[s] / f if isinstance(f, np.ndarray) else dgetrs(f[0], f[1], R[s])[0]
         return X

@@ -27,7 +27,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import brentq
 
 from spectral.mapped_grid import MappedGrid, SinhMap
 
@@ -46,23 +45,41 @@ class FrontLevels:
             raise ValueError(f"need 0 < lower < upper < 1, got {self.lower}, {self.upper}")
 
 
+#: sub-intervals per refinement round of :func:`_first_crossing`, and the rounds
+_SUBDIVISIONS, _ROUNDS = 32, 3
+
+
 def _first_crossing(grid: Any, phi: Array, level: float, start: int = 0) -> float | None:
-    """First ``y`` above node ``start`` where the interpolant of ``phi`` falls to ``level``."""
+    """First ``y`` above node ``start`` where the interpolant of ``phi`` falls to ``level``.
+
+    Between the bracketing nodes, :data:`_ROUNDS` rounds evaluate the interpolant at
+    :data:`_SUBDIVISIONS` + 1 points at once (one vectorised interpolation each) and keep the
+    first sub-interval where it crosses ``level``; the crossing is then the secant root in a
+    bracket ``32^-3 ~ 3e-5`` of the node spacing wide (error ~ width^2 phi''/phi', ~1e-12 of
+    the spacing).  Three vectorised calls instead of the ~10 scalar ones of a Brent iteration
+    (the detection was 13 % of a fig1 run at M = 80)."""
     below = np.flatnonzero(phi[start:] < level)
     if below.size == 0:
         return None
     j = start + int(below[0])
     if j == 0:
         return float(grid.y[0])
-
-    def f(y: float) -> float:
-        return float(grid.interpolate(phi, np.array([y]))[0]) - level
-
     a, b = float(grid.y[j - 1]), float(grid.y[j])
-    fa, fb = f(a), f(b)
-    if fa * fb > 0:  # the nodal values bracket the level, the interpolant may not (rare)
+    fa, fb = phi[j - 1] - level, phi[j] - level
+    if fa <= 0.0:  # node ``start`` itself is below the level
         return b
-    return float(brentq(f, a, b, xtol=1e-14, rtol=1e-14))
+    for _ in range(_ROUNDS):
+        y = np.linspace(a, b, _SUBDIVISIONS + 1)
+        f = grid.interpolate(phi, y) - level
+        f[0], f[-1] = fa, fb  # the end values are known (nodal values / last round)
+        k = np.flatnonzero(f[1:] <= 0.0)
+        if k.size == 0:  # the interpolant does not reach the level between the nodes (rare)
+            return b
+        i = int(k[0])
+        a, b, fa, fb = float(y[i]), float(y[i + 1]), float(f[i]), float(f[i + 1])
+    if fb == 0.0:
+        return b
+    return a + (b - a) * fa / (fa - fb)
 
 
 def detect_front(

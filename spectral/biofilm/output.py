@@ -1,4 +1,4 @@
-"""netCDF output written as the run goes (h5netcdf, unlimited ``t``), read back by xarray.
+"""netCDF output written as the run goes (netCDF4, unlimited ``t``), read back by xarray.
 
 A run that fails or is interrupted keeps every snapshot already written: each snapshot is
 flushed to disk, and the file's ``status`` attribute says ``running``, ``completed`` or
@@ -11,7 +11,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import h5netcdf
+import netCDF4
 import numpy as np
 import xarray as xr
 
@@ -56,7 +56,11 @@ def _attr(v: Any) -> Any:
 
 
 class SnapshotWriter:
-    """Appends snapshots ``(t, fields, monitors)`` to a netCDF file, flushing each one."""
+    """Appends snapshots ``(t, fields, monitors)`` to a netCDF file, flushing each one.
+
+    Written with the netCDF4 library: h5netcdf (used before) spent ~0.4 s per run creating
+    the ~30 variables and appending the snapshots, as much as 1000 steps of a run at M = 80
+    (it re-derives the size of the unlimited dimension for every variable)."""
 
     def __init__(
         self,
@@ -67,29 +71,36 @@ class SnapshotWriter:
     ) -> None:
         self.path = Path(path)
         self.fields = tuple(fields)
-        self._file = h5netcdf.File(self.path, "w")
+        self._file = netCDF4.Dataset(self.path, "w", format="NETCDF4")
         f = self._file
-        f.dimensions = {"y": len(y), "t": None}
-        vy = f.create_variable("y", ("y",), float)
+        f.createDimension("y", len(y))
+        f.createDimension("t", None)
+        vy = self.create_variable("y", ("y",))
         vy[:] = y
-        vy.attrs["long_name"] = "height in the shear cell (substratum y=0, lid y=1)"
-        vt = f.create_variable("t", ("t",), float)
-        vt.attrs["long_name"] = "dimensionless time (units of t0)"
+        vy.long_name = "height in the shear cell (substratum y=0, lid y=1)"
+        vt = self.create_variable("t", ("t",))
+        vt.long_name = "dimensionless time (units of t0)"
         for name in self.fields:
-            f.create_variable(name, ("t", "y"), float)
+            self.create_variable(name, ("t", "y"))
         for name in MONITORS:
-            f.create_variable(name, ("t",), float)
+            self.create_variable(name, ("t",))
         for k, v in attrs.items():
-            f.attrs[k] = _attr(v)
-        f.attrs["status"] = "running"
+            f.setncattr(k, _attr(v))
+        f.setncattr("status", "running")
         self.count = 0
         self.max_tail_tau = 0.0
-        f.flush()
+        f.sync()
+
+    def create_variable(self, name: str, dims: tuple[str, ...]) -> netCDF4.Variable:
+        """A float64 variable, NaN where never written (e.g. after a crash mid-snapshot)."""
+        return self._file.createVariable(name, "f8", dims, fill_value=np.nan)
+
+    def set_attr(self, name: str, value: Any) -> None:
+        self._file.setncattr(name, _attr(value))
 
     def write(self, t: float, fields: Mapping[str, np.ndarray], monitors: Mapping[str, float]):
         f = self._file
         k = self.count
-        f.resize_dimension("t", k + 1)
         f.variables["t"][k] = t
         for name in self.fields:
             f.variables[name][k, :] = fields[name]
@@ -97,21 +108,23 @@ class SnapshotWriter:
             f.variables[name][k] = monitors.get(name, np.nan)
         self.max_tail_tau = max(self.max_tail_tau, float(monitors.get("tail_tau", 0.0) or 0.0))
         self.count += 1
-        f.flush()
+        f.sync()
 
     def close(self, status: str = "completed", **attrs: Any) -> None:
         if self._file is None:
             return
         from spectral.biofilm.monitors import stress_warning
 
-        limit = self._file.attrs.get("safeguard_tail_limit")
+        f = self._file
+        limit = f.getncattr("safeguard_tail_limit") if "safeguard_tail_limit" in f.ncattrs() \
+            else None
         warning = stress_warning(self.max_tail_tau, float(limit)) if limit is not None else None
         if warning is not None:
-            self._file.attrs["warning"] = warning
+            self.set_attr("warning", warning)
         for k, v in attrs.items():
-            self._file.attrs[k] = _attr(v)
-        self._file.attrs["status"] = status
-        self._file.close()
+            self.set_attr(k, v)
+        self.set_attr("status", status)
+        f.close()
         self._file = None
 
 

@@ -32,6 +32,7 @@ kept: ``L(X*) X - L(X) X = O(dt^k)`` for SBDF-k):
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -206,9 +207,7 @@ class BiofilmProblem:
     # ----------------------------------------------------------------------------------------
 
     def _build_mass(self) -> sps.csc_matrix:
-        diag = np.ones(self.size)
-        diag[self.algebraic_rows()] = 0.0
-        return sps.diags(diag, format="csc")
+        return _diagonal_mass(self.size, tuple(int(r) for r in self.algebraic_rows()))
 
     def mass_matrix(self) -> sps.csc_matrix:
         return self._mass
@@ -396,3 +395,12 @@ class BiofilmProblem:
             phi_c, p["N"], p["chi"]
         )
         return float(self.weights @ f)
+
+
+@functools.lru_cache(maxsize=8)
+def _diagonal_mass(size: int, algebraic: tuple[int, ...]) -> sps.csc_matrix:
+    """``M = diag(1, ..., 0 on the boundary rows, ...)``: the same for every grid of a size
+    (built once; a remapped front grid reuses it).  Shared: do not modify."""
+    diag = np.ones(size)
+    diag[list(algebraic)] = 0.0
+    return sps.diags(diag, format="csc")

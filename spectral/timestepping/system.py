@@ -56,21 +56,20 @@ class ImplicitSystem:
             raise ValueError(f"mass_matrix() has shape {M.shape}, but the state has length {size}")
         self.M = sps.csc_matrix(M) if sps.issparse(M) else np.asarray(M, dtype=float)
         self.size = size
-        row_abs = (
-            np.asarray(abs(self.M).sum(axis=1)).ravel()
-            if sps.issparse(self.M)
-            else np.abs(self.M).sum(axis=1)
-        )
+        if sps.issparse(self.M):  # from the nonzeros (sparse arithmetic costs ~1 ms here)
+            coo = self.M.tocoo()
+            nz = coo.data != 0
+            r, c, v = coo.row[nz], coo.col[nz], coo.data[nz]
+            row_abs = np.bincount(r, weights=np.abs(v), minlength=size)
+            is_diag = bool(np.all(r == c))
+            diag = np.asarray(self.M.diagonal(), dtype=float)
+        else:
+            row_abs = np.abs(self.M).sum(axis=1)
+            diag = np.diag(self.M).copy()
+            is_diag = not np.any(self.M - np.diag(diag))
         #: indices of the algebraic rows (zero rows of ``M``)
         self.algebraic = np.flatnonzero(row_abs == 0)
-        eye = sps.identity(size, format="csc") if sps.issparse(self.M) else np.eye(size)
-        diff = self.M - eye
-        self.mass_is_identity = (
-            diff.count_nonzero() == 0 if sps.issparse(diff) else not np.any(diff)
-        )
-        diag = self.M.diagonal() if sps.issparse(self.M) else np.diag(self.M).copy()
-        off = self.M - (sps.diags(diag) if sps.issparse(self.M) else np.diag(diag))
-        is_diag = off.count_nonzero() == 0 if sps.issparse(off) else not np.any(off)
+        self.mass_is_identity = is_diag and bool(np.all(diag == 1.0))
         #: diagonal of ``M`` when ``M`` is diagonal (fast paths), else ``None``
         self.mass_diagonal = diag if is_diag else None
         self._differential = np.flatnonzero(row_abs != 0)
