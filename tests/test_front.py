@@ -47,6 +47,25 @@ def test_detect_front_exact_for_quadratic_contact_line():
     assert detect_front(grid, np.full(grid.n, 0.2), 0.2) is None
 
 
+@pytest.mark.parametrize("mapped", [True, False])
+def test_first_crossing_is_the_root_of_the_interpolant(mapped):
+    """The vectorised bisection + secant of ``_first_crossing`` against Brent's method on the
+    interpolant itself (a smooth profile: the interpolant is the function to rounding)."""
+    from scipy.optimize import brentq
+
+    from spectral.biofilm.front import _first_crossing
+    from spectral.chebyshev import ChebyshevGrid
+
+    grid = MappedGrid(96, SinhMap(0.3, 0.02)) if mapped else ChebyshevGrid(96)
+    phi = 0.2 * np.exp(-((grid.y / 0.3) ** 4))
+    for level in (2e-2, 2e-3):
+        y = _first_crossing(grid, phi, level)
+        exact = brentq(lambda z: float(grid.interpolate(phi, np.array([z]))[0]) - level,
+                       0.0, 1.0, xtol=1e-15, rtol=1e-15)
+        assert abs(y - exact) < 1e-12
+    assert _first_crossing(grid, phi, 1e-12) is None or phi.min() < 1e-12
+
+
 def test_conserve_mass_keeps_zeros_and_hits_the_mass():
     grid = MappedGrid(64, SinhMap(0.3, 0.01))
     phi = np.maximum(0.2 - grid.y, 0.0) ** 2 - 1e-9 * (grid.y > 0.5)

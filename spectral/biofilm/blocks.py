@@ -95,7 +95,9 @@ class BlockFactorization:
                 A.flat[:: A.shape[0] + 1] += m
                 if not np.isfinite(A).all():
                     raise np.linalg.LinAlgError("non-finite block in the implicit system")
-                lu, piv, info = dgetrf(A, overwrite_a=1)
+                # A.T is Fortran-contiguous: LAPACK factorises it in place (no copy), and
+                # getrs with trans = 1 then solves with A itself
+                lu, piv, info = dgetrf(A.T, overwrite_a=1)
                 if info != 0:  # info > 0: an exactly zero pivot
                     raise np.linalg.LinAlgError("singular block in the implicit system")
                 lu = (lu, piv)
@@ -106,5 +108,5 @@ class BlockFactorization:
         R = np.asarray(R, dtype=float)
         X = np.empty_like(R)
         for s, f in self.parts:
-            X[s] = R[s] / f if isinstance(f, np.ndarray) else dgetrs(f[0], f[1], R[s])[0]
+            X[s] = R[s] / f if isinstance(f, np.ndarray) else dgetrs(f[0], f[1], R[s], trans=1)[0]
         return X

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from spectral.chebyshev import barycentric_weights
 from spectral.mapped_grid import MappedGrid, SinhMap
 
 Array = NDArray[np.float64]
@@ -46,40 +47,66 @@ class FrontLevels:
 
 
 #: sub-intervals per refinement round of :func:`_first_crossing`, and the rounds
-_SUBDIVISIONS, _ROUNDS = 32, 3
+_SUBDIVISIONS, _ROUNDS = 40, 2
 
 
 def _first_crossing(grid: Any, phi: Array, level: float, start: int = 0) -> float | None:
     """First ``y`` above node ``start`` where the interpolant of ``phi`` falls to ``level``.
 
     Between the bracketing nodes, :data:`_ROUNDS` rounds evaluate the interpolant at
-    :data:`_SUBDIVISIONS` + 1 points at once (one vectorised interpolation each) and keep the
-    first sub-interval where it crosses ``level``; the crossing is then the secant root in a
-    bracket ``32^-3 ~ 3e-5`` of the node spacing wide (error ~ width^2 phi''/phi', ~1e-12 of
-    the spacing).  Three vectorised calls instead of the ~10 scalar ones of a Brent iteration
-    (the detection was 13 % of a fig1 run at M = 80)."""
+    :data:`_SUBDIVISIONS` + 1 points at once (one vectorised interpolation each; in the
+    computational coordinate ``s`` on a mapped grid, where the interpolant is a polynomial)
+    and keep the first sub-interval where it crosses ``level``; the crossing is then the
+    root of the inverse cubic interpolant through the four points around the last bracket,
+    1/1600 of the node spacing wide (measured: within 1e-15 of Brent's root on the
+    interpolant).  Two vectorised evaluations instead of the ~10 scalar ones of a Brent
+    iteration (the detection was 13 % of a fig1 run at M = 80)."""
     below = np.flatnonzero(phi[start:] < level)
     if below.size == 0:
         return None
     j = start + int(below[0])
     if j == 0:
         return float(grid.y[0])
-    a, b = float(grid.y[j - 1]), float(grid.y[j])
+    mapped = hasattr(grid, "base") and hasattr(grid, "map")
+    nodes = grid.s if mapped else grid.y
+    w = barycentric_weights(grid.M)
+    a, b = float(nodes[j - 1]), float(nodes[j])
     fa, fb = phi[j - 1] - level, phi[j] - level
     if fa <= 0.0:  # node ``start`` itself is below the level
-        return b
+        return float(grid.y[j])
+    f = np.empty(_SUBDIVISIONS + 1)
     for _ in range(_ROUNDS):
-        y = np.linspace(a, b, _SUBDIVISIONS + 1)
-        f = grid.interpolate(phi, y) - level
+        x = np.linspace(a, b, _SUBDIVISIONS + 1)
+        # barycentric formula at the interior points (never a node: no exact hits)
+        C = w / (x[1:-1, None] - nodes[None, :])
+        f[1:-1] = (C @ phi) / C.sum(axis=1) - level
         f[0], f[-1] = fa, fb  # the end values are known (nodal values / last round)
         k = np.flatnonzero(f[1:] <= 0.0)
         if k.size == 0:  # the interpolant does not reach the level between the nodes (rare)
-            return b
+            return float(grid.y[j])
         i = int(k[0])
-        a, b, fa, fb = float(y[i]), float(y[i + 1]), float(f[i]), float(f[i + 1])
-    if fb == 0.0:
-        return b
-    return a + (b - a) * fa / (fa - fb)
+        a, b, fa, fb = float(x[i]), float(x[i + 1]), float(f[i]), float(f[i + 1])
+    root = b if fb == 0.0 else _inverse_cubic_root(x, f, i)
+    return float(grid.map.jet(np.array([root]), 0)[0, 0]) if mapped else root
+
+
+def _inverse_cubic_root(x: Array, f: Array, i: int) -> float:
+    """Root in ``[x_i, x_{i+1}]`` (``f_i > 0 >= f_{i+1}``) by inverse cubic interpolation
+    through the four points around it (error ~ width^4), or the secant root when ``f`` is not
+    strictly monotone there."""
+    lo = min(max(i - 1, 0), x.size - 4)
+    xs, fs = x[lo:lo + 4], f[lo:lo + 4]
+    secant = float(x[i] + (x[i + 1] - x[i]) * f[i] / (f[i] - f[i + 1]))
+    if not np.all(np.diff(fs) < 0):
+        return secant
+    # Lagrange interpolation of x(f) at f = 0 (scalar arithmetic: 4 points)
+    f0, f1, f2, f3 = (float(v) for v in fs)
+    x0, x1, x2, x3 = (float(v) for v in xs)
+    root = (x0 * f1 * f2 * f3 / ((f1 - f0) * (f2 - f0) * (f3 - f0))
+            + x1 * f0 * f2 * f3 / ((f0 - f1) * (f2 - f1) * (f3 - f1))
+            + x2 * f0 * f1 * f3 / ((f0 - f2) * (f1 - f2) * (f3 - f2))
+            + x3 * f0 * f1 * f2 / ((f0 - f3) * (f1 - f3) * (f2 - f3)))
+    return root if x[i] <= root <= x[i + 1] else secant
 
 
 def detect_front(

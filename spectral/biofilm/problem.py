@@ -163,6 +163,7 @@ class BiofilmProblem:
         # K = D Z D: second derivative with phi_y = 0 built in; DK = D K
         self.K = self.DZ @ D
         self.DK = D @ self.K
+        self._minus_DZ = -self.DZ
         self.D2 = D @ D
         self.G = float(params.G) if hasattr(params, "G") else None
         self._I = np.eye(n)
@@ -228,9 +229,10 @@ class BiofilmProblem:
     def flux_operator(self, coef: dict[str, Array]) -> Array:
         """The matrix ``J_op`` with ``J = J_op phi`` (models 2, 3; model 1 adds ``m d_y C``)."""
         p = self.params
-        return p["Lambda"] * (
-            -p["Gamma1"] * coef["m"][:, None] * self.DK + p["Gamma2"] * coef["b"][:, None] * self.D
-        )
+        # the scalars are folded into the row scalings (fewer n x n temporaries)
+        J_op = (-p["Lambda"] * p["Gamma1"] * coef["m"])[:, None] * self.DK
+        J_op += (p["Lambda"] * p["Gamma2"] * coef["b"])[:, None] * self.D
+        return J_op
 
     def kinematics(self, X: Array) -> dict[str, Array]:
         """``J``, ``ve``, the cut-off ``ve_c``, ``gdot``, ``e`` and model 1's closure ``C``."""
@@ -279,13 +281,13 @@ class BiofilmProblem:
         blocks: dict[str, Array] = {}
 
         # biomass: phi_t = D Z J_op phi  ->  L = -D Z J_op
-        blocks["phi"] = -(self.DZ @ self.flux_operator(coef))
+        blocks["phi"] = self._minus_DZ @ self.flux_operator(coef)
 
         # nutrient: c_t = D_s/s D (s D c) - k_c c  ->  L = -D_s diag(1/s) D diag(s) D + diag(k_c)
         s = coef["s"]
         k_c = p["A"] * coef["phi_c"] / ((p["K_0"] + coef["c_pos"]) * s)
-        Lc = -p["D_s"] * (1.0 / s)[:, None] * (self.D @ (s[:, None] * self.D))
-        Lc[np.diag_indices_from(Lc)] += k_c
+        Lc = (-p["D_s"] / s)[:, None] * (self.D @ (s[:, None] * self.D))
+        Lc.reshape(-1)[:: self.n + 1] += k_c
         Lc[0, :] = self.D[0, :]  # c_y(0) = 0
         Lc[-1, :] = 0.0
         Lc[-1, -1] = 1.0  # c(1) = c_star
@@ -293,7 +295,7 @@ class BiofilmProblem:
 
         if self.subsystem == "full":
             # momentum: rho vx_t = D nu D vx (+ a D(phi tau_xy), explicit)
-            Lv = -(self.D @ (coef["nu"][:, None] * self.D)) / p["rho"]
+            Lv = (self.D * (-1.0 / p["rho"])) @ (coef["nu"][:, None] * self.D)
             Lv[0, :] = 0.0
             Lv[0, 0] = 1.0
             Lv[-1, :] = 0.0
@@ -311,10 +313,11 @@ class BiofilmProblem:
                 Ltau = -(p["Lambda3"] / L1) * diffusion
                 Ltau[np.diag_indices_from(Ltau)] += 1.0 / L1
             elif implicit_transport:
-                Ltau = np.diag(np.full(self.n, 1.0 / L1))
+                Ltau = kin["ve_c"][:, None] * self.D
+                Ltau.reshape(-1)[:: self.n + 1] += 1.0 / L1
             else:
                 Ltau = np.full(self.n, 1.0 / L1)
-            if implicit_transport:
+            if implicit_transport and self.model == 3:
                 Ltau += kin["ve_c"][:, None] * self.D
             for name in STRESS:
                 blocks[name] = Ltau
