@@ -60,7 +60,7 @@ def test_first_crossing_is_the_root_of_the_interpolant(mapped):
     phi = 0.2 * np.exp(-((grid.y / 0.3) ** 4))
     for level in (2e-2, 2e-3):
         y = _first_crossing(grid, phi, level)
-        exact = brentq(lambda z: float(grid.interpolate(phi, np.array([z]))[0]) - level,
+        exact = brentq(lambda z, lv=level: float(grid.interpolate(phi, np.array([z]))[0]) - lv,
                        0.0, 1.0, xtol=1e-15, rtol=1e-15)
         assert abs(y - exact) < 1e-12
     assert _first_crossing(grid, phi, 1e-12) is None or phi.min() < 1e-12

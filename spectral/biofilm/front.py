@@ -48,19 +48,21 @@ class FrontLevels:
 
 #: sub-intervals per refinement round of :func:`_first_crossing`, and the rounds
 _SUBDIVISIONS, _ROUNDS = 40, 2
+_FRACTIONS = np.linspace(0.0, 1.0, _SUBDIVISIONS + 1)
 
 
 def _first_crossing(grid: Any, phi: Array, level: float, start: int = 0) -> float | None:
     """First ``y`` above node ``start`` where the interpolant of ``phi`` falls to ``level``.
 
     Between the bracketing nodes, :data:`_ROUNDS` rounds evaluate the interpolant at
-    :data:`_SUBDIVISIONS` + 1 points at once (one vectorised interpolation each; in the
-    computational coordinate ``s`` on a mapped grid, where the interpolant is a polynomial)
-    and keep the first sub-interval where it crosses ``level``; the crossing is then the
-    root of the inverse cubic interpolant through the four points around the last bracket,
-    1/1600 of the node spacing wide (measured: within 1e-15 of Brent's root on the
-    interpolant).  Two vectorised evaluations instead of the ~10 scalar ones of a Brent
-    iteration (the detection was 13 % of a fig1 run at M = 80)."""
+    :data:`_SUBDIVISIONS` + 1 points at once (one vectorised barycentric evaluation each; in
+    the computational coordinate ``s`` on a mapped grid, where the interpolant is a
+    polynomial) and keep the first sub-interval where it crosses ``level``; the crossing is
+    then the root of the inverse cubic interpolant through the four points around that
+    bracket, 1/1600 of the node spacing wide (measured: within 1e-15 of Brent's root on the
+    interpolant; one round of 128 left errors up to 1e-10).  Two vectorised evaluations
+    instead of the ~10 scalar ones of a Brent iteration (the detection was 13 % of a fig1
+    run at M = 80)."""
     below = np.flatnonzero(phi[start:] < level)
     if below.size == 0:
         return None
@@ -76,7 +78,7 @@ def _first_crossing(grid: Any, phi: Array, level: float, start: int = 0) -> floa
         return float(grid.y[j])
     f = np.empty(_SUBDIVISIONS + 1)
     for _ in range(_ROUNDS):
-        x = np.linspace(a, b, _SUBDIVISIONS + 1)
+        x = a + (b - a) * _FRACTIONS
         # barycentric formula at the interior points (never a node: no exact hits)
         C = w / (x[1:-1, None] - nodes[None, :])
         f[1:-1] = (C @ phi) / C.sum(axis=1) - level
