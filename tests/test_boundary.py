@@ -58,7 +58,9 @@ def test_dirichlet_poisson_spectrally_accurate(method: str) -> None:
     f = -9 * np.sin(3 * g.y) + 2
     conds = [bc.dirichlet("left", exact[0]), bc.dirichlet("right", exact[-1])]
     u = solve(method, g, g.D(2), f, conds)
-    assert np.abs(u - exact).max() < 1e-12
+    # the truncation error is ~1e-20 here: what is left is rounding, amplified by the
+    # conditioning of D2 (~M^4); it depends on the BLAS kernels (1.5e-12 seen on one machine)
+    assert np.abs(u - exact).max() < 1e-11
 
 
 @pytest.mark.parametrize("method", METHODS)
