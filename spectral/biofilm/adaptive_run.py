@@ -23,8 +23,9 @@ section "Front resolution"): ``M = 128``; the map of
 node spacing at the front is ~1/20 of the plain grid's; re-centred when the front has moved
 by ``width/4``, ~150 remaps to t = 200 on fig1); SBDF2 with the prescribed steps
 ``h = 0.0025 t`` in ``[2.5e-4, 0.5]`` (:class:`GradedStep`: the front slows down like ``1/t``;
-3459 steps to t = 200, 8.3 s CPU).  On fig1 (models 2, 3) this gives
-``max |phi - phi_ref|`` = 3.9e-7, 8.7e-7, 2.7e-7 at t = 20, 60, 200 (``c``: 1.2e-6, 3.0e-7,
+3459 steps to t = 200, 3.8 s CPU for ``phi, c`` alone, 6.2-6.7 s for all seven fields; measured
+2026-12-18).  On fig1 (models 2, 3) this gives
+``max |phi - phi_ref|`` = 3.9e-7, 7.2e-7, 2.8e-7 at t = 20, 60, 200 (``c``: 1.2e-6, 3.0e-7,
 1.9e-7).  SBDF2 beats SBDF3/4 here: the contact line crossing the nodes makes the
 semi-discrete system non-smooth in time at the 1e-7 level (the clipped mobility switches on),
 which costs the higher orders their advantage.  Adaptive steps (``dt=None, rtol=...``) work
