@@ -294,13 +294,7 @@ class BiofilmProblem:
         blocks["c"] = Lc
 
         if self.subsystem == "full":
-            # momentum: rho vx_t = D nu D vx (+ a D(phi tau_xy), explicit)
-            Lv = (self.D * (-1.0 / p["rho"])) @ (coef["nu"][:, None] * self.D)
-            Lv[0, :] = 0.0
-            Lv[0, 0] = 1.0
-            Lv[-1, :] = 0.0
-            Lv[-1, -1] = 1.0
-            blocks["vx"] = Lv
+            blocks["vx"] = self.momentum_operator(coef)
             # stress: relaxation (+ model 3's diffusion) implicit
             L1 = p["Lambda1"]
             if self.model == 3:
@@ -323,6 +317,46 @@ class BiofilmProblem:
                 blocks[name] = Ltau
         ordered = [blocks[f] for f in self.fields] + [np.zeros(1)]  # Q' = int g_n: explicit
         return BlockDiagonalOperator(ordered)
+
+    def momentum_operator(self, coef: dict[str, Array]) -> Array:
+        """The ``vx`` block of ``L``: ``rho vx_t = d_y(nu d_y vx) + ...`` (4.3), so
+        ``L_v = -(1/rho) D diag(nu) D``, with the rows of ``vx(0) = 0``, ``vx(1) = v_shear``
+        (4.7)."""
+        Lv = (self.D * (-1.0 / self.params["rho"])) @ (coef["nu"][:, None] * self.D)
+        Lv[0, :] = 0.0
+        Lv[0, 0] = 1.0
+        Lv[-1, :] = 0.0
+        Lv[-1, -1] = 1.0
+        return Lv
+
+    def momentum_force(self, tau_xy: Array, coef: dict[str, Array]) -> Array:
+        """The ``vx`` rows of ``F``: the network force ``(a/rho) d_y(phi tau_xy)`` (4.3), and
+        the boundary values ``0``, ``v_shear`` on the boundary rows."""
+        p = self.params
+        Fv = (p["a"] / p["rho"]) * (self.D @ (coef["phi_c"] * tau_xy))
+        Fv[0] = 0.0
+        Fv[-1] = p["v_shear"]
+        return Fv
+
+    def project_explicit_stage(self, X: Array, t: float = 0.0) -> Array:
+        """``X`` with ``vx`` replaced by the quasi-static solution of its momentum balance,
+        ``L_v(X) vx = F_v(X)`` (the time-stepper hook of
+        :mod:`spectral.timestepping.problem`, used on the explicit stages of ARK324/ARK436).
+
+        The momentum equation is a stiff relaxation: ``rho / nu`` is ~1e-13 in the biofilm
+        (``nu ~ phi / Re_ps``) and ~1e-3 in the solvent (``1/Re_s``), against stress and
+        biomass time scales of order 1, so ``vx`` follows the stress and the lid
+        instantaneously.  The explicit RK stages extrapolate it otherwise, unstably at any
+        step (measured: ARK436 blew up within ~7 steps on the full system at h = 1/16 ...
+        1/64; with this projection it converges at its order).  Full system only."""
+        if "vx" not in self.slices:
+            return X
+        coef = self.coefficients(X)
+        f = self.split(X)
+        out = np.array(X, dtype=float)
+        out[self.slices["vx"]] = np.linalg.solve(self.momentum_operator(coef),
+                                                 self.momentum_force(f["tau_xy"], coef))
+        return out
 
     def algebraic_rhs(self, X: Array, t: float = 0.0) -> Array:
         """``F`` on :meth:`algebraic_rows` (the boundary values (4.6)-(4.8): ``c_y(0) = 0``,
@@ -352,10 +386,7 @@ class BiofilmProblem:
         Fc[-1] = p["c_star"]
         out["c"] = Fc
         if self.subsystem == "full":
-            Fv = (p["a"] / p["rho"]) * (self.D @ (coef["phi_c"] * f["tau_xy"]))
-            Fv[0] = 0.0
-            Fv[-1] = p["v_shear"]
-            out["vx"] = Fv
+            out["vx"] = self.momentum_force(f["tau_xy"], coef)
             L1 = p["Lambda1"]
             src = terms.stress_source(
                 f["tau_xx"], f["tau_xy"], f["tau_yy"], f["tau_zz"], kin["gdot"], kin["e"],

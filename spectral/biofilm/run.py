@@ -314,6 +314,9 @@ class CheckedProblem:
     def algebraic_rhs(self, X, t):
         return self._p.algebraic_rhs(X, t)
 
+    def project_explicit_stage(self, X, t):
+        return self._p.project_explicit_stage(X, t)
+
     def error_weights(self):
         return self._p.error_weights()
 

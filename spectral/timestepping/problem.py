@@ -37,6 +37,16 @@ object with ``solve(b)``; with a diagonal ``M`` the schemes then use its own fac
     the extrapolated state of every step).  Must equal ``rhs(X, t)`` on those rows.
 ``error_weights() -> array``
     default weights of the error norm (0 excludes a component, e.g. boundary rows).
+``project_explicit_stage(X, t) -> array``
+    used by the stagewise IMEX Runge-Kutta schemes (ARK324, ARK436) on every explicit stage
+    value ``Y^E`` before ``L(Y^E)`` and ``F(Y^E)`` are evaluated: return ``Y^E`` with its
+    quasi-static components (a stiff relaxation ``eps y' = g(x, y)``, ``eps -> 0``) replaced by
+    the solution of their balance ``g(x^E, y) = 0``.  For such a component the explicit
+    tableau extrapolates stage derivatives that encode the implicit solution (they are
+    ``O(1/(h a_ii))``), and the extrapolation is amplified at every stage independently of
+    ``h``: measured on the biofilm momentum equation (``rho / nu ~ 1e-13 ... 1e-4``), ARK436
+    blew up within ~7 steps at every ``h``.  The balance is the stiff limit of the component,
+    so the change is ``O(eps)``; the implicit stages are not touched.
 
 Algebraic rows: their ``F_r`` should depend on ``t`` only (boundary values).  The schemes
 impose ``L_r X = F_r(t)`` exactly at every stage time.

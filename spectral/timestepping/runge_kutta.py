@@ -38,11 +38,18 @@ They use the *stagewise* (partitioned) form instead (Boscarino, Filbet & Russo 2
 With ``b^E = b^I`` its order conditions are those of the additive pair (the partitioned
 N-trees coincide), so the order is kept; the price is one assembly and factorisation per
 implicit stage.  For a constant ``L`` (1) and (3) coincide and one factorisation per step
-size is used.
+size is used.  Quasi-static components of ``Y^E_i`` (stiff relaxations) are replaced by the
+solution of their balance when the problem provides ``project_explicit_stage``
+(:mod:`spectral.timestepping.problem`): the explicit extrapolation of such a component is
+unstable at every ``h`` (the biofilm momentum equation).
 
 Limitations (measured, see the tests): with time-dependent Dirichlet rows the RK schemes lose
 order towards stage order + 1 (the classical order reduction); algebraic rows whose ``L`` rows
 depend on ``X*`` (the mixed Cahn-Hilliard form) are only approximated to low order: use SBDF.
+The frozen form (1)-(2) (ARS443) drops to order 1 when the coefficients of ``L`` vary on
+the stiff scale: its explicit remainder ``(L(X_j) - L_n) X_j`` is then itself stiff (the
+biofilm's nutrient consumption ``k_c(phi, c) ~ 500`` in ``L``: order 1; with it switched off,
+order 3).
 """
 
 from __future__ import annotations
@@ -167,6 +174,7 @@ class IMEXRungeKutta(Scheme):
                 YE = X + sys.mass_solve(incE, L, target)
             else:
                 YE = X + sys.mass_solve(incE, L)
+            YE = sys.project_explicit_stage(YE, ti)  # quasi-static parts: their balance
             L = sys.operator(YE, ti)
             FE = sys.rhs(YE, ti)
             R = MX + h * self._combine(A_I[i, :i], K, n) + h * g * FE

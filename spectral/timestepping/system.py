@@ -81,6 +81,7 @@ class ImplicitSystem:
         self._has_apply = callable(getattr(problem, "apply_linear", None))
         self._has_diff = callable(getattr(problem, "apply_linear_difference", None))
         self._has_alg = callable(getattr(problem, "algebraic_rhs", None))
+        self._has_projection = callable(getattr(problem, "project_explicit_stage", None))
         #: one step of iterative refinement with the matrix-free residual (``apply_linear``)
         self.refine = self._has_apply if refine is None else bool(refine)
         if self.refine and not self._has_apply:
@@ -104,6 +105,17 @@ class ImplicitSystem:
                                  f"{self.algebraic.size} (the zero rows of M)")
             return out
         return self.rhs(X, t)[self.algebraic]
+
+    def project_explicit_stage(self, X: Array, t: float) -> Array:
+        """The problem's optional ``project_explicit_stage`` (quasi-static components of an
+        explicit stage value re-solved from their balance), or ``X`` unchanged."""
+        if not self._has_projection:
+            return X
+        out = np.asarray(self.problem.project_explicit_stage(X, t), dtype=float)
+        if out.shape != X.shape:
+            raise ValueError(f"project_explicit_stage() returned shape {out.shape}, expected "
+                             f"{X.shape}")
+        return out
 
     def operator(self, X_star: Array, t: float) -> LinearOperator:
         """``L(X_star, t)``; assembled once if the problem's ``L`` is constant."""
