@@ -297,3 +297,29 @@ def test_model1_loss_of_positive_definiteness_is_a_clear_stop():
     X[pb.slices["tau_xx"]] *= 0.5  # now inside: no stop
     check_state(pb, X, 4.5)
     assert np.all(np.isfinite(pb.linear_operator(X, 4.5) @ X))
+
+
+def test_model3_regularisation_phi_d_converges_as_it_is_removed():
+    """MODEL.md s. 3: model 3's ``(1/phi) d_y(phi tau_y)`` is regularised with
+    ``q = max(phi, 0) + phi_d``.  Where the limit exists (biomass everywhere), the solution
+    converges to the unregularised one at first order in ``phi_d``; ``phi`` and ``c`` do not
+    see it at all (they do not involve the stress)."""
+    from spectral.timestepping import integrate
+
+    p = make_parameters("fig1", {"Lambda3": 1.0})  # a stress diffusion that matters at M = 24
+    runs = {}
+    for phi_d in (0.0, 1e-4, 1e-3, 1e-2):
+        pb = BiofilmProblem(3, p, 24, safeguards=Safeguards(phi_d=phi_d))
+        runs[phi_d] = (pb, integrate(pb, smooth_state(pb), (0, 0.5), "sbdf2", dt=5e-3).X_final)
+    pb0, X0 = runs[0.0]
+    stress = np.concatenate([np.arange(pb0.size)[pb0.slices[n]] for n in FIELDS[3:]])
+    diffs = []
+    for phi_d in (1e-4, 1e-3, 1e-2):
+        X = runs[phi_d][1]
+        for name in ("phi", "c"):
+            s = pb0.slices[name]
+            assert np.abs(X[s] - X0[s]).max() <= 1e-13 * np.abs(X0[s]).max(), name
+        diffs.append(float(np.abs(X[stress] - X0[stress]).max()))
+    slope = float(np.polyfit(np.log([1e-4, 1e-3, 1e-2]), np.log(diffs), 1)[0])
+    assert abs(slope - 1.0) < 0.1, (slope, diffs)
+    assert diffs[0] < 1e-4 * np.abs(X0[stress]).max()
