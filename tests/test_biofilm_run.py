@@ -103,6 +103,19 @@ def test_cli_run_writes_netcdf(tmp_path, capsys):
     assert ds.attrs["command_line"].startswith("biofilm run")
 
 
+def test_cli_run_warns_about_rk_schemes(tmp_path, capsys):
+    """An IMEX Runge-Kutta scheme runs, with a one-line warning pointing to the SBDF schemes
+    (they fail on runs with a biofilm front; docs/transient.md); the SBDF default does not."""
+    base = ["run", "--model", "2", "--preset", "fig1", "--set", "w=0.05", "--n", "48",
+            "--t-end", "0.02", "--dt", "0.01", "--quiet", "--grid", "single"]
+    rc = main(base + ["--scheme", "ark324", "--out", str(tmp_path / "rk.nc")])
+    err = capsys.readouterr().err
+    assert rc == 0 and err.count("\n") == 1 and "use sbdf1-4" in err
+    assert open_run(tmp_path / "rk.nc").attrs["scheme"] == "ark324"
+    rc = main(base + ["--out", str(tmp_path / "sbdf.nc")])
+    assert rc == 0 and "warning" not in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     "argv, fragment",
     [

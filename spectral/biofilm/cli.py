@@ -26,7 +26,9 @@ def register(sub: Any) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--save-times", type=_times, default=None, metavar="T1,T2,...")
     g.add_argument("--save-every", type=float, default=None, metavar="DT")
-    p.add_argument("--scheme", default=None, help="time stepper (see spectral.timestepping)")
+    p.add_argument("--scheme", default=None,
+                   help="time stepper (default sbdf2; sbdf1-4 suit the biofilm models; the IMEX "
+                   "Runge-Kutta schemes fail on runs with a contact line, docs/transient.md)")
     s = p.add_mutually_exclusive_group()
     s.add_argument("--rtol", type=float, default=None, help="adaptive steps with this tolerance")
     s.add_argument("--dt", type=float, default=None, help="fixed step size")
@@ -52,6 +54,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     if scheme not in available_schemes():
         names = ", ".join(available_schemes())
         raise CLIError(f"--scheme '{scheme}' unknown; choose one of {names}")
+    if not scheme.startswith("sbdf"):
+        print(f"biofilm: warning: --scheme {scheme}: the IMEX Runge-Kutta schemes blow up in the "
+              f"stress within the first steps of runs with a biofilm front (measured on fig1); "
+              f"use sbdf1-4 (docs/transient.md, 'Time order on the full system')",
+              file=sys.stderr)
     t_end = args.t_end if args.t_end is not None else params.t_end
     if t_end is None:
         raise CLIError("--t-end is required without --preset")
