@@ -323,3 +323,53 @@ def test_model3_regularisation_phi_d_converges_as_it_is_removed():
     slope = float(np.polyfit(np.log([1e-4, 1e-3, 1e-2]), np.log(diffs), 1)[0])
     assert abs(slope - 1.0) < 0.1, (slope, diffs)
     assert diffs[0] < 1e-4 * np.abs(X0[stress]).max()
+
+
+@pytest.mark.parametrize("model", [1, 2, 3])
+def test_implicit_and_explicit_stress_rotation_are_the_same_equations(model):
+    """Moving the shear part gdot G0 tau of (4.3) into L(X*) changes the split only: -L X + F
+    agrees to rounding; the coupled operator's rows, matvec and factorisation agree with its
+    dense matrix."""
+    p = make_parameters("fig1", {"closure_modulus": "consistent"} if model == 1 else {})
+    a, b = (BiofilmProblem(model, p, 40, stress_rotation=k) for k in ("implicit", "explicit"))
+    X = smooth_state(a) + 1e-3 * RNG.standard_normal(a.size)
+    ra, rb = full_rhs(a, X), full_rhs(b, X)
+    for name in FIELDS:
+        sl = a.slices[name]
+        assert np.max(np.abs(ra[sl] - rb[sl])) <= 1e-12 * max(1.0, np.max(np.abs(rb[sl]))), name
+    L = a.linear_operator(X)
+    A = L.toarray()
+    assert not np.allclose(A, b.linear_operator(X).toarray())
+    assert np.abs(L @ X - A @ X).max() <= 1e-12 * np.abs(A @ X).max()
+    rows = np.arange(0, a.size, 5)
+    assert np.array_equal(L[rows], A[rows])
+    mass = a.mass_matrix().diagonal()
+    for alpha, h in ((1.5, 0.3), (1.0, 2.0)):
+        R = RNG.standard_normal(a.size)
+        x = L.factorize(alpha, mass, h).solve(R)
+        exact = np.linalg.solve(alpha * np.diag(mass) + h * A, R)
+        assert np.abs(x - exact).max() <= 1e-11 * np.abs(exact).max()
+
+
+def test_stress_rotation_input_checks():
+    p = make_parameters("fig1")
+    with pytest.raises(ValueError, match="stress_rotation"):
+        BiofilmProblem(2, p, 40, stress_rotation="semi")
+    with pytest.raises(ValueError, match=r"\|a\| < 1"):
+        BiofilmProblem(2, p.replace(a=1.0), 40, stress_rotation="implicit")
+
+
+def test_rotation_matrix_is_the_shear_part_of_the_stress_source():
+    """terms.rotation_matrix(a) reproduces the gdot terms of terms.stress_source."""
+    a = 0.7
+    tau = RNG.standard_normal((4, 6))
+    gdot = RNG.standard_normal(6)
+    zero = np.zeros(6)
+    with_g = terms.stress_source(*tau, gdot, zero, a, np.inf, np.inf)
+    without = terms.stress_source(*tau, zero, zero, a, np.inf, np.inf)
+    G0 = terms.rotation_matrix(a)
+    diff = np.array(with_g[:3]) - np.array(without[:3])
+    assert np.abs(diff - gdot * (G0 @ tau[:3])).max() < 1e-14
+    assert np.array_equal(with_g[3], without[3])
+    lam = np.array(sorted(np.linalg.eigvals(G0), key=lambda z: z.imag))
+    assert np.allclose(lam, [-1j * np.sqrt(1 - a * a), 0.0, 1j * np.sqrt(1 - a * a)])

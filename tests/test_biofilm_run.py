@@ -114,6 +114,9 @@ def test_cli_run_warns_about_rk_schemes(tmp_path, capsys):
     assert open_run(tmp_path / "rk.nc").attrs["scheme"] == "ark324"
     rc = main(base + ["--out", str(tmp_path / "sbdf.nc")])
     assert rc == 0 and "warning" not in capsys.readouterr().err
+    assert open_run(tmp_path / "sbdf.nc").attrs["stress_rotation"] == "explicit"
+    rc = main(base + ["--stress-rotation", "implicit", "--out", str(tmp_path / "rot.nc")])
+    assert rc == 0 and open_run(tmp_path / "rot.nc").attrs["stress_rotation"] == "implicit"
 
 
 @pytest.mark.parametrize(

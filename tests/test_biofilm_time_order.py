@@ -63,6 +63,20 @@ def test_time_order_on_the_full_system(prepared, name):
     assert abs(slope - order) < tol, (slope, errs)
 
 
+@pytest.mark.parametrize("name", ["sbdf2", "sbdf3"])
+def test_sbdf_order_with_implicit_stress_rotation(prepared, name):
+    """The shear part of (4.3) in ``L(X*)`` (``stress_rotation="implicit"``) keeps the order;
+    the same reference (the equations are the same)."""
+    pb, X0, ref = prepared
+    model = pb.model
+    pb_i = BiofilmProblem(model, pb.params, 24, stress_rotation="implicit")
+    steps = STEPS[name]
+    errs = [field_error(pb_i, integrate(pb_i, X0, (0, T), name, dt=h).X_final, ref)
+            for h in steps]
+    slope = float(np.polyfit(np.log(steps), np.log(errs), 1)[0])
+    assert abs(slope - get_scheme(name).order) < 0.2, (slope, errs)
+
+
 def test_explicit_stage_projection_is_the_quasi_static_momentum_balance(prepared):
     """``project_explicit_stage`` changes ``vx`` only, to the solution of ``L_v vx = F_v``: the
     momentum rows of ``-L X + F`` vanish there, the boundary values hold, and the result does

@@ -201,6 +201,7 @@ def run_front_resolved(
     transfer_history: bool = True,
     remap_schedule: Sequence[tuple[float, float]] | None = None,
     mapping: Map | None = None,
+    stress_rotation: str = "explicit",
     **policy_options: Any,
 ) -> xr.Dataset:
     """Integrate model ``model`` on a front-following mapped grid; return the snapshots.
@@ -217,6 +218,7 @@ def run_front_resolved(
     same grid sequence, e.g. to measure the time-stepping error alone.  ``mapping``: a fixed
     map instead of the front-following one (no remaps); ``IdentityMap()`` gives the plain
     single Chebyshev grid through the same driver (for like-for-like comparisons).
+    ``stress_rotation``: as in :func:`spectral.biofilm.run.run`.
     """
     if policy is None:
         policy = AdaptationPolicy(**policy_options)
@@ -237,7 +239,7 @@ def run_front_resolved(
         center = _initial_center(policy, params, M, profiles)
         grid = MappedGrid(M, policy.make_map(center))
     problem = BiofilmProblem(model, params, M, safeguards=safeguards, subsystem=subsystem,
-                             grid=grid)
+                             grid=grid, stress_rotation=stress_rotation)
     out_fields = OUTPUT_FIELDS if subsystem == "full" else ("phi", "c", "ve", "ve_c")
     fields0, init_desc = initial_state(problem.y, params, profiles)
     tail0 = grid.tail(fields0["phi"])
@@ -311,7 +313,8 @@ def run_front_resolved(
         pb = state["problem"]
         grid_new = pb.grid.with_map(policy.make_map(c_new))
         pb_new = BiofilmProblem(
-            model, params, M, safeguards=problem.safeguards, subsystem=subsystem, grid=grid_new
+            model, params, M, safeguards=problem.safeguards, subsystem=subsystem, grid=grid_new,
+            stress_rotation=stress_rotation,
         )
         X_new = remap(pb, pb_new, solver.X)
         check_state(pb_new, X_new, solver.t)

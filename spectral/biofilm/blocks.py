@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 import scipy.sparse as sps
 from numpy.typing import NDArray
-from scipy.linalg.lapack import dgetrf, dgetrs
+from scipy.linalg.lapack import dgetrf, dgetrs, zgetrf, zgetrs
 
 Array = NDArray[np.float64]
 
@@ -109,4 +109,126 @@ class BlockFactorization:
         X = np.empty_like(R)
         for s, f in self.parts:
             X[s] = R[s] / f if isinstance(f, np.ndarray) else dgetrs(f[0], f[1], R[s], trans=1)[0]
+        return X
+
+
+class RotationCoupledOperator:
+    """``L = diag(L_1, ..., L_k) - C``: a :class:`BlockDiagonalOperator` plus the pointwise
+    coupling ``C`` of three fields that share one diagonal block ``B``,
+    ``(C X)_c = g(y) sum_d G0[c, d] X_d`` (``c, d`` over the three fields), with a constant
+    3x3 matrix ``G0`` with eigenvalues ``0, +-i omega`` (``omega > 0``).
+
+    The stress rotation of (4.3): ``G0`` couples ``tau_xx, tau_xy, tau_yy`` with ``g = gdot``
+    (:class:`~spectral.biofilm.problem.BiofilmProblem`, ``stress_rotation="implicit"``).  In
+    the eigenvector coordinates ``sigma = V^-1 tau`` of ``G0`` the three fields decouple:
+    ``(a + h B - h lambda_k diag(g)) sigma_k = (V^-1 R)_k``, so ``a M + h L`` costs the real LU
+    of ``a + h B`` (``lambda = 0``, shared with the other fields) and one complex LU for
+    ``lambda = i omega`` (the ``-i omega`` part is its complex conjugate: ``R`` is real).
+    """
+
+    def __init__(self, base: BlockDiagonalOperator, coupled: Sequence[slice], g: Array,
+                 G0: Array) -> None:
+        G0 = np.asarray(G0, dtype=float)
+        if G0.shape != (3, 3) or len(coupled) != 3:
+            raise ValueError("the coupling needs three fields and a 3x3 matrix")
+        lam, V = _rotation_eigenvectors(G0)
+        self.base, self.coupled, self.g, self.G0 = base, tuple(coupled), np.asarray(g), G0
+        self.omega, self.V, self.V_inv = lam, V, np.linalg.inv(V)
+        self.blocks, self.offsets, self.shape = base.blocks, base.offsets, base.shape
+        n = self.g.size
+        for s in self.coupled:
+            if s.stop - s.start != n:
+                raise ValueError("coupled fields and g differ in length")
+
+    def _coupling(self, X: Array) -> list[Array]:
+        T = [X[s] for s in self.coupled]
+        return [self.g * sum(self.G0[c, d] * T[d] for d in range(3) if self.G0[c, d])
+                for c in range(3)]
+
+    def __matmul__(self, X: Array) -> Array:
+        X = np.asarray(X, dtype=float)
+        out = self.base @ X
+        for s, cx in zip(self.coupled, self._coupling(X), strict=True):
+            out[s] -= cx
+        return out
+
+    def __getitem__(self, rows) -> Array:
+        rows = np.atleast_1d(np.asarray(rows, dtype=int))
+        out = self.base[rows]
+        for i, r in enumerate(rows):
+            for c, s in enumerate(self.coupled):
+                if s.start <= r < s.stop:
+                    j = r - s.start
+                    for d, sd in enumerate(self.coupled):
+                        out[i, sd.start + j] -= self.g[j] * self.G0[c, d]
+        return out
+
+    def tocsc(self) -> sps.csc_matrix:
+        n, N = self.g.size, self.shape[0]
+        rows, cols, vals = [], [], []
+        for c, s in enumerate(self.coupled):
+            for d, sd in enumerate(self.coupled):
+                if self.G0[c, d]:
+                    rows.append(np.arange(s.start, s.stop))
+                    cols.append(np.arange(sd.start, sd.start + n))
+                    vals.append(-self.G0[c, d] * self.g)
+        C = sps.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                           shape=(N, N))
+        return (self.base.tocsc() + C).tocsc()
+
+    def toarray(self) -> Array:
+        return self.tocsc().toarray()
+
+    def factorize(self, a: float, mass_diagonal: Array, h: float) -> RotationFactorization:
+        return RotationFactorization(self, a, np.asarray(mass_diagonal, dtype=float), h)
+
+
+def _rotation_eigenvectors(G0: Array) -> tuple[float, np.ndarray]:
+    """``omega`` and ``V = [v_0, v_+, conj(v_+)]`` with ``G0 v_0 = 0``, ``G0 v_+ = i omega v_+``
+    (the conjugate pair exact, so that real right-hand sides give real solutions)."""
+    lam, vecs = np.linalg.eig(G0)
+    k_plus = int(np.argmax(lam.imag))
+    k_zero = int(np.argmin(np.abs(lam)))
+    omega = float(lam[k_plus].imag)
+    if not (omega > 1e-8 and abs(lam[k_zero]) < 1e-12 * max(1.0, omega)):
+        raise ValueError(f"the coupling matrix needs eigenvalues 0, +-i omega with omega > 0, "
+                         f"got {lam}")
+    v0 = vecs[:, k_zero].real
+    vp = vecs[:, k_plus]
+    return omega, np.column_stack([v0, vp, vp.conj()])
+
+
+class RotationFactorization:
+    """LU factors of ``a M + h L`` for a :class:`RotationCoupledOperator` (its docstring)."""
+
+    def __init__(self, op: RotationCoupledOperator, a: float, mass: Array, h: float) -> None:
+        self.op = op
+        self.base = BlockFactorization(op.base, a, mass, h)
+        s0 = op.coupled[0]
+        for s in op.coupled:
+            if not np.all(mass[s] == 1.0):
+                raise ValueError("the coupled fields must have unit mass (no boundary rows)")
+        self._real = next(f for s, f in self.base.parts if s == s0)
+        k = int(np.searchsorted(op.offsets, int(s0.start), side="right") - 1)
+        B = op.blocks[k]
+        A = (h * B).astype(complex) if B.ndim == 2 else np.diag(h * B).astype(complex)
+        A.flat[:: A.shape[0] + 1] += a - 1j * h * op.omega * op.g
+        lu, piv, info = zgetrf(A.T, overwrite_a=1)
+        if info != 0 or not np.all(np.isfinite(lu.diagonal())):
+            raise np.linalg.LinAlgError("singular rotation block in the implicit system")
+        self._complex = (lu, piv)
+
+    def solve(self, R: Array) -> Array:
+        R = np.asarray(R, dtype=float)
+        X = self.base.solve(R)  # every field; the three coupled ones are overwritten below
+        op = self.op
+        r = np.vstack([R[s] for s in op.coupled])
+        rho = op.V_inv @ r
+        f = self._real
+        rho0 = np.ascontiguousarray(rho[0].real)
+        sigma0 = rho0 / f if isinstance(f, np.ndarray) else dgetrs(f[0], f[1], rho0, trans=1)[0]
+        sigma_p = zgetrs(self._complex[0], self._complex[1], rho[1], trans=1)[0]
+        T = np.outer(op.V[:, 0].real, sigma0) + 2.0 * (np.outer(op.V[:, 1], sigma_p)).real
+        for c, s in enumerate(op.coupled):
+            X[s] = T[c]
         return X

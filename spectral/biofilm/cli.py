@@ -32,6 +32,10 @@ def register(sub: Any) -> None:
     s = p.add_mutually_exclusive_group()
     s.add_argument("--rtol", type=float, default=None, help="adaptive steps with this tolerance")
     s.add_argument("--dt", type=float, default=None, help="fixed step size")
+    p.add_argument("--stress-rotation", choices=["explicit", "implicit"], default="explicit",
+                   help="the shear part gdot G0 tau of the stress equations: explicit (default) "
+                   "or implicit (no step limit from it, a smoother late-time stress; ~40 %% "
+                   "more CPU per step)")
     p.add_argument("--grid", choices=["front", "single"], default="front",
                    help="front: Chebyshev grid mapped to follow the biofilm front (default); "
                    "single: one plain Chebyshev grid")
@@ -80,6 +84,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             out=args.out,
             quiet=args.quiet,
             command_line="biofilm " + " ".join(args.argv),
+            stress_rotation=args.stress_rotation,
         )
     except ValueError as exc:
         raise CLIError(str(exc)) from None

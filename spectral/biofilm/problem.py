@@ -41,13 +41,15 @@ import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from spectral.biofilm import terms
-from spectral.biofilm.blocks import BlockDiagonalOperator
+from spectral.biofilm.blocks import BlockDiagonalOperator, RotationCoupledOperator
 from spectral.chebyshev import ChebyshevGrid
 
 Array = NDArray[np.float64]
 
 FIELDS: tuple[str, ...] = ("phi", "c", "vx", "tau_xx", "tau_xy", "tau_yy", "tau_zz")
 STRESS: tuple[str, ...] = ("tau_xx", "tau_xy", "tau_yy", "tau_zz")
+#: the stresses coupled by the shear rate in (4.3) (:func:`~spectral.biofilm.terms.rotation_matrix`)
+ROTATED: tuple[str, ...] = ("tau_xx", "tau_xy", "tau_yy")
 #: ``full``: all seven fields; ``phi_c``: biomass and nutrient only (models 2 and 3, whose
 #: ``phi`` and ``c`` equations involve neither ``tau`` nor ``vx`` in 1-D).
 SUBSYSTEMS: dict[str, tuple[str, ...]] = {"full": FIELDS, "phi_c": ("phi", "c")}
@@ -113,6 +115,7 @@ class BiofilmProblem:
         subsystem: str = "full",
         grid: Any | None = None,
         stress_advection: str = "implicit",
+        stress_rotation: str = "explicit",
     ) -> None:
         """``grid`` replaces the default ``ChebyshevGrid(M)`` by any grid with the same
         interface (``y`` ascending, ``n``, ``D(1)``, ``weights``, ``to_coeffs``, ``tail``,
@@ -124,11 +127,27 @@ class BiofilmProblem:
         Explicit, it has a CFL limit ``h |ve_c| < ~dy`` that the graded steps of a long run
         violate on the fine front grid (``h = 0.0025 t`` reaches 0.5 at t = 200 where the node
         spacing at the front is ~6e-4 at M = 128): measured on fig1, model 2, t = 200, max
-        ``|phi tau_xy|`` grew with M (0.07, 0.08, 0.96, 5e3 at M = 96, 128, 192, 256)."""
+        ``|phi tau_xy|`` grew with M (0.07, 0.08, 0.96, 5e3 at M = 96, 128, 192, 256).
+
+        ``stress_rotation``: the shear part ``gdot G0 (tau_xx, tau_xy, tau_yy)`` of (4.3)
+        (:func:`~spectral.biofilm.terms.rotation_matrix`, eigenvalues ``0, +-i gdot
+        sqrt(1 - a^2)``) in ``F`` (``"explicit"``, default) or in ``L(X*)`` (``"implicit"``,
+        ``gdot`` from ``X*``; solved in the eigenvectors of ``G0``: one more complex LU per
+        step, :class:`~spectral.biofilm.blocks.RotationCoupledOperator`).  Explicit, SBDF2's
+        extrapolation is weakly unstable on the imaginary axis: it caps the step at ~0.65 on
+        fig1 and lets the late-time stress grow at the default cap 0.5 (measured, fig1 model
+        2, M = 128, t = 200: max ``|phi tau_xy|`` 0.51 explicit, 0.06 implicit; ~45 % more CPU)."""
         if stress_advection not in ("implicit", "explicit"):
             raise ValueError(f"stress_advection must be 'implicit' or 'explicit', got "
                              f"{stress_advection!r}")
         self.stress_advection = stress_advection
+        if stress_rotation not in ("implicit", "explicit"):
+            raise ValueError(f"stress_rotation must be 'implicit' or 'explicit', got "
+                             f"{stress_rotation!r}")
+        if stress_rotation == "implicit" and not abs(params["a"]) < 1.0:
+            raise ValueError(f"stress_rotation='implicit' needs |a| < 1, got a = {params['a']} "
+                             f"(at |a| = 1 the shear part of (4.3) is nilpotent; use 'explicit')")
+        self.stress_rotation = stress_rotation
         if model not in (1, 2, 3):
             raise ValueError(f"model must be 1, 2 or 3, got {model!r}")
         if subsystem not in SUBSYSTEMS:
@@ -316,7 +335,12 @@ class BiofilmProblem:
             for name in STRESS:
                 blocks[name] = Ltau
         ordered = [blocks[f] for f in self.fields] + [np.zeros(1)]  # Q' = int g_n: explicit
-        return BlockDiagonalOperator(ordered)
+        op = BlockDiagonalOperator(ordered)
+        if self.subsystem == "full" and self.stress_rotation == "implicit":
+            gdot = kin["gdot"] if kin is not None else self.D @ X_star[self.slices["vx"]]
+            return RotationCoupledOperator(op, [self.slices[n] for n in ROTATED], gdot,
+                                           terms.rotation_matrix(p["a"]))
+        return op
 
     def momentum_operator(self, coef: dict[str, Array]) -> Array:
         """The ``vx`` block of ``L``: ``rho vx_t = d_y(nu d_y vx) + ...`` (4.3), so
@@ -392,6 +416,11 @@ class BiofilmProblem:
                 f["tau_xx"], f["tau_xy"], f["tau_yy"], f["tau_zz"], kin["gdot"], kin["e"],
                 p["a"], L1, p["Re_n"],
             )
+            if self.stress_rotation == "implicit":  # the shear part gdot G0 tau is in L
+                G0 = terms.rotation_matrix(p["a"])
+                src = [s_c - kin["gdot"] * sum(G0[c, d] * f[ROTATED[d]] for d in range(3)
+                                               if G0[c, d])
+                       for c, s_c in enumerate(src[:3])] + [src[3]]
             for name, s_ij in zip(STRESS, src, strict=True):
                 # relaxation -tau/Lambda1 is implicit (in L): add it back to the source
                 out[name] = s_ij + f[name] / L1

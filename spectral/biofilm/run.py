@@ -147,6 +147,7 @@ def run_attributes(
             "M": problem.M,
             "subsystem": subsystem,
             "stress_advection": problem.stress_advection,
+            "stress_rotation": problem.stress_rotation,
             "grid": grid,
             "scheme": scheme,
             "step_control": "fixed" if dt is not None else "adaptive",
@@ -184,18 +185,22 @@ def run(
     safeguards: Safeguards | None = None,
     command_line: str | None = None,
     subsystem: str = "full",
+    stress_rotation: str = "explicit",
 ) -> xr.Dataset:
     """Integrate model ``model`` from the initial data to ``t_end``; return the snapshots.
 
     ``dt`` fixes the step (then ``rtol`` is ignored); otherwise steps are adaptive with
-    ``rtol``/``atol``.  ``t_end`` defaults to the preset's end time.  Raises
-    :class:`RunStoppedError` when a check fails (the file keeps the snapshots so far).
+    ``rtol``/``atol``.  ``t_end`` defaults to the preset's end time.  ``stress_rotation``:
+    the shear part ``gdot G0 tau`` of the stress equations explicit (default) or implicit
+    (:class:`~spectral.biofilm.problem.BiofilmProblem`).  Raises :class:`RunStoppedError`
+    when a check fails (the file keeps the snapshots so far).
     """
     if callable(dt):
         raise ValueError("dt must be a number on the single grid (a callable step: use "
                          "run_front_resolved)")
     t_end, times, out = run_inputs(params, t_end, save_times, save_every, dt, rtol, out)
-    problem = BiofilmProblem(model, params, M, safeguards=safeguards, subsystem=subsystem)
+    problem = BiofilmProblem(model, params, M, safeguards=safeguards, subsystem=subsystem,
+                             stress_rotation=stress_rotation)
     out_fields = OUTPUT_FIELDS if subsystem == "full" else ("phi", "c", "ve", "ve_c")
     fields0, init_desc = initial_state(problem.y, params, profiles)
     tail0 = problem.grid.tail(fields0["phi"])

@@ -89,6 +89,17 @@ def stress_source(
     return f_xx, f_xy, f_yy, f_zz
 
 
+def rotation_matrix(a: float) -> Array:
+    """``G0`` with ``(F_xx, F_xy, F_yy) = gdot G0 (tau_xx, tau_xy, tau_yy) + ...`` in
+    :func:`stress_source`: the velocity-gradient (rotation and stretching by shear) part of
+    (4.3).  Eigenvalues ``0, +-i sqrt(1 - a^2)``."""
+    return np.array([
+        [0.0, 1.0 + a, 0.0],
+        [0.5 * (a - 1.0), 0.0, 0.5 * (a + 1.0)],
+        [0.0, a - 1.0, 0.0],
+    ])
+
+
 def closure_determinant_factors(
     tau_xx: Array, tau_xy: Array, tau_yy: Array, tau_zz: Array, G: float
 ) -> tuple[Array, Array, Array]:
