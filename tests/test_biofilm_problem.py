@@ -297,6 +297,13 @@ def test_model1_loss_of_positive_definiteness_is_a_clear_stop():
     X[pb.slices["tau_xx"]] *= 0.5  # now inside: no stop
     check_state(pb, X, 4.5)
     assert np.all(np.isfinite(pb.linear_operator(X, 4.5) @ X))
+    # already on the consistent modulus: no suggestion to switch to it
+    pc = BiofilmProblem(1, make_parameters("fig1", {"closure_modulus": "consistent"}), 32)
+    X[pb.slices["tau_xx"]] = -1.2 * pc.G * np.exp(-(((y - y[j]) / 0.05) ** 2))
+    with pytest.raises(RunStoppedError) as exc:
+        check_state(pc, X, 4.5)
+    assert "closure_modulus=consistent" not in str(exc.value)
+    assert "not resolved" in str(exc.value)
 
 
 def test_model3_regularisation_phi_d_converges_as_it_is_removed():

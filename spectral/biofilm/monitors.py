@@ -100,10 +100,14 @@ def check_closure(problem: BiofilmProblem, X: np.ndarray, t: float, where: str =
     worst = np.minimum(np.minimum(d1, d2 / problem.G), d3)
     j = int(np.argmin(worst))
     if not worst[j] > 0.0:
+        modulus = problem.params["closure_modulus"]
+        hint = ("try --set closure_modulus=consistent" if modulus != "consistent" else
+                "the stress near the biofilm front is not resolved (docs/transient.md, "
+                "'Stress')")
         raise RunStoppedError(
             f"tau + G I lost positive definiteness{where} (G = {problem.G:.4g}, "
-            f"closure_modulus = {problem.params['closure_modulus']!r}): model 1's closure "
-            f"ln det(tau + G I) does not exist; try --set closure_modulus=consistent",
+            f"closure_modulus = {modulus!r}): model 1's closure ln det(tau + G I) does not "
+            f"exist; {hint}",
             t,
             float(problem.y[j]),
         )
