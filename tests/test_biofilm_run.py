@@ -236,3 +236,25 @@ def test_bad_step_options_fail_before_stepping(tmp_path, kwargs, fragment):
     with pytest.raises(ValueError, match=fragment):
         run(2, make_parameters("fig1", FAST), M=M, t_end=0.1, out=out, **kwargs)
     assert not out.exists()
+
+
+def test_a_killed_run_keeps_its_snapshots(tmp_path):
+    """Each snapshot is synced to disk: a process that dies without closing the file (no
+    exception handler runs) leaves a readable file with every snapshot and status 'running'."""
+    import subprocess
+    import sys
+
+    path = tmp_path / "killed.nc"
+    code = (
+        "import os, numpy as np\n"
+        "from spectral.biofilm.output import SnapshotWriter\n"
+        f"w = SnapshotWriter({str(path)!r}, np.linspace(0, 1, 5), ('phi',), {{'a': 1}})\n"
+        "w.write(0.0, {'phi': np.ones(5)}, {'min_phi': 1.0})\n"
+        "w.write(1.0, {'phi': 2 * np.ones(5)}, {'min_phi': 2.0})\n"
+        "os._exit(0)\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+    ds = open_run(path)
+    assert list(ds.t.values) == [0.0, 1.0] and ds.attrs["status"] == "running"
+    assert np.array_equal(ds.phi.values[:, 0], [1.0, 2.0])
+    assert np.isnan(ds.max_phi.values).all()  # never written: NaN, not garbage
