@@ -44,15 +44,16 @@ TIMES = (20.0, 60.0, 200.0)
 #: whole width, a whole width ahead, the front detected half as often: 22 remaps.
 WIDE = {"recenter": 0.5, "lead": 1.0}
 WIDER = {"recenter": 1.0, "lead": 1.0, "check_fraction": 1.0}
-#: (M, rate, h_max, policy options): steps h = rate t in [rate/10, h_max]; the last row is the
-#: default.  h_max = 0.65 > H_MAX: at the edge of the explicit stress rotation's stability
+POLICIES: dict[str, dict] = {"default": {}, "WIDE": WIDE, "WIDER": WIDER}
+#: (M, rate, h_max, a key of POLICIES): steps h = rate t in [rate/10, h_max]; the last row is
+#: the default.  h_max = 0.65 > H_MAX: at the edge of the explicit stress rotation's stability
 #: (0.75 stops at t ~ 171-195 with vx unresolved); phi alone (subsystem phi_c) stays within
 #: 1e-6 up to h_max = 0.8.
-OURS: tuple[tuple[int, float, float, dict], ...] = (
-    (72, 0.03, 0.65, WIDER), (72, 0.03, H_MAX, WIDER), (80, 0.03, H_MAX, WIDER),
-    (72, 0.03, H_MAX, WIDE), (80, 0.0125, H_MAX, WIDE),
-    (80, 0.01, H_MAX, {}), (96, 0.005, H_MAX, {}), (96, 0.0025, H_MAX, {}),
-    (128, 0.0025, H_MAX, {}),
+OURS: tuple[tuple[int, float, float, str], ...] = (
+    (72, 0.03, 0.65, "WIDER"), (72, 0.03, H_MAX, "WIDER"), (80, 0.03, H_MAX, "WIDER"),
+    (72, 0.03, H_MAX, "WIDE"), (80, 0.0125, H_MAX, "WIDE"),
+    (80, 0.01, H_MAX, "default"), (96, 0.005, H_MAX, "default"),
+    (96, 0.0025, H_MAX, "default"), (128, 0.0025, H_MAX, "default"),
 )
 #: (M, dt): dt = 0.05 * 128 / M as in ``benchmarks.paper_fd.study``, then the grids and the
 #: largest steps that run near the 1e-6 level (the full system blows up in tau_yy with
@@ -127,11 +128,12 @@ def main() -> None:
     rerun: dict[str, Callable[[], float]] = {}
     print("| method | setting | CPU s | t = 20 | t = 60 | t = 200 |")
     print("|---|---|---|---|---|---|")
-    for M, rate, h_max, policy in OURS:
+    for M, rate, h_max, name in OURS:
+        policy = POLICIES[name]
         e, cpu = errors_ours(M, rate, ref, y, h_max, policy)
         label = (f"M = {M}, h = {rate:g} t" + (f" <= {h_max:g}" if h_max != H_MAX else "")
-                 + {id(WIDE): ", WIDE", id(WIDER): ", WIDER"}.get(id(policy), "")
-                 + (" (default)" if (M, rate, h_max, policy) == OURS[-1] else ""))
+                 + (f", {name}" if policy else "")
+                 + (" (default)" if (M, rate, h_max, name) == OURS[-1] else ""))
         rows["ours"].append((label, e, cpu))
         rerun[label] = lambda M=M, rate=rate, h_max=h_max, policy=policy: errors_ours(
             M, rate, ref, y, h_max, policy, repeats=1)[1]

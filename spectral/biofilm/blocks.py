@@ -112,6 +112,13 @@ class BlockFactorization:
         return X
 
 
+def pointwise_coupling(G0: Array, g: Array, fields: Sequence[Array]) -> list[Array]:
+    """``(C X)_c = g sum_d G0[c, d] X_d`` for ``c`` over the coupled fields: the coupling of
+    :class:`RotationCoupledOperator` (and, in ``F``, of the explicit split)."""
+    return [g * sum(G0[c, d] * fields[d] for d in range(len(fields)) if G0[c, d])
+            for c in range(len(fields))]
+
+
 class RotationCoupledOperator:
     """``L = diag(L_1, ..., L_k) - C``: a :class:`BlockDiagonalOperator` plus the pointwise
     coupling ``C`` of three fields that share one diagonal block ``B``,
@@ -131,24 +138,20 @@ class RotationCoupledOperator:
         G0 = np.asarray(G0, dtype=float)
         if G0.shape != (3, 3) or len(coupled) != 3:
             raise ValueError("the coupling needs three fields and a 3x3 matrix")
-        lam, V = _rotation_eigenvectors(G0)
+        omega, V = _rotation_eigenvectors(G0)
         self.base, self.coupled, self.g, self.G0 = base, tuple(coupled), np.asarray(g), G0
-        self.omega, self.V, self.V_inv = lam, V, np.linalg.inv(V)
+        self.omega, self.V, self.V_inv = omega, V, np.linalg.inv(V)
         self.blocks, self.offsets, self.shape = base.blocks, base.offsets, base.shape
         n = self.g.size
         for s in self.coupled:
             if s.stop - s.start != n:
                 raise ValueError("coupled fields and g differ in length")
 
-    def _coupling(self, X: Array) -> list[Array]:
-        T = [X[s] for s in self.coupled]
-        return [self.g * sum(self.G0[c, d] * T[d] for d in range(3) if self.G0[c, d])
-                for c in range(3)]
-
     def __matmul__(self, X: Array) -> Array:
         X = np.asarray(X, dtype=float)
         out = self.base @ X
-        for s, cx in zip(self.coupled, self._coupling(X), strict=True):
+        coupling = pointwise_coupling(self.G0, self.g, [X[s] for s in self.coupled])
+        for s, cx in zip(self.coupled, coupling, strict=True):
             out[s] -= cx
         return out
 

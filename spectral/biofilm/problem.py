@@ -41,7 +41,11 @@ import scipy.sparse as sps
 from numpy.typing import NDArray
 
 from spectral.biofilm import terms
-from spectral.biofilm.blocks import BlockDiagonalOperator, RotationCoupledOperator
+from spectral.biofilm.blocks import (
+    BlockDiagonalOperator,
+    RotationCoupledOperator,
+    pointwise_coupling,
+)
 from spectral.chebyshev import ChebyshevGrid
 
 Array = NDArray[np.float64]
@@ -326,11 +330,10 @@ class BiofilmProblem:
                 Ltau = -(p["Lambda3"] / L1) * diffusion
                 Ltau[np.diag_indices_from(Ltau)] += 1.0 / L1
             elif implicit_transport:
-                Ltau = kin["ve_c"][:, None] * self.D
-                Ltau.reshape(-1)[:: self.n + 1] += 1.0 / L1
+                Ltau = np.diag(np.full(self.n, 1.0 / L1))
             else:
                 Ltau = np.full(self.n, 1.0 / L1)
-            if implicit_transport and self.model == 3:
+            if implicit_transport:
                 Ltau += kin["ve_c"][:, None] * self.D
             for name in STRESS:
                 blocks[name] = Ltau
@@ -417,10 +420,9 @@ class BiofilmProblem:
                 p["a"], L1, p["Re_n"],
             )
             if self.stress_rotation == "implicit":  # the shear part gdot G0 tau is in L
-                G0 = terms.rotation_matrix(p["a"])
-                src = [s_c - kin["gdot"] * sum(G0[c, d] * f[ROTATED[d]] for d in range(3)
-                                               if G0[c, d])
-                       for c, s_c in enumerate(src[:3])] + [src[3]]
+                shear = pointwise_coupling(terms.rotation_matrix(p["a"]), kin["gdot"],
+                                           [f[name] for name in ROTATED])
+                src = [s_c - sh for s_c, sh in zip(src[:3], shear, strict=True)] + [src[3]]
             for name, s_ij in zip(STRESS, src, strict=True):
                 # relaxation -tau/Lambda1 is implicit (in L): add it back to the source
                 out[name] = s_ij + f[name] / L1
