@@ -48,7 +48,7 @@ from spectral.biofilm.front import AdaptationPolicy, detect_front, remap
 from spectral.biofilm.initial import Profile, initial_state
 from spectral.biofilm.monitors import RunStoppedError, check_state, monitors
 from spectral.biofilm.output import SnapshotWriter, open_run
-from spectral.biofilm.problem import BiofilmProblem, Safeguards
+from spectral.biofilm.problem import ERROR_FIELDS, BiofilmProblem, Safeguards
 from spectral.biofilm.progress import RunProgress
 from spectral.biofilm.run import (
     INITIAL_TAIL_LIMIT,
@@ -147,8 +147,52 @@ class GradedStep:
 #: overflowed at t = 154 (h = 1.5); the default run to t = 200 reaches h = 0.5 and completes.
 H_MAX = 0.5
 
-#: default steps ``h = 0.0025 t`` in ``[2.5e-4, H_MAX]`` (module docstring)
-DEFAULT_DT = GradedStep(0.0025, 2.5e-4, H_MAX)
+#: prescribed steps ``h = 0.0025 t`` in ``[2.5e-4, H_MAX]`` (the default until 2026-12-18;
+#: ``dt=GRADED_DT``, ``biofilm run --graded 0.0025``): 3459 steps to t = 200 on fig1
+GRADED_DT = GradedStep(0.0025, 2.5e-4, H_MAX)
+
+#: default step: adaptive (``dt=None``) with this ``rtol`` (``atol = 1e-3 rtol``), the error
+#: per step (module docstring)
+DEFAULT_RTOL = 3e-3
+DEFAULT_DT = None
+
+#: the largest front displacement per adaptive step, in node spacings at the front
+#: (:func:`front_step_limit`; full system only).  Measured on fig1, model 2, M = 128, SBDF2,
+#: rtol = 3e-3, t = 200 (docs/transient.md, "Adaptive steps"): 0.5 blew up in the stress at
+#: the contact line (max ``|phi tau_xy|`` 1e5); 0.25 ran, 1507 steps, but the stress there grew
+#: to 1.1; 0.15: 2398 steps, 0.15 (the graded steps: 0.17); 0.1: 3530 steps, 0.05.
+FRONT_COURANT = 0.15
+
+
+def default_error_fields(model: int) -> tuple[str, ...]:
+    """The fields that steer adaptive steps by default: ``phi`` and ``c`` for models 2 and 3,
+    whose ``phi, c`` equations do not involve the stress, so that the step sequence, the remaps
+    and hence ``phi, c`` are the same in both models to the last bit (the identity of MODEL.md
+    section 7); model 1 couples ``phi`` to ``tau`` (the closure) and adds the stress
+    (:data:`~spectral.biofilm.problem.ERROR_FIELDS`).  The stress of models 2 and 3 is kept
+    stable by :func:`front_step_limit` instead, which depends on ``phi`` only."""
+    return ("phi", "c") if model in (2, 3) else ERROR_FIELDS
+
+
+def front_step_limit(y: np.ndarray, y_front: float | None, speed: float, courant: float,
+                     h_max: float = np.inf) -> float:
+    """The largest step that moves the front by at most ``courant`` node spacings:
+    ``courant * dy_f / |v|`` (``dy_f`` the spacing of the nodes around the front ``y_front``,
+    ``v`` its measured speed), at most ``h_max``; ``h_max`` when either is unknown.
+
+    The stability limit of the explicit stress terms at the contact line.  Where the front
+    crosses nodes, ``phi`` is not smooth in time (the clipped mobility switches on), so the
+    extrapolated ``e = d_y ve_c`` (four derivatives of ``phi``) and the stretching ``e tau`` are
+    wrong there at O(1) once the front moves by about a node spacing per step; the stress takes
+    the kick.  Measured on fig1, model 2, M = 128: prescribed steps ``h = 0.01 t`` (about one
+    spacing per step at t ~ 3) let ``max |phi tau|`` grow to ~3e3 by t = 6, ``h = 0.02 t``
+    overflowed by t = 3.5, ``h = 0.0025 t`` kept it at ~2; the local error of ``phi`` and ``c``
+    stays within rtol = 3e-3 at ~3x larger steps, so their error control alone does not see
+    it."""
+    if y_front is None or not np.isfinite(speed) or speed == 0.0:
+        return h_max
+    k = int(np.clip(np.searchsorted(y, y_front), 1, y.size - 1))
+    return float(min(h_max, courant * (y[k] - y[k - 1]) / abs(speed)))
 
 
 def carry_history(old: IMEXSolver, new: IMEXSolver, old_pb: BiofilmProblem,
@@ -202,12 +246,23 @@ def run_front_resolved(
     remap_schedule: Sequence[tuple[float, float]] | None = None,
     mapping: Map | None = None,
     stress_rotation: str = "explicit",
+    error_fields: Sequence[str] | None = None,
+    error_control: str = "step",
+    dt_max: float | None = None,
+    front_courant: float | None = None,
     **policy_options: Any,
 ) -> xr.Dataset:
     """Integrate model ``model`` on a front-following mapped grid; return the snapshots.
 
-    Arguments as :func:`spectral.biofilm.run.run` (``dt`` fixes the step, ``dt=None`` with
-    ``rtol`` makes it adaptive), plus the adaptation ``policy`` (an
+    Arguments as :func:`spectral.biofilm.run.run` (``dt`` a number or a callable ``t -> h``
+    prescribes the steps, e.g. :data:`GRADED_DT`; ``dt=None``, the default, makes them
+    adaptive with ``rtol`` (default :data:`DEFAULT_RTOL`) and ``atol`` (default ``1e-3
+    rtol``)).  Adaptive steps: ``error_control`` ``"step"`` (default: error per step) or
+    ``"unit-step"`` (:class:`~spectral.timestepping.IMEXSolver`); ``error_fields`` the fields in
+    the error norm (default :func:`default_error_fields`); ``front_courant`` the largest front
+    displacement per step in node spacings (default :data:`FRONT_COURANT`, full system only,
+    ``np.inf`` switches it off; :func:`front_step_limit`); ``dt_max`` a fixed upper bound.
+    Plus the adaptation ``policy`` (an
     :class:`~spectral.biofilm.front.AdaptationPolicy`; or its fields as keywords, e.g.
     ``width=0.02``).  ``profiles`` must be callables (the grid is chosen from the data).
     ``log`` receives a line per remap and per snapshot (progress).  ``transfer_history``: at
@@ -224,12 +279,27 @@ def run_front_resolved(
         policy = AdaptationPolicy(**policy_options)
     elif policy_options:
         raise ValueError("give either policy or its options, not both")
+    if dt is None and rtol is None:
+        rtol = DEFAULT_RTOL
     t_end, times, out = run_inputs(params, t_end, save_times, save_every, dt, rtol, out)
     for name, prof in (profiles or {}).items():
         if not callable(prof):
             raise ValueError(f"profile '{name}' must be a callable y -> values (the grid moves)")
     if atol is None and rtol is not None:
         atol = 1e-3 * rtol
+    if dt is None and not (np.isfinite(atol) and atol >= 0):
+        raise ValueError(f"atol = {atol!r} must be finite and >= 0")
+    if error_control not in ("step", "unit-step"):
+        raise ValueError(f"error_control must be 'step' or 'unit-step', got {error_control!r}")
+    h_cap = np.inf if dt_max is None else float(dt_max)
+    if not h_cap > 0:
+        raise ValueError(f"dt_max = {dt_max!r} must be > 0")
+    courant = None
+    if dt is None and subsystem == "full":
+        courant = FRONT_COURANT if front_courant is None else float(front_courant)
+        if not courant > 0:
+            raise ValueError(f"front_courant = {front_courant!r} must be > 0 (inf: no limit)")
+        courant = None if np.isinf(courant) else courant
 
     if mapping is not None:
         remap_schedule = []
@@ -238,8 +308,11 @@ def run_front_resolved(
     else:
         center = _initial_center(policy, params, M, profiles)
         grid = MappedGrid(M, policy.make_map(center))
+    if error_fields is None:
+        error_fields = default_error_fields(model)
     problem = BiofilmProblem(model, params, M, safeguards=safeguards, subsystem=subsystem,
-                             grid=grid, stress_rotation=stress_rotation)
+                             grid=grid, stress_rotation=stress_rotation,
+                             error_fields=error_fields)
     out_fields = OUTPUT_FIELDS if subsystem == "full" else ("phi", "c", "ve", "ve_c")
     fields0, init_desc = initial_state(problem.y, params, profiles)
     tail0 = grid.tail(fields0["phi"])
@@ -263,6 +336,10 @@ def run_front_resolved(
         command_line=command_line,
     )
     attrs.update(policy.to_attrs())
+    if dt is None:
+        attrs.update(error_fields=",".join(problem.error_fields), error_control=error_control,
+                     front_courant="none" if courant is None else courant,
+                     dt_max="none" if np.isinf(h_cap) else h_cap)
 
     tmp = None
     if out is None:
@@ -307,6 +384,7 @@ def run_front_resolved(
             atol=atol if atol is not None else 1e-9,
             t_bound=t_end, first_step=first, time_scale=t_end,
             dt_min=1e-14 * t_end if dt is None else None,
+            dt_max=h_cap, error_control=error_control,
         )
 
     def do_remap(solver: IMEXSolver, c_new: float, yf: float | None, c_old: float):
@@ -314,7 +392,7 @@ def run_front_resolved(
         grid_new = pb.grid.with_map(policy.make_map(c_new))
         pb_new = BiofilmProblem(
             model, params, M, safeguards=problem.safeguards, subsystem=subsystem, grid=grid_new,
-            stress_rotation=stress_rotation,
+            stress_rotation=stress_rotation, error_fields=error_fields,
         )
         X_new = remap(pb, pb_new, solver.X)
         check_state(pb_new, X_new, solver.t)
@@ -379,6 +457,9 @@ def run_front_resolved(
                         next_check = solver.t + interval(last["speed"])
                     if c_new is not None:
                         solver = do_remap(solver, c_new, yf, c_old)
+                    if courant is not None:
+                        solver.dt_max = front_step_limit(state["problem"].y, yf,
+                                                         last["speed"], courant, h_cap)
                 wall += time.perf_counter() - w0
                 cpu += time.process_time() - c0
                 bar.update(solver.t, solver.last_dt, state["steps"], remaps=state["n_remaps"])
@@ -440,5 +521,6 @@ def resample(ds: xr.Dataset, y: Sequence[float] | np.ndarray, fields=("phi", "c"
     )
 
 
-__all__ = ["GradedStep", "DEFAULT_DT", "DEFAULT_M", "DEFAULT_SCHEME", "grid_at", "resample",
+__all__ = ["GradedStep", "DEFAULT_DT", "DEFAULT_M", "DEFAULT_RTOL", "FRONT_COURANT", "GRADED_DT",
+           "default_error_fields", "front_step_limit", "DEFAULT_SCHEME", "grid_at", "resample",
            "run_front_resolved"]

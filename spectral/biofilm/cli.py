@@ -14,6 +14,13 @@ def _times(text: str) -> list[float]:
         raise argparse.ArgumentTypeError(f"expected comma-separated times, got '{text}'") from None
 
 
+def _names(text: str) -> list[str]:
+    names = [x.strip() for x in text.split(",") if x.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError("expected comma-separated field names")
+    return names
+
+
 def register(sub: Any) -> None:
     """Add the ``run`` sub-command to the ``biofilm`` parser."""
     from biofilm_cli.main import _add_parameter_options
@@ -30,8 +37,21 @@ def register(sub: Any) -> None:
                    help="time stepper (default sbdf2; sbdf1-4 suit the biofilm models; the IMEX "
                    "Runge-Kutta schemes fail on runs with a contact line, docs/transient.md)")
     s = p.add_mutually_exclusive_group()
-    s.add_argument("--rtol", type=float, default=None, help="adaptive steps with this tolerance")
+    s.add_argument("--rtol", type=float, default=None,
+                   help="adaptive steps with this tolerance (the default on the front grid, "
+                   "rtol 3e-3, error per step; single grid: default fixed dt 0.01)")
     s.add_argument("--dt", type=float, default=None, help="fixed step size")
+    s.add_argument("--graded", type=float, default=None, metavar="RATE",
+                   help="prescribed steps h = RATE t in [RATE/10, 0.5] (front grid; the "
+                   "default before adaptive steps was 0.0025)")
+    p.add_argument("--atol", type=float, default=None,
+                   help="absolute tolerance of adaptive steps (default 1e-3 rtol)")
+    p.add_argument("--error-fields", type=_names, default=None, metavar="F1,F2,...",
+                   help="fields whose local error steers adaptive steps (default phi,c for "
+                   "models 2 and 3, plus the stress for model 1; vx is quasi-static)")
+    p.add_argument("--front-courant", type=float, default=None, metavar="C",
+                   help="adaptive steps move the front by at most C node spacings (front "
+                   "grid, full system; default 0.15; inf: no limit)")
     p.add_argument("--stress-rotation", choices=["explicit", "implicit"], default="explicit",
                    help="the shear part gdot G0 tau of the stress equations: explicit (default) "
                    "or implicit (no step limit from it, a smoother late-time stress; ~40 %% "
@@ -47,7 +67,7 @@ def register(sub: Any) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     from biofilm_cli.main import CLIError, _parameters
     from spectral.biofilm.adaptive_run import DEFAULT_DT as FRONT_DEFAULT_DT
-    from spectral.biofilm.adaptive_run import run_front_resolved
+    from spectral.biofilm.adaptive_run import H_MAX, GradedStep, run_front_resolved
     from spectral.biofilm.monitors import RunStoppedError
     from spectral.biofilm.run import DEFAULT_DT, DEFAULT_SCHEME, run
     from spectral.timestepping import available_schemes
@@ -66,10 +86,20 @@ def cmd_run(args: argparse.Namespace) -> int:
     t_end = args.t_end if args.t_end is not None else params.t_end
     if t_end is None:
         raise CLIError("--t-end is required without --preset")
+    extra: dict[str, Any] = {}
     if args.grid == "front":
         runner, default_dt = run_front_resolved, FRONT_DEFAULT_DT
+        extra = {"error_fields": args.error_fields, "front_courant": args.front_courant}
+        if args.graded is not None:
+            if not args.graded > 0:
+                raise CLIError(f"--graded {args.graded:g}: RATE must be > 0")
+            default_dt = GradedStep(args.graded, 0.1 * args.graded, H_MAX)
     else:
         runner, default_dt = run, DEFAULT_DT
+        for flag, value in (("--graded", args.graded), ("--error-fields", args.error_fields),
+                            ("--front-courant", args.front_courant)):
+            if value is not None:
+                raise CLIError(f"{flag} needs the front grid (--grid front)")
     try:
         ds = runner(
             args.model,
@@ -80,11 +110,13 @@ def cmd_run(args: argparse.Namespace) -> int:
             save_every=args.save_every,
             scheme=scheme,
             rtol=args.rtol,
+            atol=args.atol,
             dt=args.dt if args.dt is not None or args.rtol is not None else default_dt,
             out=args.out,
             quiet=args.quiet,
             command_line="biofilm " + " ".join(args.argv),
             stress_rotation=args.stress_rotation,
+            **extra,
         )
     except ValueError as exc:
         raise CLIError(str(exc)) from None

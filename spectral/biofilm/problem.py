@@ -33,6 +33,7 @@ kept: ``L(X*) X - L(X) X = O(dt^k)`` for SBDF-k):
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -57,6 +58,14 @@ ROTATED: tuple[str, ...] = ("tau_xx", "tau_xy", "tau_yy")
 #: ``full``: all seven fields; ``phi_c``: biomass and nutrient only (models 2 and 3, whose
 #: ``phi`` and ``c`` equations involve neither ``tau`` nor ``vx`` in 1-D).
 SUBSYSTEMS: dict[str, tuple[str, ...]] = {"full": FIELDS, "phi_c": ("phi", "c")}
+#: the fields whose local error steers adaptive steps (:meth:`BiofilmProblem.error_weights`).
+#: ``vx`` is left out: the momentum equation is a stiff relaxation (``rho/nu`` ~ 1e-13 in the
+#: biofilm), so ``vx`` is slaved to ``phi`` and ``tau`` (quasi-static, like the algebraic
+#: variable of an index-1 DAE, whose local errors do not accumulate) and its error estimate
+#: only echoes theirs.  Measured on fig1, model 2, M = 128, SBDF2, rtol = 1e-3: with ``vx`` in
+#: the norm it carried 97 % of the estimate (at the front) and the run took 163693 steps to
+#: t = 2 (docs/transient.md, "Adaptive steps").
+ERROR_FIELDS: tuple[str, ...] = ("phi", "c") + STRESS
 
 
 @dataclass(frozen=True)
@@ -120,6 +129,7 @@ class BiofilmProblem:
         grid: Any | None = None,
         stress_advection: str = "implicit",
         stress_rotation: str = "explicit",
+        error_fields: Sequence[str] = ERROR_FIELDS,
     ) -> None:
         """``grid`` replaces the default ``ChebyshevGrid(M)`` by any grid with the same
         interface (``y`` ascending, ``n``, ``D(1)``, ``weights``, ``to_coeffs``, ``tail``,
@@ -140,7 +150,11 @@ class BiofilmProblem:
         step, :class:`~spectral.biofilm.blocks.RotationCoupledOperator`).  Explicit, SBDF2's
         extrapolation is weakly unstable on the imaginary axis: it caps the step at ~0.65 on
         fig1 and lets the late-time stress grow at the default cap 0.5 (measured, fig1 model
-        2, M = 128, t = 200: max ``|phi tau_xy|`` 0.51 explicit, 0.06 implicit; ~45 % more CPU)."""
+        2, M = 128, t = 200: max ``|phi tau_xy|`` 0.51 explicit, 0.06 implicit; ~45 % more CPU).
+
+        ``error_fields``: the fields whose local error steers adaptive steps (default
+        :data:`ERROR_FIELDS`; fields outside the subsystem are ignored, at least one must be in
+        it); the stress fields are scaled field-wise (:meth:`error_fieldwise`)."""
         if stress_advection not in ("implicit", "explicit"):
             raise ValueError(f"stress_advection must be 'implicit' or 'explicit', got "
                              f"{stress_advection!r}")
@@ -161,6 +175,11 @@ class BiofilmProblem:
                              "phi to tau through the closure)")
         self.subsystem = subsystem
         self.fields = SUBSYSTEMS[subsystem]
+        unknown = [f for f in error_fields if f not in FIELDS]
+        if unknown or not any(f in self.fields for f in error_fields):
+            raise ValueError(f"error_fields must name fields of {self.fields}, got "
+                             f"{tuple(error_fields)!r}")
+        self.error_fields = tuple(f for f in FIELDS if f in error_fields)
         if int(M) != M or M < 16:
             raise ValueError(f"M (number of Chebyshev intervals) = {M} must be an integer >= 16")
         self.model = model
@@ -221,10 +240,24 @@ class BiofilmProblem:
         return np.array(rows)
 
     def error_weights(self) -> Array:
-        """Per-unknown weights for the step-size controller: boundary rows excluded."""
-        w = np.ones(self.size)
+        """Per-unknown weights for the step-size controller: 1 on the fields of
+        ``error_fields`` (and the growth integral), 0 elsewhere and on the boundary rows."""
+        w = np.zeros(self.size)
+        for f in self.error_fields:
+            if f in self.slices:
+                w[self.slices[f]] = 1.0
+        w[self.iQ] = 1.0
         w[self.algebraic_rows()] = 0.0
         return w
+
+    def error_fieldwise(self) -> list[slice]:
+        """The stress fields, scaled by their own largest magnitude in the error norm
+        (:class:`~spectral.timestepping.controller.ErrorNorm`).  Pointwise, the scale
+        ``atol + rtol |tau|`` asks for relative accuracy where ``tau`` crosses zero and at the
+        contact line, where the stress steepens without bound (docs/transient.md, "Stress"):
+        measured on fig1, model 2, SBDF2, rtol = 1e-3, 39224 steps to t = 2 (stress 96 % of
+        the estimate); field-wise, 2.6-4k steps to t = 200."""
+        return [self.slices[f] for f in STRESS if f in self.slices]
 
     # ----------------------------------------------------------------------------------------
     # protocol

@@ -325,6 +325,9 @@ class CheckedProblem:
     def error_weights(self):
         return self._p.error_weights()
 
+    def error_fieldwise(self):
+        return self._p.error_fieldwise()
+
     def check(self, X, t):
         self._n_checks += 1
         check_state(self._p, X, t, resolution=self._n_checks % self.RESOLUTION_EVERY == 0)

@@ -6,6 +6,12 @@ Error norm (weighted RMS by default, max norm on request): with the local error 
 
     rms:  ||e|| = sqrt( sum_i w_i (e_i/sc_i)^2 / sum_i w_i ),      max:  max_{w_i > 0} |e_i|/sc_i.
 
+Field-wise (norm-wise relative) scaling, optional per group ``G`` of components (a field):
+``sc_i = atol_i + rtol max_{j in G} max(|X_n,j|, |X_{n+1},j|)`` for ``i in G``, i.e. the error
+of a field is measured relative to the field's size, not to its value at each node.  For a
+field that is large in one place and passes through zero elsewhere (the network stress of the
+biofilm models) the pointwise scale asks for relative accuracy where the field is ~0.
+
 A step is accepted when ``||e|| <= 1``.
 
 PI controller (Gustafsson, ACM TOMS 17 (1991) 533-554; Hairer & Wanner, *Solving ODEs II*,
@@ -20,6 +26,7 @@ variable-step multistep formulas).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
@@ -40,6 +47,7 @@ class ErrorNorm:
         size: int,
         weights: ArrayLike | None = None,
         kind: NormKind = "rms",
+        fieldwise: Sequence[slice] = (),
     ) -> None:
         if not (np.isfinite(rtol) and rtol > 0):
             raise ValueError(f"rtol must be a positive finite number, got {rtol!r}")
@@ -55,11 +63,21 @@ class ErrorNorm:
             raise ValueError("error weights must be finite, >= 0 and not all zero")
         if np.any((atol_arr == 0) & (w > 0)) and rtol == 0:  # pragma: no cover
             raise ValueError("atol = 0 needs rtol > 0")
+        groups = tuple(fieldwise)
+        for g in groups:
+            if not isinstance(g, slice) or not 0 <= (g.start or 0) < (g.stop or 0) <= size:
+                raise ValueError(f"fieldwise groups must be slices within [0, {size}), got {g!r}")
         self.rtol, self.atol, self.weights, self.kind = float(rtol), atol_arr, w, kind
+        self.fieldwise = groups
         self._active = w > 0
 
     def __call__(self, error: Array, X_old: Array, X_new: Array) -> float:
-        scale = self.atol + self.rtol * np.maximum(np.abs(X_old), np.abs(X_new))
+        size = np.maximum(np.abs(X_old), np.abs(X_new))
+        if self.fieldwise:
+            size = size.copy()
+            for g in self.fieldwise:
+                size[g] = np.max(size[g])
+        scale = self.atol + self.rtol * size
         scale = np.where(scale > 0, scale, np.finfo(float).tiny)
         r = error / scale
         if not np.all(np.isfinite(r[self._active])):

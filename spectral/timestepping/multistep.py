@@ -232,7 +232,11 @@ class SBDF(Scheme):
         error = (-1.0 / nodes[-1]) * (X_new - P)
         # (3): error of the explicit extrapolation, propagated through the implicit solve
         F_new = sys.rhs(X_new, t_new)
-        defect = h * (F_ext - F_new) - h * sys.linear_difference(X_star, X_new, X_new, t_new, t_new)
+        if lagged:
+            L_diff = sys.linear_difference(X_star, X_new, X_new, t_new, t_new)
+        else:  # L = L(X*): applied as assembled, only L(X_{n+1}) is new
+            L_diff = sys.operator_difference(L, X_new, X_new, t_new)
+        defect = h * (F_ext - F_new) - h * L_diff
         data = {"F": F_new, "h": h}
         if lagged:
             lag_defect = h * sys.linear_difference(X_star, L.X_star, X_new - X_star, t_new, L.t)

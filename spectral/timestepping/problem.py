@@ -37,6 +37,9 @@ object with ``solve(b)``; with a diagonal ``M`` the schemes then use its own fac
     the extrapolated state of every step).  Must equal ``rhs(X, t)`` on those rows.
 ``error_weights() -> array``
     default weights of the error norm (0 excludes a component, e.g. boundary rows).
+``error_fieldwise() -> sequence of slices``
+    groups of components whose error is scaled by the group's largest magnitude instead of
+    pointwise (:class:`~spectral.timestepping.controller.ErrorNorm`).
 ``project_explicit_stage(X, t) -> array``
     used by the stagewise IMEX Runge-Kutta schemes (ARK324, ARK436) on every explicit stage
     value ``Y^E`` before ``L(Y^E)`` and ``F(Y^E)`` are evaluated: return ``Y^E`` with its

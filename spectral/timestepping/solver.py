@@ -142,7 +142,9 @@ class IMEXSolver:
             error_weights[self.system.algebraic] = 0.0
             if not np.any(error_weights):
                 error_weights[:] = 1.0
-        self.error_norm = ErrorNorm(rtol, atol, X.size, error_weights, norm)
+        fieldwise = getattr(problem, "error_fieldwise", None)
+        self.error_norm = ErrorNorm(rtol, atol, X.size, error_weights, norm,
+                                    fieldwise=fieldwise() if callable(fieldwise) else ())
         self.controller = controller or PIController()
         if error_control not in ("unit-step", "step"):
             raise ValueError(f"error_control must be 'unit-step' or 'step', got {error_control!r}")

@@ -150,6 +150,15 @@ class ImplicitSystem:
             return np.asarray(out, dtype=float)
         return self.apply_linear(X_a, X, t_a) - self.apply_linear(X_b, X, t_b)
 
+    def operator_difference(self, L: LinearOperator, X_b: Array, X: Array, t_b: float) -> Array:
+        """``(L - L(X_b, t_b)) X`` for an assembled ``L``: as :meth:`linear_difference` with
+        ``X_a = L.X_star``, but ``L`` is applied as assembled instead of built again."""
+        if self.constant:
+            return np.zeros(self.size)
+        if self._has_diff:
+            return self.linear_difference(L.X_star, X_b, X, L.t, t_b)
+        return (L @ X) - self.apply_linear(X_b, X, t_b)
+
     def mass_apply(self, X: Array) -> Array:
         if self.mass_is_identity:
             return X.copy()
