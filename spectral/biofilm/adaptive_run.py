@@ -64,8 +64,10 @@ from spectral.timestepping.exceptions import IntegrationError
 DEFAULT_M = 128
 DEFAULT_SCHEME = "sbdf2"
 
-#: per-snapshot scalars describing the grid (the grid history)
-GRID_SCALARS: tuple[str, ...] = ("map_center", "map_width", "map_blend", "y_front", "n_remaps")
+#: per-snapshot scalars describing the grid (the grid history) and, for adaptive steps, the
+#: step limit in force (``dt_limit``: :func:`front_step_limit` and ``dt_max``; NaN: none)
+GRID_SCALARS: tuple[str, ...] = ("map_center", "map_width", "map_blend", "y_front", "n_remaps",
+                                 "dt_limit")
 
 
 class GridHistoryWriter(SnapshotWriter):
@@ -371,6 +373,8 @@ def run_front_resolved(
                 "map_blend": mp.get("blend", np.nan),
                 "y_front": np.nan if state["y_front"] is None else state["y_front"],
                 "n_remaps": state["n_remaps"],
+                "dt_limit": (solver.dt_max if solver is not None and solver.adaptive
+                             and np.isfinite(solver.dt_max) else np.nan),
             }
         )
 

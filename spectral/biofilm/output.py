@@ -34,16 +34,20 @@ MONITORS: tuple[str, ...] = (
 
 
 def check_writable(path: str | Path) -> Path:
-    """Fail before any stepping if ``path`` cannot be written."""
+    """Fail before any stepping if ``path`` cannot be written (a probe file that did not
+    exist before is removed again: a run that fails its later input checks leaves nothing)."""
     path = Path(path)
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.exists():
         raise ValueError(f"--out: directory '{parent}' does not exist")
+    existed = path.exists()
     try:
         with open(path, "ab"):
             pass
     except OSError as exc:
         raise ValueError(f"--out: cannot write '{path}': {exc.strerror}") from None
+    if not existed:
+        path.unlink()
     return path
 
 
