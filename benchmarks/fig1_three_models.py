@@ -1,7 +1,7 @@
 """Wall time of the three models on fig1 to t = 200 at default settings (issue 4).
 
 Runs models 1, 2 and 3 of the ``fig1`` preset with the defaults of ``biofilm run`` (front-
-following grid, M = 128, SBDF2, graded steps), ``--jobs`` at a time in worker processes
+following grid, M = 128, SBDF2, adaptive steps), ``--jobs`` at a time in worker processes
 (:func:`comparison.runs.run_comparison`, what ``biofilm compare`` does), and prints per run
 the status, the time reached, steps, CPU and wall seconds, and the total wall time.  With
 ``--reference FILE.npz`` (the ``reference_*.npz`` of ``benchmarks.front_resolution --cache``)

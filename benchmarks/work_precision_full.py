@@ -30,6 +30,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from benchmarks.paper_fd.scheme import run_paper_fd  # noqa: E402
 from spectral.biofilm.adaptive_run import (  # noqa: E402
+    DEFAULT_RTOL,
     H_MAX,
     GradedStep,
     resample,
@@ -45,15 +46,19 @@ TIMES = (20.0, 60.0, 200.0)
 WIDE = {"recenter": 0.5, "lead": 1.0}
 WIDER = {"recenter": 1.0, "lead": 1.0, "check_fraction": 1.0}
 POLICIES: dict[str, dict] = {"default": {}, "WIDE": WIDE, "WIDER": WIDER}
-#: (M, rate, h_max, a key of POLICIES): steps h = rate t in [rate/10, h_max]; the last row is
-#: the default.  h_max = 0.65 > H_MAX: at the edge of the explicit stress rotation's stability
-#: (0.75 stops at t ~ 171-195 with vx unresolved); phi alone (subsystem phi_c) stays within
-#: 1e-6 up to h_max = 0.8.
-OURS: tuple[tuple[int, float, float, str], ...] = (
-    (72, 0.03, 0.65, "WIDER"), (72, 0.03, H_MAX, "WIDER"), (80, 0.03, H_MAX, "WIDER"),
-    (72, 0.03, H_MAX, "WIDE"), (80, 0.0125, H_MAX, "WIDE"),
-    (80, 0.01, H_MAX, "default"), (96, 0.005, H_MAX, "default"),
-    (96, 0.0025, H_MAX, "default"), (128, 0.0025, H_MAX, "default"),
+#: (M, steps, a key of POLICIES).  steps: a float ``rate`` for prescribed steps h = rate t in
+#: [rate/10, H_MAX] (or a pair ``(rate, h_max)``), or ``"rtol=R"`` for adaptive steps (the
+#: default of ``biofilm run``, :data:`DEFAULT_RTOL`).  h_max = 0.65 > H_MAX: at the edge of
+#: the explicit stress rotation's stability (0.75 stops at t ~ 171-195 with vx unresolved);
+#: phi alone (subsystem phi_c) stays within 1e-6 up to h_max = 0.8.  The last row is the
+#: default.
+OURS: tuple[tuple[int, float | tuple[float, float] | str, str], ...] = (
+    (72, (0.03, 0.65), "WIDER"), (72, 0.03, "WIDER"), (80, 0.03, "WIDER"),
+    (72, 0.03, "WIDE"), (80, 0.0125, "WIDE"),
+    (80, 0.01, "default"), (96, 0.005, "default"),
+    (96, 0.0025, "default"), (128, 0.0025, "default"),
+    (72, "rtol=1e-2", "WIDER"), (96, "rtol=1e-2", "default"),
+    (128, "rtol=1e-2", "default"), (128, f"rtol={DEFAULT_RTOL:g}", "default"),
 )
 #: (M, dt): dt = 0.05 * 128 / M as in ``benchmarks.paper_fd.study``, then the grids and the
 #: largest steps that run near the 1e-6 level (the full system blows up in tau_yy with
@@ -64,14 +69,23 @@ FD = ((128, 0.05), (256, 0.025), (512, 0.0125), (896, 0.02), (960, 0.02), (960, 
 REPEATS = 3
 
 
-def errors_ours(M: int, rate: float, ref: dict, y: np.ndarray, h_max: float = H_MAX,
-                policy: dict | None = None, repeats: int = REPEATS) -> tuple[list[float], float]:
+def step_options(steps: float | tuple[float, float] | str) -> tuple[dict, str]:
+    """``run_front_resolved`` keywords and a label for a ``steps`` entry of :data:`OURS`."""
+    if isinstance(steps, str):
+        rtol = float(steps.split("=")[1])
+        return {"dt": None, "rtol": rtol}, f"adaptive, rtol = {rtol:g}"
+    rate, h_max = steps if isinstance(steps, tuple) else (steps, H_MAX)
+    label = f"h = {rate:g} t" + (f" <= {h_max:g}" if h_max != H_MAX else "")
+    return {"dt": GradedStep(rate, 0.1 * rate, h_max)}, label
+
+
+def errors_ours(M: int, steps: dict, ref: dict, y: np.ndarray, policy: dict | None = None,
+                repeats: int = REPEATS) -> tuple[list[float], float]:
     params = make_parameters("fig1")
     cpus = []
     for _ in range(repeats):
         c0 = time.process_time()
-        ds = run_front_resolved(2, params, M=M, save_times=TIMES,
-                                dt=GradedStep(rate, 0.1 * rate, h_max), **(policy or {}))
+        ds = run_front_resolved(2, params, M=M, save_times=TIMES, **steps, **(policy or {}))
         cpus.append(time.process_time() - c0)
     cpu = min(cpus)
     r = resample(ds, y)
@@ -128,15 +142,15 @@ def main() -> None:
     rerun: dict[str, Callable[[], float]] = {}
     print("| method | setting | CPU s | t = 20 | t = 60 | t = 200 |")
     print("|---|---|---|---|---|---|")
-    for M, rate, h_max, name in OURS:
+    for M, steps, name in OURS:
         policy = POLICIES[name]
-        e, cpu = errors_ours(M, rate, ref, y, h_max, policy)
-        label = (f"M = {M}, h = {rate:g} t" + (f" <= {h_max:g}" if h_max != H_MAX else "")
-                 + (f", {name}" if policy else "")
-                 + (" (default)" if (M, rate, h_max, name) == OURS[-1] else ""))
+        opts, what = step_options(steps)
+        e, cpu = errors_ours(M, opts, ref, y, policy)
+        label = (f"M = {M}, {what}" + (f", {name}" if policy else "")
+                 + (" (default)" if (M, steps, name) == OURS[-1] else ""))
         rows["ours"].append((label, e, cpu))
-        rerun[label] = lambda M=M, rate=rate, h_max=h_max, policy=policy: errors_ours(
-            M, rate, ref, y, h_max, policy, repeats=1)[1]
+        rerun[label] = lambda M=M, opts=opts, policy=policy: errors_ours(
+            M, opts, ref, y, policy, repeats=1)[1]
         print(f"| front grid, full | {label} | {cpu:.2f} | " + " | ".join(f"{x:.1e}" for x in e)
               + " |", flush=True)
     for M, dt in FD:

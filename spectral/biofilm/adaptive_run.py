@@ -17,20 +17,30 @@ history), with the detected front ``y_front`` and the remap count ``n_remaps``; 
 is listed in ``remap_t``, ``remap_center`` (dimension ``remap``).  :func:`resample` puts a
 run on fixed heights.
 
-Defaults (measured with ``benchmarks/front_resolution.py``; ``benchmarks/README.md``,
-section "Front resolution"): ``M = 128``; the map of
+Defaults (measured with ``benchmarks/front_resolution.py`` and
+``benchmarks/work_precision_full.py``; ``benchmarks/README.md``): ``M = 128``; the map of
 :class:`~spectral.biofilm.front.AdaptationPolicy` (pure sinh map, ``width = 0.005``: the
 node spacing at the front is ~1/20 of the plain grid's; re-centred when the front has moved
-by ``width/4``, ~150 remaps to t = 200 on fig1); SBDF2 with the prescribed steps
-``h = 0.0025 t`` in ``[2.5e-4, 0.5]`` (:class:`GradedStep`: the front slows down like ``1/t``;
-3459 steps to t = 200, 3.8 s CPU for ``phi, c`` alone, 6.2-6.7 s for all seven fields; measured
-2026-12-18).  On fig1 (models 2, 3) this gives
-``max |phi - phi_ref|`` = 3.9e-7, 7.2e-7, 2.8e-7 at t = 20, 60, 200 (``c``: 1.2e-6, 3.0e-7,
-1.9e-7).  SBDF2 beats SBDF3/4 here: the contact line crossing the nodes makes the
-semi-discrete system non-smooth in time at the 1e-7 level (the clipped mobility switches on),
-which costs the higher orders their advantage.  Adaptive steps (``dt=None, rtol=...``) work
-but the controller reacts to that non-smoothness at the nodes next to the contact line:
-SBDF3 with ``rtol=1e-4, atol=1e-5`` took 8616 steps (2.5x) for errors 5e-7, 2e-7, 2.5e-7.
+by ``width/4``, ~150 remaps to t = 200 on fig1); SBDF2 with adaptive steps:
+
+* the local error per step (not per unit step: that made the tolerance up to 1e3x tighter at
+  the short steps and took 4x the steps for the same ``phi`` error) within ``rtol =``
+  :data:`DEFAULT_RTOL`, ``atol = 1e-3 rtol``, on the fields of :func:`default_error_fields`
+  (``phi, c`` for models 2 and 3; model 1 adds the stress, scaled field-wise; ``vx`` never:
+  it is quasi-static);
+* at most :data:`FRONT_COURANT` node spacings of front motion per step
+  (:func:`front_step_limit`): the stability limit of the explicit stress terms at the
+  contact line, which the error of ``phi, c`` does not see.
+
+On fig1, model 2, this takes ~2400 steps to t = 200 (the front limit binds for most of them)
+and gives ``max |phi - phi_ref|`` = 6.3e-7, 3.4e-7, 6.6e-8 at t = 20, 60, 200; models 2 and 3
+give the same ``phi, c`` to the last bit.  The prescribed steps used before,
+:data:`GRADED_DT` (``h = 0.0025 t`` in ``[2.5e-4, 0.5]``, :class:`GradedStep`; the front slows
+down like ``1/t``), take 3459 steps for 3.9e-7, 7.2e-7, 2.8e-7; cheaper graded settings are
+the fastest way to 1e-6 at t = 200 on fig1 (``benchmarks/README.md``), but only where the
+rate is known to suit the run.  SBDF2 beats SBDF3/4 here: the contact line crossing the
+nodes makes the semi-discrete system non-smooth in time at the 1e-7 level (the clipped
+mobility switches on), which costs the higher orders their advantage.
 """
 
 from __future__ import annotations
