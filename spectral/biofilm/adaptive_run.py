@@ -273,7 +273,10 @@ def run_front_resolved(
     ``"unit-step"`` (:class:`~spectral.timestepping.IMEXSolver`); ``error_fields`` the fields in
     the error norm (default :func:`default_error_fields`); ``front_courant`` the largest front
     displacement per step in node spacings (default :data:`FRONT_COURANT`, full system only,
-    ``np.inf`` switches it off; :func:`front_step_limit`); ``dt_max`` a fixed upper bound.
+    ``np.inf`` switches it off; :func:`front_step_limit`); ``dt_max`` a fixed upper bound
+    (default :data:`H_MAX` with the explicit stress rotation on the full system: its
+    stability cap; measured on fig3, fig5, fig9 without it, steps grew to ~1 after t ~ 150
+    and max ``|phi tau_xy|`` to 3-20 against 0.04-1.8 with it).
     Plus the adaptation ``policy`` (an
     :class:`~spectral.biofilm.front.AdaptationPolicy`; or its fields as keywords, e.g.
     ``width=0.02``).  ``profiles`` must be callables (the grid is chosen from the data).
@@ -303,7 +306,11 @@ def run_front_resolved(
         raise ValueError(f"atol = {atol!r} must be finite and >= 0")
     if error_control not in ("step", "unit-step"):
         raise ValueError(f"error_control must be 'step' or 'unit-step', got {error_control!r}")
-    h_cap = np.inf if dt_max is None else float(dt_max)
+    if dt_max is None:  # the stability cap of the explicit stress rotation (H_MAX)
+        explicit_rotation = subsystem == "full" and stress_rotation == "explicit"
+        h_cap = H_MAX if dt is None and explicit_rotation else np.inf
+    else:
+        h_cap = float(dt_max)
     if not h_cap > 0:
         raise ValueError(f"dt_max = {dt_max!r} must be > 0")
     courant = None
@@ -359,7 +366,8 @@ def run_front_resolved(
         out = Path(tmp.name) / "run.nc"
     writer = GridHistoryWriter(out, grid.s, out_fields, attrs)
     m0 = problem.mass(X)
-    state = {"problem": problem, "y_front": center, "n_remaps": 0, "steps": 0, "restarts": 0}
+    state = {"problem": problem, "y_front": center, "n_remaps": 0, "steps": 0, "restarts": 0,
+             "last_dt": np.nan}
     remaps: list[tuple[float, float, float]] = []
 
     def snapshot(t: float, X: np.ndarray, solver: IMEXSolver | None) -> None:
@@ -372,7 +380,7 @@ def run_front_resolved(
         mon["growth_integral"] = float(X[pb.iQ])
         mon["mass_budget_error"] = (mon["mass"] - m0 - mon["growth_integral"]) / m0
         if solver is not None:
-            mon["dt"] = solver.last_dt
+            mon["dt"] = state["last_dt"]
             mon["steps"] = state["steps"]
         writer.write(t, {k: flds[k] for k in out_fields + ("y_node",)}, mon)
         mp = pb.grid.params
@@ -450,7 +458,7 @@ def run_front_resolved(
                 # replayed remaps) happen after the step that reaches their time
                 if landing is not None:
                     landing.target = t_save
-                solver.step(t_max=t_save)
+                state["last_dt"] = solver.step(t_max=t_save)
                 state["steps"] += 1
                 if solver.t >= next_check * (1 - 1e-12) and solver.t < t_end:
                     pb = state["problem"]
