@@ -45,8 +45,12 @@ OUTPUT_FIELDS: tuple[str, ...] = (
 
 DEFAULT_SCHEME = "sbdf2"
 DEFAULT_RTOL = 1e-6
-#: The default step when neither ``rtol`` nor ``dt`` is given.  Adaptive stepping is available
-#: (``rtol=...``) but its start-up on the stiff viscous layer still underflows (see README).
+#: The default step of the single grid when neither ``rtol`` nor ``dt`` is given (the front
+#: grid, the default of ``biofilm run``, has adaptive steps by default).  Adaptive steps work
+#: here too (``rtol=...``, error per unit step, the error norm of
+#: :meth:`~spectral.biofilm.problem.BiofilmProblem.error_weights`: fig1, model 2, rtol 3e-3,
+#: 2157 steps to t = 20 against 2004 at dt = 0.01), but the single grid does not resolve the
+#: front (1e-4 at best in phi), so a fixed step is as good.
 DEFAULT_DT = 0.01
 #: Adaptive runs cross the initial viscous layer with doubling steps from this (x t_end) ...
 STARTUP_FIRST_STEP = 1e-14
