@@ -184,3 +184,16 @@ def test_cli_steps_options(tmp_path, capsys):
         err = capsys.readouterr().err
         assert fragment in err and err.count("\n") == 1
         assert not out.exists()
+
+
+def test_front_step_limit_also_on_a_fixed_map_and_in_a_replay():
+    from spectral.mapped_grid import IdentityMap
+
+    fixed = _run(mapping=IdentityMap())
+    assert int(fixed.n_remaps[-1]) == 0
+    assert np.all(np.isfinite(fixed.dt_limit.values[1:]))
+    a = _run()
+    sched = list(zip(a.remap_t.values, a.remap_center.values, strict=True))
+    b = _run(remap_schedule=sched)
+    assert np.array_equal(a.phi.values, b.phi.values)
+    assert np.array_equal(a.dt_limit.values, b.dt_limit.values, equal_nan=True)

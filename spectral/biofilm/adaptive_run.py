@@ -447,6 +447,7 @@ def run_front_resolved(
         if any(not t > 0.0 for t, _ in replay):
             raise ValueError("remap_schedule times must be > 0")
     next_check = replay[0][0] if replay else interval(np.nan)
+    next_limit = interval(np.nan)
     wall = cpu = 0.0
     status = "completed"
     bar = RunProgress(t_end, f"model {model}", quiet=quiet)
@@ -460,7 +461,11 @@ def run_front_resolved(
                     landing.target = t_save
                 state["last_dt"] = solver.step(t_max=t_save)
                 state["steps"] += 1
-                if solver.t >= next_check * (1 - 1e-12) and solver.t < t_end:
+                # front checks: for the remaps (or their replay) and, with adaptive steps,
+                # for the front step limit (also on a fixed map or a replayed grid sequence)
+                due_remap = solver.t >= next_check * (1 - 1e-12)
+                due_limit = courant is not None and solver.t >= next_limit * (1 - 1e-12)
+                if (due_remap or due_limit) and solver.t < t_end:
                     pb = state["problem"]
                     phi = solver.X[pb.slices["phi"]]
                     yf = detect_front(pb.grid, phi, phi_ref, policy.levels)
@@ -469,19 +474,22 @@ def run_front_resolved(
                         if solver.t > last["t"]:
                             last["speed"] = (yf - last["y"]) / (solver.t - last["t"])
                         last["t"], last["y"] = solver.t, yf
-                    c_old = pb.grid.params.get("center", np.nan)
-                    if replay is not None:
-                        c_new = replay.pop(0)[1] if replay else None
-                        next_check = replay[0][0] if replay else np.inf
-                    else:
-                        c_new = (policy.new_center(yf, last["speed"])
-                                 if policy.needs_remap(c_old, yf) else None)
-                        next_check = solver.t + interval(last["speed"])
-                    if c_new is not None:
-                        solver = do_remap(solver, c_new, yf, c_old)
+                    c_new = None
+                    if due_remap:
+                        c_old = pb.grid.params.get("center", np.nan)
+                        if replay is not None:
+                            c_new = replay.pop(0)[1] if replay else None
+                            next_check = replay[0][0] if replay else np.inf
+                        else:
+                            c_new = (policy.new_center(yf, last["speed"])
+                                     if policy.needs_remap(c_old, yf) else None)
+                            next_check = solver.t + interval(last["speed"])
+                        if c_new is not None:
+                            solver = do_remap(solver, c_new, yf, c_old)
                     if courant is not None:
                         solver.dt_max = front_step_limit(state["problem"].y, yf,
                                                          last["speed"], courant, h_cap)
+                        next_limit = solver.t + interval(last["speed"])
                 wall += time.perf_counter() - w0
                 cpu += time.process_time() - c0
                 bar.update(solver.t, solver.last_dt, state["steps"], remaps=state["n_remaps"])
