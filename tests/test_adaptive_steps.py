@@ -197,3 +197,21 @@ def test_front_step_limit_also_on_a_fixed_map_and_in_a_replay():
     b = _run(remap_schedule=sched)
     assert np.array_equal(a.phi.values, b.phi.values)
     assert np.array_equal(a.dt_limit.values, b.dt_limit.values, equal_nan=True)
+
+
+@pytest.mark.parametrize(("model", "rotation"), [(1, "explicit"), (2, "explicit"),
+                                                 (3, "explicit"), (3, "implicit")])
+def test_matrix_free_operator_equals_the_assembled_one(model, rotation):
+    pb = BiofilmProblem(model, fig1(), 24, stress_rotation=rotation)
+    rng = np.random.default_rng(model)
+    y = pb.y
+    fields = {"phi": 0.2 + 0.1 * np.cos(3 * y), "c": 1 - 0.3 * y ** 2, "vx": y ** 2}
+    fields.update({name: 0.1 * rng.standard_normal(pb.n) for name in STRESS})
+    X_star = pb.join(fields)
+    X = X_star + 0.05 * rng.standard_normal(pb.size)
+    for name, s in pb.slices.items():
+        ref = (pb.linear_operator(X_star) @ X)[s]
+        got = pb.apply_linear(X_star, X)[s]
+        assert np.abs(got - ref).max() <= 1e-12 * max(np.abs(ref).max(), 1.0), name
+    sys = ImplicitSystem(pb, pb.size)
+    assert not sys.refine  # the product only; the solves stay plain LU

@@ -378,6 +378,59 @@ class BiofilmProblem:
                                            terms.rotation_matrix(p["a"]))
         return op
 
+    #: no iterative refinement of the implicit solves by default, although :meth:`apply_linear`
+    #: exists (the time stepper's default would switch it on): the results stay those of the
+    #: plain LU solves, at no extra cost per solve
+    refine_by_default = False
+
+    def apply_linear(self, X_star: Array, X: Array, t: float = 0.0) -> Array:
+        """``L(X*) X`` without assembling ``L`` (field by field, the operators of
+        :meth:`linear_operator` applied as products with ``D``, ``K``, ``DK``): used for the
+        ``L(X_{n+1}) X_{n+1}`` of the SBDF error estimate, where it replaces an assembly (~20 %
+        of an adaptive step at M = 128).  Equal to ``linear_operator(X_star) @ X`` to rounding
+        (tested); unlike it, it does not check model 1's closure at ``X_star``."""
+        p = self.params
+        D = self.D
+        implicit_transport = self.subsystem == "full" and self.stress_advection == "implicit"
+        kin = self.kinematics(X_star) if implicit_transport else None
+        coef = kin["coef"] if kin is not None else self.coefficients(X_star)
+        f = self.split(X)
+        out: dict[str, Array] = {}
+        phi = f["phi"]
+        J = (-p["Lambda"] * p["Gamma1"] * coef["m"]) * (self.DK @ phi)
+        J += (p["Lambda"] * p["Gamma2"] * coef["b"]) * (D @ phi)
+        out["phi"] = self._minus_DZ @ J
+        s_, c = coef["s"], f["c"]
+        k_c = p["A"] * coef["phi_c"] / ((p["K_0"] + coef["c_pos"]) * s_)
+        Lc = (-p["D_s"] / s_) * (D @ (s_ * (D @ c))) + k_c * c
+        Lc[0] = D[0] @ c
+        Lc[-1] = c[-1]
+        out["c"] = Lc
+        if self.subsystem == "full":
+            v = f["vx"]
+            Lv = (-1.0 / p["rho"]) * (D @ (coef["nu"] * (D @ v)))
+            Lv[0], Lv[-1] = v[0], v[-1]
+            out["vx"] = Lv
+            L1 = p["Lambda1"]
+            if self.model == 3:
+                q = np.maximum(X_star[self.slices["phi"]], 0.0) + self.safeguards.phi_d
+                dq = (D @ q) / q * self.Z
+            for name in STRESS:
+                tau = f[name]
+                Lt = tau / L1
+                if self.model == 3:
+                    Lt = Lt - (p["Lambda3"] / L1) * (self.K @ tau + dq * (D @ tau))
+                if implicit_transport:
+                    Lt = Lt + kin["ve_c"] * (D @ tau)
+                out[name] = Lt
+            if self.stress_rotation == "implicit":
+                gdot = kin["gdot"] if kin is not None else D @ X_star[self.slices["vx"]]
+                shear = pointwise_coupling(terms.rotation_matrix(p["a"]), gdot,
+                                           [f[name] for name in ROTATED])
+                for name, sh in zip(ROTATED, shear, strict=True):
+                    out[name] = out[name] - sh
+        return self.join(out, Q=0.0)
+
     def momentum_operator(self, coef: dict[str, Array]) -> Array:
         """The ``vx`` block of ``L``: ``rho vx_t = d_y(nu d_y vx) + ...`` (4.3), so
         ``L_v = -(1/rho) D diag(nu) D``, with the rows of ``vx(0) = 0``, ``vx(1) = v_shear``

@@ -326,6 +326,11 @@ class CheckedProblem:
     def project_explicit_stage(self, X, t):
         return self._p.project_explicit_stage(X, t)
 
+    refine_by_default = False
+
+    def apply_linear(self, X_star, X, t):
+        return self._p.apply_linear(X_star, X, t)
+
     def error_weights(self):
         return self._p.error_weights()
 

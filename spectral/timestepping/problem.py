@@ -18,7 +18,9 @@ Optional methods (looked up with ``getattr``; implement them where they pay):
     ``L(X_star) @ X`` without assembling the matrix (explicit parts of the RK schemes).  Its
     presence also switches on one step of iterative refinement per implicit solve, with this
     residual: for collocation operators of order 2k the LU backward error (entries ~M^(2k))
-    otherwise limits the accuracy of a run (~1e-8 for fourth order at M = 128).
+    otherwise limits the accuracy of a run (~1e-8 for fourth order at M = 128).  A problem
+    sets the attribute ``refine_by_default = False`` to keep ``apply_linear`` for products only
+    (the SBDF error estimate's ``L(X_{n+1}) X_{n+1}``).
 ``apply_linear_difference(X_a, X_b, X, t_a, t_b) -> array``
     ``(L(X_a, t_a) - L(X_b, t_b)) @ X``.  RK schemes freeze ``L`` at the step start and move this
     remainder to the explicit side; computing it directly (e.g. from the coefficient

@@ -83,7 +83,9 @@ class ImplicitSystem:
         self._has_alg = callable(getattr(problem, "algebraic_rhs", None))
         self._has_projection = callable(getattr(problem, "project_explicit_stage", None))
         #: one step of iterative refinement with the matrix-free residual (``apply_linear``)
-        self.refine = self._has_apply if refine is None else bool(refine)
+        if refine is None:  # a problem may keep its apply_linear for products only
+            refine = self._has_apply and bool(getattr(problem, "refine_by_default", True))
+        self.refine = bool(refine)
         if self.refine and not self._has_apply:
             raise ValueError("refine=True needs the problem's apply_linear (matrix-free L X)")
 
