@@ -1,0 +1,32 @@
+"""Issue 4's accuracy target, on demand (``pytest -m slow``, ~80 s): fig1, model 2, the full
+system at the defaults of ``biofilm run`` (front grid, M = 128, SBDF2, adaptive steps) is
+within 1e-6 in ``phi`` (max norm) of a converged reference at t = 20, 60 and 200.
+
+The reference is that of ``benchmarks.front_resolution`` (M = 256, SBDF3, prescribed steps
+4x finer than the old default; ``phi, c`` subsystem, exact for model 2's ``phi``), computed
+here; it agrees with the paper's finite differences at M = 2048 to their own error.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from benchmarks.front_resolution import REFERENCE, Y
+from benchmarks.front_resolution import run as reference_run
+from spectral.biofilm.adaptive_run import resample, run_front_resolved
+from symbolic.parameters import make_parameters
+
+TIMES = (20.0, 60.0, 200.0)
+
+
+@pytest.mark.slow
+def test_fig1_model2_default_run_within_1e_6_of_the_reference():
+    ref = reference_run(REFERENCE, 200.0, None)
+    ds = run_front_resolved(2, make_parameters("fig1"), save_times=TIMES)
+    assert ds.attrs["step_control"] == "adaptive"
+    r = resample(ds, Y)
+    for t in TIMES:
+        k = int(np.flatnonzero(ref["t"] == t)[0])
+        err = np.abs(r.phi.values[list(r.t.values).index(t)] - ref["phi"][k]).max()
+        assert err < 1e-6, (t, err)
