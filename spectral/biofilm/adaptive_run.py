@@ -34,8 +34,7 @@ by ``width/4``, ~150 remaps to t = 200 on fig1); SBDF2 with adaptive steps:
 
 On fig1, model 2, this takes ~2400 steps to t = 200 (the front limit binds for most of them)
 and gives ``max |phi - phi_ref|`` = 5.1e-7, 3.3e-7, 6.7e-8 at t = 20, 60, 200 (5.3-6 s
-CPU); models 2 and 3
-give the same ``phi, c`` to the last bit.  The prescribed steps used before,
+CPU); models 2 and 3 give the same ``phi, c`` to the last bit.  The prescribed steps used before,
 :data:`GRADED_DT` (``h = 0.0025 t`` in ``[2.5e-4, 0.5]``, :class:`GradedStep`; the front slows
 down like ``1/t``), take 3459 steps for 3.9e-7, 7.2e-7, 2.8e-7; cheaper graded settings are
 the fastest way to 1e-6 at t = 200 on fig1 (``benchmarks/README.md``), but only where the
