@@ -492,11 +492,11 @@ def run_front_resolved(
                         next_limit = solver.t + interval(last["speed"])
                 wall += time.perf_counter() - w0
                 cpu += time.process_time() - c0
-                bar.update(solver.t, solver.last_dt, state["steps"], remaps=state["n_remaps"])
+                bar.update(solver.t, state["last_dt"], state["steps"], remaps=state["n_remaps"])
             snapshot(float(t_save), solver.X, solver)
             if log is not None:
                 log(f"snapshot t = {t_save:.6g}: steps {state['steps']}, remaps "
-                    f"{state['n_remaps']}, dt {solver.last_dt:.3g}, cpu {cpu:.1f} s")
+                    f"{state['n_remaps']}, dt {state['last_dt']:.3g}, cpu {cpu:.1f} s")
     except (RunStoppedError, IntegrationError) as exc:
         status = f"failed: {exc}"
         raise
