@@ -215,3 +215,17 @@ def test_matrix_free_operator_equals_the_assembled_one(model, rotation):
         assert np.abs(got - ref).max() <= 1e-12 * max(np.abs(ref).max(), 1.0), name
     sys = ImplicitSystem(pb, pb.size)
     assert not sys.refine  # the product only; the solves stay plain LU
+
+
+def test_progress_and_monitor_show_the_last_step_across_remaps(tmp_path, capsys):
+    from biofilm_cli.main import main
+    from spectral.biofilm.output import open_run
+
+    out = tmp_path / "p.nc"
+    assert main(["run", "--model", "2", "--preset", "fig1", "--t-end", "0.5",
+                 "--save-every", "0.05", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    ds = open_run(out)
+    assert int(ds.n_remaps[-1]) >= 3
+    assert "dt=" in err and "dt=nan" not in err
+    assert np.all(np.isfinite(ds.dt.values[1:])) and np.all(ds.dt.values[1:] > 0)
