@@ -284,11 +284,27 @@ class BiofilmProblem:
 
     def flux_operator(self, coef: dict[str, Array]) -> Array:
         """The matrix ``J_op`` with ``J = J_op phi`` (models 2, 3; model 1 adds ``m d_y C``)."""
-        p = self.params
         # the scalars are folded into the row scalings (fewer n x n temporaries)
-        J_op = (-p["Lambda"] * p["Gamma1"] * coef["m"])[:, None] * self.DK
-        J_op += (p["Lambda"] * p["Gamma2"] * coef["b"])[:, None] * self.D
+        a_DK, a_D = self._flux_coefficients(coef)
+        J_op = a_DK[:, None] * self.DK
+        J_op += a_D[:, None] * self.D
         return J_op
+
+    def _flux_coefficients(self, coef: dict[str, Array]) -> tuple[Array, Array]:
+        """``J_op = diag(a_DK) DK + diag(a_D) D``: ``a_DK = -Lambda Gamma1 m``, ``a_D = Lambda
+        Gamma2 b`` (the biomass flux of :meth:`flux_operator`)."""
+        p = self.params
+        return -p["Lambda"] * p["Gamma1"] * coef["m"], p["Lambda"] * p["Gamma2"] * coef["b"]
+
+    def _consumption_rate(self, coef: dict[str, Array]) -> Array:
+        """``k_c = A phi / ((K_0 + c) (1 - phi))``: the implicit nutrient consumption."""
+        p = self.params
+        return p["A"] * coef["phi_c"] / ((p["K_0"] + coef["c_pos"]) * coef["s"])
+
+    def _stress_diffusion_weight(self, X_star: Array) -> Array:
+        """Model 3's ``(q_y/q) Z`` of ``(1/q) d_y(q tau_y)``, ``q = max(phi, 0) + phi_d``."""
+        q = np.maximum(X_star[self.slices["phi"]], 0.0) + self.safeguards.phi_d
+        return (self.D @ q) / q * self.Z
 
     def kinematics(self, X: Array) -> dict[str, Array]:
         """``J``, ``ve``, the cut-off ``ve_c``, ``gdot``, ``e`` and model 1's closure ``C``."""
@@ -341,7 +357,7 @@ class BiofilmProblem:
 
         # nutrient: c_t = D_s/s D (s D c) - k_c c  ->  L = -D_s diag(1/s) D diag(s) D + diag(k_c)
         s = coef["s"]
-        k_c = p["A"] * coef["phi_c"] / ((p["K_0"] + coef["c_pos"]) * s)
+        k_c = self._consumption_rate(coef)
         Lc = (-p["D_s"] / s)[:, None] * (self.D @ (s[:, None] * self.D))
         Lc.reshape(-1)[:: self.n + 1] += k_c
         Lc[0, :] = self.D[0, :]  # c_y(0) = 0
@@ -354,12 +370,12 @@ class BiofilmProblem:
             # stress: relaxation (+ model 3's diffusion) implicit
             L1 = p["Lambda1"]
             if self.model == 3:
-                q = np.maximum(X_star[self.slices["phi"]], 0.0) + self.safeguards.phi_d
+                dq = self._stress_diffusion_weight(X_star)
                 # (1/q) d_y(q tau_y) = tau_yy + (q_y/q) tau_y, tau_y = 0 at the walls. The
                 # expanded form is used on purpose: the conservative (1/q) D Z (q D) differentiates
                 # q tau_y, which spans 3 decades, and its aliasing error, divided by q ~ phi_d in
                 # the solvent, grew grid-scale oscillations there (measured: fig1, M = 128).
-                diffusion = self.K + ((self.D @ q) / q * self.Z)[:, None] * self.D
+                diffusion = self.K + dq[:, None] * self.D
                 Ltau = -(p["Lambda3"] / L1) * diffusion
                 Ltau[np.diag_indices_from(Ltau)] += 1.0 / L1
             elif implicit_transport:
@@ -397,12 +413,10 @@ class BiofilmProblem:
         f = self.split(X)
         out: dict[str, Array] = {}
         phi = f["phi"]
-        J = (-p["Lambda"] * p["Gamma1"] * coef["m"]) * (self.DK @ phi)
-        J += (p["Lambda"] * p["Gamma2"] * coef["b"]) * (D @ phi)
-        out["phi"] = self._minus_DZ @ J
+        a_DK, a_D = self._flux_coefficients(coef)
+        out["phi"] = self._minus_DZ @ (a_DK * (self.DK @ phi) + a_D * (D @ phi))
         s_, c = coef["s"], f["c"]
-        k_c = p["A"] * coef["phi_c"] / ((p["K_0"] + coef["c_pos"]) * s_)
-        Lc = (-p["D_s"] / s_) * (D @ (s_ * (D @ c))) + k_c * c
+        Lc = (-p["D_s"] / s_) * (D @ (s_ * (D @ c))) + self._consumption_rate(coef) * c
         Lc[0] = D[0] @ c
         Lc[-1] = c[-1]
         out["c"] = Lc
@@ -413,8 +427,7 @@ class BiofilmProblem:
             out["vx"] = Lv
             L1 = p["Lambda1"]
             if self.model == 3:
-                q = np.maximum(X_star[self.slices["phi"]], 0.0) + self.safeguards.phi_d
-                dq = (D @ q) / q * self.Z
+                dq = self._stress_diffusion_weight(X_star)
             for name in STRESS:
                 tau = f[name]
                 Lt = tau / L1
