@@ -147,6 +147,8 @@ def test_global_error_follows_the_tolerance():
         ({"dt_max": 0.0}, "dt_max"),
         ({"rtol": 0.0}, "rtol"),
         ({"error_fields": ("vy",)}, "error_fields"),
+        ({"dt": 0.01, "front_courant": 0.1}, "front_courant needs adaptive"),
+        ({"dt": 0.01, "error_fields": ("phi",)}, "error_fields needs adaptive"),
     ],
 )
 def test_bad_adaptive_options_fail_before_a_file_is_written(tmp_path, option, match):

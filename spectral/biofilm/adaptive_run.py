@@ -304,6 +304,11 @@ def run_front_resolved(
         atol = 1e-3 * rtol
     if dt is None and not (np.isfinite(atol) and atol >= 0):
         raise ValueError(f"atol = {atol!r} must be finite and >= 0")
+    if dt is not None:
+        for name, value in (("front_courant", front_courant), ("error_fields", error_fields),
+                            ("dt_max", dt_max)):
+            if value is not None:
+                raise ValueError(f"{name} needs adaptive steps (dt=None), got dt = {dt!r}")
     if error_control not in ("step", "unit-step"):
         raise ValueError(f"error_control must be 'step' or 'unit-step', got {error_control!r}")
     if dt_max is None:  # the stability cap of the explicit stress rotation (H_MAX)
