@@ -1,0 +1,54 @@
+"""Bitwise fingerprint of the default runs: a refactoring must leave these unchanged.
+
+Runs the fig1 default (``biofilm run --preset fig1``, front grid, adaptive steps) of models
+1, 2, 3 to ``t = 200`` (model 1 stops where its closure is lost) and the single-grid
+default of model 2 to ``t = 5``, and prints one SHA-256 per run over ``t, phi, c, vx,
+tau_xx, tau_xy, tau_yy, tau_zz`` of every snapshot.  Compare the output before and after
+a change::
+
+    python benchmarks/fingerprint.py > before.txt   # on the old commit
+    python benchmarks/fingerprint.py > after.txt    # on the new one
+    diff before.txt after.txt
+"""
+
+from __future__ import annotations
+
+import hashlib
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+FIELDS = ("t", "phi", "c", "vx", "tau_xx", "tau_xy", "tau_yy", "tau_zz")
+RUNS = {
+    "model1_fig1_front": ["--model", "1", "--preset", "fig1"],
+    "model2_fig1_front": ["--model", "2", "--preset", "fig1"],
+    "model3_fig1_front": ["--model", "3", "--preset", "fig1"],
+    "model2_fig1_single_t5": ["--model", "2", "--preset", "fig1", "--grid", "single",
+                              "--n", "96", "--t-end", "5"],
+}
+
+
+def digest(path: Path) -> str:
+    with xr.open_dataset(path) as ds:
+        h = hashlib.sha256()
+        for name in FIELDS:
+            h.update(np.ascontiguousarray(ds[name].values, dtype=np.float64).tobytes())
+        return f"{h.hexdigest()[:20]}  snapshots {ds.sizes['t']}  status {ds.attrs['status'][:40]}"
+
+
+def main() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, args in RUNS.items():
+            out = Path(tmp) / f"{name}.nc"
+            cmd = [sys.executable, "-m", "biofilm_cli.main", "run", *args, "--save-every", "10"
+                   if "--t-end" not in args else "1", "--quiet", "--out", str(out)]
+            subprocess.run(cmd, capture_output=True, text=True)
+            print(f"{name:24s} {digest(out)}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
