@@ -33,12 +33,13 @@ from spectral.boundary import (
     zero_flux_divergence,
 )
 from spectral.chebyshev import MIN_M_FOURTH_ORDER, ChebyshevGrid, check_M
+from spectral.timestepping.problem import Problem
 
 Array = NDArray[np.float64]
 ExactSolution = Callable[[Array, float], tuple[Array, Array]]
 
 
-class CahnHilliardProblem:
+class CahnHilliardProblem(Problem):
     """Degenerate Cahn-Hilliard equation (1) on a :class:`ChebyshevGrid` (``M >= 8``).
 
     ``bulk`` chooses the split of ``d_y(m d_y f'(u))``:
@@ -110,8 +111,10 @@ class CahnHilliardProblem:
         self._C = np.vstack([self.weights, grid.coeffs_matrix()[-1]])
         self._V = np.column_stack([np.ones(self.n), grid.vandermonde()[:, -1]])
         self._CV_inv = np.linalg.inv(self._C @ self._V)
-        if conserve:
-            self.enforce_invariants = self._enforce_mass
+
+    def enforce_invariants(self, X: Array, X_ref: Array) -> Array:
+        """The invariants of ``X_ref`` restored in ``X`` (``conserve=True``; else ``X``)."""
+        return self._enforce_mass(X, X_ref) if self.conserve else X
 
     # ------------------------------------------------------------------ pointwise functions
     def mobility(self, u: Array) -> Array:
@@ -307,9 +310,6 @@ class MixedCahnHilliardProblem(CahnHilliardProblem):
         out[: self.n] = super()._enforce_mass(X[: self.n], X_ref[: self.n])
         return out
 
-    def error_weights(self) -> Array:
-        """Only ``u`` steers the step (``mu`` is algebraic)."""
-        return np.concatenate([np.ones(self.n), np.zeros(self.n)])
 
 
 def _cosine_exact(grid: ChebyshevGrid) -> ExactSolution:
@@ -347,7 +347,7 @@ class ManufacturedCahnHilliard(CahnHilliardProblem):
         return ut - G
 
 
-class ManufacturedDiffusion:
+class ManufacturedDiffusion(Problem):
     """Nonlinear diffusion with time-dependent Dirichlet data by row replacement:
 
         u_t = d_y( nu (1 + u^2) u_y ) + s(y, t),   u(y0) = g0(t),  u(y1) = g1(t),

@@ -356,7 +356,7 @@ def test_statistics_are_reported() -> None:
 
 
 # --------------------------------------------------------------------- factorisations
-class HeatProblem:
+class HeatProblem(Problem):
     """u_t = u_yy with Dirichlet rows (constant L, singular M), dense or sparse."""
 
     linear_is_constant = True
@@ -483,7 +483,7 @@ def test_bad_arguments_raise_clear_errors() -> None:
         integrate(object(), X0, (0, 1), "sbdf2")  # type: ignore[arg-type]
 
 
-class SingularProblem:
+class SingularProblem(Problem):
     linear_is_constant = True
 
     def mass_matrix(self):
@@ -502,7 +502,7 @@ def test_singular_implicit_system_is_reported(name: str) -> None:
         integrate(SingularProblem(), np.zeros(2), (0, 1), name, dt=0.1)
 
 
-class BlowUp:
+class BlowUp(Problem):
     """u' = u^2 with u(0) = 1: blows up at t = 1."""
 
     linear_is_constant = True
@@ -532,16 +532,15 @@ def test_non_finite_fixed_step_raises() -> None:
 
 
 def test_check_hook_stops_the_run_and_keeps_saved_states() -> None:
-    p = ManufacturedCahnHilliard(ChebyshevGrid(12), kappa=1e-3)
-
     class StopError(RuntimeError):
         pass
 
-    def check(X, t):
-        if t > 0.45:
-            raise StopError(f"stopped at {t}")
+    class Stopping(ManufacturedCahnHilliard):
+        def check(self, X, t):
+            if t > 0.45:
+                raise StopError(f"stopped at {t}")
 
-    p.check = check  # type: ignore[attr-defined]
+    p = Stopping(ChebyshevGrid(12), kappa=1e-3)
     with pytest.raises(StopError) as info:
         integrate(p, p.exact(0.0), (0, 1.0), "sbdf2", dt=0.01, save_times=[0.0, 0.2, 0.4, 1.0])
     result = info.value.result

@@ -110,15 +110,12 @@ def test_trackers_finish_when_the_run_fails(problem: ManufacturedCahnHilliard) -
     written: list[float] = []
     snap = SnapshotTracker([0.1, 0.2, 0.9], callback=lambda t, X: written.append(t))
 
-    def check(X: np.ndarray, t: float) -> None:
-        if t > 0.5:
-            raise FloatingPointError("phi left (0, 1)")
-
     class Checked(ManufacturedCahnHilliard):
-        pass
+        def check(self, X: np.ndarray, t: float) -> None:
+            if t > 0.5:
+                raise FloatingPointError("phi left (0, 1)")
 
     p = Checked(problem.grid, kappa=1e-3)
-    p.check = check  # type: ignore[attr-defined]
     with pytest.raises(FloatingPointError, match="left"):
         integrate(p, p.exact(0.0), (0, 1.0), "sbdf2", dt=0.05, trackers=[snap, tr])
     assert tr.finished == 1

@@ -48,6 +48,7 @@ from spectral.biofilm.blocks import (
     pointwise_coupling,
 )
 from spectral.chebyshev import ChebyshevGrid
+from spectral.timestepping.problem import Problem
 
 Array = NDArray[np.float64]
 
@@ -110,7 +111,7 @@ class Safeguards:
         return {f"safeguard_{k}": float(v) for k, v in self.__dict__.items()}
 
 
-class BiofilmProblem:
+class BiofilmProblem(Problem):
     """Model ``model`` (1, 2 or 3) on ``M + 1`` Chebyshev nodes, in the stepper's form.
 
     Implements the time-stepper protocol: :meth:`mass_matrix`, :meth:`linear_operator`,
@@ -393,11 +394,6 @@ class BiofilmProblem:
             return RotationCoupledOperator(op, [self.slices[n] for n in ROTATED], gdot,
                                            terms.rotation_matrix(p["a"]))
         return op
-
-    #: no iterative refinement of the implicit solves by default, although :meth:`apply_linear`
-    #: exists (the time stepper's default would switch it on): the results stay those of the
-    #: plain LU solves, at no extra cost per solve
-    refine_by_default = False
 
     def apply_linear(self, X_star: Array, X: Array, t: float = 0.0) -> Array:
         """``L(X*) X`` without assembling ``L`` (field by field, the operators of

@@ -10,17 +10,20 @@ rows of row replacement and bordering look like this, their ``F_r`` return the b
 the scheme; the exact ODE is (1) with ``X* = X``.  Stiff terms belong in ``L``; everything else
 goes into ``F`` (treated explicitly).
 
-Optional methods (looked up with ``getattr``; implement them where they pay):
+Subclass :class:`Problem`: the three abstract methods are required; every optional hook has a
+default in the base class that keeps the schemes' plain path, and a subclass overrides the
+ones that pay.  :meth:`Problem.implements` tells the schemes which hooks are overridden (the
+schemes skip the default where a cheaper path exists); :data:`HOOKS` lists them all, and a
+test checks that this list, the base class and this docstring agree.
 
 ``check(X, t) -> None``
     called after every accepted step; raise to stop the run (e.g. ``phi`` leaving (0, 1)).
 ``apply_linear(X_star, X, t) -> array``
     ``L(X_star) @ X`` without assembling the matrix (explicit parts of the RK schemes).  Its
-    presence also switches on one step of iterative refinement per implicit solve, with this
-    residual: for collocation operators of order 2k the LU backward error (entries ~M^(2k))
-    otherwise limits the accuracy of a run (~1e-8 for fourth order at M = 128).  A problem
-    sets the attribute ``refine_by_default = False`` to keep ``apply_linear`` for products only
-    (the SBDF error estimate's ``L(X_{n+1}) X_{n+1}``).
+    presence also switches on one step of iterative refinement per implicit solve by
+    default (``IMEXSolver(refine=...)`` decides), with this residual: for collocation
+    operators of order 2k the LU backward error (entries ~M^(2k)) otherwise limits the
+    accuracy of a run (~1e-8 for fourth order at M = 128).
 ``apply_linear_difference(X_a, X_b, X, t_a, t_b) -> array``
     ``(L(X_a, t_a) - L(X_b, t_b)) @ X``.  RK schemes freeze ``L`` at the step start and move this
     remainder to the explicit side; computing it directly (e.g. from the coefficient
@@ -37,11 +40,6 @@ object with ``solve(b)``; with a diagonal ``M`` the schemes then use its own fac
     ``F(X, t)`` on the algebraic rows only (in the order of the zero rows of ``M``): the
     boundary values, without evaluating the whole right-hand side (the schemes need them at
     the extrapolated state of every step).  Must equal ``rhs(X, t)`` on those rows.
-``error_weights() -> array``
-    default weights of the error norm (0 excludes a component, e.g. boundary rows).
-``error_fieldwise() -> sequence of slices``
-    groups of components whose error is scaled by the group's largest magnitude instead of
-    pointwise (:class:`~spectral.timestepping.controller.ErrorNorm`).
 ``project_explicit_stage(X, t) -> array``
     used by the stagewise IMEX Runge-Kutta schemes (ARK324, ARK436) on every explicit stage
     value ``Y^E`` before ``L(Y^E)`` and ``F(Y^E)`` are evaluated: return ``Y^E`` with its
@@ -59,7 +57,7 @@ impose ``L_r X = F_r(t)`` exactly at every stage time.
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from abc import ABC, abstractmethod
 
 import numpy as np
 import scipy.sparse as sps
@@ -68,22 +66,72 @@ from numpy.typing import NDArray
 Array = NDArray[np.float64]
 Matrix = Array | sps.spmatrix | sps.sparray
 
+#: the optional hooks of :class:`Problem` (module docstring), each with a default there
+HOOKS: tuple[str, ...] = (
+    "check",
+    "apply_linear",
+    "apply_linear_difference",
+    "enforce_invariants",
+    "algebraic_rhs",
+    "project_explicit_stage",
+)
 
-@runtime_checkable
-class Problem(Protocol):
-    """Protocol of a problem ``M dX/dt + L(X*) X = F(X, t)`` (see the module docstring)."""
+
+class Problem(ABC):
+    """Base class of a problem ``M dX/dt + L(X*) X = F(X, t)`` (see the module docstring).
+
+    Implement :meth:`mass_matrix`, :meth:`linear_operator` and :meth:`rhs`; override any of
+    the hooks of :data:`HOOKS` where it pays.  A wrapper or subclass inherits every hook, so
+    none can be dropped by forwarding them by hand.
+    """
 
     #: ``True`` if ``L`` depends neither on ``X_star`` nor on ``t`` (factorisations are reused).
-    linear_is_constant: bool
+    linear_is_constant: bool = False
 
+    @abstractmethod
     def mass_matrix(self) -> Matrix:
         """The constant matrix ``M`` (dense or scipy.sparse), shape ``(N, N)``."""
-        ...
 
+    @abstractmethod
     def linear_operator(self, X_star: Array, t: float) -> Matrix:
         """``L`` with its coefficients evaluated at ``X_star`` (dense or scipy.sparse)."""
-        ...
 
+    @abstractmethod
     def rhs(self, X: Array, t: float) -> Array:
         """``F(X, t)``; algebraic (boundary) rows return their values ``g(t)``."""
-        ...
+
+    # ------------------------------------------------------------------ optional hooks
+    def check(self, X: Array, t: float) -> None:
+        """Called after every accepted step; raise to stop the run (default: nothing)."""
+        return None
+
+    def apply_linear(self, X_star: Array, X: Array, t: float) -> Array:
+        """``L(X_star, t) @ X`` (default: from the assembled operator)."""
+        return np.asarray(self.linear_operator(X_star, t) @ X, dtype=float).ravel()
+
+    def apply_linear_difference(self, X_a: Array, X_b: Array, X: Array, t_a: float,
+                                t_b: float) -> Array:
+        """``(L(X_a, t_a) - L(X_b, t_b)) @ X`` (default: two products)."""
+        return self.apply_linear(X_a, X, t_a) - self.apply_linear(X_b, X, t_b)
+
+    def enforce_invariants(self, X: Array, X_ref: Array) -> Array:
+        """``X`` with the linear invariants of ``X_ref`` restored (default: unchanged)."""
+        return X
+
+    def algebraic_rhs(self, X: Array, t: float) -> Array:
+        """``F(X, t)`` on the algebraic rows (default: from the whole :meth:`rhs`)."""
+        M = self.mass_matrix()
+        rows = np.asarray(abs(M).sum(axis=1)).ravel() == 0
+        return np.asarray(self.rhs(X, t), dtype=float).ravel()[rows]
+
+    def project_explicit_stage(self, X: Array, t: float) -> Array:
+        """An explicit RK stage value with its quasi-static components re-solved (default:
+        unchanged)."""
+        return X
+
+    def implements(self, hook: str) -> bool:
+        """Whether this problem's class overrides the optional ``hook`` (the schemes then use
+        it instead of their plain path)."""
+        if hook not in HOOKS:
+            raise ValueError(f"unknown hook {hook!r}; the hooks are {', '.join(HOOKS)}")
+        return getattr(type(self), hook) is not getattr(Problem, hook)

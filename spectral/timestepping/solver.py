@@ -4,7 +4,7 @@ one accepted step, adaptively (error estimate + PI controller) or with prescribe
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -48,8 +48,9 @@ class IMEXSolver:
         ``t -> h`` prescribing a (variable) step sequence.  Fixed-step multistep schemes start
         with the order-preserving ramp of :func:`~spectral.timestepping.multistep.startup_ramp`.
     rtol, atol : tolerances of the local error estimate (adaptive mode).
-    error_weights : weights of the error norm (default: ``problem.error_weights()`` if
-        defined, else 1 with the algebraic rows excluded).
+    error_weights : weights of the error norm (default: 1, with the algebraic rows excluded).
+    error_fieldwise : groups of components (slices) whose error is scaled by the group's
+        largest magnitude instead of pointwise (:class:`.controller.ErrorNorm`).
     norm : ``"rms"`` (default) or ``"max"``; see :mod:`.controller`.
     first_step : initial step of an adaptive run (default: estimated, Hairer-Norsett-Wanner I,
         sec. II.4, with the derivative taken from a tiny backward-Euler step).
@@ -87,6 +88,7 @@ class IMEXSolver:
         rtol: float = 1e-6,
         atol: float | ArrayLike = 1e-9,
         error_weights: ArrayLike | None = None,
+        error_fieldwise: Sequence[slice] = (),
         norm: NormKind = "rms",
         first_step: float | None = None,
         dt_min: float | None = None,
@@ -135,16 +137,13 @@ class IMEXSolver:
         self.dt_min = (
             _positive("dt_min", dt_min) if dt_min is not None else 1e-12 * self.time_scale
         )
-        if error_weights is None and callable(getattr(problem, "error_weights", None)):
-            error_weights = problem.error_weights()
         if error_weights is None:
             error_weights = np.ones(X.size)
             error_weights[self.system.algebraic] = 0.0
             if not np.any(error_weights):
                 error_weights[:] = 1.0
-        fieldwise = getattr(problem, "error_fieldwise", None)
         self.error_norm = ErrorNorm(rtol, atol, X.size, error_weights, norm,
-                                    fieldwise=fieldwise() if callable(fieldwise) else ())
+                                    fieldwise=tuple(error_fieldwise))
         self.controller = controller or PIController()
         if error_control not in ("unit-step", "step"):
             raise ValueError(f"error_control must be 'unit-step' or 'step', got {error_control!r}")
@@ -159,8 +158,9 @@ class IMEXSolver:
             self.scheme.reuse_operator = True
         self.reuse_operator = bool(reuse_operator) and not self.system.constant
         self._h = _positive("first_step", first_step) if first_step is not None else None
-        self._enforce = getattr(problem, "enforce_invariants", None)
-        self._check = getattr(problem, "check", None)
+        self._enforce = (problem.enforce_invariants if problem.implements("enforce_invariants")
+                         else None)
+        self._check = problem.check if problem.implements("check") else None
         self.n_steps = 0
         self.n_rejected = 0
         self.last_dt = np.nan

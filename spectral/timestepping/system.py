@@ -42,13 +42,11 @@ class ImplicitSystem:
     """Wraps a :class:`~spectral.timestepping.problem.Problem` for the schemes."""
 
     def __init__(self, problem: Problem, size: int, refine: bool | None = None) -> None:
-        for name in ("mass_matrix", "linear_operator", "rhs"):
-            if not callable(getattr(problem, name, None)):
-                raise TypeError(
-                    f"problem must implement {name}() (see spectral.timestepping.Problem)"
-                )
-        if not hasattr(problem, "linear_is_constant"):
-            raise TypeError("problem must define the attribute linear_is_constant (bool)")
+        if not isinstance(problem, Problem):
+            raise TypeError(
+                "problem must implement mass_matrix(), linear_operator() and rhs() as a "
+                "subclass of spectral.timestepping.Problem"
+            )
         self.problem = problem
         self.constant = bool(problem.linear_is_constant)
         M = problem.mass_matrix()
@@ -78,13 +76,13 @@ class ImplicitSystem:
         self._mass_cache = FactorizationCache(maxsize=1)
         self._generation = 0
         self._constant_L: LinearOperator | None = None
-        self._has_apply = callable(getattr(problem, "apply_linear", None))
-        self._has_diff = callable(getattr(problem, "apply_linear_difference", None))
-        self._has_alg = callable(getattr(problem, "algebraic_rhs", None))
-        self._has_projection = callable(getattr(problem, "project_explicit_stage", None))
+        self._has_apply = problem.implements("apply_linear")
+        self._has_diff = problem.implements("apply_linear_difference")
+        self._has_alg = problem.implements("algebraic_rhs")
+        self._has_projection = problem.implements("project_explicit_stage")
         #: one step of iterative refinement with the matrix-free residual (``apply_linear``)
-        if refine is None:  # a problem may keep its apply_linear for products only
-            refine = self._has_apply and bool(getattr(problem, "refine_by_default", True))
+        if refine is None:
+            refine = self._has_apply
         self.refine = bool(refine)
         if self.refine and not self._has_apply:
             raise ValueError("refine=True needs the problem's apply_linear (matrix-free L X)")
