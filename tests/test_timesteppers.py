@@ -555,21 +555,27 @@ def test_model_problems_implement_the_protocol() -> None:
     assert issubclass(get_scheme("ark436"), IMEXRungeKutta)
 
 
-@pytest.mark.parametrize("name", ["sbdf2", "sbdf3", "ars443"])
-def test_continue_from_transfers_the_history_exactly(name: str) -> None:
-    """A solver rebuilt at the current state that takes over the history with the identity
-    ``move`` continues exactly as the original would (multistep: bitwise; a one-step scheme
+@pytest.mark.parametrize("name, adaptive", [("sbdf2", False), ("sbdf3", False), ("ars443", False),
+                                           ("sbdf2", True)])
+def test_replace_problem_transfers_the_history_exactly(name: str, adaptive: bool) -> None:
+    """Replacing the problem by an equal one with the identity ``move`` continues exactly as
+    the original solver would (multistep: bitwise, fixed or adaptive steps; a one-step scheme
     has nothing to transfer and says so)."""
     grid = ChebyshevGrid(16)
     problem = CahnHilliardProblem(grid, kappa=1e-3)
     X0 = problem.initial_condition()
-    a = IMEXSolver(problem, X0, 0.0, name, dt=0.01, t_bound=1.0)
+    opts = {"rtol": 1e-5} if adaptive else {"dt": 0.01}
+    a, b = (IMEXSolver(problem, X0, 0.0, name, t_bound=1.0, **opts) for _ in range(2))
     while a.t < 0.3:  # past the start-up ramp (the transfer skips the ramp)
         a.step()
-    b = IMEXSolver(problem, a.X, a.t, name, dt=0.01, t_bound=1.0)
-    carried = b.continue_from(a, lambda j, X: X)
+        b.step()
+    steps = a.stats["operator_assemblies"]
+    carried = b.replace_problem(CahnHilliardProblem(grid, kappa=1e-3), b.X, lambda j, X: X)
     assert carried == (name != "ars443")
     if carried:
-        a.step()
-        b.step()
-        assert b.t == a.t and np.array_equal(b.X, a.X)
+        b.controller._prev = a.controller._prev  # the controller's memory is reset by design
+        for _ in range(3):
+            a.step()
+            b.step()
+            assert b.t == a.t and np.array_equal(b.X, a.X)
+        assert b.n_steps == a.n_steps and b.stats["operator_assemblies"] > steps

@@ -66,15 +66,13 @@ def register(sub: Any) -> None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from biofilm_cli.main import CLIError, _parameters
-    from spectral.biofilm.adaptive_run import DEFAULT_DT as FRONT_DEFAULT_DT
-    from spectral.biofilm.adaptive_run import H_MAX, GradedStep, run_front_resolved
+    from spectral.biofilm.driver import RunOptions, run
     from spectral.biofilm.monitors import RunStoppedError
-    from spectral.biofilm.run import DEFAULT_DT, DEFAULT_SCHEME, run
     from spectral.timestepping import available_schemes
     from spectral.timestepping.exceptions import IntegrationError
 
     params = _parameters(args)
-    scheme = args.scheme or DEFAULT_SCHEME
+    scheme = args.scheme or RunOptions.scheme
     if scheme not in available_schemes():
         names = ", ".join(available_schemes())
         raise CLIError(f"--scheme '{scheme}' unknown; choose one of {names}")
@@ -83,41 +81,24 @@ def cmd_run(args: argparse.Namespace) -> int:
               f"stress within the first steps of runs with a biofilm front (measured on fig1); "
               f"use sbdf1-4 (docs/transient.md, 'Time order on the full system')",
               file=sys.stderr)
-    t_end = args.t_end if args.t_end is not None else params.t_end
-    if t_end is None:
+    if args.t_end is None and params.t_end is None:
         raise CLIError("--t-end is required without --preset")
-    extra: dict[str, Any] = {}
-    if args.grid == "front":
-        runner, default_dt = run_front_resolved, FRONT_DEFAULT_DT
-        extra = {"error_fields": args.error_fields, "front_courant": args.front_courant}
-        if args.graded is not None:
-            if not args.graded > 0:
-                raise CLIError(f"--graded {args.graded:g}: RATE must be > 0")
-            default_dt = GradedStep(args.graded, 0.1 * args.graded, H_MAX)
-    else:
-        runner, default_dt = run, DEFAULT_DT
+    if args.grid == "single":
         for flag, value in (("--graded", args.graded), ("--error-fields", args.error_fields),
                             ("--front-courant", args.front_courant)):
             if value is not None:
                 raise CLIError(f"{flag} needs the front grid (--grid front)")
+    if args.graded is not None and not args.graded > 0:
+        raise CLIError(f"--graded {args.graded:g}: RATE must be > 0")
     try:
-        ds = runner(
-            args.model,
-            params,
-            M=args.n,
-            t_end=t_end,
-            save_times=args.save_times,
-            save_every=args.save_every,
-            scheme=scheme,
-            rtol=args.rtol,
-            atol=args.atol,
-            dt=args.dt if args.dt is not None or args.rtol is not None else default_dt,
-            out=args.out,
-            quiet=args.quiet,
-            command_line="biofilm " + " ".join(args.argv),
-            stress_rotation=args.stress_rotation,
-            **extra,
+        options = RunOptions(
+            grid=args.grid, M=args.n, t_end=args.t_end, save_times=args.save_times,
+            save_every=args.save_every, scheme=scheme, dt=args.dt, graded=args.graded,
+            rtol=args.rtol, atol=args.atol, error_fields=args.error_fields,
+            front_courant=args.front_courant, stress_rotation=args.stress_rotation,
         )
+        ds = run(args.model, params, options, out=args.out, quiet=args.quiet,
+                 command_line="biofilm " + " ".join(args.argv))
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     except (RunStoppedError, IntegrationError) as exc:

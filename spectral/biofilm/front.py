@@ -22,14 +22,16 @@ spacing).  The front-resolving discretisation clusters nodes at ``y_f`` with a
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import xarray as xr
 from numpy.typing import NDArray
 
 from spectral.chebyshev import barycentric_weights
-from spectral.mapped_grid import MappedGrid, SinhMap
+from spectral.mapped_grid import IdentityMap, MappedGrid, SinhMap, make_map
 
 Array = NDArray[np.float64]
 
@@ -272,3 +274,75 @@ __all__ = [
     "interpolate_fields",
     "remap",
 ]
+
+
+def front_step_limit(y: np.ndarray, y_front: float | None, speed: float, courant: float,
+                     h_max: float = np.inf) -> float:
+    """The largest step that moves the front by at most ``courant`` node spacings:
+    ``courant * dy_f / |v|`` (``dy_f`` the spacing of the nodes around the front ``y_front``,
+    ``v`` its measured speed), at most ``h_max``; ``h_max`` when either is unknown.
+
+    The stability limit of the explicit stress terms at the contact line.  Where the front
+    crosses nodes, ``phi`` is not smooth in time (the clipped mobility switches on), so the
+    extrapolated ``e = d_y ve_c`` (four derivatives of ``phi``) and the stretching ``e tau`` are
+    wrong there at O(1) once the front moves by about a node spacing per step; the stress takes
+    the kick.  Measured on fig1, model 2, M = 128: prescribed steps ``h = 0.01 t`` (about one
+    spacing per step at t ~ 3) let ``max |phi tau|`` grow to ~3e3 by t = 6, ``h = 0.02 t``
+    overflowed by t = 3.5, ``h = 0.0025 t`` kept it at ~2; the local error of ``phi`` and ``c``
+    stays within rtol = 3e-3 at ~3x larger steps, so their error control alone does not see
+    it."""
+    if y_front is None or not np.isfinite(speed) or speed == 0.0:
+        return h_max
+    k = int(np.clip(np.searchsorted(y, y_front), 1, y.size - 1))
+    return float(min(h_max, courant * (y[k] - y[k - 1]) / abs(speed)))
+
+
+class Landing:
+    """The prescribed step ``h(t)`` (a number or a callable), shortened evenly so that the
+    steps land on the next of ``targets`` (the output times): ``h = (target - t)/ceil((target -
+    t)/h(t))``.  Avoids the uneven last step before an output time, which costs SBDF3 its
+    accuracy."""
+
+    def __init__(self, step: float | Callable[[float], float],
+                 targets: Sequence[float] = ()) -> None:
+        self.step = step
+        self.targets = np.asarray(targets, dtype=float)
+
+    def __call__(self, t: float) -> float:
+        h = float(self.step(t)) if callable(self.step) else float(self.step)
+        k = int(np.searchsorted(self.targets, t, side="right"))
+        rem = self.targets[k] - t if k < self.targets.size else np.inf
+        if not (np.isfinite(rem) and rem > 0):
+            return h
+        return rem / max(1, int(np.ceil(rem / h - 1e-9)))
+
+    def __repr__(self) -> str:
+        return repr(self.step)
+
+
+def grid_at(ds: xr.Dataset, k: int) -> MappedGrid:
+    """The grid of snapshot ``k`` of a front-resolved run (rebuilt from the grid history)."""
+    if np.isnan(float(ds.map_center[k])):  # a fixed identity map (single grid)
+        return MappedGrid(int(ds.sizes["y"]) - 1, IdentityMap())
+    p = {
+        "map": "sinh",
+        "center": float(ds.map_center[k]),
+        "width": float(ds.map_width[k]),
+        "blend": float(ds.map_blend[k]),
+    }
+    return MappedGrid(int(ds.sizes["y"]) - 1, make_map(p))
+
+
+def resample(ds: xr.Dataset, y: Sequence[float] | np.ndarray, fields=("phi", "c")) -> xr.Dataset:
+    """The fields of a front-resolved run on fixed heights ``y`` (spectral interpolation)."""
+    y = np.asarray(y, dtype=float)
+    data = {name: np.empty((ds.sizes["t"], y.size)) for name in fields}
+    for k in range(ds.sizes["t"]):
+        g = grid_at(ds, k)
+        for name in fields:
+            data[name][k] = g.interpolate(ds[name].values[k], y)
+    return xr.Dataset(
+        {name: (("t", "y"), v) for name, v in data.items()},
+        coords={"t": ds.t.values, "y": y},
+        attrs=dict(ds.attrs),
+    )

@@ -132,6 +132,44 @@ class SnapshotWriter:
         self._file = None
 
 
+#: per-snapshot scalars of the front grid: the grid history and, for adaptive steps, the step
+#: limit in force (``dt_limit``; NaN: none)
+GRID_SCALARS: tuple[str, ...] = ("map_center", "map_width", "map_blend", "y_front", "n_remaps",
+                                 "dt_limit")
+
+
+class GridHistoryWriter(SnapshotWriter):
+    """:class:`SnapshotWriter` plus the per-snapshot grid: ``y_node(t, y)`` and the scalars
+    :data:`GRID_SCALARS`; the file's ``y`` is the computational coordinate ``s``."""
+
+    def __init__(self, path, s, fields, attrs) -> None:
+        super().__init__(path, s, tuple(fields) + ("y_node",), attrs)
+        f = self._file
+        f.variables["y"].long_name = (
+            "computational coordinate s of the Chebyshev nodes (physical heights: y_node)"
+        )
+        f.variables["y_node"].long_name = "height of the nodes in the shear cell"
+        for name in GRID_SCALARS:
+            self.create_variable(name, ("t",))
+        f.sync()
+
+    def write_grid(self, scalars: Mapping[str, float]) -> None:
+        """The grid scalars of the snapshot just written."""
+        k = self.count - 1
+        for name in GRID_SCALARS:
+            self._file.variables[name][k] = scalars.get(name, np.nan)
+        self._file.sync()
+
+    def close(self, status: str = "completed", remaps=None, **attrs: Any) -> None:
+        if self._file is not None and remaps:
+            f = self._file
+            f.createDimension("remap", len(remaps))
+            for j, name in enumerate(("remap_t", "remap_center", "remap_y_front")):
+                v = self.create_variable(name, ("remap",))
+                v[:] = [r[j] for r in remaps]
+        super().close(status, **attrs)
+
+
 def _read_engine() -> str:
     """``netcdf4`` when importable: it reads these files ~20x faster than h5netcdf (measured
     1.36 s vs 0.064 s for a 3-snapshot run: h5netcdf re-derives the size of the unlimited

@@ -110,7 +110,9 @@ class IMEXSolver:
         if t_bound <= t0:
             raise ValueError(f"t_bound = {t_bound!r} must be > t0 = {t0!r}")
         self.problem = problem
+        self._refine = refine
         self.system = ImplicitSystem(problem, X.size, refine=refine)
+        self._stats_before: dict[str, int] = {}
         cls = get_scheme(scheme) if isinstance(scheme, str) else scheme
         self.scheme: Scheme = cls(self.system)
         self.t = float(t0)
@@ -171,10 +173,13 @@ class IMEXSolver:
     @property
     def stats(self) -> dict[str, Any]:
         """Work statistics: steps, rejected steps, factorisations, evaluations, wall time."""
+        work = self.system.stats.as_dict()
+        for k, v in self._stats_before.items():
+            work[k] = work.get(k, 0) + v
         return {
             "steps": self.n_steps,
             "rejected_steps": self.n_rejected,
-            **self.system.stats.as_dict(),
+            **work,
             "wall_time": self.wall_time,
         }
 
@@ -185,20 +190,45 @@ class IMEXSolver:
             return np.nan if self._h is None else self._h
         return self._nominal_fixed_step()
 
-    def continue_from(self, old: IMEXSolver, move: Callable[[int, Array], Array]) -> bool:
-        """Take over the step history and step size of ``old`` after a change of
-        discretisation (this solver was just built at the moved current state): a multistep
-        scheme's stored states are mapped by ``move(j, X_j)`` (``j = 0`` the current state,
-        see ``SBDF.transfer_history``), so the run continues without a start-up.  Returns
-        ``False`` when the scheme keeps no history to transfer (it then starts afresh)."""
+    def replace_problem(
+        self,
+        problem: Problem,
+        X: ArrayLike,
+        move: Callable[[int, Array], Array] | None = None,
+        first_step: float | None = None,
+    ) -> bool:
+        """Continue on a changed discretisation (e.g. a remapped grid): ``problem`` with the
+        same state layout, at the moved current state ``X``.  The scheme starts afresh on
+        the new system; with ``move``, a multistep scheme takes over its step history,
+        every stored state mapped by ``move(j, X_j)`` (``j = 0`` the current state, see
+        ``SBDF.transfer_history``), and the step size carries over, so the run continues
+        without a start-up.  Otherwise (no ``move``, or a scheme without history) adaptive
+        steps restart from ``first_step`` (default: estimated).  The controller's memory is
+        reset; counters, statistics and the step bounds carry over.  Returns whether the
+        history was carried."""
+        X = np.array(X, dtype=float)
+        if X.shape != self.X.shape:
+            raise ValueError(f"the new state has shape {X.shape}, expected {self.X.shape}")
+        old_scheme, old_h = self.scheme, self._h
+        for k, v in self.system.stats.as_dict().items():
+            self._stats_before[k] = self._stats_before.get(k, 0) + v
+        self.problem = problem
+        self.system = ImplicitSystem(problem, X.size, refine=self._refine)
+        self.scheme = type(old_scheme)(self.system)
+        if self.reuse_operator:
+            self.scheme.reuse_operator = True
+        self._enforce = (problem.enforce_invariants if problem.implements("enforce_invariants")
+                         else None)
+        self._check = problem.check if problem.implements("check") else None
+        self.X = X
+        self.scheme.start(self.t, self.X)
+        self.controller.reset()
+        self._h = _positive("first_step", first_step) if first_step is not None else None
         transfer = getattr(self.scheme, "transfer_history", None)
-        if transfer is None or type(old.scheme) is not type(self.scheme):
-            return False
-        if not transfer(old.scheme, move):
-            return False
-        if self.adaptive:
-            self._h = old._h
-        return True
+        carried = bool(move is not None and transfer is not None and transfer(old_scheme, move))
+        if carried and self.adaptive:
+            self._h = old_h
+        return carried
 
     def step(self, t_max: float | None = None) -> float:
         """Advance by one accepted step, never past ``t_max`` (nor ``t_bound``); return it."""

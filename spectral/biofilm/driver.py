@@ -1,0 +1,264 @@
+"""Run one biofilm model: ``run(model, params, options)`` -> ``xarray.Dataset``.
+
+The one driver behind ``biofilm run`` and the Python API, for both grids: it builds the
+problem on the grid of :class:`~spectral.biofilm.options.RunOptions` (``front``: a Chebyshev
+grid mapped to follow the biofilm front; ``single``: one plain Chebyshev grid), writes the
+attributes, and hands the problem to :func:`spectral.timestepping.integrate` with the
+trackers of :mod:`spectral.biofilm.run_trackers` (checks, front following, netCDF output,
+progress).  The file is written snapshot by snapshot, so a run that stops early (a failed
+check, an interrupt) keeps what it wrote; its ``status`` attribute says why it ended.
+
+Which fields steer adaptive steps: those of ``error_fields`` (default ``phi, c`` for models 2
+and 3, plus the stress for model 1; ``vx`` never, it is quasi-static).  The other fields are
+held by the front step limit and checked by the convergence studies (docs/transient.md).
+
+Output: coordinates ``t``, ``y`` (front grid: ``y`` is the computational coordinate ``s`` of
+the nodes, their heights are ``y_node(t, y)``; :func:`~spectral.biofilm.front.resample` puts
+a run on fixed heights), the fields ``phi, c, vx, ve, tau_xx, tau_xy, tau_yy, tau_zz`` (plus
+``ve_c``, the stress kinematics), the monitors of :mod:`spectral.biofilm.monitors` and every
+parameter, option and safeguard as attributes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.metadata
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from spectral.biofilm.front import AdaptationPolicy, Landing, detect_front
+from spectral.biofilm.initial import Profile, initial_state
+from spectral.biofilm.monitors import RunStoppedError, check_state
+from spectral.biofilm.options import RunOptions, default_error_fields, save_schedule
+from spectral.biofilm.output import GridHistoryWriter, SnapshotWriter, check_writable, open_run
+from spectral.biofilm.problem import BiofilmProblem, Safeguards
+from spectral.biofilm.run_trackers import (
+    FrontFollower,
+    NetCDFOutput,
+    RunLog,
+    RunState,
+    StateChecks,
+)
+from spectral.mapped_grid import MappedGrid
+from spectral.timestepping import integrate
+from spectral.timestepping.exceptions import IntegrationError
+
+#: Variables written per snapshot (docs/model.md names; ``ve_c`` is what the stress equation
+#: sees).
+OUTPUT_FIELDS: tuple[str, ...] = (
+    "phi", "c", "vx", "ve", "ve_c", "tau_xx", "tau_xy", "tau_yy", "tau_zz",
+)
+#: A Chebyshev tail of the initial ``phi`` above this means the grid cannot hold the step.
+INITIAL_TAIL_LIMIT = 1e-4
+
+MODEL_NAMES = {1: "separable model 1", 2: "separable model 2", 3: "nonseparable"}
+
+
+def version() -> str:
+    try:
+        return importlib.metadata.version("biofilm-kinetics")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover
+        return "0+unknown"
+
+
+def make_options(options: RunOptions | None, keywords: Mapping[str, Any]) -> RunOptions:
+    """``options`` with ``keywords`` applied; keywords that are fields of
+    :class:`~spectral.biofilm.front.AdaptationPolicy` (e.g. ``width=0.02``) build the
+    policy."""
+    fields = set(RunOptions.__dataclass_fields__)
+    policy_kw = {k: v for k, v in keywords.items() if k not in fields}
+    kw = {k: v for k, v in keywords.items() if k in fields}
+    if policy_kw:
+        unknown = sorted(set(policy_kw) - set(AdaptationPolicy.__dataclass_fields__))
+        if unknown:
+            raise TypeError(f"run() got an unexpected keyword argument {unknown[0]!r}")
+        if kw.get("policy") is not None:
+            raise ValueError("give either policy or its options, not both")
+        kw["policy"] = AdaptationPolicy(**policy_kw)
+    if options is None:
+        return RunOptions(**kw)
+    return options.replace(**kw) if kw else options
+
+
+def _initial_center(policy: AdaptationPolicy, params: Any, M: int, profiles) -> float:
+    """Front of the initial data, found on a provisional grid (iterated twice)."""
+    center = policy.fallback_center if policy.fallback_center is not None else params["y_i"]
+    for _ in range(3):
+        grid = MappedGrid(M, policy.make_map(center))
+        fields, _ = initial_state(grid.y, params, profiles)
+        yf = detect_front(grid, fields["phi"], float(np.max(fields["phi"])), policy.levels)
+        if yf is None or abs(yf - center) < 1e-3 * policy.width:
+            break
+        center = yf
+    return float(center)
+
+
+def _grid(opts: RunOptions, params: Any, profiles) -> tuple[MappedGrid | None, float, str]:
+    """The initial grid (``None``: the plain Chebyshev grid), the front centre, a description."""
+    if opts.grid == "single":
+        return None, np.nan, "Chebyshev-Gauss-Lobatto, single domain, y in [0, 1]"
+    for name, prof in (profiles or {}).items():
+        if not callable(prof):
+            raise ValueError(f"profile '{name}' must be a callable y -> values (the grid moves)")
+    suffix = "; y = computational coordinate s, node heights in y_node"
+    if opts.mapping is not None:
+        grid = MappedGrid(opts.M, opts.mapping)
+        return (grid, float(opts.mapping.params.get("center", np.nan)),
+                f"mapped Chebyshev-Gauss-Lobatto, fixed map {grid.params}{suffix}")
+    center = _initial_center(opts.policy, params, opts.M, profiles)
+    return (MappedGrid(opts.M, opts.policy.make_map(center)), center,
+            "mapped Chebyshev-Gauss-Lobatto (SinhMap) following the biofilm front" + suffix)
+
+
+def run_attributes(model: int, params: Any, problem: BiofilmProblem, opts: RunOptions, *,
+                   grid: str, t_end: float, initial_data: str, initial_tail: float,
+                   command_line: str | None) -> dict[str, Any]:
+    """The metadata every run records: parameters, model, grid, options, safeguards, initial
+    data, version and command line."""
+    attrs: dict[str, Any] = {f"param_{k}": v for k, v in params.to_attrs().items()}
+    attrs.update(model=model, model_name=MODEL_NAMES[model], M=problem.M,
+                 stress_advection=problem.stress_advection, grid=grid)
+    attrs.update(opts.to_attrs())
+    attrs.update(t_end=t_end, initial_data=initial_data, initial_tail_phi=initial_tail,
+                 version=version(), command_line=command_line or " ".join(sys.argv),
+                 notes=" | ".join(getattr(params, "notes", ())),
+                 created=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
+    if opts.adaptive:
+        attrs["error_fields"] = ",".join(problem.error_fields)
+    if opts.grid == "front":
+        attrs.update(opts.policy.to_attrs())
+    attrs.update(problem.safeguards.to_attrs())
+    return attrs
+
+
+@contextlib.contextmanager
+def _output_path(out: Path | None) -> Iterator[Path]:
+    if out is not None:
+        yield out
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        yield Path(tmp) / "run.nc"
+
+
+def run(
+    model: int,
+    params: Any,
+    options: RunOptions | None = None,
+    *,
+    out: str | Path | None = None,
+    quiet: bool = True,
+    profiles: Mapping[str, Profile] | None = None,
+    safeguards: Safeguards | None = None,
+    command_line: str | None = None,
+    log: Callable[[str], None] | None = None,
+    **option_keywords: Any,
+) -> xr.Dataset:
+    """Integrate model ``model`` from the initial data to ``t_end``; return the snapshots.
+
+    ``options`` (a :class:`~spectral.biofilm.options.RunOptions`) or its fields as keywords
+    (``M=96, grid="single", rtol=1e-3, ...``; fields of
+    :class:`~spectral.biofilm.front.AdaptationPolicy` such as ``width`` build the policy).
+    ``out``: the netCDF file (written as the run goes; default: a temporary one).
+    ``profiles``: initial fields replaced by callables ``y -> values``.  ``log`` receives a
+    line per remap and per snapshot.  Raises :class:`RunStoppedError` when a check fails and
+    :class:`IntegrationError` when the time stepper fails (the file keeps the snapshots so
+    far and says why in ``status``).
+    """
+    opts = make_options(options, option_keywords)
+    t_end = opts.end_time(params)
+    times = save_schedule(t_end, opts.save_times, opts.save_every)
+    out = check_writable(out) if out is not None else None
+    grid, center, grid_desc = _grid(opts, params, profiles)
+    error_fields = opts.error_fields or default_error_fields(model)
+
+    def make_problem(g: MappedGrid | None) -> BiofilmProblem:
+        return BiofilmProblem(model, params, opts.M, safeguards=safeguards,
+                              subsystem=opts.subsystem, grid=g,
+                              stress_rotation=opts.stress_rotation, error_fields=error_fields)
+
+    problem = make_problem(grid)
+    fields0, init_desc = initial_state(problem.y, params, profiles)
+    tail0 = problem.grid.tail(fields0["phi"])
+    if tail0 > INITIAL_TAIL_LIMIT:
+        raise ValueError(
+            f"M = {opts.M} is too small for the initial interface width w = {params['w']:g} "
+            f"on this grid: the Chebyshev tail of phi(y, 0) is {tail0:.1e} > "
+            f"{INITIAL_TAIL_LIMIT:g}; increase M or w"
+        )
+    X0 = problem.join(fields0)
+    attrs = run_attributes(model, params, problem, opts, grid=grid_desc, t_end=t_end,
+                           initial_data=init_desc, initial_tail=tail0,
+                           command_line=command_line)
+    out_fields = OUTPUT_FIELDS if opts.subsystem == "full" else ("phi", "c", "ve", "ve_c")
+    front = opts.grid == "front"
+    with _output_path(out) as path:
+        writer = (GridHistoryWriter(path, problem.grid.s, out_fields, attrs) if front
+                  else SnapshotWriter(path, problem.y, out_fields, attrs))
+        state = RunState(problem, m0=problem.mass(X0), y_front=None if not front else center)
+        trackers: list[Any] = [StateChecks(state)]
+        if front:
+            trackers.append(FrontFollower(
+                state, opts.policy, phi_ref=float(np.max(fields0["phi"])), center=center,
+                make_problem=make_problem, courant=opts.courant, h_cap=opts.h_cap,
+                fixed_dt=None if callable(opts.resolved_dt) else opts.resolved_dt,
+                schedule=[] if opts.mapping is not None else opts.remap_schedule,
+                transfer_history=opts.transfer_history, adaptive=opts.adaptive, log=log))
+        trackers += [NetCDFOutput(state, writer, times, out_fields, grid_history=front),
+                     RunLog(state, t_end, f"model {model}", quiet, times, log,
+                            show_remaps=front)]
+        check_state(problem, X0, 0.0)
+        _integrate(problem, X0, t_end, times, opts, trackers, writer, state)
+        return open_run(path)
+
+
+def _integrate(problem: BiofilmProblem, X0: np.ndarray, t_end: float, times: np.ndarray,
+               opts: RunOptions, trackers: list[Any], writer: SnapshotWriter,
+               state: RunState) -> None:
+    """Step to ``t_end`` with the trackers; close the file with the run's status."""
+    adaptive = opts.adaptive
+    dt = None if adaptive else Landing(opts.resolved_dt, times)
+    status = "completed"
+    w0, c0 = time.perf_counter(), time.process_time()
+    solver_stats: dict[str, Any] = {}
+    try:
+        result = integrate(
+            problem, X0, (0.0, t_end), opts.scheme, dt=dt,
+            rtol=opts.resolved_rtol if opts.resolved_rtol is not None else 1e-6,
+            atol=opts.resolved_atol if opts.resolved_atol is not None else 1e-9,
+            save_times=(), trackers=trackers,
+            error_weights=problem.error_weights() if adaptive else None,
+            error_fieldwise=problem.error_fieldwise() if adaptive else (),
+            refine=False, first_step=1e-6 * t_end if adaptive else None, time_scale=t_end,
+            dt_min=1e-14 * t_end if adaptive else None, dt_max=opts.h_cap,
+            error_control=opts.error_control,
+        )
+        solver_stats = result.stats
+    except (RunStoppedError, IntegrationError) as exc:
+        status = f"failed: {exc}"
+        solver_stats = getattr(getattr(exc, "result", None), "stats", {})
+        raise
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
+    except Exception as exc:  # e.g. a singular implicit system: the file must not say completed
+        t = getattr(getattr(exc, "result", None), "t_final", np.nan)
+        status = f"failed: t = {t:.6g}: {type(exc).__name__}: {exc}"
+        raise
+    finally:
+        stats = {f"stats_{k}": v for k, v in solver_stats.items()}
+        stats.update(stats_remaps=state.n_remaps, stats_restarts=state.restarts,
+                     stats_wall_time=time.perf_counter() - w0 - state.output_wall,
+                     stats_cpu_time=time.process_time() - c0 - state.output_cpu)
+        writer.close(status, remaps=state.remaps, **stats) \
+            if isinstance(writer, GridHistoryWriter) else writer.close(status, **stats)
+
+
+__all__ = ["OUTPUT_FIELDS", "RunOptions", "RunStoppedError", "make_options", "run",
+           "run_attributes"]

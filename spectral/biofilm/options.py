@@ -1,0 +1,290 @@
+"""The options of a transient run, validated once: :class:`RunOptions`.
+
+``biofilm run`` fills a :class:`RunOptions` one flag to one field; the Python entry point
+(:func:`spectral.biofilm.driver.run`) takes the same fields as keywords.  The defaults that
+depend on the grid live here, not in the command line: the front-following grid steps
+adaptively (:data:`DEFAULT_RTOL`, error per step, the front step limit
+:data:`FRONT_COURANT`, the cap :data:`H_MAX`), the single grid takes the fixed step
+:data:`SINGLE_GRID_DT` unless ``rtol`` asks for adaptive steps.  Why each default is what
+it is, measured: docs/transient.md, "Adaptive steps", and benchmarks/README.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from spectral.biofilm.front import AdaptationPolicy
+from spectral.biofilm.problem import ERROR_FIELDS, FIELDS
+from spectral.mapped_grid import Map
+
+DEFAULT_M = 128
+DEFAULT_SCHEME = "sbdf2"
+GRIDS = ("front", "single")
+
+#: the largest default step with the explicit stress rotation (full system).  SBDF2's explicit
+#: part amplifies the rotation ``gdot G0 tau`` (eigenvalues ``+-i gdot sqrt(1 - a^2)``, ``gdot ~
+#: 1.6`` in the solvent on fig1) at large steps: with ``h = 0.01 t`` uncapped, the stress of fig1
+#: model 2 overflowed at t = 154 (h = 1.5); capped at 0.5 the run completes.
+H_MAX = 0.5
+
+#: adaptive steps: the default ``rtol`` (``atol = 1e-3 rtol``), error per step
+DEFAULT_RTOL = 3e-3
+
+#: the largest front displacement per adaptive step, in node spacings at the front
+#: (:func:`spectral.biofilm.front.front_step_limit`; full system only).  The stability limit
+#: of the explicit stress terms at the contact line, measured (docs/transient.md, "Adaptive
+#: steps"): 0.5 blew up in the stress; 0.25 ran with a larger stress at the contact line.
+FRONT_COURANT = 0.15
+
+#: the fixed step of the single grid when neither ``dt`` nor ``rtol`` is given: the single grid
+#: does not resolve the front (1e-4 at best in phi), so a fixed step is as good as adaptive ones
+SINGLE_GRID_DT = 0.01
+
+
+class GradedStep:
+    """Prescribed steps ``h(t) = min(h_max, max(h_min, rate * t))``.
+
+    The front of the fig1 run slows down like ``dy_f/dt ~ 1/t``, so ``h ~ t`` keeps the front
+    displacement per step (in units of the local node spacing) roughly constant; ``h_min``
+    resolves the initial layer.
+    """
+
+    def __init__(self, rate: float, h_min: float, h_max: float) -> None:
+        if not (rate > 0 and 0 < h_min <= h_max):
+            raise ValueError(f"need rate > 0 and 0 < h_min <= h_max, got {rate}, {h_min}, "
+                             f"{h_max}")
+        self.rate, self.h_min, self.h_max = float(rate), float(h_min), float(h_max)
+
+    def __call__(self, t: float) -> float:
+        return min(self.h_max, max(self.h_min, self.rate * t))
+
+    def __repr__(self) -> str:
+        return f"GradedStep(rate={self.rate:g}, h_min={self.h_min:g}, h_max={self.h_max:g})"
+
+    @classmethod
+    def from_rate(cls, rate: float) -> GradedStep:
+        """``h = rate t`` in ``[rate/10, H_MAX]`` (``biofilm run --graded RATE``)."""
+        if not (np.isfinite(rate) and rate > 0):
+            raise ValueError(f"graded = {rate!r}: the rate must be > 0")
+        return cls(rate, 0.1 * rate, H_MAX)
+
+
+#: prescribed steps ``h = 0.0025 t`` in ``[2.5e-4, H_MAX]`` (``biofilm run --graded 0.0025``)
+GRADED_DT = GradedStep(0.0025, 2.5e-4, H_MAX)
+
+
+def default_error_fields(model: int) -> tuple[str, ...]:
+    """The fields that steer adaptive steps by default: ``phi`` and ``c`` for models 2 and 3,
+    whose ``phi, c`` equations do not involve the stress, so that the step sequence, the remaps
+    and hence ``phi, c`` are the same in both models to the last bit (the identity of
+    docs/model.md section 7); model 1 couples ``phi`` to ``tau`` (the closure) and adds the
+    stress (:data:`~spectral.biofilm.problem.ERROR_FIELDS`).  The stress of models 2 and 3 is
+    kept stable by the front step limit instead, which depends on ``phi`` only."""
+    return ("phi", "c") if model in (2, 3) else ERROR_FIELDS
+
+
+def _positive(name: str, value: Any, allow_inf: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {value!r} must be a number > 0") from None
+    if not (v > 0 and (allow_inf or np.isfinite(v))):
+        extra = " (inf: no limit)" if allow_inf else ""
+        raise ValueError(f"{name} = {value!r} must be > 0{extra}")
+    return v
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """Everything that says how a run is integrated (not the model or its parameters).
+
+    ``grid``: ``"front"`` (a Chebyshev grid mapped to follow the biofilm front) or
+    ``"single"`` (one plain Chebyshev grid).  Steps: ``dt`` (a number, or a callable ``t ->
+    h`` on the front grid) or ``graded`` (``h = graded t``, :meth:`GradedStep.from_rate`)
+    prescribe them; otherwise they are adaptive with ``rtol``/``atol`` on the fields
+    ``error_fields`` (default :func:`default_error_fields`), ``error_control`` ``"step"``
+    (error per step) or ``"unit-step"``, at most ``front_courant`` node spacings of front
+    motion per step and at most ``dt_max``.  ``t_end = None`` takes the preset's end time.
+    Front grid only: ``policy`` (:class:`~spectral.biofilm.front.AdaptationPolicy`),
+    ``transfer_history`` (a remap keeps the multistep history), ``remap_schedule`` (replay
+    ``(t, centre)`` remaps of an earlier run), ``mapping`` (a fixed map instead: no remaps).
+    Invalid values raise :class:`ValueError` naming the option; the resolved values (the
+    grid's defaults applied) are in :attr:`resolved_dt`, :attr:`resolved_rtol`, ...
+    """
+
+    grid: str = "front"
+    M: int = DEFAULT_M
+    t_end: float | None = None
+    save_times: tuple[float, ...] | None = None
+    save_every: float | None = None
+    scheme: str = DEFAULT_SCHEME
+    dt: float | Callable[[float], float] | None = None
+    graded: float | None = None
+    rtol: float | None = None
+    atol: float | None = None
+    error_fields: tuple[str, ...] | None = None
+    error_control: str = "step"
+    front_courant: float | None = None
+    dt_max: float | None = None
+    stress_rotation: str = "explicit"
+    subsystem: str = "full"
+    policy: AdaptationPolicy | None = None
+    transfer_history: bool = True
+    remap_schedule: tuple[tuple[float, float], ...] | None = None
+    mapping: Map | None = None
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        if self.grid not in GRIDS:
+            raise ValueError(f"grid = {self.grid!r} must be one of {', '.join(GRIDS)}")
+        if self.save_times is not None:
+            set_(self, "save_times", tuple(float(t) for t in self.save_times))
+        if self.remap_schedule is not None:
+            set_(self, "remap_schedule", tuple((float(t), float(c))
+                                               for t, c in self.remap_schedule))
+        if self.error_fields is not None:
+            fields = tuple(self.error_fields)
+            bad = [f for f in fields if f not in FIELDS]
+            if bad or not fields:
+                raise ValueError(f"error_fields: unknown field {bad[0] if bad else '(none)'!r}; "
+                                 f"choose from {', '.join(FIELDS)}")
+            set_(self, "error_fields", fields)
+        if self.t_end is not None and not (np.isfinite(self.t_end) and self.t_end > 0):
+            raise ValueError(f"t_end = {self.t_end!r} must be a positive number")
+        if self.stress_rotation not in ("explicit", "implicit"):
+            raise ValueError(f"stress_rotation must be 'explicit' or 'implicit', got "
+                             f"{self.stress_rotation!r}")
+        if self.error_control not in ("step", "unit-step"):
+            raise ValueError(f"error_control must be 'step' or 'unit-step', got "
+                             f"{self.error_control!r}")
+        if self.grid == "single":
+            self._check_single_grid()
+        if self.policy is None and self.grid == "front":
+            set_(self, "policy", AdaptationPolicy())
+        dt = self._resolve_dt()
+        set_(self, "resolved_dt", dt)
+        adaptive = dt is None
+        rtol = self.rtol if self.rtol is not None or not adaptive else DEFAULT_RTOL
+        if adaptive and not (rtol is not None and np.isfinite(rtol) and rtol > 0):
+            raise ValueError(f"adaptive steps (dt=None) need rtol > 0, got {rtol!r}")
+        atol = self.atol if self.atol is not None or rtol is None else 1e-3 * rtol
+        if adaptive and not (np.isfinite(atol) and atol >= 0):
+            raise ValueError(f"atol = {atol!r} must be finite and >= 0")
+        set_(self, "resolved_rtol", rtol)
+        set_(self, "resolved_atol", atol)
+        if not adaptive:
+            for name in ("front_courant", "error_fields", "dt_max"):
+                if getattr(self, name) is not None:
+                    raise ValueError(f"{name} needs adaptive steps (dt=None), got dt = {dt!r}")
+        if self.dt_max is None:  # the stability cap of the explicit stress rotation
+            explicit = self.subsystem == "full" and self.stress_rotation == "explicit"
+            h_cap = H_MAX if adaptive and explicit else np.inf
+        else:
+            h_cap = _positive("dt_max", self.dt_max, allow_inf=True)
+        set_(self, "h_cap", h_cap)
+        courant = None
+        if adaptive and self.subsystem == "full" and self.grid == "front":
+            c = FRONT_COURANT if self.front_courant is None else self.front_courant
+            c = _positive("front_courant", c, allow_inf=True)
+            courant = None if np.isinf(c) else c
+        set_(self, "courant", courant)
+
+    # ------------------------------------------------------------------ validation
+    def _check_single_grid(self) -> None:
+        for name in ("graded", "front_courant", "mapping", "remap_schedule", "policy"):
+            if getattr(self, name) is not None:
+                raise ValueError(f"{name} needs the front grid (grid='front')")
+        if callable(self.dt):
+            raise ValueError("dt must be a number on the single grid (a callable step: use "
+                             "the front grid)")
+
+    def _resolve_dt(self) -> float | Callable[[float], float] | None:
+        if self.graded is not None:
+            if self.dt is not None or self.rtol is not None:
+                raise ValueError("give one of dt, graded, rtol")
+            return GradedStep.from_rate(self.graded)
+        if self.dt is not None:
+            if not callable(self.dt):
+                _positive("dt", self.dt)
+            return self.dt
+        if self.grid == "single" and self.rtol is None:
+            return SINGLE_GRID_DT
+        return None
+
+    # ------------------------------------------------------------------ derived
+    resolved_dt: float | Callable[[float], float] | None = dataclasses.field(
+        init=False, repr=False, compare=False, default=None)
+    resolved_rtol: float | None = dataclasses.field(init=False, repr=False, compare=False,
+                                                    default=None)
+    resolved_atol: float | None = dataclasses.field(init=False, repr=False, compare=False,
+                                                    default=None)
+    h_cap: float = dataclasses.field(init=False, repr=False, compare=False, default=np.inf)
+    courant: float | None = dataclasses.field(init=False, repr=False, compare=False,
+                                              default=None)
+
+    @property
+    def adaptive(self) -> bool:
+        return self.resolved_dt is None
+
+    def replace(self, **changes: Any) -> RunOptions:
+        """A copy with ``changes`` (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def end_time(self, params: Any) -> float:
+        """``t_end``, or the preset's end time of ``params``."""
+        t_end = self.t_end if self.t_end is not None else getattr(params, "t_end", None)
+        if t_end is None:
+            raise ValueError("t_end is required (no preset end time)")
+        return float(t_end)
+
+    def to_attrs(self) -> dict[str, Any]:
+        """The step options as netCDF attributes."""
+        dt = self.resolved_dt
+        attrs: dict[str, Any] = {
+            "scheme": self.scheme,
+            "step_control": "fixed" if dt is not None else "adaptive",
+            "dt": (repr(dt) if callable(dt) else dt) if dt is not None else "",
+            "rtol": self.resolved_rtol if dt is None else "",
+            "atol": self.resolved_atol if dt is None else "",
+            "stress_rotation": self.stress_rotation,
+            "subsystem": self.subsystem,
+        }
+        if dt is None:
+            attrs.update(error_control=self.error_control,
+                         front_courant="none" if self.courant is None else self.courant,
+                         dt_max="none" if np.isinf(self.h_cap) else self.h_cap)
+        return attrs
+
+
+def save_schedule(
+    t_end: float, save_times: Sequence[float] | None, save_every: float | None
+) -> np.ndarray:
+    """The output times (always including 0 and ``t_end``), validated."""
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise ValueError(f"t_end = {t_end!r} must be a positive number")
+    if save_times is not None and save_every is not None:
+        raise ValueError("give either save_times or save_every, not both")
+    if save_every is not None:
+        if not (np.isfinite(save_every) and save_every > 0):
+            raise ValueError(f"save_every = {save_every!r} must be > 0")
+        n = int(np.floor(t_end / save_every + 1e-9))
+        times = save_every * np.arange(1, n + 1)
+    elif save_times is not None:
+        times = np.asarray(sorted(float(s) for s in save_times))
+        bad = times[(times < 0) | (times > t_end) | ~np.isfinite(times)]
+        if bad.size:
+            raise ValueError(f"save time {bad[0]:g} is outside [0, t_end = {t_end:g}]")
+    else:
+        times = np.array([t_end])
+    times = np.unique(np.concatenate([[0.0], np.minimum(times, t_end), [t_end]]))
+    # merge times that differ by rounding only (0.05 * 6 = 0.30000000000000004 vs t_end = 0.3)
+    keep = np.concatenate([np.diff(times) > 1e-12 * t_end, [True]])
+    keep[0] = True
+    out = times[keep]
+    out[-1] = t_end
+    return out
