@@ -215,8 +215,9 @@ def test_matrix_free_operator_equals_the_assembled_one(model, rotation):
         ref = (pb.linear_operator(X_star) @ X)[s]
         got = pb.apply_linear(X_star, X)[s]
         assert np.abs(got - ref).max() <= 1e-12 * max(np.abs(ref).max(), 1.0), name
-    sys = ImplicitSystem(pb, pb.size)
-    assert not sys.refine  # the product only; the solves stay plain LU
+    assert pb.implements("apply_linear")
+    assert ImplicitSystem(pb, pb.size).refine  # a plain IMEXSolver refines its solves ...
+    assert not ImplicitSystem(pb, pb.size, refine=False).refine  # ... the driver does not
 
 
 def test_progress_and_monitor_show_the_last_step_across_remaps(tmp_path, capsys):

@@ -228,7 +228,7 @@ def test_save_every_that_does_not_divide_t_end_exactly_in_floating_point():
 
 @pytest.mark.parametrize(
     "kwargs, fragment",
-    [({"dt": 0.0}, "dt = 0.0 must be > 0"), ({"dt": None, "rtol": None}, "need rtol > 0"),
+    [({"dt": 0.0}, "dt = 0.0 must be > 0"), ({"dt": None, "rtol": 0.0}, "need rtol > 0"),
      ({"dt": lambda t: 0.01}, "callable step")],
 )
 def test_bad_step_options_fail_before_stepping(tmp_path, kwargs, fragment):

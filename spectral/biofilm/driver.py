@@ -235,6 +235,7 @@ def _integrate(problem: BiofilmProblem, X0: np.ndarray, t_end: float, times: np.
             save_times=(), trackers=trackers,
             error_weights=problem.error_weights() if adaptive else None,
             error_fieldwise=problem.error_fieldwise() if adaptive else (),
+            # plain LU solves: apply_linear serves the SBDF error estimate's product only
             refine=False, first_step=1e-6 * t_end if adaptive else None, time_scale=t_end,
             dt_min=1e-14 * t_end if adaptive else None, dt_max=opts.h_cap,
             error_control=opts.error_control,
