@@ -10,7 +10,7 @@
 
 All curves are on fixed heights (a uniform grid joined with the run's nodes; spectral
 interpolation, :func:`comparison.data.on_heights`).  A run that stopped is drawn at its last
-snapshot, labelled with that time.  Style: :mod:`comparison.style`.
+snapshot, labelled with that time.  Style: :mod:`figure_style`.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import numpy as np
 import xarray as xr
 
 from comparison.data import SYMBOLS, common_times, on_heights, plot_grid, time_index
-from comparison.style import COLUMN_WIDTH, PAGE_WIDTH, PALETTE, RUN_STYLE, new_figure, save
+from figure_style import COLUMN_WIDTH, PAGE_WIDTH, PALETTE, RUN_STYLE, new_figure, save
 
 #: The six panels of the paper's profile figures.
 PANELS: tuple[str, ...] = ("phi", "c", "vx", "ve", "phi_tau_xy", "phi_tau_yy")

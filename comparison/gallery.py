@@ -24,7 +24,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from comparison.runs import RunSpec
+from comparison.runs import RunSpec, print_reporter
 
 #: Chebyshev intervals of the comparison runs (the solver's default).
 M_COMPARE = 128
@@ -37,12 +37,12 @@ def _compare_group(preset: str, figure_times: list[tuple[float, str]],
 
     def make(out_dir: Path, run_dir: Path, jobs: int, reuse: bool, quiet: bool,
              command_line: str) -> list[Path]:
-        from comparison.cli import _reporter
         from comparison.compare import compare
 
         res = compare(preset, {}, run_dir, M=M_COMPARE, jobs=jobs, reuse=reuse,
                       figure_times=figure_times, extra_runs=extra_runs,
-                      command_line=command_line, report=_reporter(quiet), figure_dir=out_dir)
+                      command_line=command_line, report=print_reporter(quiet),
+                      figure_dir=out_dir)
         files = [f for f in res.files if Path(f).suffix in (".pdf", ".png")]
         for _, prefix in figure_times:
             target = out_dir / prefix

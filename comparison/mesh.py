@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from comparison.runs import RunSpec, run_comparison
+from comparison.runs import RunSpec, print_reporter, run_comparison
 
 #: Chebyshev intervals of the study.
 MESH_M: tuple[int, ...] = (96, 128, 192, 256)
@@ -78,7 +78,7 @@ def _markdown(s: dict[str, Any]) -> str:
 
 def _figure(runs: dict[str, Any], s: dict[str, Any], file: Path) -> list[Path]:
     from comparison.data import SYMBOLS, on_heights, plot_grid, time_index
-    from comparison.style import PAGE_WIDTH, PALETTE, new_figure, save
+    from figure_style import PAGE_WIDTH, PALETTE, new_figure, save
 
     fig, axes = new_figure(height=4.0, ncols=2, nrows=2, width=PAGE_WIDTH)
     for row, m in enumerate((1, 2)):
@@ -109,7 +109,6 @@ def _figure(runs: dict[str, Any], s: dict[str, Any], file: Path) -> list[Path]:
 def mesh_study(out_dir: str | Path, run_dir: str | Path, *, jobs: int = 2, reuse: bool = False,
                quiet: bool = False, command_line: str = "") -> list[Path]:
     """Run (or reuse) the study in ``run_dir``; write the figure and tables to ``out_dir``."""
-    from comparison.cli import _reporter
     from comparison.compare import prepare_out_dir
     from comparison.data import load_runs, uniform_grid
     from symbolic.parameters import make_parameters
@@ -123,7 +122,7 @@ def mesh_study(out_dir: str | Path, run_dir: str | Path, *, jobs: int = 2, reuse
     t_end = make_parameters(PRESET).t_end
     if specs:
         run_comparison(PRESET, {}, rd, t_end=t_end, specs=specs, extra_times=EARLY_TIMES,
-                       jobs=jobs, command_line=command_line, report=_reporter(quiet))
+                       jobs=jobs, command_line=command_line, report=print_reporter(quiet))
     runs = load_runs(rd, [s.name for s in _specs()])
     s = _study(runs, uniform_grid(2001))
     pj, pm = out / "mesh_study.json", out / "mesh_study.md"

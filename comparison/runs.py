@@ -61,6 +61,17 @@ def default_jobs() -> int:
     return max(1, min(3, os.cpu_count() or 1))
 
 
+def print_reporter(quiet: bool) -> Callable[[RunOutcome], None] | None:
+    """The ``report`` callback of the command line: one line per finished run
+    (``None`` when ``quiet``)."""
+
+    def report(o: RunOutcome) -> None:
+        if not quiet and o.error is None:
+            print(f"  {o.name}: {o.status} ({o.wall_time:.1f} s) -> {o.path}", flush=True)
+
+    return None if quiet else report
+
+
 def plan_runs(params: Any, variants: bool = True) -> list[RunSpec]:
     """The runs of a comparison of ``params``: models 1, 2, 3 (and the consistent-modulus
     variant of model 1 when ``variants`` and the parameters use ``G = Gamma2/N``)."""

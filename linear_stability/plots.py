@@ -1,6 +1,6 @@
 """Plots of dispersion relations and spectra (matplotlib; vector PDF and PNG).
 
-Style: the project's one style file (:mod:`comparison.style`: Okabe-Ito colour-blind-safe
+Style: the project's one style file (:mod:`figure_style`: Okabe-Ito colour-blind-safe
 palette, 8-pt type, single journal column 3.4 in wide), axes labelled with the paper's symbols.
 :func:`plot_dispersion` is the function behind ``biofilm dispersion --plot FILE``;
 :func:`plot_spectrum` behind ``biofilm eigs --plot FILE``.
@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from comparison.style import MARKERS, PALETTE, new_figure, rc_params, save
-from comparison.style import OKABE_ITO as OKABE_ITO  # re-exported
+from figure_style import MARKERS, PALETTE, new_figure, rc_params, save
+from figure_style import OKABE_ITO as OKABE_ITO  # re-exported
 
 BRANCH_LABELS = {
     "phase": r"phase $\sigma_\phi$",
@@ -33,7 +33,7 @@ BRANCH_LABELS = {
 
 def style() -> dict[str, Any]:
     """rcParams for journal-column figures: the project's one style file
-    (``comparison/biofilm.mplstyle``, see :mod:`comparison.style`)."""
+    (``figure_style/biofilm.mplstyle``, see :mod:`figure_style`)."""
     return rc_params()
 
 

@@ -1,9 +1,10 @@
-"""The one figure style of the project: ``biofilm.mplstyle`` next to this module.
+"""The one figure style of the project: ``biofilm.mplstyle`` next to this module (package data).
 
-Every figure (the model comparisons here, the stability figures of :mod:`linear_stability`)
-takes its rcParams from :func:`rc_params`, its colours from :data:`PALETTE` (Okabe & Ito 2008,
-colour-blind safe) and is written by :func:`save` as vector PDF + PNG at the journal column
-width :data:`COLUMN_WIDTH`.
+The bottom layer of the figures (imports nothing of the project): every figure, the model
+comparisons of :mod:`comparison` and the stability figures of :mod:`linear_stability`, takes its
+rcParams from :func:`rc_params`, its colours from :data:`PALETTE` (Okabe & Ito 2008, colour-blind
+safe) and is written by :func:`save` as vector PDF + PNG at the journal column width
+:data:`COLUMN_WIDTH`.
 """
 
 from __future__ import annotations
