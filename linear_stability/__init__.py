@@ -13,8 +13,9 @@ Public API:
 * :func:`linear_stability.transient.measure_rate` -- growth rate from the nonlinear system;
 * :func:`linear_stability.verify.run_verification` -- the verification chain;
 * :func:`linear_stability.plots.plot_dispersion`, :func:`~linear_stability.plots.plot_spectrum`,
-  :func:`linear_stability.figures.make_stability_figures`;
-* :func:`linear_stability.cli.register` -- the ``eigs`` and ``verify`` sub-commands.
+  :func:`linear_stability.figures.make_stability_figures`.
+
+The ``eigs`` and ``verify`` sub-commands: :mod:`biofilm_cli.stability`.
 """
 
 __all__ = ["compute_spectrum"]

@@ -1,4 +1,4 @@
-"""``biofilm eigs`` and ``biofilm verify`` (registered through ``_EXTRA_COMMANDS``)."""
+"""``biofilm eigs`` and ``biofilm verify`` (:mod:`biofilm_cli.stability`)."""
 
 from __future__ import annotations
 
@@ -9,26 +9,8 @@ import pytest
 
 import biofilm_cli.main as cli_main
 from linear_stability.base_states import make_base_state
-from linear_stability.cli import register
 from linear_stability.spectrum import compute_spectrum
 from symbolic.parameters import make_parameters
-
-
-def _registered() -> bool:
-    import argparse
-
-    parser = cli_main.build_parser()
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            return "eigs" in action.choices
-    return False
-
-
-@pytest.fixture(autouse=True)
-def _hooked(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Hook ``register`` into the CLI unless ``biofilm_cli.main`` already does."""
-    if not _registered():
-        monkeypatch.setattr(cli_main, "_EXTRA_COMMANDS", [*cli_main._EXTRA_COMMANDS, register])
 
 
 def run(capsys: pytest.CaptureFixture, *argv: str) -> tuple[int, str, str]:

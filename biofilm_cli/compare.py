@@ -6,16 +6,16 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from biofilm_cli.options import CLIError, add_parameter_options
 
-def register(sub: Any) -> None:
-    """Add the ``compare`` and ``figures`` sub-commands to the ``biofilm`` parser."""
-    from biofilm_cli.main import _add_parameter_options
-    from comparison.gallery import GROUPS
+
+def add_compare(sub: Any) -> None:
+    """Add the ``compare`` sub-command to the ``biofilm`` parser."""
     from comparison.runs import default_jobs
 
     p = sub.add_parser("compare", help="run models 1, 2, 3 of a preset and compare them "
                        "(figures, summary.json, summary.md, netCDF files)")
-    _add_parameter_options(p)
+    add_parameter_options(p)
     p.add_argument("--n", type=int, default=128, metavar="M", help="Chebyshev intervals")
     p.add_argument("--t-end", type=float, default=None, help="end time (default: the preset's)")
     p.add_argument("--jobs", type=int, default=default_jobs(), metavar="J",
@@ -26,6 +26,12 @@ def register(sub: Any) -> None:
     p.add_argument("--out-dir", required=True, metavar="DIR")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(handler=cmd_compare)
+
+
+def add_figures(sub: Any) -> None:
+    """Add the ``figures`` sub-command to the ``biofilm`` parser."""
+    from comparison.gallery import GROUPS
+    from comparison.runs import default_jobs
 
     p = sub.add_parser("figures", help="regenerate every published figure (figures/)")
     p.add_argument("--out-dir", default="figures", metavar="DIR")
@@ -40,19 +46,9 @@ def register(sub: Any) -> None:
     p.set_defaults(handler=cmd_figures)
 
 
-def _reporter(quiet: bool):
-    from comparison.runs import RunOutcome
-
-    def report(o: RunOutcome) -> None:
-        if not quiet and o.error is None:
-            print(f"  {o.name}: {o.status} ({o.wall_time:.1f} s) -> {o.path}", flush=True)
-
-    return None if quiet else report
-
-
 def cmd_compare(args: argparse.Namespace) -> int:
-    from biofilm_cli.main import CLIError
     from comparison.compare import compare
+    from comparison.runs import print_reporter
     from symbolic.parameters import parse_assignments
 
     if args.jobs < 1:
@@ -63,7 +59,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         res = compare(args.preset, parse_assignments(args.assignments), args.out_dir, M=args.n,
                       t_end=args.t_end, jobs=args.jobs, variants=not args.no_variants,
                       command_line="biofilm " + " ".join(args.argv),
-                      report=_reporter(args.quiet))
+                      report=print_reporter(args.quiet))
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     if not args.quiet:
@@ -73,7 +69,6 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
-    from biofilm_cli.main import CLIError
     from comparison.gallery import make_figures
 
     if args.jobs < 1:

@@ -1,10 +1,13 @@
-"""``biofilm run``: argument parsing for the transient solver (numerics in :mod:`.run`)."""
+"""``biofilm run``: argument parsing for the transient solver (numerics in
+:mod:`spectral.biofilm.run` and :mod:`spectral.biofilm.adaptive_run`)."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 from typing import Any
+
+from biofilm_cli.options import CLIError, add_parameter_options, parameters
 
 
 def _times(text: str) -> list[float]:
@@ -21,13 +24,11 @@ def _names(text: str) -> list[str]:
     return names
 
 
-def register(sub: Any) -> None:
+def add_run(sub: Any) -> None:
     """Add the ``run`` sub-command to the ``biofilm`` parser."""
-    from biofilm_cli.main import _add_parameter_options
-
     p = sub.add_parser("run", help="a transient run of one model, written to netCDF")
     p.add_argument("--model", type=int, choices=[1, 2, 3], required=True)
-    _add_parameter_options(p)
+    add_parameter_options(p)
     p.add_argument("--n", type=int, default=128, metavar="M", help="Chebyshev intervals")
     p.add_argument("--t-end", type=float, default=None, help="end time (default: the preset's)")
     g = p.add_mutually_exclusive_group()
@@ -65,7 +66,6 @@ def register(sub: Any) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from biofilm_cli.main import CLIError, _parameters
     from spectral.biofilm.adaptive_run import DEFAULT_DT as FRONT_DEFAULT_DT
     from spectral.biofilm.adaptive_run import H_MAX, GradedStep, run_front_resolved
     from spectral.biofilm.monitors import RunStoppedError
@@ -73,7 +73,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from spectral.timestepping import available_schemes
     from spectral.timestepping.exceptions import IntegrationError
 
-    params = _parameters(args)
+    params = parameters(args)
     scheme = args.scheme or DEFAULT_SCHEME
     if scheme not in available_schemes():
         names = ", ".join(available_schemes())

@@ -1,0 +1,209 @@
+"""``biofilm dispersion``, ``biofilm eigs`` and ``biofilm verify``: argument parsing for the
+dispersion relations (:mod:`symbolic.dispersion`) and the linear-stability toolkit
+(:mod:`linear_stability`).  Bad input raises :class:`~biofilm_cli.options.CLIError` or
+:class:`symbolic.parameters.ParameterError` (printed as one line, exit 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from typing import Any
+
+from biofilm_cli.options import CLIError, add_parameter_options, float_list, parameters
+
+#: ``--preset`` and ``--set`` help of ``eigs`` and ``verify``.
+_PRESET_HELP = "a figure of the paper's section 7 (sets Lambda, chi, Lambda1)"
+_SET_HELP = "override one parameter; repeatable"
+
+
+def _add_parameter_options(p: argparse.ArgumentParser) -> None:
+    add_parameter_options(p, preset_help=_PRESET_HELP, set_help=_SET_HELP)
+
+
+# ---------------------------------------------------------------------------------------------
+# biofilm dispersion (symbolic layer)
+# ---------------------------------------------------------------------------------------------
+
+
+def add_dispersion(sub: Any) -> None:
+    """Add the ``dispersion`` sub-command to the ``biofilm`` parser."""
+    p = sub.add_parser("dispersion", help="evaluate every branch of the dispersion relation")
+    p.add_argument("--model", type=int, choices=[1, 2, 3], required=True)
+    p.add_argument("--state", choices=["uniform", "solvent"], required=True)
+    p.add_argument("--phi0", type=float, default=None,
+                   help="uniform biomass fraction (state 'uniform'; default 0.2)")
+    p.add_argument("--c0", type=float, default=None,
+                   help="nutrient level (state 'solvent'; default 1)")
+    add_parameter_options(p)
+    p.add_argument("--k", default=None, help="comma-separated wavenumbers")
+    p.add_argument("--kmax", type=float, default=None)
+    p.add_argument("--nk", type=int, default=None)
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--plot", default=None, metavar="FILE",
+                   help="draw the branches (PDF/PNG/SVG by extension)")
+    p.set_defaults(handler=cmd_dispersion)
+
+
+def cmd_dispersion(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from symbolic.dispersion import DEFAULT_C0, DEFAULT_PHI0, evaluate_branches
+
+    params = parameters(args)
+    if args.k is not None:
+        k = np.array(float_list(args.k, "--k"))
+        if k.size == 0:
+            raise CLIError("--k needs at least one wavenumber")
+    else:
+        if args.kmax is None or args.nk is None:
+            raise CLIError("give either --k K1,K2,... or both --kmax K and --nk N")
+        if not args.kmax > 0:
+            raise CLIError(f"--kmax must be > 0, got {args.kmax:g}")
+        if args.nk < 1:
+            raise CLIError(f"--nk must be >= 1, got {args.nk}")
+        k = np.linspace(0.0, args.kmax, args.nk)
+    branches = evaluate_branches(args.model, args.state, params, k, args.phi0, args.c0)
+    out: dict[str, list[float]] = {}
+    for name, values in branches.items():
+        values = np.broadcast_to(np.asarray(values), k.shape)
+        out[name] = np.real(values).astype(float).tolist()
+        if np.iscomplexobj(values):
+            out[f"{name}_imag"] = np.imag(values).astype(float).tolist()
+    if args.plot:
+        from linear_stability.plots import plot_dispersion
+
+        plot_dispersion(args.model, args.state, params, k=k, phi0=args.phi0, c0=args.c0,
+                        file=args.plot)
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "model": args.model,
+                    "state": args.state,
+                    "phi0": (args.phi0 if args.phi0 is not None else DEFAULT_PHI0)
+                    if args.state == "uniform" else 0.0,
+                    "c0": (args.c0 if args.c0 is not None else DEFAULT_C0)
+                    if args.state == "solvent" else 0.0,
+                    "parameters": params.to_attrs(),
+                    "k": k.tolist(),
+                    "branches": out,
+                },
+                indent=2,
+            )
+        )
+        return 0
+    names = list(out)
+    print(f"model {args.model}, state {args.state}")
+    print(f"{'k':>12} " + " ".join(f"{n:>16}" for n in names))
+    for i, ki in enumerate(k):
+        print(f"{ki:12.6g} " + " ".join(f"{out[n][i]:16.8g}" for n in names))
+    return 0
+
+
+# ---------------------------------------------------------------------------------------------
+# biofilm eigs / verify (linear_stability)
+# ---------------------------------------------------------------------------------------------
+
+
+def _complex(text: str) -> complex:
+    try:
+        return complex(text.replace(" ", "").replace("i", "j"))
+    except ValueError:
+        raise CLIError(f"--target must be a real or complex number, got '{text}'") from None
+
+
+def cmd_eigs(args: argparse.Namespace) -> int:
+    from linear_stability.base_states import STATES
+    from linear_stability.spectrum import compute_spectrum
+
+    if args.model not in ("1", "2", "3"):
+        raise CLIError(f"--model = {args.model!r} is not one of 1, 2, 3")
+    args.model = int(args.model)
+    if args.state not in STATES:
+        raise CLIError(f"--state = {args.state!r} is not one of {', '.join(STATES)}")
+    params = parameters(args)
+    if args.neigs is not None and args.target is None:
+        raise CLIError("--neigs needs --target S (the shift of the sparse solver)")
+    target = None if args.target is None else _complex(args.target)
+    neigs = args.neigs if args.neigs is not None else (10 if target is not None else None)
+    try:
+        spec = compute_spectrum(args.model, args.state, params, args.n, phi0=args.phi0,
+                                c0=args.c0, target=target, neigs=neigs)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    if args.plot:
+        from linear_stability.plots import plot_spectrum
+
+        plot_spectrum(spec, args.plot)
+    if args.json:
+        print(json.dumps(spec.to_json(), indent=2))
+        return 0
+    print(f"model {spec.model}, state {spec.state}, n = {spec.M} (drift check at n = {spec.M2}), "
+          f"{len(spec.eigenvalues)} finite eigenvalues, "
+          f"{sum(e.converged for e in spec.eigenvalues)} converged")
+    print(f"{'re':>16} {'im':>12} {'branch':>12} {'mode':>5} {'k':>10} {'analytic':>16} "
+          f"{'rel.err':>9} conv")
+    rows = spec.eigenvalues if target is not None else [e for e in spec.eigenvalues
+                                                         if e.converged][: args.max_rows]
+    for e in rows:
+        a = "" if e.analytic is None else f"{e.analytic.real:16.9e}"
+        r = "" if e.rel_error is None else f"{e.rel_error:9.1e}"
+        k = "" if e.k is None else f"{e.k:10.5f}"
+        m = "" if e.mode is None else f"{e.mode:5d}"
+        print(f"{e.value.real:16.9e} {e.value.imag:12.4e} {e.branch:>12} {m:>5} {k:>10} "
+              f"{a:>16} {r:>9} {'yes' if e.converged else 'no'}")
+    return 0
+
+
+def cmd_verify(args: argparse.Namespace) -> int:
+    from linear_stability.verify import format_table, run_verification
+
+    params = parameters(args)
+    t0 = time.perf_counter()
+    checks = run_verification(params, M=args.n)
+    elapsed = time.perf_counter() - t0
+    ok = all(c.passed for c in checks)
+    if args.json:
+        print(json.dumps({"checks": [c.to_json() for c in checks], "passed": ok,
+                          "seconds": elapsed}, indent=2))
+    else:
+        print(format_table(checks))
+        print(f"({elapsed:.1f} s)")
+    return 0 if ok else 1
+
+
+def add_eigs(sub: Any) -> None:
+    """Add the ``eigs`` sub-command to the ``biofilm`` parser."""
+    p = sub.add_parser(
+        "eigs", help="Chebyshev eigenvalues of the linearised system, labelled by branch")
+    p.add_argument("--model", required=True, metavar="{1,2,3}")
+    p.add_argument("--state", required=True, metavar="{uniform,solvent,steady,shear}",
+                   help="(a) uniform phi0, (b) solvent phi = 0, c = c0, (c) non-uniform steady "
+                   "biomass profile of mean phi0, (d) steady Couette shear at v_shear")
+    p.add_argument("--phi0", type=float, default=None,
+                   help="biomass fraction (mean for 'steady'), in (0, 1); default 0.2")
+    p.add_argument("--c0", type=float, default=None, help="nutrient level (state solvent)")
+    _add_parameter_options(p)
+    p.add_argument("--n", type=int, default=64, metavar="M",
+                   help="Chebyshev intervals (M + 1 nodes), >= 8; default 64")
+    p.add_argument("--target", default=None, metavar="S",
+                   help="shift for the sparse shift-invert solver (real or complex; "
+                   "write a negative one as --target=-1e-3)")
+    p.add_argument("--neigs", type=int, default=None, metavar="K",
+                   help="number of eigenvalues nearest the target (default 10)")
+    p.add_argument("--max-rows", type=int, default=40, help="table rows (text output)")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--plot", default=None, metavar="FILE", help="spectrum figure (PDF/PNG)")
+    p.set_defaults(handler=cmd_eigs)
+
+
+def add_verify(sub: Any) -> None:
+    """Add the ``verify`` sub-command to the ``biofilm`` parser."""
+    p = sub.add_parser(
+        "verify", help="symbolic -> analytic -> EVP -> transient verification table")
+    _add_parameter_options(p)
+    p.add_argument("--n", type=int, default=64, metavar="M", help="EVP resolution (default 64)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(handler=cmd_verify, preset="fig5")
