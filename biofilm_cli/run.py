@@ -1,10 +1,14 @@
-"""``biofilm run``: argument parsing for the transient solver (numerics in :mod:`.run`)."""
+"""``biofilm run``: argument parsing for the transient solver; the flags fill a
+:class:`~spectral.biofilm.options.RunOptions` one to one, the driver is
+:func:`spectral.biofilm.driver.run`."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 from typing import Any
+
+from biofilm_cli.options import CLIError, add_parameter_options, parameters
 
 
 def _times(text: str) -> list[float]:
@@ -21,13 +25,11 @@ def _names(text: str) -> list[str]:
     return names
 
 
-def register(sub: Any) -> None:
+def add_run(sub: Any) -> None:
     """Add the ``run`` sub-command to the ``biofilm`` parser."""
-    from biofilm_cli.main import _add_parameter_options
-
     p = sub.add_parser("run", help="a transient run of one model, written to netCDF")
     p.add_argument("--model", type=int, choices=[1, 2, 3], required=True)
-    _add_parameter_options(p)
+    add_parameter_options(p)
     p.add_argument("--n", type=int, default=128, metavar="M", help="Chebyshev intervals")
     p.add_argument("--t-end", type=float, default=None, help="end time (default: the preset's)")
     g = p.add_mutually_exclusive_group()
@@ -65,13 +67,12 @@ def register(sub: Any) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from biofilm_cli.main import CLIError, _parameters
     from spectral.biofilm.driver import RunOptions, run
     from spectral.biofilm.monitors import RunStoppedError
     from spectral.timestepping import available_schemes
     from spectral.timestepping.exceptions import IntegrationError
 
-    params = _parameters(args)
+    params = parameters(args)
     scheme = args.scheme or RunOptions.scheme
     if scheme not in available_schemes():
         names = ", ".join(available_schemes())
