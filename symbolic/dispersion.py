@@ -36,6 +36,7 @@ import sympy as sp
 
 from . import free_energy as fe
 from .linearisation import STATES, linearise, validate_state
+from .models import ModelSpec, model_spec
 from .notation import P, S
 from .parameters import ParameterError
 
@@ -54,12 +55,6 @@ __all__ = [
 DEFAULT_PHI0 = 0.2
 DEFAULT_C0 = 1.0
 _CSQRT = sp.Function("csqrt")
-
-
-def _validate_model(model: int) -> int:
-    if model not in (1, 2, 3):
-        raise ParameterError(f"model must be 1, 2 or 3, got {model!r}")
-    return int(model)
 
 
 @dataclass(frozen=True)
@@ -83,19 +78,21 @@ class DispersionMatrix:
 
 
 @cache
-def _dispersion_matrix(model: int, state: str) -> DispersionMatrix:
-    lin = linearise(model, state)
+def _dispersion_matrix(spec: ModelSpec, state: str) -> DispersionMatrix:
+    lin = linearise(spec, state)
     J = (lin.B.inv() * lin.A).applyfunc(lambda e: _tidy(sp.cancel(e)))
     if state == "uniform":
         J = J.applyfunc(_h2_form)
     return DispersionMatrix(
-        model=model, state=state, fields=lin.fields, matrix=J, modes=lin.modes, exact=lin.exact
+        model=spec.number, state=state, fields=lin.fields, matrix=J, modes=lin.modes,
+        exact=lin.exact,
     )
 
 
-def dispersion_matrix(model: int, state: str) -> DispersionMatrix:
-    """The derived dispersion matrix of ``model`` (1, 2, 3) at ``state`` ('uniform', 'solvent')."""
-    return _dispersion_matrix(_validate_model(model), validate_state(state))
+def dispersion_matrix(model: int | ModelSpec, state: str) -> DispersionMatrix:
+    """The derived dispersion matrix of ``model`` (1, 2, 3 or a
+    :class:`~symbolic.models.ModelSpec`) at ``state`` ('uniform', 'solvent')."""
+    return _dispersion_matrix(model_spec(model), validate_state(state))
 
 
 def _blocks(J: sp.Matrix, fields: tuple[str, ...]) -> list[tuple[str, ...]]:
@@ -178,8 +175,8 @@ def _phase_form(expr: sp.Expr, phi0: sp.Expr) -> sp.Expr:
 
 
 @cache
-def _branch_table(model: int, state: str) -> tuple[Branch, ...]:
-    D = _dispersion_matrix(model, state)
+def _branch_table(spec: ModelSpec, state: str) -> tuple[Branch, ...]:
+    D = _dispersion_matrix(spec, state)
     J, fields = D.matrix, D.fields
     idx = {f: i for i, f in enumerate(fields)}
     found: list[Branch] = []
@@ -222,22 +219,24 @@ def _branch_table(model: int, state: str) -> tuple[Branch, ...]:
                            stable[name])
                 )
         else:
-            raise AssertionError(f"unexpected coupled block {block} in model {model}, {state}")
+            raise AssertionError(f"unexpected coupled block {block} in model {spec.number}, "
+                                 f"{state}")
     # stress components with equal rates are one branch
     groups = sorted(stress_like.items(), key=lambda kv: -len(kv[1]))
     for g, (rate, comps) in enumerate(groups):
         name = "stress" if g == 0 else "stress_" + "_".join(c[4:] for c in comps)
-        mode = "cos(k y)" if model == 3 else "any profile (rate independent of k)"
+        # the stress diffusion makes the rate depend on k, with d_y tau = 0 at the walls
+        mode = "cos(k y)" if spec.stress_diffusion else "any profile (rate independent of k)"
         found.append(Branch(name, rate, tuple(comps), mode, "n pi, n >= 0", 0, 0.0, False))
     return tuple(found)
 
 
-def branch_info(model: int, state: str) -> dict[str, Branch]:
+def branch_info(model: int | ModelSpec, state: str) -> dict[str, Branch]:
     """Every branch with its fields, mode shape and admissible wavenumbers."""
-    return {b.name: b for b in _branch_table(_validate_model(model), validate_state(state))}
+    return {b.name: b for b in _branch_table(model_spec(model), validate_state(state))}
 
 
-def branches(model: int, state: str) -> dict[str, sp.Expr]:
+def branches(model: int | ModelSpec, state: str) -> dict[str, sp.Expr]:
     """Closed-form eigenvalue branches ``{name: s(k)}`` of ``dispersion_matrix(model, state)``.
 
     Symbols: ``k``, ``phi0`` (state 'uniform'), ``c0`` (state 'solvent') and the parameters by
@@ -280,9 +279,9 @@ def validate_base(state: str, phi0: float | None, c0: float | None) -> tuple[flo
 
 
 @cache
-def _compiled(model: int, state: str):
+def _compiled(spec: ModelSpec, state: str):
     out = {}
-    for name, b in branch_info(model, state).items():
+    for name, b in branch_info(spec, state).items():
         expr = b.stable_expr if b.stable_expr is not None else b.expr
         names = sorted(s.name for s in expr.free_symbols - {S.k, S.phi0, S.c0})
         args = [S.k, S.phi0, S.c0] + [sp.Symbol(n) for n in names]
@@ -298,7 +297,7 @@ def _compiled(model: int, state: str):
 
 
 def evaluate_branches(
-    model: int,
+    model: int | ModelSpec,
     state: str,
     params: Mapping,
     k,
@@ -312,12 +311,12 @@ def evaluate_branches(
     the others are real. ``k`` is used as given for every branch -- the admissible wavenumbers
     of each branch are in :func:`branch_info` (:func:`evaluate_modes` uses them).
     """
-    model = _validate_model(model)
+    spec = model_spec(model)
     state = validate_state(state)
     p0, cc0 = validate_base(state, phi0, c0)
     kk = np.asarray(k, dtype=float)
     out: dict[str, np.ndarray] = {}
-    for name, (f, names, cplx) in _compiled(model, state).items():
+    for name, (f, names, cplx) in _compiled(spec, state).items():
         try:
             values = [float(params[n]) for n in names]
         except KeyError as exc:
@@ -334,7 +333,7 @@ def evaluate_branches(
 
 
 def evaluate_modes(
-    model: int,
+    model: int | ModelSpec,
     state: str,
     params: Mapping,
     n,

@@ -41,6 +41,7 @@ from functools import cache
 import sympy as sp
 from sympy.simplify.fu import TR8
 
+from .models import ModelSpec, model_spec
 from .models import model as build_model
 from .notation import FIELDS, STRESS_COMPONENTS, P, S, field_functions, t, y
 from .parameters import ParameterError
@@ -249,9 +250,11 @@ def linear_part(
     return sp.expand(d)
 
 
-@cache
-def linearise(model_number: int, state: str, regularised: bool | None = None) -> Linearisation:
-    """Linearise model ``model_number`` about ``state``.
+def linearise(
+    model_number: int | ModelSpec, state: str, regularised: bool | None = None
+) -> Linearisation:
+    """Linearise model ``model_number`` (1, 2, 3 or a :class:`~symbolic.models.ModelSpec`)
+    about ``state`` (cached).
 
     ``regularised`` defaults to ``False`` for ``"uniform"`` and ``True`` for ``"solvent"`` (where
     the stress equations need the cut-off; the result is then checked to be free of ``phi_v``).
@@ -259,7 +262,12 @@ def linearise(model_number: int, state: str, regularised: bool | None = None) ->
     validate_state(state)
     if regularised is None:
         regularised = state == "solvent"
-    m = build_model(model_number, None, regularised)
+    return _linearise(model_spec(model_number), state, bool(regularised))
+
+
+@cache
+def _linearise(spec: ModelSpec, state: str, regularised: bool) -> Linearisation:
+    m = build_model(spec, None, regularised)
     base = base_state(state)
     shapes = modes(state)
     amps = {f: amplitude(f) for f in FIELDS}
@@ -288,7 +296,7 @@ def linearise(model_number: int, state: str, regularised: bool | None = None) ->
             A[i, j] = sp.factor(-av)
             exact[(f, g)] = bexact and aexact
     return Linearisation(
-        model=model_number,
+        model=spec.number,
         state=state,
         regularised=regularised,
         fields=FIELDS,

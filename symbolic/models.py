@@ -29,6 +29,7 @@ drift ``(phi_y/phi) d_y tau`` uses ``phi/(phi^2 + phi_v^2)`` for ``1/phi``. ``ph
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
 from functools import cache
 
@@ -41,20 +42,81 @@ from .parameters import ParameterError
 
 __all__ = [
     "BoundaryCondition",
+    "MODELS",
     "MODEL_NAMES",
     "Model",
+    "ModelSpec",
     "consumption",
     "growth",
     "mixture_viscosity",
     "model",
+    "model_spec",
     "to_pointwise",
 ]
 
-MODEL_NAMES = {
-    1: ("separable model 1", "(2.16), (3.3), (4.5)"),
-    2: ("separable model 2", "(2.53), (4.3)"),
-    3: ("nonseparable model", "(2.57), (2.61), (4.6)"),
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """What distinguishes the models: model 2 (4.3) is the reference, and two switches.
+
+    * ``closure``: model 1's closure term ``C = 1/2 [tr tau - G ln det(tau + G I)]`` in the
+      chemical potential (4.5); it couples ``phi`` to ``tau`` and needs ``tau + G I`` positive
+      definite;
+    * ``stress_diffusion``: model 3's stress diffusion ``(Lambda3/phi) div(phi grad tau)``
+      (4.6), with the Neumann conditions ``d_y tau = 0`` at the walls (4.16).
+
+    ``number`` is the model's label (an int: output attributes, tables); ``name`` and
+    ``equations`` (the paper's equation numbers) are for display.
+    """
+
+    number: int
+    name: str
+    equations: str
+    closure: bool
+    stress_diffusion: bool
+
+    def __post_init__(self) -> None:
+        if isinstance(self.number, bool) or not isinstance(self.number, numbers.Integral):
+            raise ParameterError(f"ModelSpec.number must be an int, got {self.number!r}")
+        for switch in ("closure", "stress_diffusion"):
+            if not isinstance(getattr(self, switch), bool):
+                raise ParameterError(
+                    f"ModelSpec.{switch} must be True or False, got {getattr(self, switch)!r}"
+                )
+
+
+#: the paper's three models, by number
+MODELS: dict[int, ModelSpec] = {
+    s.number: s
+    for s in (
+        ModelSpec(1, "separable model 1", "(2.16), (3.3), (4.5)",
+                  closure=True, stress_diffusion=False),
+        ModelSpec(2, "separable model 2", "(2.53), (4.3)",
+                  closure=False, stress_diffusion=False),
+        ModelSpec(3, "nonseparable model", "(2.57), (2.61), (4.6)",
+                  closure=False, stress_diffusion=True),
+    )
 }
+
+#: ``{number: (name, equations)}`` (kept for compatibility; derived from :data:`MODELS`)
+MODEL_NAMES: dict[int, tuple[str, str]] = {n: (s.name, s.equations) for n, s in MODELS.items()}
+
+
+def model_spec(model: int | ModelSpec) -> ModelSpec:
+    """The :class:`ModelSpec` of ``model``: a model number of :data:`MODELS` (an int, or an
+    integral number such as ``2.0``) or a :class:`ModelSpec` (returned as it is, e.g. a custom
+    combination of the switches).  Anything else raises :class:`ParameterError` (a
+    ``ValueError``) "model must be 1, 2 or 3, got ...": the one check of a model argument."""
+    if isinstance(model, ModelSpec):
+        return model
+    if isinstance(model, numbers.Real) and not isinstance(model, bool):
+        try:
+            spec = MODELS.get(int(model)) if int(model) == model else None
+        except (OverflowError, ValueError):  # inf, nan
+            spec = None
+        if spec is not None:
+            return spec
+    raise ParameterError(f"model must be 1, 2 or 3, got {model!r}")
 
 
 def growth(phi: sp.Expr = S.phi, c: sp.Expr = S.c) -> sp.Expr:
@@ -97,13 +159,14 @@ class Model:
     """
 
     number: int
+    spec: ModelSpec  #: the switches the model is built from (:func:`model_spec`)
     name: str
     paper_equations: str
     closure_modulus: str | None
     regularised: bool
     fields: dict[str, sp.Expr]
     chemical_potential: sp.Expr
-    closure: sp.Expr  #: model 1's closure term in mu (0 for models 2, 3)
+    closure: sp.Expr  #: model 1's closure term in mu (0 unless ``spec.closure``)
     excess_velocity: sp.Expr  #: ve = -Lambda d_y mu (2.17)
     solvent_velocity: sp.Expr  #: v_sy = -phi ve/(1 - phi) (2.30)
     stress_velocity: sp.Expr  #: the velocity the stress equation is advected/stretched by
@@ -184,29 +247,30 @@ def _reduce_with(expr: sp.Expr, conditions: dict[sp.Expr, sp.Expr]) -> sp.Expr:
     return expr.xreplace(conditions)
 
 
-def model(number: int, closure_modulus: str | None = None, regularised: bool = False) -> Model:
-    """Build model ``number`` (1, 2, 3) (cached).
+def model(
+    number: int | ModelSpec, closure_modulus: str | None = None, regularised: bool = False
+) -> Model:
+    """Build model ``number`` (1, 2, 3, or a :class:`ModelSpec`) (cached).
 
     ``closure_modulus``: ``None`` keeps the symbol ``G`` in model 1's closure; ``"Gamma2/N"``
     or ``"consistent"`` substitute it (:func:`symbolic.free_energy.closure_modulus`).
     ``regularised``: apply the ``phi_v`` safeguards of the stress equation (module docstring).
     """
-    if number not in (1, 2, 3):
-        raise ParameterError(f"model must be 1, 2 or 3, got {number!r}")
+    spec = model_spec(number)
     fe.closure_modulus(closure_modulus)  # validates the choice
-    return _model(int(number), closure_modulus, bool(regularised))
+    return _model(spec, closure_modulus, bool(regularised))
 
 
 @cache
-def _model(number: int, closure_modulus: str | None, regularised: bool) -> Model:
+def _model(spec: ModelSpec, closure_modulus: str | None, regularised: bool) -> Model:
     F = field_functions()
     phi, c, vx = F["phi"], F["c"], F["vx"]
     G = fe.closure_modulus(closure_modulus)
 
-    # chemical potential: delta F/delta phi (+ closure for model 1)
+    # chemical potential: delta F/delta phi (+ model 1's closure term (4.5))
     mu_bulk = fe.chemical_potential(phi)
     tau = fe.stress_matrix(*(F[s] for s in STRESS_COMPONENTS))
-    closure = fe.closure_term(tau, G) if number == 1 else sp.S.Zero
+    closure = fe.closure_term(tau, G) if spec.closure else sp.S.Zero
     mu = mu_bulk + closure
     dmu = sp.diff(mu, y)
 
@@ -214,7 +278,7 @@ def _model(number: int, closure_modulus: str | None, regularised: bool) -> Model
     # expanded, which cancels phi * 1/(N phi); the closure part is kept compact
     ve = -P.Lambda * dmu
     biomass_flux = sp.expand(-P.Lambda * phi * sp.diff(mu_bulk, y))
-    if number == 1:
+    if spec.closure:
         biomass_flux = biomass_flux - P.Lambda * phi * sp.diff(closure, y)
     vsy = -biomass_flux / (1 - phi)  # = Lambda phi/(1-phi) d_y mu (2.55)
 
@@ -231,13 +295,13 @@ def _model(number: int, closure_modulus: str | None, regularised: bool) -> Model
     sigma_yy = mom.sigma_yy_without_pressure
     pressure = sigma_yy.xreplace({ve_f: ve, vsy_f: vsy}).doit()
 
-    # stress: d_t tau + v d_y tau = F(tau; d_y vx, d_y v) (+ diffusion)
+    # stress: d_t tau + v d_y tau = F(tau; d_y vx, d_y v) (+ model 3's diffusion (4.6))
     if regularised:
         v_stress = biomass_flux * phi / (phi**2 + P.phi_v**2)
     else:
         v_stress = ve
     src = _stress_source_functions(F, sp.diff(vx, y), sp.diff(v_stress, y))
-    if number == 3:
+    if spec.stress_diffusion:
         for cmp in STRESS_COMPONENTS:
             src[cmp] = src[cmp] + P.Lambda3 / P.Lambda1 * km.stress_diffusion(
                 F[cmp], phi, P.phi_v if regularised else None
@@ -261,7 +325,8 @@ def _model(number: int, closure_modulus: str | None, regularised: bool) -> Model
     bcs: list[BoundaryCondition] = []
     for wall in (0, 1):
         bcs.append(BoundaryCondition("phi", wall, phi_y, phi_y, "neumann", "(4.8), (6.2)"))
-        zero_flux_src = "(4.17), (6.4)" if number == 1 else "(4.10)-(4.12), (6.2)"
+        # with the closure, d_y mu = 0 involves the stress (4.17)
+        zero_flux_src = "(4.17), (6.4)" if spec.closure else "(4.10)-(4.12), (6.2)"
         bcs.append(
             BoundaryCondition(
                 "phi", wall, dmu, _reduce_with(dmu, {phi_y: 0}), "zero flux", zero_flux_src
@@ -280,17 +345,17 @@ def _model(number: int, closure_modulus: str | None, regularised: bool) -> Model
             bcs.append(
                 BoundaryCondition("vx", 1, vx - P.v_shear, vx - P.v_shear, "dirichlet", "(6.2)")
             )
-        if number == 3:
+        if spec.stress_diffusion:  # second order in y: a condition per wall (4.16)
             for cmp in STRESS_COMPONENTS:
                 d = sp.Derivative(F[cmp], y)
                 bcs.append(BoundaryCondition(cmp, wall, d, d, "neumann", "(4.16), (6.3)"))
 
-    name, eqs = MODEL_NAMES[number]
-    pointwise = _pointwise_terms(number, G)
+    pointwise = _pointwise_terms(spec, G)
     return Model(
-        number=number,
-        name=name,
-        paper_equations=eqs,
+        number=spec.number,
+        spec=spec,
+        name=spec.name,
+        paper_equations=spec.equations,
         closure_modulus=closure_modulus,
         regularised=regularised,
         fields=F,
@@ -310,7 +375,7 @@ def _model(number: int, closure_modulus: str | None, regularised: bool) -> Model
     )
 
 
-def _pointwise_terms(number: int, G: sp.Expr) -> dict[str, sp.Expr]:
+def _pointwise_terms(spec: ModelSpec, G: sp.Expr) -> dict[str, sp.Expr]:
     """Pointwise (derivative-free) terms in plain symbols (``S.phi``, ``S.c``, ``S.tau_*``)."""
     out = {
         "h": fe.mixing_energy(S.phi),
@@ -325,7 +390,7 @@ def _pointwise_terms(number: int, G: sp.Expr) -> dict[str, sp.Expr]:
     }
     for cmp, expr in km.stress_source().items():
         out[f"F_{cmp[4:]}"] = expr
-    if number == 1:
+    if spec.closure:
         out["closure"] = fe.closure_term(fe.stress_matrix(), G)
     return out
 

@@ -410,7 +410,7 @@ def _compact_model(m: md.Model) -> dict[str, sp.Expr]:
     J = sp.Symbol("J")
     phi, c = F["phi"], F["c"]
     Cs = sp.Symbol("C")
-    if m.number == 1:
+    if m.spec.closure:
         J_bulk = sp.expand(m.fluxes["phi"] + P.Lambda * phi * sp.diff(m.closure, y))
         J_display = _pw(J_bulk) - P.Lambda * sp.Symbol("phi") * sp.Symbol("C_y")
     else:
@@ -422,26 +422,26 @@ def _compact_model(m: md.Model) -> dict[str, sp.Expr]:
     return {
         "J": J_display,
         "J_c": -sp.Symbol("c") * J - P.D_s * (1 - sp.Symbol("phi")) * sp.Symbol("c_y"),
-        "mu": _pw(fe.chemical_potential(phi)) + (Cs if m.number == 1 else 0),
+        "mu": _pw(fe.chemical_potential(phi)) + (Cs if m.spec.closure else 0),
         "vx_flux": _pw(-m.fluxes["vx"]),
     }
 
 
-def _sec_model(number: int) -> list:
-    m = md.model(number)
+def _sec_model(spec: md.ModelSpec) -> list:
+    m = md.model(spec)
     cm = _compact_model(m)
     sym = sp.Symbol
-    name, eqs = md.MODEL_NAMES[number]
+    number, name, eqs = spec.number, spec.name, spec.equations
     blocks = [
         _Heading(2, f"4.{number} Model {number}: {name} {eqs}"),
         _Para("Unknowns $\\phi, c, v_x, \\tau_{xx}, \\tau_{xy}, \\tau_{yy}, \\tau_{zz}$ of "
               "$(y, t)$. Chemical potential"
-              + (" (with the closure term $C$ of section 2)" if number == 1 else "")
+              + (" (with the closure term $C$ of section 2)" if spec.closure else "")
               + ", excess velocity (2.17) $v^e = -\\Lambda\\partial_y\\mu$, biomass flux "
               "$J = \\phi v^e$ (regular at $\\phi = 0$) and nutrient flux (2.34) "
               "$J_c = c\\phi_s v_{s,y} - D_s\\phi_s c_y$ with $v_{s,y} = -\\phi v^e/(1-\\phi)$ "
               "(2.30):"),
-        _Eq(sym("mu"), cm["mu"], "(4.5)" if number == 1 else "(4.3), (4.4)"),
+        _Eq(sym("mu"), cm["mu"], "(4.5)" if spec.closure else "(4.3), (4.4)"),
         _Eq(sym("J"), cm["J"], ""),
         _Eq(sym("J_c"), cm["J_c"], "(2.34)"),
         _Para("The x-momentum comes from the divergence of the total stress "
@@ -457,18 +457,18 @@ def _sec_model(number: int) -> list:
     for cmp in STRESS_COMPONENTS:
         Fc = km.stress_source()[cmp]
         rhs = Fc
-        if number == 3:
+        if spec.stress_diffusion:
             rhs = rhs + P.Lambda3 / P.Lambda1 * _pw(km.stress_diffusion(m.fields[cmp],
                                                                       m.fields["phi"]))
         blocks.append(_Eq(sym(f"{cmp}_t") + sym("ve") * sym(f"{cmp}_y"), rhs,
-                          "(4.6)" if number == 3 else "(4.3), (6.9)"))
+                          "(4.6)" if spec.stress_diffusion else "(4.3), (6.9)"))
     blocks.append(_Para("with $\\dot\\gamma = \\partial_y v_x$ and $e = \\partial_y v^e$. "
                         "Boundary conditions (MODEL.md section 4), as residuals that vanish at "
                         "the wall, already reduced with $\\phi_y = 0$:"))
     rows = []
     for bc in m.boundary_conditions:
         expr = bc.reduced
-        if number == 1 and bc.kind == "zero flux" and bc.field == "phi":
+        if spec.closure and bc.kind == "zero flux" and bc.field == "phi":
             text = "-Gamma1 phi_yyy + C_y (C = closure term)"
             check = sp.expand(_pw(bc.reduced) - (-P.Gamma1 * sym("phi_yyy"))
                               - _pw(sp.diff(m.closure, y)))
@@ -478,13 +478,13 @@ def _sec_model(number: int) -> list:
             text = _text(_pw(expr))
         rows.append([bc.field, f"y = {bc.wall}", text + " = 0", bc.kind, bc.source])
     blocks.append(_Table(["field", "wall", "condition", "kind", "source"], rows))
-    if number in (1, 2):
+    if not spec.stress_diffusion:
         blocks.append(_Para("No stress condition is needed: at the walls $\\partial_y\\mu = 0$, "
                             "so $v^e = 0$ and the stress obeys an ODE there (section 6)."))
     return blocks
 
 
-def _sec_linear(models: tuple[int, ...]) -> list:
+def _sec_linear(models: tuple[md.ModelSpec, ...]) -> list:
     blocks = [
         _Heading(2, "5. Linear stability (section 5)"),
         _Para("Constant states: 'uniform' $\\phi = \\phi_0$, $c = 0$, $\\tau = 0$, $v = 0$ "
@@ -507,9 +507,9 @@ def _sec_linear(models: tuple[int, ...]) -> list:
               "does not depend on $\\phi_v$."),
     ]
     for state in ln.STATES:
-        for number in models:
-            D = ds.dispersion_matrix(number, state)
-            blocks.append(_Heading(3, f"Model {number}, state '{state}': dispersion matrix"))
+        for spec in models:
+            D = ds.dispersion_matrix(spec, state)
+            blocks.append(_Heading(3, f"Model {spec.number}, state '{state}': dispersion matrix"))
             rows = []
             for i, f in enumerate(FIELDS):
                 for j, g in enumerate(FIELDS):
@@ -522,7 +522,7 @@ def _sec_linear(models: tuple[int, ...]) -> list:
                 lhs = (f"D[{f}, {g}]", f"D[{FIELD_LATEX[f]}, {FIELD_LATEX[g]}]")
                 blocks.append(_Eq(lhs, e, kind))
             blocks.append(_Para("Eigenvalue branches (closed form):"))
-            for name, b in ds.branch_info(number, state).items():
+            for name, b in ds.branch_info(spec, state).items():
                 blocks.append(_Eq(sp.Symbol(f"s_{name}"), b.expr,
                                   f"{', '.join(b.fields)}; k = {b.wavenumber}"))
     return blocks
@@ -554,22 +554,23 @@ def _sec_comparison(models: tuple[int, ...]) -> list:
 
 
 @cache
-def _blocks(model: int | None) -> tuple:
-    models = (1, 2, 3) if model is None else (model,)
+def _blocks(model: md.ModelSpec | None) -> tuple:
+    specs = tuple(md.MODELS.values()) if model is None else (model,)
+    models = tuple(s.number for s in specs)
     blocks: list = [
         _Heading(1, "Kinetic theories for biofilms: the derivation chain"
-                 + ("" if model is None else f" (model {model})")),
+                 + ("" if model is None else f" (model {model.number})")),
         _Para("Generated by symbolic.report from the expressions of the package symbolic; "
               "equation numbers in parentheses are the paper's. Models: 1 = separable model 1, "
               "2 = separable model 2, 3 = nonseparable model."),
     ]
     blocks += _sec_free_energy()
-    if 1 in models:
+    if any(s.closure for s in specs):
         blocks += _sec_closure()
     blocks += _sec_kinematics()
     blocks.append(_Heading(2, "4. The 1-D systems and their boundary conditions"))
-    for n in models:
-        blocks += _sec_model(n)
+    for spec in specs:
+        blocks += _sec_model(spec)
     if 2 in models and 3 in models:
         m2, m3 = md.model(2), md.model(3)
         same = all(sp.expand(m2.residuals[f] - m3.residuals[f]) == 0 for f in ("phi", "c"))
@@ -577,19 +578,19 @@ def _blocks(model: int | None) -> tuple:
             "In 1-D the $\\phi$ and $c$ equations of models 2 and 3 are identical "
             f"({'verified' if same else 'NOT verified'}) and contain neither $\\tau$ nor $v_x$."
         ))
-    blocks += _sec_linear(models)
+    blocks += _sec_linear(specs)
     blocks += _sec_comparison(models)
     return tuple(blocks)
 
 
-def derivation(model: int | None = None, fmt: str = "text") -> str:
-    """The derivation chain for one model (1, 2, 3) or all (``None``), as ``fmt``:
-    ``'text'``, ``'latex'`` (a LaTeX fragment, amsmath environments) or ``'markdown'``."""
-    if model is not None and model not in (1, 2, 3):
-        raise ParameterError(f"model must be 1, 2, 3 or None, got {model!r}")
+def derivation(model: int | md.ModelSpec | None = None, fmt: str = "text") -> str:
+    """The derivation chain for one model (1, 2, 3 or a :class:`~symbolic.models.ModelSpec`) or
+    all (``None``), as ``fmt``: ``'text'``, ``'latex'`` (a LaTeX fragment, amsmath
+    environments) or ``'markdown'``."""
+    spec = None if model is None else md.model_spec(model)
     if fmt not in FORMATS:
         raise ParameterError(f"format must be one of {', '.join(FORMATS)}, got {fmt!r}")
-    return _render(list(_blocks(model)), fmt)
+    return _render(list(_blocks(spec)), fmt)
 
 
 def derivation_notes_markdown() -> str:
