@@ -45,6 +45,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from symbolic.models import ModelSpec, model_spec
+
 Array = NDArray[np.float64]
 
 #: Wavenumber families allowed by the walls: ``k = n pi`` (cos or sin) or ``(n + 1/2) pi``.
@@ -104,11 +106,12 @@ def _p(params: Mapping[str, Any], name: str) -> float:
     return float(params[name])
 
 
-def stress_decay(model: int, params: Mapping[str, Any], k: ArrayLike) -> NDArray:
-    """``s(k)``: ``1/Lambda1`` (models 1, 2) or ``(1 + Lambda3 k^2)/Lambda1`` (model 3)."""
+def stress_decay(model: int | ModelSpec, params: Mapping[str, Any], k: ArrayLike) -> NDArray:
+    """``s(k)``: ``1/Lambda1`` (models 1, 2) or ``(1 + Lambda3 k^2)/Lambda1`` (model 3, the
+    stress diffusion)."""
     k = np.asarray(k, dtype=float)
     L1 = _p(params, "Lambda1")
-    if model == 3:
+    if model_spec(model).stress_diffusion:
         return (1.0 + _p(params, "Lambda3") * k**2) / L1
     return np.full(k.shape, 1.0 / L1)
 
@@ -234,7 +237,7 @@ def shear_branch_values(
 ) -> dict[str, NDArray]:
     """Cached :func:`_shear_branch_values` (same arguments)."""
     kk = np.atleast_1d(np.asarray(k, dtype=float))
-    key = (model, _params_key(params), float(phi0), gdot, steps, kk.tobytes())
+    key = (model_spec(model), _params_key(params), float(phi0), gdot, steps, kk.tobytes())
     if key not in _SHEAR_CACHE:
         _SHEAR_CACHE[key] = _shear_branch_values(model, params, kk, phi0, gdot, steps)
     return {n: v.copy() for n, v in _SHEAR_CACHE[key].items()}
@@ -321,18 +324,17 @@ def shear_branches(
 
 
 def branches(
-    model: int, state: str, params: Mapping[str, Any], phi0: float | None = None,
+    model: int | ModelSpec, state: str, params: Mapping[str, Any], phi0: float | None = None,
     c0: float | None = None,
 ) -> list[Branch]:
     """The branches of ``state`` in ``('uniform', 'solvent', 'shear')``."""
-    if model not in (1, 2, 3):
-        raise ValueError(f"model must be 1, 2 or 3, got {model!r}")
+    spec = model_spec(model)
     if state == "uniform":
-        return uniform_branches(model, params, 0.2 if phi0 is None else phi0)
+        return uniform_branches(spec, params, 0.2 if phi0 is None else phi0)
     if state == "solvent":
-        return solvent_branches(model, params, 1.0 if c0 is None else c0)
+        return solvent_branches(spec, params, 1.0 if c0 is None else c0)
     if state == "shear":
-        return shear_branches(model, params, 0.2 if phi0 is None else phi0)
+        return shear_branches(spec, params, 0.2 if phi0 is None else phi0)
     raise ValueError(
         f"state = {state!r} has no analytic branches: one of 'uniform', 'solvent', 'shear'"
     )

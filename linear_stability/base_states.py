@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from linear_stability.analytic import check_phi0, steady_shear_stress
 from linear_stability.operators import Discretisation
+from symbolic.models import ModelSpec
 
 Array = NDArray[np.float64]
 
@@ -69,7 +70,7 @@ def _zero_fields(n: int) -> dict[str, Array]:
 
 
 def make_base_state(
-    model: int,
+    model: int | ModelSpec,
     state: str,
     params: Any,
     M: int,
@@ -107,7 +108,7 @@ def make_base_state(
         tau = steady_shear_stress(p, gdot)
         for name, v in tau.items():
             f[name][:] = v
-        if model == 1:
+        if disc.spec.closure:
             d1 = tau["tau_xx"] + disc.G
             d2 = d1 * (tau["tau_yy"] + disc.G) - tau["tau_xy"] ** 2
             if not (d1 > 0 and d2 > 0 and tau["tau_zz"] + disc.G > 0):

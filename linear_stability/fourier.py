@@ -25,6 +25,8 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
+from symbolic.models import ModelSpec, model_spec
+
 #: Order of the amplitudes in ``M(k)``.
 FOURIER_FIELDS: tuple[str, ...] = ("phi", "c", "vx", "tau_xx", "tau_xy", "tau_yy", "tau_zz")
 
@@ -36,7 +38,7 @@ BASE_NAMES: tuple[str, ...] = ("phi0", "c0", "gdot0", "txx0", "txy0", "tyy0", "t
 
 
 @functools.cache
-def _matrix_expr(model: int) -> tuple[sp.Matrix, tuple[sp.Symbol, ...]]:
+def _matrix_expr(spec: ModelSpec) -> tuple[sp.Matrix, tuple[sp.Symbol, ...]]:
     y, k, eps = sp.symbols("y k epsilon", real=True)
     P = {n: sp.Symbol(n, positive=True) for n in PARAMETER_NAMES}
     chi, a = sp.Symbol("chi", real=True), sp.Symbol("a", real=True)
@@ -56,7 +58,7 @@ def _matrix_expr(model: int) -> tuple[sp.Matrix, tuple[sp.Symbol, ...]]:
         return sp.diff(f, y, m)
 
     Lam, G1, G2, Nn = P["Lambda"], P["Gamma1"], P["Gamma2"], P["N"]
-    if model == 1:
+    if spec.closure:  # model 1's closure term in mu (4.5)
         Cl = sp.Rational(1, 2) * (
             txx + tyy + tzz - G * sp.log(((txx + G) * (tyy + G) - txy**2) * (tzz + G))
         )
@@ -85,7 +87,7 @@ def _matrix_expr(model: int) -> tuple[sp.Matrix, tuple[sp.Symbol, ...]]:
     R_tau = []
     for tau, Ft in zip((txx, txy, tyy, tzz), F, strict=True):
         R = Ft - ve * dy(tau)
-        if model == 3:
+        if spec.stress_diffusion:  # model 3 (4.6)
             R = R + (P["Lambda3"] / L1) * dy(q * dy(tau)) / q
         R_tau.append(R)
     rows = [R_phi, R_c, R_v, *R_tau]
@@ -102,13 +104,13 @@ def _matrix_expr(model: int) -> tuple[sp.Matrix, tuple[sp.Symbol, ...]]:
 
 
 @functools.cache
-def _matrix_function(model: int) -> Callable[..., Any]:
-    Mx, symbols = _matrix_expr(model)
+def _matrix_function(spec: ModelSpec) -> Callable[..., Any]:
+    Mx, symbols = _matrix_expr(spec)
     return sp.lambdify(symbols, Mx, modules="numpy")
 
 
 def dispersion_matrix(
-    model: int, params: Mapping[str, Any], k: Any, base: Mapping[str, float]
+    model: int | ModelSpec, params: Mapping[str, Any], k: Any, base: Mapping[str, float]
 ) -> np.ndarray:
     """``M(k)`` of shape ``k.shape + (7, 7)`` (complex), fields ordered as ``FOURIER_FIELDS``.
 
@@ -116,7 +118,7 @@ def dispersion_matrix(
     closure modulus, default ``params.G``) and ``phi_d`` (default 1e-3).
     """
     k = np.asarray(k, dtype=float)
-    f = _matrix_function(model)
+    f = _matrix_function(model_spec(model))
     b = {n: 0.0 for n in BASE_NAMES}
     b["G"] = float(params.G) if hasattr(params, "G") else float(params["Gamma2"] / params["N"])
     b["phi_d"] = 1e-3
@@ -130,7 +132,7 @@ def dispersion_matrix(
 
 
 def dispersion_eigenvalues(
-    model: int, params: Mapping[str, Any], k: Any, base: Mapping[str, float],
+    model: int | ModelSpec, params: Mapping[str, Any], k: Any, base: Mapping[str, float],
     precise: bool = False,
 ) -> np.ndarray:
     """Eigenvalues of ``M(k)``, shape ``k.shape + (7,)``, unsorted.

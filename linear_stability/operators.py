@@ -56,6 +56,7 @@ from numpy.typing import NDArray
 
 from spectral.biofilm import terms
 from spectral.chebyshev import ChebyshevGrid
+from symbolic.models import ModelSpec, model_spec
 
 Array = NDArray[np.float64]
 
@@ -94,19 +95,22 @@ def check_resolution(M: Any, name: str = "n") -> int:
 class Discretisation:
     """The collocation residual of model ``model`` on ``M + 1`` nodes.
 
-    ``params`` is a :class:`symbolic.parameters.Parameters` (or any mapping with the same
-    keys); ``phi_d`` is model 3's stress-diffusion regularisation (as in the transient solver).
+    ``model``: 1, 2, 3 or a :class:`~symbolic.models.ModelSpec`; afterwards ``model`` is the
+    number and ``spec`` the switches.  ``params`` is a :class:`symbolic.parameters.Parameters`
+    (or any mapping with the same keys); ``phi_d`` is model 3's stress-diffusion
+    regularisation (as in the transient solver).
     """
 
-    model: int
+    model: int | ModelSpec
     params: Mapping[str, Any]
     M: int
     phi_d: float = 1e-3
     grid: Any = field(init=False, repr=False)
+    spec: ModelSpec = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        if self.model not in (1, 2, 3):
-            raise ValueError(f"model must be 1, 2 or 3, got {self.model!r}")
+        self.spec = model_spec(self.model)
+        self.model = self.spec.number
         self.M = check_resolution(self.M)
         self.grid = chebyshev_grid(self.M)
         self.y = np.asarray(self.grid.y)
@@ -150,7 +154,7 @@ class Discretisation:
         for f in ("phi", "c", "vx"):
             d[self.slices[f].start + np.array(walls)] = 0.0
         d[self.slices["w"]] = 0.0
-        if self.model == 3:
+        if self.spec.stress_diffusion:  # tau_y = 0 at the walls (4.16): boundary rows
             for f in STRESS:
                 d[self.slices[f].start + np.array(walls)] = 0.0
         return d
@@ -163,8 +167,8 @@ class Discretisation:
     # ---------------------------------------------------------------------------------------
 
     def closure(self, txx: NDArray, txy: NDArray, tyy: NDArray, tzz: NDArray) -> NDArray:
-        """Model 1's ``C = 1/2 [tr tau - G ln det(tau + G I)]`` (zero for models 2, 3)."""
-        if self.model != 1:
+        """Model 1's ``C = 1/2 [tr tau - G ln det(tau + G I)]`` (zero without ``spec.closure``)."""
+        if not self.spec.closure:
             return np.zeros_like(txx)
         return terms.closure_term(txx, txy, tyy, tzz, self.G)
 
@@ -239,7 +243,7 @@ class Discretisation:
         for name, tau, Ft in zip(STRESS, (txx, txy, tyy, tzz), F, strict=True):
             Dt = d(name, tau)
             R = Ft - ve * Dt
-            if self.model == 3:
+            if self.spec.stress_diffusion:
                 R = R + (p["Lambda3"] / p["Lambda1"]) * d(name + "_flux", q * Dt) / q
                 R[0], R[-1] = Dt[0], Dt[-1]
             R_tau.append(R)

@@ -34,6 +34,7 @@ from linear_stability import analytic
 from linear_stability.base_states import STATES, BaseState, make_base_state
 from linear_stability.eigs import RawSpectrum, dense_spectrum, eigs_near
 from linear_stability.operators import FIELDS, check_resolution
+from symbolic.models import ModelSpec, model_spec
 
 DEFAULT_NAMES: dict[str, dict[str, str]] = {
     "uniform": {"phi": "phase", "c": "nutrient", "vx": "shear_minus", "tau_xy": "shear_plus",
@@ -91,6 +92,11 @@ class Spectrum:
     base: BaseState
     params: Mapping[str, Any]
     info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def spec(self) -> ModelSpec:
+        """The model's switches (:class:`~symbolic.models.ModelSpec`)."""
+        return self.base.disc.spec
 
     def to_json(self) -> dict[str, Any]:
         """``{"model", "state", "parameters", "n", "eigenvalues": [...]}`` (the CLI's format)."""
@@ -311,7 +317,7 @@ def _solve(base: BaseState, target: complex | None, neigs: int | None,
 
 
 def compute_spectrum(
-    model: int,
+    model: int | ModelSpec,
     state: str,
     params: Mapping[str, Any],
     M: int = 64,
@@ -324,16 +330,15 @@ def compute_spectrum(
     nmodes_table: int | None = None,
 ) -> Spectrum:
     """The labelled spectrum (see the module docstring).  Raises ``ValueError`` on bad input."""
-    if model not in (1, 2, 3):
-        raise ValueError(f"model must be 1, 2 or 3, got {model!r}")
+    spec = model_spec(model)
     if state not in STATES:
         raise ValueError(f"state = {state!r} is not one of {', '.join(STATES)}")
     M = check_resolution(M)
     M2 = check_resolution(M2 if M2 is not None else int(round(1.5 * M)), "M2")
     if target is not None and neigs is not None and neigs < 1:
         raise ValueError(f"neigs = {neigs} is outside the allowed range [1, inf)")
-    base = make_base_state(model, state, params, M, phi0=phi0, c0=c0)
-    base2 = make_base_state(model, state, params, M2, phi0=phi0, c0=c0,
+    base = make_base_state(spec, state, params, M, phi0=phi0, c0=c0)
+    base2 = make_base_state(spec, state, params, M2, phi0=phi0, c0=c0,
                             guess=_interp(base, M2) if state == "steady" else None)
     raw = _solve(base, target, neigs, vectors=True)
     raw2 = _solve(base2, target, None if neigs is None else 2 * neigs, vectors=False)
@@ -342,14 +347,14 @@ def compute_spectrum(
     labels = _labels(raw, base, state, drift, inv, conv)
     branches: list[analytic.Branch] = []
     if state in ("uniform", "solvent", "shear"):
-        branches = analytic.branches(model, state, base.params, phi0=phi0, c0=c0)
+        branches = analytic.branches(spec, state, base.params, phi0=phi0, c0=c0)
         nt = nmodes_table or (12 if state == "shear" else max(12, M // 3))
         table = _analytic_table(branches, nt)
         _match(labels, raw, table)
     labels.sort(key=lambda e: (-e.value.real, -abs(e.value.imag)))
     info = {"branches": branches, "n_infinite": raw.n_infinite, "blocks": raw.blocks,
             "base": base.info}
-    return Spectrum(model, state, M, M2, labels, base, base.params, info)
+    return Spectrum(spec.number, state, M, M2, labels, base, base.params, info)
 
 
 def _interp(base: BaseState, M2: int) -> NDArray:

@@ -28,6 +28,7 @@ from linear_stability import analytic
 from linear_stability.fourier import dispersion_eigenvalues
 from linear_stability.spectrum import compute_spectrum
 from linear_stability.transient import measure_rate
+from symbolic.models import MODELS
 
 
 @dataclass
@@ -54,7 +55,7 @@ def _rel(a: complex, b: complex) -> float:
 def symbolic_checks(params: Mapping[str, Any], phi0: float = 0.2) -> list[Check]:
     out = []
     k = np.pi * np.arange(1, 11)
-    for model in (1, 2, 3):
+    for model in MODELS:
         for state, base in (("uniform", {"phi0": phi0}), ("solvent", {"phi0": 0.0, "c0": 1.0})):
             ev = dispersion_eigenvalues(model, params, k, base)
             worst, ref_w, val_w = 0.0, 0.0, 0.0
@@ -103,7 +104,7 @@ def evp_checks(params: Mapping[str, Any], M: int = 64, phi0: float = 0.2,
                nmodes: int = 10) -> tuple[list[Check], dict]:
     out = []
     spectra = {}
-    for model in (1, 2, 3):
+    for model in MODELS:
         for state, kw in (("uniform", {"phi0": phi0}), ("solvent", {"c0": 1.0})):
             spec = compute_spectrum(model, state, params, M, **kw)
             spectra[model, state] = spec

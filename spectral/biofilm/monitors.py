@@ -54,7 +54,7 @@ def check_state(problem: BiofilmProblem, X: np.ndarray, t: float,
             t,
             float(y[j]),
         )
-    if problem.model == 1:
+    if problem.spec.closure:  # model 1: the closure (4.5) needs tau + G I > 0
         check_closure(problem, X, t)
     if resolution:
         check_resolution(problem, f, t)

@@ -48,6 +48,7 @@ from spectral.biofilm.blocks import (
     pointwise_coupling,
 )
 from spectral.chebyshev import ChebyshevGrid
+from symbolic.models import ModelSpec, model_spec
 
 Array = NDArray[np.float64]
 
@@ -111,7 +112,8 @@ class Safeguards:
 
 
 class BiofilmProblem:
-    """Model ``model`` (1, 2 or 3) on ``M + 1`` Chebyshev nodes, in the stepper's form.
+    """Model ``model`` (1, 2, 3 or a :class:`~symbolic.models.ModelSpec`) on ``M + 1``
+    Chebyshev nodes, in the stepper's form (``model``: the number, ``spec``: the switches).
 
     Implements the time-stepper protocol: :meth:`mass_matrix`, :meth:`linear_operator`,
     :meth:`rhs`, ``linear_is_constant = False``, plus diagnostics (:meth:`derived`).
@@ -121,7 +123,7 @@ class BiofilmProblem:
 
     def __init__(
         self,
-        model: int,
+        model: int | ModelSpec,
         params: Any,
         M: int,
         safeguards: Safeguards | None = None,
@@ -166,11 +168,10 @@ class BiofilmProblem:
             raise ValueError(f"stress_rotation='implicit' needs |a| < 1, got a = {params['a']} "
                              f"(at |a| = 1 the shear part of (4.3) is nilpotent; use 'explicit')")
         self.stress_rotation = stress_rotation
-        if model not in (1, 2, 3):
-            raise ValueError(f"model must be 1, 2 or 3, got {model!r}")
+        spec = model_spec(model)
         if subsystem not in SUBSYSTEMS:
             raise ValueError(f"subsystem must be one of {tuple(SUBSYSTEMS)}, got {subsystem!r}")
-        if subsystem == "phi_c" and model == 1:
+        if subsystem == "phi_c" and spec.closure:
             raise ValueError("subsystem 'phi_c' exists for models 2 and 3 only (model 1 couples "
                              "phi to tau through the closure)")
         self.subsystem = subsystem
@@ -182,7 +183,8 @@ class BiofilmProblem:
         self.error_fields = tuple(f for f in FIELDS if f in error_fields)
         if int(M) != M or M < 16:
             raise ValueError(f"M (number of Chebyshev intervals) = {M} must be an integer >= 16")
-        self.model = model
+        self.spec = spec
+        self.model = spec.number
         self.params = params
         self.M = int(M)
         self.safeguards = safeguards or Safeguards(phi_v=float(params["phi_v"]))
@@ -317,7 +319,7 @@ class BiofilmProblem:
         D_phi = self.D @ phi
         dC = np.zeros(self.n)
         C = np.zeros(self.n)
-        if self.model == 1:
+        if self.spec.closure:
             C = terms.closure_term(f["tau_xx"], f["tau_xy"], f["tau_yy"], f["tau_zz"], self.G)
             dC = self.D @ C
         # d_y mu without the singular 1/phi: d_y mu = -Gamma1 phi_yyy + Gamma2 h'' phi_y + dC
@@ -343,7 +345,7 @@ class BiofilmProblem:
         coupling, whose explicit rate is at most ``a Re_ps / (Lambda1 Re_n) << 1``.
         """
         p = self.params
-        if self.model == 1:
+        if self.spec.closure:
             from spectral.biofilm.monitors import check_closure  # (monitors imports this module)
 
             check_closure(self, X_star, t, where=" at the extrapolated state X* of a step")
@@ -369,7 +371,7 @@ class BiofilmProblem:
             blocks["vx"] = self.momentum_operator(coef)
             # stress: relaxation (+ model 3's diffusion) implicit
             L1 = p["Lambda1"]
-            if self.model == 3:
+            if self.spec.stress_diffusion:
                 dq = self._stress_diffusion_weight(X_star)
                 # (1/q) d_y(q tau_y) = tau_yy + (q_y/q) tau_y, tau_y = 0 at the walls. The
                 # expanded form is used on purpose: the conservative (1/q) D Z (q D) differentiates
@@ -426,12 +428,12 @@ class BiofilmProblem:
             Lv[0], Lv[-1] = v[0], v[-1]
             out["vx"] = Lv
             L1 = p["Lambda1"]
-            if self.model == 3:
+            if self.spec.stress_diffusion:
                 dq = self._stress_diffusion_weight(X_star)
             for name in STRESS:
                 tau = f[name]
                 Lt = tau / L1
-                if self.model == 3:
+                if self.spec.stress_diffusion:
                     Lt = Lt - (p["Lambda3"] / L1) * (self.K @ tau + dq * (D @ tau))
                 if implicit_transport:
                     Lt = Lt + kin["ve_c"] * (D @ tau)
@@ -503,7 +505,7 @@ class BiofilmProblem:
         c_pos = coef["c_pos"]
         g_n = terms.growth(coef["phi_c"], c_pos, p["mu_r"], p["K_c"])
         F_phi = g_n.copy()
-        if self.model == 1:
+        if self.spec.closure:
             # the closure part of the flux, Lambda m d_y C, explicit (its J part is in kin["J"])
             F_phi += self.DZ @ (p["Lambda"] * coef["m"] * (self.D @ kin["C"]))
         out["phi"] = F_phi
