@@ -32,11 +32,7 @@ PACKAGES = tuple(ALLOWED)
 
 #: Imports left out of the cycle check, each with the reason.  Keep this list empty: an entry
 #: is a cycle still to be broken.
-KNOWN_CYCLE_EDGES: dict[tuple[str, str], str] = {
-    ("spectral.biofilm.problem", "spectral.biofilm.monitors"):
-        "BiofilmProblem.linear_operator calls monitors.check_closure (a function-level import; "
-        "monitors imports problem at module level); to be broken in the run-driver rewrite",
-}
+KNOWN_CYCLE_EDGES: dict[tuple[str, str], str] = {}
 
 
 def _module_name(path: Path) -> str:

@@ -58,6 +58,7 @@ OUTPUT_FIELDS: tuple[str, ...] = (
 #: A Chebyshev tail of the initial ``phi`` above this means the grid cannot hold the step.
 INITIAL_TAIL_LIMIT = 1e-4
 
+#: the ``model_name`` attribute of the output (kept as written by earlier versions)
 MODEL_NAMES = {1: "separable model 1", 2: "separable model 2", 3: "nonseparable"}
 
 
@@ -123,7 +124,8 @@ def run_attributes(model: int, params: Any, problem: BiofilmProblem, opts: RunOp
     """The metadata every run records: parameters, model, grid, options, safeguards, initial
     data, version and command line."""
     attrs: dict[str, Any] = {f"param_{k}": v for k, v in params.to_attrs().items()}
-    attrs.update(model=model, model_name=MODEL_NAMES[model], M=problem.M,
+    attrs.update(model=problem.model,
+                 model_name=MODEL_NAMES.get(problem.model, problem.spec.name), M=problem.M,
                  stress_advection=problem.stress_advection, grid=grid)
     attrs.update(opts.to_attrs())
     attrs.update(t_end=t_end, initial_data=initial_data, initial_tail_phi=initial_tail,

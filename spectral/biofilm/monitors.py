@@ -13,17 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from spectral.biofilm import terms
+from spectral.biofilm.closure import RunStoppedError, check_closure
 from spectral.biofilm.problem import FIELDS, BiofilmProblem
 
-
-class RunStoppedError(RuntimeError):
-    """The run cannot continue: ``reason`` names the quantity, ``t`` and ``y`` where."""
-
-    def __init__(self, reason: str, t: float, y: float | None = None) -> None:
-        where = f" at y = {y:.6g}" if y is not None else ""
-        super().__init__(f"t = {t:.6g}{where}: {reason}")
-        self.reason, self.t, self.y = reason, t, y
+__all__ = ["RunStoppedError", "check_closure", "check_state", "monitors"]
 
 
 def check_state(problem: BiofilmProblem, X: np.ndarray, t: float,
@@ -54,7 +47,7 @@ def check_state(problem: BiofilmProblem, X: np.ndarray, t: float,
             t,
             float(y[j]),
         )
-    if problem.model == 1:
+    if problem.spec.closure:  # model 1: the closure (4.5) needs tau + G I > 0
         check_closure(problem, X, t)
     if resolution:
         check_resolution(problem, f, t)
@@ -87,30 +80,6 @@ def stress_warning(max_tail_tau: float, limit: float) -> str | None:
     return (f"stress not resolved: the Chebyshev tail of tau reached {max_tail_tau:.2g} > "
             f"tail_limit = {limit:g} (its values near the front and the substratum are not "
             f"grid-converged; docs/transient.md, 'Stress')")
-
-
-def check_closure(problem: BiofilmProblem, X: np.ndarray, t: float, where: str = "") -> None:
-    """Model 1: raise :class:`RunStoppedError` unless ``tau + G I`` is positive definite at
-    every node (the closure (4.5) ``ln det(tau + G I)`` exists only then).  ``where`` tells
-    which state failed (e.g. the extrapolated state of a step)."""
-    f = problem.split(X)
-    d1, d2, d3 = terms.closure_determinant_factors(
-        f["tau_xx"], f["tau_xy"], f["tau_yy"], f["tau_zz"], problem.G
-    )
-    worst = np.minimum(np.minimum(d1, d2 / problem.G), d3)
-    j = int(np.argmin(worst))
-    if not worst[j] > 0.0:
-        modulus = problem.params["closure_modulus"]
-        hint = ("try --set closure_modulus=consistent" if modulus != "consistent" else
-                "the stress near the biofilm front is not resolved (docs/transient.md, "
-                "'Stress')")
-        raise RunStoppedError(
-            f"tau + G I lost positive definiteness{where} (G = {problem.G:.4g}, "
-            f"closure_modulus = {modulus!r}): model 1's closure ln det(tau + G I) does not "
-            f"exist; {hint}",
-            t,
-            float(problem.y[j]),
-        )
 
 
 def monitors(problem: BiofilmProblem, X: np.ndarray) -> dict[str, float]:

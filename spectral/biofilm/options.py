@@ -21,6 +21,7 @@ import numpy as np
 from spectral.biofilm.front import AdaptationPolicy
 from spectral.biofilm.problem import ERROR_FIELDS, FIELDS
 from spectral.mapped_grid import Map
+from symbolic.models import ModelSpec, model_spec
 
 DEFAULT_M = 128
 DEFAULT_SCHEME = "sbdf2"
@@ -78,14 +79,14 @@ class GradedStep:
 GRADED_DT = GradedStep(0.0025, 2.5e-4, H_MAX)
 
 
-def default_error_fields(model: int) -> tuple[str, ...]:
+def default_error_fields(model: int | ModelSpec) -> tuple[str, ...]:
     """The fields that steer adaptive steps by default: ``phi`` and ``c`` for models 2 and 3,
     whose ``phi, c`` equations do not involve the stress, so that the step sequence, the remaps
     and hence ``phi, c`` are the same in both models to the last bit (the identity of
     docs/model.md section 7); model 1 couples ``phi`` to ``tau`` (the closure) and adds the
     stress (:data:`~spectral.biofilm.problem.ERROR_FIELDS`).  The stress of models 2 and 3 is
     kept stable by the front step limit instead, which depends on ``phi`` only."""
-    return ("phi", "c") if model in (2, 3) else ERROR_FIELDS
+    return ERROR_FIELDS if model_spec(model).closure else ("phi", "c")
 
 
 def _positive(name: str, value: Any, allow_inf: bool = False) -> float:
