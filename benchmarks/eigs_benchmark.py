@@ -5,7 +5,7 @@
   ``compute_spectrum`` (which also solves at M2 = 1.5 M for the drift check);
 * the 10 eigenvalues nearest a target by shift-invert Arnoldi at M = 128;
 * optionally Dedalus 3's EVP on the biomass branch (first-order formulation, as in
-  shared/design/PEERS.md), run in a separate interpreter given by ``--dedalus-python`` (a venv
+  the Dedalus documentation), run in a separate interpreter given by ``--dedalus-python`` (a venv
   with dedalus installed; never a project dependency), against our biomass block at the same
   resolution.
 

@@ -42,7 +42,7 @@ def cmd_params(args: argparse.Namespace) -> int:
             )
         )
         return 0
-    head = f"preset: {params.preset or '(none: Table 1 and MODEL.md section 6 defaults)'}"
+    head = f"preset: {params.preset or '(none: Table 1 and docs/model.md section 6 defaults)'}"
     if params.t_end is not None:
         head += f"   t_end: {params.t_end:g}"
     print(head)

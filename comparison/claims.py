@@ -1,4 +1,4 @@
-"""The numbers behind each claim of the paper's section 7 (MODEL.md), from the run files.
+"""The numbers behind each claim of the paper's section 7 (docs/model.md), from the run files.
 
 :func:`claims_report` reads the comparison summaries (``summary.json``) and run files of
 ``biofilm figures`` and writes ``figures/claims.md``: the quantities that

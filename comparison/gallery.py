@@ -1,6 +1,6 @@
 """``biofilm figures``: every published figure, by group, with a timing table.
 
-Groups (MODEL.md section 7; one comparison per distinct parameter set, runs reused):
+Groups (docs/model.md section 7; one comparison per distinct parameter set, runs reused):
 
 * ``fig1`` (paper figures 1, 2), ``fig3`` (3, 4), ``fig5`` (5), ``fig9`` (9): one
   :func:`comparison.compare.compare` each, figures at the preset's end time;

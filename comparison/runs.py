@@ -3,7 +3,7 @@
 :func:`plan_runs` lists the runs of a comparison (``model1``, ``model2``, ``model3`` and, when
 the parameters use the paper's closure modulus ``G = Gamma2/N``, the variant
 ``model1_consistent``: model 1 with ``closure_modulus = consistent``, because with the paper's
-modulus model 1 stops on fig1, MODEL.md section 9).  :func:`run_comparison` runs them with the
+modulus model 1 stops on fig1, docs/model.md section 9).  :func:`run_comparison` runs them with the
 front-following solver (:func:`spectral.biofilm.adaptive_run.run_front_resolved`) in a
 ``ProcessPoolExecutor``; a run that stops keeps its file (status ``failed: <reason>``) and the
 others continue.  Everything later (summary, figures) is read back from the files.
@@ -24,7 +24,7 @@ import numpy as np
 
 #: Snapshot intervals of a comparison run (``t_end / N_INTERVALS`` apart, plus 0 and t_end).
 N_INTERVALS = 40
-#: Early snapshots, as fractions of ``t_end`` (model 1 often stops early: MODEL.md section 9).
+#: Early snapshots, as fractions of ``t_end`` (model 1 often stops early: docs/model.md section 9).
 EARLY_FRACTIONS: tuple[float, ...] = (1e-4, 1e-3, 2.5e-3, 5e-3, 1e-2)
 
 

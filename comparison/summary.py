@@ -9,7 +9,7 @@ heights (spectral interpolation), at the requested times and at every common sna
 Interface: ``y_half`` is the outermost height where ``phi`` crosses half its maximum;
 the thickness is ``y_10 - y_90``, the outermost crossings of 10 % and 90 % of the maximum
 (linear interpolation between the heights of the grid); ``y_front`` is the front detected by
-the solver's grid (the contact line, MODEL.md section 9).
+the solver's grid (the contact line, docs/model.md section 9).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 An independent route to the dispersion relations, used to check the closed forms of
 :mod:`linear_stability.analytic` and to give reference values where no closed form is
-printed (the sheared state (d)).  The 1-D equations of MODEL.md section 3 are written
+printed (the sheared state (d)).  The 1-D equations of docs/model.md section 3 are written
 symbolically (the biomass flux in its regular form ``J = Lambda [phi (-Gamma1 phi_yyy + C_y) +
 Gamma2 (phi h'') phi_y]``, the stress kinematics with the cutoff ``phi^2/(phi^2 + phi_v^2)``,
 model 3's diffusion ``(Lambda3/Lambda1)(1/q) d_y(q tau_y)``, ``q = phi + phi_d``); every field is

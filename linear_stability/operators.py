@@ -1,7 +1,7 @@
 """The collocation residual of the three models and its exact Jacobian (the linearised operator).
 
 The eigenvalue problems of this package linearise one nonlinear object: the Chebyshev
-collocation residual ``R`` of the 1-D system (MODEL.md section 3) in the form
+collocation residual ``R`` of the 1-D system (docs/model.md section 3) in the form
 
     B dX/dt = R(X),     X = [phi, c, vx, tau_xx, tau_xy, tau_yy, tau_zz, w],
 
@@ -12,7 +12,7 @@ Jacobian ``A = dR/dX (X*)``, computed by complex-step differentiation (Squire & 
 Rev. 40, 1998): ``A e_j = Im R(X* + i h e_j) / h`` has no subtractive cancellation, so every
 entry is exact to rounding.  The eigenproblem is then ``A x = lambda B x``.
 
-Why this form (MODEL.md section 8): the fourth-order biomass operator is never assembled as a
+Why this form (docs/model.md section 8): the fourth-order biomass operator is never assembled as a
 product of differentiation matrices.  The mixed ``(phi, w)`` form has only second-order blocks
 (entries ~ M^4, not M^8); with the row/column equilibration of :mod:`linear_stability.eigs`
 the first 10 biomass eigenvalues come out to ~1e-11 at M = 64, where a directly assembled
@@ -34,7 +34,7 @@ Equations (rows ``0`` and ``n-1`` are the walls ``y = 0`` and ``y = 1``):
 * momentum (4.3), (6.8): ``rho vx_t = d_y(nu(phi) vx_y + a phi tau_xy)``; walls ``vx(0) = 0``,
   ``vx(1) = v_shear``.
 * stress: ``tau_t + ve_c tau_y = F(tau; gdot = vx_y, e = d_y ve_c)`` with the stress-kinematics
-  cutoff ``ve_c = ve phi^2/(phi^2 + phi_v^2) = -J phi/(phi^2 + phi_v^2)`` (MODEL.md section 9;
+  cutoff ``ve_c = ve phi^2/(phi^2 + phi_v^2) = -J phi/(phi^2 + phi_v^2)`` (docs/model.md section 9;
   ``phi_v = 0`` gives the equations as printed).  Model 3 adds
   ``(Lambda3/Lambda1) (1/q) d_y(q tau_y)``, ``q = phi + phi_d`` (the regularisation of the
   singular ``1/phi`` that the transient solver uses), walls ``tau_y = 0`` (4.16); models 1, 2

@@ -14,7 +14,7 @@ matrix ``M`` of ``M dX/dt + L X = F``):
 3. **Flux form** (:func:`flux_divergence`, :func:`cahn_hilliard_operator`): for conservative
    operators ``d_y(m d_y ...)`` the zero-flux and Neumann conditions are built into the operator
    through the mask ``Z = diag(0, 1, ..., 1, 0)``; no rows are replaced.  This is the only
-   route that worked for the fourth-order biomass operator (MODEL.md section 8).
+   route that worked for the fourth-order biomass operator (docs/model.md section 8).
 
 A condition is ``sum_terms coeff * d^order u_field / dy^order (wall) = value`` and may couple
 several fields of a block system; field ``f`` occupies ``X[f*n:(f+1)*n]`` with ``n = M + 1``.

@@ -2,7 +2,7 @@
 manufactured problems with exact solutions, in the ``M dX/dt + L(X*) X = F(X, t)`` form of
 :mod:`spectral.timestepping`.  Used by the tests and by ``benchmarks/``.
 
-Cahn-Hilliard with degenerate mobility (the biomass equation of MODEL.md section 3 in
+Cahn-Hilliard with degenerate mobility (the biomass equation of docs/model.md section 3 in
 miniature), on ``[y0, y1]`` with ``u_y = 0`` and zero flux at both walls:
 
     u_t = d_y( m(u) d_y mu ),   mu = f'(u) - kappa u_yy,   m(u) = max(u (1 - u), m_floor),
@@ -244,7 +244,7 @@ class MixedCahnHilliardProblem(CahnHilliardProblem):
     (the same ``u(t)``), but the implicit systems only contain products of two first
     derivatives: their entries grow like ``M^4`` instead of ``M^8``, and so does the rounding
     error of every solve.  At M = 128 this lowers the attainable accuracy of a run from
-    ~1e-8 to ~1e-12 (MODEL.md section 8 names the mixed form as the well-conditioned route).
+    ~1e-8 to ~1e-12 (docs/model.md section 8 names the mixed form as the well-conditioned route).
     ``bulk`` is always ``"implicit"``.
 
     Use it with the SBDF schemes: the algebraic rows depend on ``X*``, which the RK schemes

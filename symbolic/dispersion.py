@@ -484,7 +484,7 @@ def _comparison() -> tuple[dict, ...]:
          "phi (consumption A c0/(K_0 + c0) and the nutrient carried by the biomass flux)."),
         ("velocity", "solvent", "vx decouples at phi = 0 (a phi tau_xy vanishes): viscous decay "
          "-k^2/(rho Re_s); tau_xy is forced by it one-way."),
-        ("stress", "solvent", "with the cut-off of MODEL.md section 9 every stress component "
+        ("stress", "solvent", "with the cut-off of docs/model.md section 9 every stress component "
          "relaxes at -1/Lambda1 (model 3: -(1 + Lambda3 k^2)/Lambda1), independently of phi_v. "
          "Without it the stress equations have no linearisation at phi = 0: ve contains "
          "Gamma2 phi_y/(N phi), of degree 0 in the perturbation."),

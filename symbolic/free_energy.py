@@ -19,7 +19,7 @@ Chain of the paper (equation numbers are the paper's):
    1/2 [tr tau - G ln det(tau + G I)] + const`` (:func:`gaussian_closure`), i.e. (4.5).
    The paper takes ``G = Gamma2/N`` (from its remark ``gamma2 = nu N``); the kinetic theory's
    own modulus is ``G = nu kB T = eta_n/(a lambda1)``, dimensionless ``1/(a Re_n Lambda1)``
-   (:mod:`symbolic.kinematics`, MODEL.md section 9). Both are offered
+   (:mod:`symbolic.kinematics`, docs/model.md section 9). Both are offered
    (:func:`closure_modulus`).
 """
 
@@ -145,7 +145,7 @@ def regular_mobility_factor(phi: sp.Expr = S.phi) -> sp.Expr:
     """``phi h''(phi)`` with the ``1/phi`` cancelled: ``1/N + phi/(1-phi) - 2 chi phi``.
 
     The bulk part of the biomass flux is ``Lambda phi d_y(Gamma2 h'(phi)) =
-    Lambda Gamma2 [phi h''(phi)] phi_y``; this factor is finite at ``phi = 0`` (MODEL.md s. 3).
+    Lambda Gamma2 [phi h''(phi)] phi_y``; this factor is finite at ``phi = 0`` (docs/model.md s. 3).
     """
     expr = sp.expand_mul(S.phi * h_derivative(2))
     return expr.subs(S.phi, phi)
@@ -214,7 +214,7 @@ def closure_term(tau: sp.Matrix | None = None, G: sp.Expr = P.G) -> sp.Expr:
 def closure_modulus(choice: str | None) -> sp.Expr:
     """The modulus ``G`` in the closure: ``None`` keeps the symbol ``G``;
     ``"Gamma2/N"`` is the paper's (4.5); ``"consistent"`` is ``nu kB T = eta_n/(a lambda1)``,
-    dimensionless ``1/(a Re_n Lambda1)`` (MODEL.md section 9, :mod:`symbolic.kinematics`)."""
+    dimensionless ``1/(a Re_n Lambda1)`` (docs/model.md section 9, :mod:`symbolic.kinematics`)."""
     if choice is None:
         return P.G
     if choice == ClosureModulus.PAPER:

@@ -1,7 +1,7 @@
 """Kinematics of the network stress: velocity gradient, the Gordon-Schowalter derivative, the
 1-D shear-cell reduction ``F_ij`` and the viscometric functions.
 
-Convention (MODEL.md section 1): ``L_ij = d v_i / d x_j``, ``D = (L + L^T)/2``,
+Convention (docs/model.md section 1): ``L_ij = d v_i / d x_j``, ``D = (L + L^T)/2``,
 ``W = (L - L^T)/2``. The network stress obeys (4.3)
 
     Lambda1 [ d_t tau + v_n . grad tau - W tau + tau W - a (D tau + tau D) ] + tau = 2/Re_n D
@@ -18,7 +18,7 @@ derived from this tensor form:
   modulus is ``nu kB T = eta_n/(a lambda1)``: dimensionless ``1/(a Re_n Lambda1)`` -- the
   "consistent" closure modulus -- and ``lambda3/lambda1 = lambda nu kB T`` (2.61).
 * :func:`shear_cell_reduction`: ``v_n = (vx(y,t), ve(y,t), 0)``, ``tau = tau(y, t)``;
-  ``d_t tau + ve d_y tau = F(tau)`` with the four components of MODEL.md section 3; the
+  ``d_t tau + ve d_y tau = F(tau)`` with the four components of docs/model.md section 3; the
   ``xz, yz`` components obey a linear homogeneous system and stay zero from zero data.
 * :func:`viscometric_functions`: steady simple shear (``e = 0``), Johnson-Segalman for
   general ``a``; UCM (``a = 1``) and corotational Maxwell (``a = 0``) limits.
@@ -296,7 +296,7 @@ class ShearCellReduction:
 
 @cache
 def shear_cell_reduction() -> ShearCellReduction:
-    """Reduce (4.3) to the shear cell of MODEL.md section 1.
+    """Reduce (4.3) to the shear cell of docs/model.md section 1.
 
     ``v_n = (vx(y,t), ve(y,t), 0)``, all six stress components functions of ``(y, t)``;
     ``F = d_t tau + ve d_y tau - residual/Lambda1`` with ``gdot = d_y vx``, ``e = d_y ve``.

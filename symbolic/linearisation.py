@@ -1,6 +1,6 @@
 """Direct linearisation of the model residuals about the constant states of section 5.
 
-States (MODEL.md section 5; both need zero lid speed ``v_shear = 0``):
+States (docs/model.md section 5; both need zero lid speed ``v_shear = 0``):
 
 * ``"uniform"`` (5.1): ``phi = phi0``, ``c = 0``, ``tau = 0``, ``v = 0`` (steady only with
   ``c_star = 0``: any nutrient makes the biomass grow);
@@ -9,7 +9,7 @@ States (MODEL.md section 5; both need zero lid speed ``v_shear = 0``):
 Procedure (nothing typed): substitute ``field = base + eps * amp * exp(s t) * mode(y)`` for every
 field into :attr:`symbolic.models.Model.residuals`, take ``d/d eps`` at ``eps = 0``, and project
 the residual of each equation on the mode of its own field. Modes satisfy each field's
-homogeneous boundary conditions (MODEL.md section 4):
+homogeneous boundary conditions (docs/model.md section 4):
 
 =========  =====================  =====================================================
 field      mode                   why
@@ -29,7 +29,7 @@ eigenvalues -- the branches -- are exact regardless; only eigenvectors would nee
 At the ``"solvent"`` state the *unregularised* stress equations have no linearisation: ``ve =
 -Lambda d_y mu`` contains ``Gamma2 phi_y/(N phi)``, homogeneous of degree 0 in the perturbation
 (:func:`excess_velocity_at_zero_biomass`). The ``"solvent"`` linearisation therefore uses the
-regularised model (cut-off ``phi_v > 0``, MODEL.md section 9), and its result does not depend on
+regularised model (cut-off ``phi_v > 0``, docs/model.md s. 9), and its result does not depend on
 ``phi_v`` (checked in :func:`linearise`).
 """
 
@@ -313,7 +313,7 @@ def _linearise(spec: ModelSpec, state: str, regularised: bool) -> Linearisation:
 def excess_velocity_at_zero_biomass(model_number: int = 2) -> sp.Expr:
     """``lim_{eps -> 0} ve`` for ``phi = eps cos(k y)`` (no cut-off): nonzero and independent
     of ``eps`` -- so ``ve`` has no linearisation about ``phi = 0`` and the stress equation is
-    singular there without the cut-off of MODEL.md section 9."""
+    singular there without the cut-off of docs/model.md section 9."""
     m = build_model(model_number, None, False)
     F = field_functions()
     pert = {F["phi"]: EPS * sp.cos(S.k * y)}

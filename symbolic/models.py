@@ -11,7 +11,7 @@ paper postulates: ``g_n``, ``g_c``, the viscous stresses and the free energy):
 * ``mu``: :func:`symbolic.free_energy.chemical_potential` (+ closure for model 1);
 * excess velocities (2.17), (2.30)/(2.55): ``ve = -Lambda d_y mu``, ``v_sy = -phi ve/(1 - phi)``;
 * biomass flux ``phi ve = -Lambda phi d_y mu`` written *regular* at ``phi = 0`` (expanded so
-  that ``phi h''(phi) = 1/N + phi/(1 - phi) - 2 chi phi``, MODEL.md section 3);
+  that ``phi h''(phi) = 1/N + phi/(1 - phi) - 2 chi phi``, docs/model.md section 3);
 * nutrient flux from (2.34), ``c phi_s v_sy - D_s phi_s c_y = -c (phi ve) - D_s (1-phi) c_y``;
 * x-momentum from the divergence of the total stress of (4.3),
   ``phi (a tau + 2/Re_ps D_n) + phi_s 2/Re_s D_s - Gamma1 grad phi grad phi``, with the 3-D
@@ -20,7 +20,7 @@ paper postulates: ``g_n``, ``g_c``, the viscous stresses and the free energy):
 
 Boundary conditions (4.7)-(4.17), (6.2)-(6.4) are in :attr:`Model.boundary_conditions`.
 
-Regularisations (``regularised=True``; our choices, MODEL.md section 9, parameter ``phi_v``):
+Regularisations (``regularised=True``; our choices, docs/model.md section 9, parameter ``phi_v``):
 the stress equation sees ``ve phi^2/(phi^2 + phi_v^2)`` (advection and ``e``), and model 3's
 drift ``(phi_y/phi) d_y tau`` uses ``phi/(phi^2 + phi_v^2)`` for ``1/phi``. ``phi``, ``c`` and
 ``vx`` equations are untouched. Without them the stress equations are singular where
@@ -143,7 +143,7 @@ class BoundaryCondition:
     expr: sp.Expr  #: residual in the field functions, = 0 at the wall
     reduced: sp.Expr  #: the same using the other conditions at the wall (e.g. phi_y = 0)
     kind: str  #: 'neumann', 'dirichlet', 'zero flux'
-    source: str  #: equation numbers of the paper / MODEL.md section
+    source: str  #: equation numbers of the paper / docs/model.md section
 
     def at_wall(self) -> sp.Expr:
         """``expr`` with ``y`` replaced by the wall coordinate."""

@@ -41,7 +41,7 @@ __all__ = [
 
 x, y, z, t = sp.symbols("x y z t")
 
-#: Names of the dimensionless parameters used by the equations (MODEL.md section 2).
+#: Names of the dimensionless parameters used by the equations (docs/model.md section 2).
 PARAMETER_NAMES: tuple[str, ...] = (
     "Gamma1",
     "Gamma2",
@@ -71,7 +71,7 @@ def param(name: str) -> sp.Symbol:
 
 
 #: Parameter symbols as attributes: ``P.Gamma1``, ``P.Re_n``, ...; plus ``P.G`` (closure
-#: modulus of model 1) and ``P.phi_v`` (the stress-equation cutoff of MODEL.md section 9).
+#: modulus of model 1) and ``P.phi_v`` (the stress-equation cutoff of docs/model.md section 9).
 P = SimpleNamespace(**{n: param(n) for n in PARAMETER_NAMES}, G=param("G"), phi_v=param("phi_v"))
 
 #: The evolved 1-D fields, in the order used by the dispersion matrix.

@@ -1,7 +1,7 @@
 """Parameters: Table 1 in SI units, the nondimensionalisation (4.1)-(4.2), defaults and presets.
 
 Every dimensionless number the solvers use is *computed* here from the dimensional table of the
-paper (Table 1) by the formulas of (4.2), with one correction (MODEL.md section 2): the
+paper (Table 1) by the formulas of (4.2), with one correction (docs/model.md section 2): the
 mobility is ``Lambda = lambda t0 f0 / h^4`` -- (4.2) omits ``t0``; with it Table 1 gives exactly
 the values printed in the figure captions.  The force scale is the inertial one,
 ``f0 = rho0 h^4 / t0^2`` (``Bi = 1``), so the stress scale is ``f0 / h^2``.
@@ -9,14 +9,14 @@ the values printed in the figure captions.  The force scale is the inertial one,
 Two layers:
 
 * **dimensional inputs** (SI), addressed as ``si.NAME`` (``si.lambda``, ``si.t0``, ...);
-* **dimensionless parameters**, addressed by the names of MODEL.md (``Gamma1``, ``Lambda``,
+* **dimensionless parameters**, addressed by the names of docs/model.md (``Gamma1``, ``Lambda``,
   ``Lambda1``, ``Re_ps``, ...).  Each has a formula.  First-layer numbers are formulas in the
   dimensional inputs; second-layer ones (``Lambda3``) are formulas in other dimensionless
   numbers and follow their overrides.
 
 Any of them can be overridden one by one (``--set NAME=VALUE``); an overridden dimensionless
 number keeps its value and its dependants are recomputed from it.  The choices the paper leaves
-open (rates ``A``, ``mu_r``; initial biofilm ``phi_b``, ``y_i``, ``w``) are MODEL.md section 6's
+open (rates ``A``, ``mu_r``; initial biofilm ``phi_b``, ``y_i``, ``w``) are docs/model.md s. 6's
 defaults and are labelled as *our* choices.
 """
 
@@ -362,7 +362,7 @@ _DIMENSIONLESS_LIST = [
         NONNEGATIVE,
         formula=_si("A") * _si("t0") / _si("c0"),
         formula_text="A t0 / c0",
-        source="MODEL.md section 6 (units)",
+        source="docs/model.md section 6 (units)",
         note="the paper prints A t0 (= 4): use --set A=4 for that reading",
     ),
     DimensionlessParameter(
@@ -372,7 +372,7 @@ _DIMENSIONLESS_LIST = [
         NONNEGATIVE,
         formula=_si("mu") * _si("t0") / _si("rho_n"),
         formula_text="mu t0 / rho_n",
-        source="MODEL.md section 6 (units)",
+        source="docs/model.md section 6 (units)",
         note="the paper prints mu t0 (= 0.056): use --set mu_r=0.056 for that reading",
     ),
     DimensionlessParameter(
@@ -408,17 +408,17 @@ DIMENSIONLESS: dict[str, DimensionlessParameter] = {p.name: p for p in _DIMENSIO
 
 @dataclass(frozen=True)
 class NumericalParameter:
-    """A choice of ours (initial data, regularisation), not the paper's: MODEL.md section 6/9."""
+    """A choice of ours (initial data, regularisation), not the paper's: docs/model.md s. 6/9."""
 
     name: str
     default: Any
     description: str
     allowed: Range | tuple[str, ...]
-    source: str = "MODEL.md section 6"
+    source: str = "docs/model.md section 6"
 
 
 class ClosureModulus:
-    """Names of the model-1 closure moduli ``G`` in ``ln det(tau + G I)`` (MODEL.md section 9)."""
+    """Names of the model-1 closure moduli ``G`` in ``ln det(tau + G I)`` (docs/model.md s. 9)."""
 
     PAPER = "Gamma2/N"
     CONSISTENT = "consistent"
@@ -438,7 +438,7 @@ NUMERICAL: dict[str, NumericalParameter] = {
             1e-3,
             "stress-kinematics cutoff: the stress equation sees ve phi^2/(phi^2 + phi_v^2)",
             NONNEGATIVE,
-            source="MODEL.md section 9",
+            source="docs/model.md section 9",
         ),
         NumericalParameter(
             "closure_modulus",
@@ -446,7 +446,7 @@ NUMERICAL: dict[str, NumericalParameter] = {
             "model-1 closure modulus G: 'Gamma2/N' (paper, (4.5)) or 'consistent' "
             "(1/(a Re_n Lambda1), the kinetic theory's nu kB T)",
             ClosureModulus.CHOICES,
-            source="MODEL.md section 9",
+            source="docs/model.md section 9",
         ),
     ]
 }
@@ -456,7 +456,7 @@ def closure_modulus_value(params: Mapping[str, Any]) -> float:
     """The modulus ``G`` of model 1's closure term ``ln det(tau + G I)``.
 
     ``"Gamma2/N"`` is the paper's (4.5); ``"consistent"`` is the kinetic theory's own
-    ``nu kB T = eta_n / (a lambda1)``, dimensionless ``1 / (a Re_n Lambda1)`` (MODEL.md s. 9).
+    ``nu kB T = eta_n / (a lambda1)``, dimensionless ``1 / (a Re_n Lambda1)`` (docs/model.md s. 9).
     """
     choice = params["closure_modulus"]
     if choice == ClosureModulus.PAPER:
@@ -469,7 +469,7 @@ def closure_modulus_value(params: Mapping[str, Any]) -> float:
 
 
 # ---------------------------------------------------------------------------------------------
-# Presets (MODEL.md section 7)
+# Presets (docs/model.md section 7)
 # ---------------------------------------------------------------------------------------------
 
 
@@ -492,7 +492,7 @@ def _preset(name: str, lam_si: float, chi: float, lambda1_si: float, t_end: floa
         notes.append(
             "Lambda1 = 50: model 1 uses the consistent closure modulus 1/(a Re_n Lambda1); "
             "with the paper's Gamma2/N, tau + G I loses positive definiteness at t ~ 1e-3 "
-            "(MODEL.md section 9)"
+            "(docs/model.md section 9)"
         )
     return Preset(name, what, t_end, overrides, tuple(notes))
 
@@ -519,7 +519,7 @@ PRESETS: dict[str, Preset] = {
 class Parameters(Mapping[str, Any]):
     """A complete, validated parameter set: a read-only mapping ``name -> value``.
 
-    Keys are the dimensionless names of MODEL.md (``Gamma1``, ``Lambda``, ...), the numerical
+    Keys are the dimensionless names of docs/model.md (``Gamma1``, ``Lambda``, ...), the numerical
     choices (``phi_b``, ``phi_v``, ``closure_modulus``, ...) and, prefixed ``si.``, the
     dimensional inputs.  Build it with :func:`make_parameters`.
     """
@@ -602,7 +602,7 @@ class Parameters(Mapping[str, Any]):
                 "inputs": {},
                 "description": "model-1 closure modulus (derived from closure_modulus)",
                 "source": "(4.5)" if self.data["closure_modulus"] == ClosureModulus.PAPER
-                else "MODEL.md section 9",
+                else "docs/model.md section 9",
                 "note": "",
             }
         )

@@ -20,7 +20,7 @@ function                           expression
 ``closure_positive_definite``      all minors > 0 (where the closure exists)
 ``growth, consumption``            ``g_n``, ``g_c``
 ``mixture_viscosity``              ``phi/Re_ps + (1-phi)/Re_s``
-``stress_velocity_cutoff``         ``phi^2/(phi^2 + phi_v^2)`` (MODEL.md section 9)
+``stress_velocity_cutoff``         ``phi^2/(phi^2 + phi_v^2)`` (docs/model.md section 9)
 =================================  ===========================================================
 """
 
@@ -213,5 +213,5 @@ def mixture_viscosity(phi, Re_ps, Re_s):
 
 
 def stress_velocity_cutoff(phi, phi_v):
-    """``phi^2/(phi^2 + phi_v^2)``: multiplies ``ve`` in the stress equation (MODEL.md s. 9)."""
+    """``phi^2/(phi^2 + phi_v^2)``: multiplies ``ve`` in the stress eq. (docs/model.md s. 9)."""
     return _call("stress_velocity_cutoff", phi, phi_v)

@@ -284,7 +284,7 @@ def _sec_free_energy() -> list:
         _Eq(("mu - (2.16)", r"\mu - \mu_{(2.16)}"), d216, ""),
         _Para("The biomass flux $\\Lambda\\phi\\partial_y\\mu$ is regular where there is no "
               "biomass: $\\phi h''(\\phi)$ has no pole at $\\phi = 0$, equivalently "
-              "$\\phi\\,\\partial_y(\\ln\\phi/N) = \\phi_y/N$ (MODEL.md section 3):"),
+              "$\\phi\\,\\partial_y(\\ln\\phi/N) = \\phi_y/N$ (docs/model.md section 3):"),
         _Eq(("phi h''(phi)", r"\phi h''(\phi)"), fe.regular_mobility_factor(S.phi), ""),
         _Eq(("phi d_y(ln phi/N)", r"\phi\,\partial_y(\ln\phi/N)"), _pw(J_bulk), ""),
     ]
@@ -326,7 +326,7 @@ def _sec_closure() -> list:
               "(closure_modulus = 'Gamma2/N' | 'consistent'):"),
         _Eq(("G (paper)", r"G_{\mathrm{paper}}"), fe.closure_modulus("Gamma2/N"), "(4.5)"),
         _Eq(("G (consistent)", r"G_{\mathrm{consistent}}"), fe.closure_modulus("consistent"),
-            "MODEL.md section 9"),
+            "docs/model.md section 9"),
         _Para("$C$ exists only where $\\tau + G I$ is positive definite. About $\\tau = 0$ its "
               "gradient vanishes for every $G$ (value, gradient, quadratic part below), so the "
               "closure does not enter any linearisation about a stress-free state: the three "
@@ -392,7 +392,7 @@ def _sec_kinematics() -> list:
               "$(F_{xz}, F_{yz}) = A(\\tau_{xz}, \\tau_{yz})$ with the matrix below (remainder "
               f"{_text(red.off_plane_rest.T)}), so they stay zero from zero data:"),
         _Eq(sp.Symbol("A"), red.off_plane_system, ""),
-        _Para("These $F_{ij}$ agree with MODEL.md section 3 (test_kinematics). Steady simple "
+        _Para("These $F_{ij}$ agree with docs/model.md section 3 (test_kinematics). Steady simple "
               "shear ($e = 0$, $F = 0$) gives the Johnson-Segalman viscometric functions, the "
               "upper-convected Maxwell values at $a = 1$ and the corotational Maxwell values at "
               "$a = 0$:"),
@@ -463,7 +463,7 @@ def _sec_model(spec: md.ModelSpec) -> list:
         blocks.append(_Eq(sym(f"{cmp}_t") + sym("ve") * sym(f"{cmp}_y"), rhs,
                           "(4.6)" if spec.stress_diffusion else "(4.3), (6.9)"))
     blocks.append(_Para("with $\\dot\\gamma = \\partial_y v_x$ and $e = \\partial_y v^e$. "
-                        "Boundary conditions (MODEL.md section 4), as residuals that vanish at "
+                        "Boundary conditions (docs/model.md s. 4), as residuals that vanish at "
                         "the wall, already reduced with $\\phi_y = 0$:"))
     rows = []
     for bc in m.boundary_conditions:
@@ -501,7 +501,7 @@ def _sec_linear(models: tuple[md.ModelSpec, ...]) -> list:
         _Para("At $\\phi = 0$ the stress equations are singular without a cut-off: "
               "$v^e = -\\Lambda\\partial_y\\mu$ tends, for $\\phi = \\epsilon\\cos ky$, to the "
               f"$\\epsilon$-independent {_text(ln.excess_velocity_at_zero_biomass())}. The "
-              "'solvent' linearisation uses the regularised stress equation of MODEL.md "
+              "'solvent' linearisation uses the regularised stress equation of docs/model.md "
               "section 9 ($v^e\\phi^2/(\\phi^2 + \\phi_v^2)$, and "
               "$\\phi/(\\phi^2 + \\phi_v^2)$ for $1/\\phi$ in model 3's drift); the result "
               "does not depend on $\\phi_v$."),

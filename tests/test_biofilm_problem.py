@@ -307,7 +307,7 @@ def test_model1_loss_of_positive_definiteness_is_a_clear_stop():
 
 
 def test_model3_regularisation_phi_d_converges_as_it_is_removed():
-    """MODEL.md s. 3: model 3's ``(1/phi) d_y(phi tau_y)`` is regularised with
+    """docs/model.md s. 3: model 3's ``(1/phi) d_y(phi tau_y)`` is regularised with
     ``q = max(phi, 0) + phi_d``.  Where the limit exists (biomass everywhere), the solution
     converges to the unregularised one at first order in ``phi_d``; ``phi`` and ``c`` do not
     see it at all (they do not involve the stress)."""

@@ -154,7 +154,7 @@ def test_cli_run_front_grid_is_the_default(tmp_path):
 
 
 def test_stress_cutoff_phi_v_leaves_phi_and_c_untouched_and_vx_almost():
-    """MODEL.md s. 9: the cutoff phi_v enters only the stress kinematics, so phi, c of models 2
+    """docs/model.md s. 9: the cutoff phi_v enters only the stress kinematics, so phi, c of models 2
     and 3 do not depend on it; vx feels it only through a d_y(phi tau_xy) / viscosity."""
     runs = {}
     for phi_v in (1e-3, 1e-2):

@@ -183,7 +183,7 @@ def test_figures_unknown_group_is_rejected(capsys: pytest.CaptureFixture[str]) -
 
 
 def test_a_stopped_model_is_kept_and_reported(tmp_path: Path) -> None:
-    """fig6 with the paper's closure modulus: model 1 stops at t ~ 1e-3 (MODEL.md section 9);
+    """fig6 with the paper's closure modulus: model 1 stops at t ~ 1e-3 (docs/model.md section 9);
     its file and the time, place and reason of the stop are kept, the other models finish.
     (Runs and summary only: the figures are covered by the module's comparison.)"""
     from comparison.runs import RunSpec, run_comparison

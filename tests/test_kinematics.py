@@ -12,7 +12,7 @@ a, L1, Re = P.a, P.Lambda1, P.Re_n
 g, e = S.gdot, S.e
 txx, txy, tyy, tzz = S.tau_xx, S.tau_xy, S.tau_yy, S.tau_zz
 
-#: MODEL.md section 3, typed here to be checked against the derivation (the derivation wins).
+#: docs/model.md section 3, typed here to be checked against the derivation (the derivation wins).
 MODEL_MD_F = {
     "tau_xx": (1 + a) * g * txy - txx / L1,
     "tau_xy": (a - 1) / 2 * g * txx + (a + 1) / 2 * g * tyy + a * e * txy - txy / L1
@@ -22,7 +22,7 @@ MODEL_MD_F = {
 }
 
 
-def test_stress_source_equals_MODEL_md_section_3():
+def test_stress_source_equals_docs_model_section_3():
     F = km.stress_source()
     assert set(F) == set(MODEL_MD_F)
     for comp, expected in MODEL_MD_F.items():
@@ -110,7 +110,7 @@ def test_relaxation_time_viscosity_modulus_and_Lambda3_from_the_moment_equation(
     assert sp.simplify(sc["G_dimensionless"] - 1 / (a * Re * L1)) == 0
     assert sc["lambda3_forms_difference"] == 0
     assert sc["lambda3_over_lambda1_minus_lambda_G"] == 0
-    # the nondimensional Lambda3 of MODEL.md section 2 / (4.2) follows from the kinetic theory
+    # the nondimensional Lambda3 of docs/model.md section 2 / (4.2) follows from the kinetic theory
     assert sp.simplify(sc["Lambda3"] - DIMENSIONLESS["Lambda3"].formula) == 0
 
 

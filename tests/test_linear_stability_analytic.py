@@ -36,7 +36,7 @@ def test_spinodal_region() -> None:
     assert analytic.h2(hi, N, 0.65) == pytest.approx(0.0, abs=1e-10)
     assert lo < 0.2 < hi  # phi_b = 0.2 is inside the spinodal at chi = 0.65 ...
     lo55, hi55 = analytic.spinodal_phi(0.55, N)
-    assert not (lo55 < 0.2 < hi55)  # ... and outside it at 0.55 (MODEL.md section 6)
+    assert not (lo55 < 0.2 < hi55)  # ... and outside it at 0.55 (docs/model.md section 6)
     phic, chic = analytic.critical_chi(N)
     assert analytic.spinodal_phi(chic * 0.999, N) is None
     assert float(analytic.spinodal_chi(phic, N)) == pytest.approx(chic, rel=1e-12)

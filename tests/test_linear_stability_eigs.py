@@ -106,7 +106,7 @@ def test_sparse_shift_invert_matches_dense() -> None:
 
 
 def test_mixed_form_beats_assembled_fourth_order() -> None:
-    """MODEL.md section 8: the assembled fourth-order (flux-form) operator loses accuracy."""
+    """docs/model.md section 8: the assembled fourth-order (flux-form) operator loses accuracy."""
     M = 64
     base = make_base_state(2, "uniform", PARAMS, M, phi0=0.2)
     disc = base.disc

@@ -45,7 +45,7 @@ def assert_identity(a, b, seeds=(0, 1, 2)):
         assert abs(va - vb) <= 1e-20 * (1 + abs(va)), (va, vb)
 
 
-# --- MODEL.md section 3, typed here only to be checked against the derivation ---------------
+# --- docs/model.md section 3, typed here only to be checked against the derivation ---------------
 
 
 def h_prime_typed(u):
@@ -93,7 +93,7 @@ def expected_residuals(model):
 
 
 @pytest.mark.parametrize("number", [1, 2, 3])
-def test_residuals_equal_MODEL_md_section_3(number):
+def test_residuals_equal_docs_model_section_3(number):
     m = md.model(number)
     expected = expected_residuals(number)
     for f in FIELDS:

@@ -1,4 +1,4 @@
-"""The dimensionless numbers of MODEL.md section 2 come out of the dimensional Table 1."""
+"""The dimensionless numbers of docs/model.md section 2 come out of the dimensional Table 1."""
 
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ def test_force_scale_is_inertial():
 @pytest.mark.parametrize(
     "name, value, rel",
     [
-        # MODEL.md section 2, Table-1 column (printed to 3-6 digits there)
+        # docs/model.md section 2, Table-1 column (printed to 3-6 digits there)
         ("Gamma1", 41.834, 1e-4),
         ("Gamma2", 16733.5, 1e-5),
         ("Re_s", 9.98e-4, 1e-3),

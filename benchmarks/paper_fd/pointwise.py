@@ -1,4 +1,4 @@
-"""Hand-written pointwise terms of the 1-D models (MODEL.md section 3), numpy-vectorised.
+"""Hand-written pointwise terms of the 1-D models (docs/model.md section 3), numpy-vectorised.
 
 These are written out independently of ``symbolic/`` on purpose (this package is a reference
 implementation); ``tests/test_paper_fd.py`` compares them with the lambdified sympy terms when
@@ -63,7 +63,7 @@ def stress_rhs(
     Lambda1: float,
     Re_n: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Right-hand side ``F(tau)`` of (6.9), ``d_t tau + ve d_y tau = F`` (MODEL.md section 3).
+    """Right-hand side ``F(tau)`` of (6.9), ``d_t tau + ve d_y tau = F`` (docs/model.md section 3).
 
     ``gdot = d_y vx`` (``L_xy``) and ``e = d_y ve`` (``L_yy``).  From
     ``Lambda1 [tau_t + v.grad tau - W tau + tau W - a (D tau + tau D)] + tau = 2/Re_n D``.

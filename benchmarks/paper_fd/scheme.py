@@ -1,7 +1,7 @@
 """The paper's own discretisation (section 6) of the three 1-D biofilm models, as a reference.
 
-Equation numbers are the paper's (``shared/seed/kinetic_theories_for_biofilms.txt``); the
-equations themselves are MODEL.md section 3 (``shared/design/MODEL.md``).
+Equation numbers are the paper's (`the paper (Wang & Zhang 2012, docs/model.md)`); the
+equations themselves are docs/model.md section 3 (``docs/model.md``).
 
 Grid and operators
 ------------------
@@ -50,8 +50,8 @@ Deviations from section 6 (the paper is silent or the printed scheme does not ru
 ------------------------------------------------------------------------------------
 1. Mobility.  ``bar phi^{n+1}`` and ``phi^n`` at the half points are means of
    ``max(phi, 0)`` (arithmetic by default, ``mobility="harmonic"`` optional): an extrapolated
-   ``phi`` goes negative at the biofilm front (MODEL.md s. 8-9) and a negative mobility makes the
-   fourth-order operator anti-diffusive.
+   ``phi`` goes negative at the biofilm front (docs/model.md s. 8-9) and a negative mobility makes
+   the fourth-order operator anti-diffusive.
 2. Consumption.  ``g_c`` is treated **linearly implicitly**,
    ``A bar phi / (K_0 + bar c) * c^{n+theta}``: explicit extrapolation as printed in (6.7) is
    unstable for ``A phi/K_0 * dt > 1`` (``A phi/K_0 ~ 1600`` on fig1, i.e. at any practical dt).
@@ -420,7 +420,7 @@ class _FDSolver:
             raise RuntimeError(
                 f"model 1: tau + G I lost positive definiteness (smallest eigenvalue "
                 f"{lam[j]:.6g}, G = {self.p.G:.6g}) at y = {self.g.y[j]:.6g}, t = {self.t:.6g}; "
-                "the closure term ln det(tau + G I) is undefined (MODEL.md section 9; try "
+                "the closure term ln det(tau + G I) is undefined (docs/model.md section 9; try "
                 "closure_modulus='consistent')"
             )
         return closure_q(*tau, self.p.G)
@@ -759,7 +759,7 @@ class _FDSolver:
 def initial_state(
     p: Mapping[str, Any], y: np.ndarray, initial: Mapping[str, Any] | None = None
 ) -> dict[str, np.ndarray]:
-    """MODEL.md section 6: ``phi = phi_b (1 - tanh((y - y_i)/w))/2``, ``c = c_star``,
+    """docs/model.md section 6: ``phi = phi_b (1 - tanh((y - y_i)/w))/2``, ``c = c_star``,
     ``vx = v_shear y^2``, ``tau = 0``; entries of ``initial`` (arrays or callables of ``y``)
     replace them."""
     phi_b, y_i, w = float(p["phi_b"]), float(p["y_i"]), float(p["w"])
@@ -823,7 +823,7 @@ def run_paper_fd(
     options : override single options of the variant (see :data:`OPTION_CHOICES`).
     subsystem : ``"all"`` or ``"phi_c"`` (models 2, 3: ``phi`` and ``c`` only; they do not
         involve ``tau`` or ``vx``).
-    initial : replace fields of the MODEL.md section-6 initial data (arrays or callables of y).
+    initial : replace fields of the docs/model.md section-6 initial data (arrays or callables of y).
     theta : the theta of (6.6)-(6.8); the paper uses 1/2.
     phi_tol : a ``RuntimeError`` is raised when ``phi <= -phi_tol`` (or ``phi >= 1``).
     c_tol : ... and when ``c <= -c_tol * c_star`` (a negative nutrient means an unstable

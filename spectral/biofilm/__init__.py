@@ -1,1 +1,1 @@
-"""The transient solver for the three biofilm models in the 1-D shear cell (MODEL.md s. 3-4)."""
+"""The transient solver for the three biofilm models in the shear cell (docs/model.md s. 3-4)."""

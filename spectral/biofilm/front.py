@@ -1,4 +1,4 @@
-"""The biofilm front (a contact line, MODEL.md section 9): detection, adaptation, remap.
+"""The biofilm front (a contact line, docs/model.md section 9): detection, adaptation, remap.
 
 At the edge of the biofilm ``phi`` falls roughly quadratically, ``phi ~ a (y_f - y)^2``, to an
 exponentially small dip: ``phi`` is C^1 but not C^2 at ``y_f``, so a global Chebyshev

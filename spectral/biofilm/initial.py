@@ -1,4 +1,4 @@
-"""Initial data (MODEL.md sections 4 and 6): smoothed step, uniform nutrient, zero stress.
+"""Initial data (docs/model.md sections 4 and 6): smoothed step, uniform nutrient, zero stress.
 
 The paper's step cannot be represented by a Chebyshev interpolant; the default is the smoothed
 step ``phi(y, 0) = phi_b (1 - tanh((y - y_i)/w))/2`` and the output's metadata says so.
@@ -22,7 +22,7 @@ def smoothed_step(y: np.ndarray, phi_b: float, y_i: float, w: float) -> np.ndarr
 
 
 def default_initial_data(y: np.ndarray, params: Mapping[str, Any]) -> dict[str, np.ndarray]:
-    """MODEL.md section 6: smoothed step, ``c = c_star``, ``tau = 0``, ``vx = v_shear y^2``."""
+    """docs/model.md section 6: smoothed step, ``c = c_star``, ``tau = 0``, ``vx = v_shear y^2``."""
     out = {f: np.zeros_like(y) for f in FIELDS}
     out["phi"] = smoothed_step(y, params["phi_b"], params["y_i"], params["w"])
     out["c"] = np.full_like(y, params["c_star"])

@@ -43,7 +43,7 @@ def check_state(problem: BiofilmProblem, X: np.ndarray, t: float,
     if phi[j] > 1.0 - tol:
         raise RunStoppedError(
             f"phi = {phi[j]:.6g} > 1 - phi_tol = {1 - tol:g}: ln(1 - phi) in the chemical "
-            f"potential becomes singular (unchecked growth; see MODEL.md section 6)",
+            f"potential becomes singular (unchecked growth; see docs/model.md section 6)",
             t,
             float(y[j]),
         )

@@ -1,7 +1,7 @@
 """The three biofilm models as a semi-implicit system ``M dX/dt + L(X*) X = F(X)``.
 
 State ``X = [phi, c, vx, tau_xx, tau_xy, tau_yy, tau_zz]`` on the Chebyshev-Gauss-Lobatto nodes
-of ``y in [0, 1]`` (ascending).  The split follows MODEL.md section 8: every stiff term is in
+of ``y in [0, 1]`` (ascending).  The split follows docs/model.md section 8: every stiff term is in
 ``L``, which is block diagonal by field (:mod:`spectral.biofilm.blocks`), with its
 coefficients evaluated at the extrapolated state ``X*`` supplied by the time stepper (order
 kept: ``L(X*) X - L(X) X = O(dt^k)`` for SBDF-k):
@@ -11,7 +11,7 @@ kept: ``L(X*) X - L(X) X = O(dt^k)`` for SBDF-k):
   written in flux form ``D Z (...)``: ``Z`` zeroes the flux at the walls (``d_y mu = 0``) and
   ``phi_yy`` is ``D Z D phi`` (``Z`` zeroes ``phi_y`` at the walls), so both boundary conditions
   (4.8)-(4.12) are built into the operator and ``int phi`` is conserved exactly by
-  Clenshaw-Curtis quadrature (MODEL.md section 8).  ``m = max(phi*, mobility_floor)`` is the
+  Clenshaw-Curtis quadrature (docs/model.md section 8).  ``m = max(phi*, mobility_floor)`` is the
   protected mobility; ``phi h'' = 1/N + phi/(1-phi) - 2 chi phi`` is regular at ``phi = 0``.
   The fourth-order and the bulk second-order parts are both implicit.
 * nutrient (2.34): divided by ``1 - phi`` it reads
@@ -23,7 +23,7 @@ kept: ``L(X*) X - L(X) X = O(dt^k)`` for SBDF-k):
   overdamps it); Dirichlet rows ``vx(0) = 0``, ``vx(1) = v_shear``.
 * stress (4.3)/(4.6): ``tau_t + ve_c tau_y = F(tau)``: relaxation implicit; advection,
   stretching and the sources ``gdot/(Lambda1 Re_n)``, ``2 e/(Lambda1 Re_n)`` explicit.
-  ``ve_c = ve phi^2/(phi^2 + phi_v^2)`` is the stress-kinematics cutoff of MODEL.md section 9.
+  ``ve_c = ve phi^2/(phi^2 + phi_v^2)`` is the stress-kinematics cutoff of docs/model.md section 9.
   Model 3's diffusion
   ``(Lambda3/Lambda1) (1/p) d_y(p tau_y)`` uses ``p = max(phi, 0) + phi_d`` (``phi_d`` the
   named regularisation, converging to (4.6) as ``phi_d -> 0``), expanded as
@@ -75,7 +75,7 @@ ERROR_FIELDS: tuple[str, ...] = ("phi", "c") + STRESS
 class Safeguards:
     """Numerical safeguards: named, recorded in the output, shown harmless by tests.
 
-    * ``mobility_floor``: the mobility is ``max(phi*, mobility_floor)`` (MODEL.md section 8:
+    * ``mobility_floor``: the mobility is ``max(phi*, mobility_floor)`` (docs/model.md section 8:
       an extrapolated negative mobility turns the fourth-order operator anti-diffusive).
     * ``phi_v``: stress-kinematics cutoff, the stress sees ``ve phi^2/(phi^2 + phi_v^2)``.
     * ``phi_d``: model 3's stress-diffusion regularisation ``p = max(phi, 0) + phi_d``.
@@ -343,7 +343,7 @@ class BiofilmProblem(Problem):
 
         Block diagonal by field (see :mod:`spectral.biofilm.blocks`): the couplings between
         fields (stress <-> velocity, stretching, advection) are explicit; they are not stiff
-        (MODEL.md section 8): the biofilm's viscosity 1/Re_ps ~ 4e8 overdamps the elastic
+        (docs/model.md section 8): the biofilm's viscosity 1/Re_ps ~ 4e8 overdamps the elastic
         coupling, whose explicit rate is at most ``a Re_ps / (Lambda1 Re_n) << 1``.
         """
         p = self.params

@@ -3,7 +3,7 @@
 Hand-written for speed; ``tests/test_biofilm_terms.py`` checks each against the symbolic layer
 (``symbolic/``), the single source of truth for the equations.
 
-Notation (MODEL.md section 3): ``h(phi) = phi/N ln phi + (1-phi) ln(1-phi) + chi phi(1-phi)``
+Notation (docs/model.md section 3): ``h(phi) = phi/N ln phi + (1-phi) ln(1-phi) + chi phi(1-phi)``
 is the bulk mixing energy of (4.4); the chemical potential of models 2 and 3 is
 ``mu = -Gamma1 phi_yy + Gamma2 h'(phi)``; the biomass flux is ``J = Lambda phi d_y mu``.
 """
@@ -40,7 +40,7 @@ def phi_d2h(phi: Array, N: float, chi: float) -> Array:
     """``phi h''(phi) = 1/N + phi/(1 - phi) - 2 chi phi``: regular at ``phi = 0``.
 
     This is the coefficient of the bulk part of the flux, ``Lambda Gamma2 phi h'' phi_y``;
-    at ``phi -> 0`` it leaves the linear diffusion ``Lambda Gamma2 phi_y / N`` (MODEL.md s. 3).
+    at ``phi -> 0`` it leaves the linear diffusion ``Lambda Gamma2 phi_y / N`` (docs/model.md s. 3).
     """
     return 1.0 / N + phi / (1.0 - phi) - 2.0 * chi * phi
 
@@ -73,7 +73,7 @@ def stress_source(
 ) -> tuple[Array, Array, Array, Array]:
     """``F(tau)`` of the reduced constitutive equation ``d_t tau + ve d_y tau = F`` (4.3).
 
-    ``gdot = d_y vx`` and ``e = d_y ve`` (MODEL.md sections 1 and 3).
+    ``gdot = d_y vx`` and ``e = d_y ve`` (docs/model.md sections 1 and 3).
     """
     inv = 1.0 / Lambda1
     f_xx = (1.0 + a) * gdot * tau_xy - inv * tau_xx
