@@ -22,11 +22,16 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-FIELDS = ("t", "phi", "c", "vx", "tau_xx", "tau_xy", "tau_yy", "tau_zz")
+FIELDS = ("t", "phi", "c", "vx", "tau_xx", "tau_xy", "tau_yy", "tau_zz", "mass_budget_error")
+#: the grid history of front-grid runs (a snapshot must hold the state of its own grid)
+GRID = ("y_node", "map_center")
 RUNS = {
     "model1_fig1_front": ["--model", "1", "--preset", "fig1"],
     "model2_fig1_front": ["--model", "2", "--preset", "fig1"],
     "model3_fig1_front": ["--model", "3", "--preset", "fig1"],
+    # t = 60 is a remap step of this run: the snapshot must be the remapped state
+    "model2_fig1_front_t20_60_200": ["--model", "2", "--preset", "fig1",
+                                     "--save-times", "20,60,200"],
     "model2_fig1_single_t5": ["--model", "2", "--preset", "fig1", "--grid", "single",
                               "--n", "96", "--t-end", "5"],
 }
@@ -35,7 +40,7 @@ RUNS = {
 def digest(path: Path) -> str:
     with xr.open_dataset(path) as ds:
         h = hashlib.sha256()
-        for name in FIELDS:
+        for name in FIELDS + tuple(g for g in GRID if g in ds):
             h.update(np.ascontiguousarray(ds[name].values, dtype=np.float64).tobytes())
         return f"{h.hexdigest()[:20]}  snapshots {ds.sizes['t']}  status {ds.attrs['status'][:40]}"
 
@@ -44,8 +49,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for name, args in RUNS.items():
             out = Path(tmp) / f"{name}.nc"
-            cmd = [sys.executable, "-m", "biofilm_cli.main", "run", *args, "--save-every", "10"
-                   if "--t-end" not in args else "1", "--quiet", "--out", str(out)]
+            save = [] if "--save-times" in args else ["--save-every",
+                                                      "1" if "--t-end" in args else "10"]
+            cmd = [sys.executable, "-m", "biofilm_cli.main", "run", *args, *save, "--quiet",
+                   "--out", str(out)]
             subprocess.run(cmd, capture_output=True, text=True)
             print(f"{name:24s} {digest(out)}", flush=True)
 

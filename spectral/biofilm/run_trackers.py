@@ -182,7 +182,10 @@ class NetCDFOutput(Tracker):
 
     def _write(self, t: float, info: StepInfo, first: bool = False) -> None:
         w0, c0 = time.perf_counter(), time.process_time()
-        st, X = self.state, info.X
+        # the solver's state, not info.X: a remap earlier in this step replaced both the
+        # problem and the state
+        st = self.state
+        X = info.solver.X if info.solver is not None else info.X
         pb = st.problem
         flds = dict(pb.split(X))
         flds.update(pb.derived(X))
