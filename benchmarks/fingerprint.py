@@ -23,8 +23,6 @@ import numpy as np
 import xarray as xr
 
 FIELDS = ("t", "phi", "c", "vx", "tau_xx", "tau_xy", "tau_yy", "tau_zz", "mass_budget_error")
-#: the grid history of front-grid runs (a snapshot must hold the state of its own grid)
-GRID = ("y_node", "map_center")
 RUNS = {
     "model1_fig1_front": ["--model", "1", "--preset", "fig1"],
     "model2_fig1_front": ["--model", "2", "--preset", "fig1"],
@@ -39,9 +37,14 @@ RUNS = {
 
 def digest(path: Path) -> str:
     with xr.open_dataset(path) as ds:
+        arrays = [ds[name].values for name in FIELDS]
+        # the grid history of a front-grid run (node heights: y(t, s); y_node in 0.1.0 files)
+        heights = "y_node" if "y_node" in ds else ("y" if "s" in ds.dims else None)
+        if heights is not None:
+            arrays += [ds[heights].values, ds["map_center"].values]
         h = hashlib.sha256()
-        for name in FIELDS + tuple(g for g in GRID if g in ds):
-            h.update(np.ascontiguousarray(ds[name].values, dtype=np.float64).tobytes())
+        for a in arrays:
+            h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
         return f"{h.hexdigest()[:20]}  snapshots {ds.sizes['t']}  status {ds.attrs['status'][:40]}"
 
 

@@ -70,8 +70,8 @@ def common_times(a: xr.Dataset, b: xr.Dataset) -> list[float]:
 
 def node_heights(ds: xr.Dataset, k: int) -> np.ndarray:
     """The physical heights of the grid nodes of snapshot ``k``."""
-    if "y_node" in ds:
-        return np.asarray(ds.y_node.values[k], dtype=float)
+    if ds.y.ndim == 2:  # front grid: y(t, s)
+        return np.asarray(ds.y.values[k], dtype=float)
     return np.asarray(ds.y.values, dtype=float)
 
 

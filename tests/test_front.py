@@ -166,8 +166,8 @@ def test_grid_history_rebuilds_the_grids_and_replay_reproduces():
     ds = _run(t_end=0.3, save_times=[0.1, 0.2, 0.3])
     for k in range(ds.sizes["t"]):
         g = grid_at(ds, k)
-        assert np.array_equal(g.y, ds.y_node.values[k])
-    assert np.array_equal(ds.y.values, grid_at(ds, 0).s)
+        assert np.array_equal(g.y, ds.y.values[k])
+    assert np.array_equal(ds.s.values, grid_at(ds, 0).s)
     assert ds.sizes["remap"] == int(ds.n_remaps[-1])
     yy = np.linspace(0, 1, 11)
     r = resample(ds, yy)

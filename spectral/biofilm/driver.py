@@ -12,11 +12,12 @@ Which fields steer adaptive steps: those of ``error_fields`` (default ``phi, c``
 and 3, plus the stress for model 1; ``vx`` never, it is quasi-static).  The other fields are
 held by the front step limit and checked by the convergence studies (docs/transient.md).
 
-Output: coordinates ``t``, ``y`` (front grid: ``y`` is the computational coordinate ``s`` of
-the nodes, their heights are ``y_node(t, y)``; :func:`~spectral.biofilm.front.resample` puts
-a run on fixed heights), the fields ``phi, c, vx, ve, tau_xx, tau_xy, tau_yy, tau_zz`` (plus
-``ve_c``, the stress kinematics), the monitors of :mod:`spectral.biofilm.monitors` and every
-parameter, option and safeguard as attributes.
+Output (CF-style, :mod:`spectral.biofilm.cf`): coordinates ``t`` and ``y`` (front grid: the
+dimension is the computational coordinate ``s`` of the nodes, their heights the coordinate
+``y(t, s)``; :func:`~spectral.biofilm.front.resample` puts a run on fixed heights), the
+fields ``phi, c, vx, ve, tau_xx, tau_xy, tau_yy, tau_zz`` (plus ``ve_c``, the stress
+kinematics), the monitors of :mod:`spectral.biofilm.monitors`, and every parameter, option
+and safeguard as attributes.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from spectral.biofilm.cf import global_attrs
 from spectral.biofilm.front import AdaptationPolicy, Landing, detect_front
 from spectral.biofilm.initial import Profile, initial_state
 from spectral.biofilm.monitors import RunStoppedError, check_state
@@ -108,7 +110,7 @@ def _grid(opts: RunOptions, params: Any, profiles) -> tuple[MappedGrid | None, f
     for name, prof in (profiles or {}).items():
         if not callable(prof):
             raise ValueError(f"profile '{name}' must be a callable y -> values (the grid moves)")
-    suffix = "; y = computational coordinate s, node heights in y_node"
+    suffix = "; dimension s = computational coordinate, node heights y(t, s)"
     if opts.mapping is not None:
         grid = MappedGrid(opts.M, opts.mapping)
         return (grid, float(opts.mapping.params.get("center", np.nan)),
@@ -132,6 +134,8 @@ def run_attributes(model: int, params: Any, problem: BiofilmProblem, opts: RunOp
                  version=version(), command_line=command_line or " ".join(sys.argv),
                  notes=" | ".join(getattr(params, "notes", ())),
                  created=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
+    attrs.update(global_attrs(str(attrs["model_name"]), attrs["version"],
+                              attrs["command_line"], attrs["created"]))
     if opts.adaptive:
         attrs["error_fields"] = ",".join(problem.error_fields)
     if opts.grid == "front":

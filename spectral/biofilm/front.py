@@ -323,14 +323,14 @@ class Landing:
 def grid_at(ds: xr.Dataset, k: int) -> MappedGrid:
     """The grid of snapshot ``k`` of a front-resolved run (rebuilt from the grid history)."""
     if np.isnan(float(ds.map_center[k])):  # a fixed identity map (single grid)
-        return MappedGrid(int(ds.sizes["y"]) - 1, IdentityMap())
+        return MappedGrid(int(ds.sizes["s"]) - 1, IdentityMap())
     p = {
         "map": "sinh",
         "center": float(ds.map_center[k]),
         "width": float(ds.map_width[k]),
         "blend": float(ds.map_blend[k]),
     }
-    return MappedGrid(int(ds.sizes["y"]) - 1, make_map(p))
+    return MappedGrid(int(ds.sizes["s"]) - 1, make_map(p))
 
 
 def resample(ds: xr.Dataset, y: Sequence[float] | np.ndarray, fields=("phi", "c")) -> xr.Dataset:

@@ -15,6 +15,8 @@ import netCDF4
 import numpy as np
 import xarray as xr
 
+from spectral.biofilm.cf import INTEGER_VARIABLES, variable_attrs
+
 #: Per-time diagnostics written next to the fields.
 MONITORS: tuple[str, ...] = (
     "min_phi",
@@ -72,20 +74,21 @@ class SnapshotWriter:
         y: np.ndarray,
         fields: Sequence[str],
         attrs: Mapping[str, Any],
+        dim: str = "y",
     ) -> None:
         self.path = Path(path)
         self.fields = tuple(fields)
         self._file = netCDF4.Dataset(self.path, "w", format="NETCDF4")
         f = self._file
-        f.createDimension("y", len(y))
+        f.createDimension(dim, len(y))
         f.createDimension("t", None)
-        vy = self.create_variable("y", ("y",))
+        vy = self.create_variable(dim, (dim,))
         vy[:] = y
-        vy.long_name = "height in the shear cell (substratum y=0, lid y=1)"
+        vy.axis = "Y"
         vt = self.create_variable("t", ("t",))
-        vt.long_name = "dimensionless time (units of t0)"
+        vt.axis = "T"
         for name in self.fields:
-            self.create_variable(name, ("t", "y"))
+            self.create_variable(name, ("t", dim))
         for name in MONITORS:
             self.create_variable(name, ("t",))
         for k, v in attrs.items():
@@ -96,8 +99,15 @@ class SnapshotWriter:
         f.sync()
 
     def create_variable(self, name: str, dims: tuple[str, ...]) -> netCDF4.Variable:
-        """A float64 variable, NaN where never written (e.g. after a crash mid-snapshot)."""
-        return self._file.createVariable(name, "f8", dims, fill_value=np.nan)
+        """A float64 variable, NaN where never written (e.g. after a crash mid-snapshot), or
+        an integer counter (:data:`~spectral.biofilm.cf.INTEGER_VARIABLES`); with its
+        ``long_name`` and ``units`` (:mod:`spectral.biofilm.cf`)."""
+        if name in INTEGER_VARIABLES:
+            v = self._file.createVariable(name, "i8", dims)
+        else:
+            v = self._file.createVariable(name, "f8", dims, fill_value=np.nan)
+        v.setncatts(variable_attrs(name))
+        return v
 
     def set_attr(self, name: str, value: Any) -> None:
         self._file.setncattr(name, _attr(value))
@@ -109,7 +119,12 @@ class SnapshotWriter:
         for name in self.fields:
             f.variables[name][k, :] = fields[name]
         for name in MONITORS:
-            f.variables[name][k] = monitors.get(name, np.nan)
+            value = monitors.get(name, np.nan)
+            if name in INTEGER_VARIABLES:
+                if value is not None and np.isfinite(value):
+                    f.variables[name][k] = int(value)
+            else:
+                f.variables[name][k] = value
         self.max_tail_tau = max(self.max_tail_tau, float(monitors.get("tail_tau", 0.0) or 0.0))
         self.count += 1
         f.sync()
@@ -139,16 +154,17 @@ GRID_SCALARS: tuple[str, ...] = ("map_center", "map_width", "map_blend", "y_fron
 
 
 class GridHistoryWriter(SnapshotWriter):
-    """:class:`SnapshotWriter` plus the per-snapshot grid: ``y_node(t, y)`` and the scalars
-    :data:`GRID_SCALARS`; the file's ``y`` is the computational coordinate ``s``."""
+    """:class:`SnapshotWriter` on the front grid: the dimension is the computational
+    coordinate ``s`` of the nodes, the physical height ``y(t, s)`` of every snapshot is a
+    (2-D) coordinate of every field, plus the per-snapshot grid scalars
+    :data:`GRID_SCALARS`.  So ``ds.phi.isel(t=-1).plot(x="y")`` draws against the height."""
 
     def __init__(self, path, s, fields, attrs) -> None:
-        super().__init__(path, s, tuple(fields) + ("y_node",), attrs)
+        super().__init__(path, s, tuple(fields) + ("y",), attrs, dim="s")
         f = self._file
-        f.variables["y"].long_name = (
-            "computational coordinate s of the Chebyshev nodes (physical heights: y_node)"
-        )
-        f.variables["y_node"].long_name = "height of the nodes in the shear cell"
+        f.variables["y"].setncatts(variable_attrs("y"))
+        for name in fields:
+            f.variables[name].coordinates = "y"
         for name in GRID_SCALARS:
             self.create_variable(name, ("t",))
         f.sync()
@@ -157,7 +173,11 @@ class GridHistoryWriter(SnapshotWriter):
         """The grid scalars of the snapshot just written."""
         k = self.count - 1
         for name in GRID_SCALARS:
-            self._file.variables[name][k] = scalars.get(name, np.nan)
+            value = scalars.get(name, np.nan)
+            if name in INTEGER_VARIABLES:
+                self._file.variables[name][k] = int(value)
+            else:
+                self._file.variables[name][k] = value
         self._file.sync()
 
     def close(self, status: str = "completed", remaps=None, **attrs: Any) -> None:
@@ -182,6 +202,13 @@ def _read_engine() -> str:
 
 
 def open_run(path: str | Path) -> xr.Dataset:
-    """Open a run written by :class:`SnapshotWriter` (loaded into memory, file closed)."""
+    """Open a run written by :class:`SnapshotWriter` (loaded into memory, file closed).
+
+    Front-grid files of version 0.1.0 (dimension ``y`` holding ``s``, node heights in
+    ``y_node``) are returned in the current layout (dimension ``s``, coordinate ``y(t, s)``).
+    """
     with xr.open_dataset(path, engine=_read_engine()) as ds:
-        return ds.load()
+        ds = ds.load()
+    if "y_node" in ds.variables and "s" not in ds.dims:
+        ds = ds.rename({"y": "s"}).rename({"y_node": "y"}).set_coords("y")
+    return ds

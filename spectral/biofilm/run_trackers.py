@@ -158,7 +158,7 @@ class FrontFollower(Tracker):
 class NetCDFOutput(Tracker):
     """Write the snapshot at every output time (the driver lands on them exactly): the fields
     of ``fields``, the derived ones, the monitors and, on the front grid (``grid_history``),
-    the node heights ``y_node`` and :data:`~spectral.biofilm.output.GRID_SCALARS`."""
+    the node heights ``y(t, s)`` and :data:`~spectral.biofilm.output.GRID_SCALARS`."""
 
     def __init__(self, state: RunState, writer: SnapshotWriter, times: Sequence[float],
                  fields: Sequence[str], grid_history: bool) -> None:
@@ -192,13 +192,14 @@ class NetCDFOutput(Tracker):
         mon = monitors(pb, X)
         mon["growth_integral"] = float(X[pb.iQ])
         mon["mass_budget_error"] = (mon["mass"] - st.m0 - mon["growth_integral"]) / st.m0
+        mon["steps"] = 0
         if not first:
             mon["dt"] = info.solver.last_dt
             mon["steps"] = info.solver.n_steps
         names = self.fields
         if self.grid_history:
-            flds["y_node"] = pb.y
-            names = names + ("y_node",)
+            flds["y"] = pb.y
+            names = names + ("y",)
         self.writer.write(t, {k: flds[k] for k in names}, mon)
         if self.grid_history:
             solver = info.solver
