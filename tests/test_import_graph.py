@@ -25,8 +25,10 @@ ALLOWED: dict[str, frozenset[str]] = {
     "spectral": frozenset({"symbolic"}),
     "linear_stability": frozenset({"symbolic", "spectral", "figure_style"}),
     "comparison": frozenset({"symbolic", "spectral", "linear_stability", "figure_style"}),
+    "biofilm_kinetics": frozenset({"symbolic", "spectral", "linear_stability", "comparison",
+                                   "figure_style"}),
     "biofilm_cli": frozenset({"symbolic", "spectral", "linear_stability", "comparison",
-                              "figure_style"}),
+                              "figure_style", "biofilm_kinetics"}),
 }
 PACKAGES = tuple(ALLOWED)
 

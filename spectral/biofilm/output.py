@@ -190,24 +190,13 @@ class GridHistoryWriter(SnapshotWriter):
         super().close(status, **attrs)
 
 
-def _read_engine() -> str:
-    """``netcdf4`` when importable: it reads these files ~20x faster than h5netcdf (measured
-    1.36 s vs 0.064 s for a 3-snapshot run: h5netcdf re-derives the size of the unlimited
-    dimension for every variable)."""
-    try:
-        import netCDF4  # noqa: F401
-    except ImportError:  # pragma: no cover - netCDF4 is an optional speed-up
-        return "h5netcdf"
-    return "netcdf4"
-
-
 def open_run(path: str | Path) -> xr.Dataset:
     """Open a run written by :class:`SnapshotWriter` (loaded into memory, file closed).
 
     Front-grid files of version 0.1.0 (dimension ``y`` holding ``s``, node heights in
     ``y_node``) are returned in the current layout (dimension ``s``, coordinate ``y(t, s)``).
     """
-    with xr.open_dataset(path, engine=_read_engine()) as ds:
+    with xr.open_dataset(path, engine="netcdf4") as ds:
         ds = ds.load()
     if "y_node" in ds.variables and "s" not in ds.dims:
         ds = ds.rename({"y": "s"}).rename({"y_node": "y"}).set_coords("y")

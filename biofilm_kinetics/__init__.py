@@ -1,0 +1,91 @@
+"""biofilm-kinetics from Python: the entry points behind the ``biofilm`` command.
+
+Each function takes the same names, defaults and checks as its sub-command and runs as fast:
+the BLAS thread pools are limited to one thread inside the call (``threadpoolctl``; the
+matrices are small, and extra threads only contend), as ``biofilm`` does for itself.
+
+>>> import biofilm_kinetics as bk
+>>> ds = bk.run(2, preset="fig1", t_end=20, save_every=5)      # doctest: +SKIP
+>>> ds.phi.isel(t=-1).plot(x="y")                               # doctest: +SKIP
+>>> sp = bk.spectrum(3, "uniform", phi0=0.2, n=48)              # doctest: +SKIP
+>>> bk.dispersion(2, "uniform", [1.0, 3.14])["phase"]           # doctest: +SKIP
+
+``overrides`` is ``--set`` as a mapping (``{"chi": 0.6, "si.t0": 40}``); the options of
+:func:`run` are the fields of :class:`spectral.biofilm.options.RunOptions` (``M`` is
+``--n``, ``grid``, ``rtol``, ``dt``, ``graded``, ...).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+__all__ = ["compare", "dispersion", "parameters", "run", "spectrum"]
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _single_threaded(func: F) -> F:
+    """Run ``func`` with the BLAS/OpenMP pools limited to one thread."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        with threadpool_limits(limits=1):
+            return func(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
+
+
+def parameters(preset: str | None = None, overrides: Mapping[str, Any] | None = None):
+    """The validated dimensionless parameters (``biofilm params``)."""
+    from symbolic.parameters import make_parameters
+
+    return make_parameters(preset, dict(overrides or {}))
+
+
+@_single_threaded
+def run(model: int, preset: str | None = None, *, overrides: Mapping[str, Any] | None = None,
+        out: str | Path | None = None, quiet: bool = False, **options: Any):
+    """A transient run (``biofilm run``) as an ``xarray.Dataset``; a progress bar unless
+    ``quiet`` (in a notebook: a widget, ``tqdm.auto``)."""
+    from spectral.biofilm.driver import run as drive
+
+    return drive(model, parameters(preset, overrides), out=out, quiet=quiet, **options)
+
+
+@_single_threaded
+def compare(preset: str | None, out_dir: str | Path, *,
+            overrides: Mapping[str, Any] | None = None, **options: Any):
+    """Models 1, 2, 3 run and compared into ``out_dir`` (``biofilm compare``); returns the
+    :class:`~comparison.compare.CompareResult`."""
+    from comparison.compare import compare as run_comparison
+
+    return run_comparison(preset, dict(overrides or {}), out_dir, **options)
+
+
+@_single_threaded
+def spectrum(model: int, state: str, *, preset: str | None = None,
+             overrides: Mapping[str, Any] | None = None, n: int = 64, **options: Any):
+    """Chebyshev eigenvalues about a base state (``biofilm eigs``): a
+    :class:`~linear_stability.spectrum.Spectrum`."""
+    from linear_stability.spectrum import compute_spectrum
+
+    return compute_spectrum(model, state, parameters(preset, overrides), M=n, **options)
+
+
+def dispersion(model: int, state: str, k: Sequence[float] | np.ndarray, *,
+               preset: str | None = None, overrides: Mapping[str, Any] | None = None,
+               phi0: float | None = None, c0: float | None = None) -> dict[str, np.ndarray]:
+    """Every branch of the dispersion relation at the wavenumbers ``k`` (``biofilm
+    dispersion``)."""
+    from symbolic.dispersion import evaluate_branches
+
+    k = np.asarray(k, dtype=float)
+    if k.ndim != 1 or not np.all(np.isfinite(k)) or np.any(k < 0):
+        raise ValueError("k must be a list of finite wavenumbers >= 0")
+    return evaluate_branches(model, state, parameters(preset, overrides), k, phi0, c0)
