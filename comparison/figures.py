@@ -78,8 +78,31 @@ def _label(name: str, ds: xr.Dataset, k: int, at_t: bool) -> str:
     return label
 
 
+#: panels whose field is not grid-converged for runs without stress diffusion (models 1 and
+#: 2: docs/transient.md, "Stress"); the figures mark them instead of drawing them as physics
+STRESS_PANELS: tuple[str, ...] = ("phi_tau_xy", "phi_tau_yy")
+
+
+def stress_unconverged(ds: xr.Dataset) -> bool:
+    """Whether the run's stress is not established as grid-converged (no stress diffusion:
+    models 1 and 2)."""
+    return int(ds.attrs.get("model", 0)) in (1, 2)
+
+
+def mark_unconverged(ax: Any, names: Sequence[str]) -> None:
+    """Hatch the panel and say which runs' curves are not grid-converged."""
+    from matplotlib.patches import Rectangle
+
+    ax.add_patch(Rectangle((0, 0), 1, 1, transform=ax.transAxes, fill=False, hatch="////",
+                           lw=0, color="0.85", zorder=0))
+    ax.text(0.02, 0.97, "not grid-converged (faded): " + ", ".join(names),
+            transform=ax.transAxes, fontsize=5.5, va="top", ha="left",
+            bbox={"facecolor": "white", "edgecolor": "0.6", "lw": 0.4, "pad": 1.5})
+
+
 def profiles_figure(runs: Mapping[str, xr.Dataset], t: float, file: str | Path) -> list[Path]:
-    """The six-panel figure at time ``t`` (PDF + PNG at ``file``)."""
+    """The six-panel figure at time ``t`` (PDF + PNG at ``file``).  The stress panels fade
+    and mark the runs whose stress is not grid-converged (:func:`stress_unconverged`)."""
     fig, axes = new_figure(height=3.9, ncols=3, nrows=2, width=PAGE_WIDTH, sharex=True)
     ref = runs.get("model2") or next(iter(runs.values()))
     y0 = plot_grid(ref, 0)
@@ -98,11 +121,16 @@ def profiles_figure(runs: Mapping[str, xr.Dataset], t: float, file: str | Path) 
         st = _run_style(name)
         lw = 1.1 if at_t else 0.8
         for ax, f in zip(axes.flat, PANELS, strict=True):
+            faded = f in STRESS_PANELS and stress_unconverged(ds)
             ax.plot(y, vals[f], color=st["color"], ls=st["ls"], lw=lw,
-                    label=_label(name, ds, k, at_t))
+                    alpha=0.35 if faded else 1.0, label=_label(name, ds, k, at_t))
+    unconverged = list(dict.fromkeys(_run_style(n)["label"] for n, ds in runs.items()
+                                     if stress_unconverged(ds)))
     for ax, f in zip(axes.flat, PANELS, strict=True):
         ax.set_ylabel(SYMBOLS[f])
         ax.set_xlim(0.0, 1.0)
+        if f in STRESS_PANELS and unconverged:
+            mark_unconverged(ax, unconverged)
     for ax in axes[1]:
         ax.set_xlabel(r"height $y$")
     axes[1][0].set_title(r"$v^e_y$ where $\phi > 10^{-3}$ ($t = 0$ not shown)", fontsize=7)
