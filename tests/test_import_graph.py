@@ -1,7 +1,7 @@
 """The import graph of the project's packages: no cycles, and the data flow goes one way.
 
-    symbolic -> spectral -> linear_stability -> comparison -> biofilm_cli
-    figure_style (the figure style) at the bottom, used by linear_stability and comparison
+    symbolic -> spectral -> linear_stability -> comparison -> sweep -> biofilm_cli
+    figure_style (the figure style) at the bottom, used by linear_stability, comparison, sweep
 
 The graph is read from the source with :mod:`ast` (nothing is imported): every ``import`` and
 ``from ... import`` of a module, at module level or inside a function, relative imports
@@ -25,8 +25,10 @@ ALLOWED: dict[str, frozenset[str]] = {
     "spectral": frozenset({"symbolic"}),
     "linear_stability": frozenset({"symbolic", "spectral", "figure_style"}),
     "comparison": frozenset({"symbolic", "spectral", "linear_stability", "figure_style"}),
+    "sweep": frozenset({"symbolic", "spectral", "linear_stability", "comparison",
+                        "figure_style"}),
     "biofilm_cli": frozenset({"symbolic", "spectral", "linear_stability", "comparison",
-                              "figure_style"}),
+                              "sweep", "figure_style"}),
 }
 PACKAGES = tuple(ALLOWED)
 

@@ -1,0 +1,156 @@
+""":func:`sweep`: the points of a spec on Dask (:mod:`dask.distributed`), resumable.
+
+A :class:`~distributed.LocalCluster` of worker processes (one thread each by default: the
+solves are BLAS-bound and BLAS runs single-threaded) unless a :class:`~distributed.Client`
+or a scheduler address is given.  Each point is one task (:func:`sweep.commands.execute`);
+the client process alone writes the index, after each finished point (at most once a second,
+and at the end), atomically.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from sweep.commands import Job, execute, prepare_points
+from sweep.results import (
+    POINTS_DIR,
+    SweepError,
+    check_spec,
+    combine,
+    read_index,
+    write_combined,
+    write_index,
+)
+from sweep.spec import load_spec
+
+#: BLAS threads of the worker processes (the matrices are small; threads only contend).
+WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+#: The index is rewritten at most this often while points finish (seconds), and at the end.
+INDEX_INTERVAL = 1.0
+
+
+@contextmanager
+def _client(client: Any, scheduler: str | None, workers: int | None,
+            threads_per_worker: int) -> Iterator[Any]:
+    from distributed import Client, LocalCluster
+
+    if client is not None:
+        yield client
+        return
+    if scheduler is not None:
+        try:
+            c = Client(scheduler, timeout=30)
+        except OSError as exc:
+            raise SweepError(f"cannot reach the scheduler '{scheduler}': {exc}") from None
+        with c:
+            yield c
+        return
+    if workers is not None and workers < 1:
+        raise SweepError(f"workers must be >= 1, got {workers}")
+    if threads_per_worker < 1:
+        raise SweepError(f"threads_per_worker must be >= 1, got {threads_per_worker}")
+    n = workers or max(1, os.cpu_count() or 1)
+    with LocalCluster(n_workers=n, threads_per_worker=threads_per_worker, processes=True,
+                      dashboard_address=":0", silence_logs=logging.ERROR,
+                      env=WORKER_ENV) as cluster, Client(cluster) as c:
+        yield c
+
+
+def _progress(total: int, initial: int, quiet: bool) -> Any:
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, initial=initial, disable=quiet, unit="point", desc="sweep",
+                dynamic_ncols=True)
+
+
+def sweep(spec: Any, out_dir: str | Path, client: Any = None, workers: int | None = None,
+          threads_per_worker: int = 1, quiet: bool = False, force: bool = False,
+          scheduler: str | None = None) -> Any:
+    """Run every point of ``spec`` (a :class:`~sweep.spec.SweepSpec`, a dict, a TOML path)
+    into ``out_dir``; return the combined :class:`xarray.Dataset` (also ``DIR/sweep.nc``).
+
+    The whole spec is validated first (:class:`~sweep.spec.SpecError`: nothing runs).
+    ``client``: a :class:`distributed.Client` to use (a notebook's own); ``scheduler``: the
+    address of a running scheduler; neither: a :class:`~distributed.LocalCluster` of
+    ``workers`` processes (default: one per core) of ``threads_per_worker`` threads.
+    Points already in ``DIR``'s index are not run again; a ``DIR`` holding another spec is
+    refused (:class:`~sweep.results.SweepError`) unless ``force`` (then the points whose
+    inputs are unchanged are kept, the others dropped from the index).  The attributes
+    ``points_run`` and ``points_skipped`` of the result count this call's work.
+    """
+    spec = load_spec(spec)
+    jobs = prepare_points(spec)
+    out = Path(out_dir)
+    try:
+        (out / POINTS_DIR).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SweepError(f"cannot create '{out / POINTS_DIR}': {exc.strerror}") from None
+    check_spec(out, spec, force)
+    keys = {j.key for j in jobs}
+    done = {r["key"]: r for r in read_index(out) if r["key"] in keys}
+    by_key = {j.key: j for j in jobs}
+    for r in done.values():  # the point numbers of this spec (force may renumber them)
+        r["point"] = by_key[r["key"]].index
+    todo = [j for j in jobs if j.key not in done]
+    rows = dict(done)
+    axes = list(spec.axes)
+    if todo:
+        _run_jobs(todo, rows, out, axes, client, scheduler, workers, threads_per_worker,
+                  quiet, len(jobs))
+    write_index(out, list(rows.values()), axes)
+    ds = combine(spec, list(rows.values()), out)
+    ds.attrs.update(points_run=len(todo), points_skipped=len(jobs) - len(todo))
+    write_combined(ds, out)
+    return ds
+
+
+def _run_jobs(todo: list[Job], rows: dict[str, dict[str, Any]], out: Path, axes: list[str],
+              client: Any, scheduler: str | None, workers: int | None,
+              threads_per_worker: int, quiet: bool, total: int) -> None:
+    from distributed import as_completed
+
+    points_dir = str(out / POINTS_DIR)
+    with _client(client, scheduler, workers, threads_per_worker) as c:
+        if not quiet:
+            print(f"sweep: {len(todo)} of {total} points to run on {_describe(c)}; "
+                  f"dashboard {c.dashboard_link}", flush=True)
+        futures = {c.submit(execute, j, points_dir, key=f"sweep-point-{j.key}", pure=False): j
+                   for j in todo}
+        bar = _progress(total, total - len(todo), quiet)
+        failed = sum(1 for r in rows.values() if not r["status"].startswith("completed"))
+        last = time.monotonic()
+        try:
+            for fut in as_completed(futures):
+                job = futures[fut]
+                try:
+                    row = fut.result()
+                except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: recorded
+                    row = {"point": job.index, "key": job.key, **job.point,
+                           "status": f"failed: {type(exc).__name__}: "
+                           f"{' '.join(str(exc).split())[:300]}",
+                           "wall_time": float("nan"), "worker": "", "output": ""}
+                rows[job.key] = row
+                failed += not row["status"].startswith("completed")
+                bar.set_postfix(failed=failed, remaining=total - len(rows), refresh=False)
+                bar.update(1)
+                if time.monotonic() - last > INDEX_INTERVAL:
+                    write_index(out, list(rows.values()), axes)
+                    last = time.monotonic()
+        finally:
+            bar.close()
+            write_index(out, list(rows.values()), axes)
+
+
+def _describe(c: Any) -> str:
+    try:
+        n = len(c.nthreads())
+    except Exception:  # noqa: BLE001 - a description only
+        return "the cluster"
+    return f"{n} worker{'s' if n != 1 else ''} ({c.scheduler.address})"
