@@ -1,7 +1,8 @@
 """``biofilm``: the command line. Parses arguments and calls into the packages; no numerics here.
 
 The parser and the dispatch; the sub-commands live next to this module (:mod:`.params`,
-:mod:`.stability`, :mod:`.run`, :mod:`.compare`), the shared options in :mod:`.options`.
+:mod:`.stability`, :mod:`.run`, :mod:`.compare`, :mod:`.sweep`), the shared options in
+:mod:`.options`.
 Every sub-command exits non-zero with a one-line ``biofilm: error: ...`` message on bad input
 (unknown parameter or preset, a value outside its allowed range, ...).
 """
@@ -26,6 +27,7 @@ from biofilm_cli.options import USER_ERRORS, report_error
 from biofilm_cli.params import add_derive, add_params
 from biofilm_cli.run import add_run
 from biofilm_cli.stability import add_dispersion, add_eigs, add_verify
+from biofilm_cli.sweep import add_sweep, add_sweep_plot
 
 
 def version() -> str:
@@ -49,6 +51,8 @@ COMMANDS: tuple[Callable[[Any], None], ...] = (
     add_verify,
     add_compare,  # biofilm_cli.compare
     add_figures,
+    add_sweep,  # biofilm_cli.sweep
+    add_sweep_plot,
 )
 
 

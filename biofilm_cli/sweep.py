@@ -1,0 +1,83 @@
+"""``biofilm sweep`` and ``biofilm sweep-plot``: argument parsing for parameter sweeps on
+Dask (the work is in :mod:`sweep`).  A bad spec is a one-line error before anything runs."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from biofilm_cli.options import CLIError
+
+
+def add_sweep(sub: Any) -> None:
+    """Add the ``sweep`` sub-command to the ``biofilm`` parser."""
+    p = sub.add_parser(
+        "sweep", help="run dispersion/eigs/run/compare over a grid of parameters on Dask",
+        description="Run the points of SPEC.toml (command, mode, [fixed], [axes]; see "
+        "examples/sweeps/) on a Dask cluster: a LocalCluster of worker processes, or the "
+        "scheduler at --scheduler.  Finished points in DIR are not run again.")
+    p.add_argument("spec", metavar="SPEC.toml")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="the sweep directory: index.parquet, points/, sweep.nc")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="a running Dask scheduler (tcp://HOST:PORT); default: a LocalCluster")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="worker processes of the LocalCluster (default: one per core)")
+    p.add_argument("--threads-per-worker", type=int, default=1, metavar="T",
+                   help="threads per worker of the LocalCluster (default 1: the solves are "
+                   "BLAS-bound)")
+    p.add_argument("--quiet", action="store_true", help="no dashboard line, no progress bar")
+    p.add_argument("--force", action="store_true",
+                   help="replace another spec's sweep in DIR (points of unchanged inputs are "
+                   "kept)")
+    p.set_defaults(handler=cmd_sweep)
+
+
+def add_sweep_plot(sub: Any) -> None:
+    """Add the ``sweep-plot`` sub-command to the ``biofilm`` parser."""
+    p = sub.add_parser("sweep-plot", help="a line plot or a stability map of a sweep")
+    p.add_argument("dir", metavar="DIR")
+    p.add_argument("--x", required=True, metavar="AXIS")
+    p.add_argument("--y", default=None, metavar="AXIS",
+                   help="a second axis: a heat map with the neutral contour value = 0")
+    p.add_argument("--value", required=True, metavar="NAME",
+                   help="a variable of sweep.nc (growth_rate, max_phi, a branch: its maximum "
+                   "over k or mode, ...)")
+    p.add_argument("--out", required=True, metavar="FILE", help="PDF/PNG/SVG by extension")
+    p.set_defaults(handler=cmd_sweep_plot)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from sweep import SpecError, SweepError, sweep
+
+    if args.workers is not None and args.scheduler is not None:
+        raise CLIError("--workers sets up a LocalCluster: not with --scheduler")
+    if args.workers is not None and args.workers < 1:
+        raise CLIError(f"--workers must be >= 1, got {args.workers}")
+    if args.threads_per_worker < 1:
+        raise CLIError(f"--threads-per-worker must be >= 1, got {args.threads_per_worker}")
+    try:
+        ds = sweep(args.spec, args.out, scheduler=args.scheduler, workers=args.workers,
+                   threads_per_worker=args.threads_per_worker, quiet=args.quiet,
+                   force=args.force)
+    except (SpecError, SweepError) as exc:
+        raise CLIError(f"{args.spec}: {exc}" if isinstance(exc, SpecError) else str(exc)) \
+            from None
+    if not args.quiet:
+        a = ds.attrs
+        print(f"wrote {args.out}/sweep.nc: {a['n_points']} points, {a['n_completed']} "
+              f"completed, {a['n_stopped']} stopped, {a['n_failed']} failed "
+              f"({a['points_run']} run now, {a['points_skipped']} already done)")
+    return 0
+
+
+def cmd_sweep_plot(args: argparse.Namespace) -> int:
+    from sweep import SweepError
+    from sweep.plot import plot_sweep
+
+    try:
+        files = plot_sweep(args.dir, args.x, args.value, args.out, y=args.y)
+    except SweepError as exc:
+        raise CLIError(str(exc)) from None
+    print("wrote " + ", ".join(str(f) for f in files))
+    return 0
