@@ -61,8 +61,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                    threads_per_worker=args.threads_per_worker, quiet=args.quiet,
                    force=args.force)
     except (SpecError, SweepError) as exc:
-        raise CLIError(f"{args.spec}: {exc}" if isinstance(exc, SpecError) else str(exc)) \
-            from None
+        raise CLIError(str(exc)) from None
     if not args.quiet:
         a = ds.attrs
         print(f"wrote {args.out}/sweep.nc: {a['n_points']} points, {a['n_completed']} "

@@ -228,10 +228,10 @@ def prepare_points(spec: SweepSpec) -> list[Job]:
             blamed = [n for n in point if _mentions(msg, n)]
             if blamed:
                 where = ", ".join(f"axis '{n}' = {_show(point[n])}" for n in blamed)
-            elif point and not any(_mentions(msg, n) for n in spec.fixed):
-                where = "point " + ", ".join(f"{n} = {_show(v)}" for n, v in point.items())
+            elif i == 0 or not point or any(_mentions(msg, n) for n in spec.fixed):
+                where = "[fixed]"  # the first point fails: the settings every point shares
             else:
-                where = "[fixed]"
+                where = "point " + ", ".join(f"{n} = {_show(v)}" for n, v in point.items())
             raise SpecError(f"{where}: {msg}") from None
     keys = [j.key for j in jobs]
     if len(set(keys)) != len(keys):  # pragma: no cover - axes repeat no value

@@ -1,0 +1,285 @@
+"""``biofilm sweep``: specs, validation before submission, sweeps on a LocalCluster of two
+worker processes (values bitwise equal to direct calls), stopped points, resume, plots."""
+
+from __future__ import annotations
+
+import copy
+import json
+import logging
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from biofilm_cli.main import main
+from sweep import SpecError, SweepError, load_spec, open_sweep, sweep
+from sweep.commands import run_scalars
+from symbolic.parameters import make_parameters
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: The spec of issue 19, verbatim (the schema is a contract).
+ISSUE_SPEC = """
+command = "dispersion"          # dispersion | eigs | run | compare
+mode = "grid"                   # grid (product of the axes) | zip
+[fixed]                         # the command's options and parameters, by their CLI names
+model = 2
+state = "uniform"
+k = [3.141592653589793, 6.283185307179586]
+[axes]                          # each a list, or {linspace = [a, b, n]} / {logspace = [a, b, n]}
+phi0 = [0.1, 0.2, 0.3]
+chi = {linspace = [0.55, 0.65, 2]}
+"""
+
+#: A run sweep of ~1 s points: mu_r = 50 drives phi to 1 and the run stops at t ~ 0.041.
+RUN_SPEC = {
+    "command": "run",
+    "fixed": {"model": 2, "preset": "fig1", "w": 0.05, "A": 0.0, "n": 48, "t-end": 0.05,
+              "grid": "single"},
+    "axes": {"mu_r": [1.0, 2.0, 50.0]},
+}
+
+
+@pytest.fixture(scope="module")
+def client():
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def dispersion_dir(client, tmp_path_factory):
+    out = tmp_path_factory.mktemp("dispersion")
+    (out / "spec.toml").write_text(ISSUE_SPEC, encoding="utf-8")
+    ds = sweep(out / "spec.toml", out / "sweep", client=client, quiet=True)
+    return out, ds
+
+
+# ---------------------------------------------------------------------------------------------
+# the spec
+# ---------------------------------------------------------------------------------------------
+
+
+def test_the_issue_spec_loads_and_expands():
+    spec = load_spec(ISSUE_SPEC)
+    assert spec.command == "dispersion" and spec.mode == "grid"
+    assert spec.axes == {"phi0": [0.1, 0.2, 0.3], "chi": [0.55, 0.65]}
+    assert spec.shape == (3, 2) and spec.n_points == 6
+    assert spec.points()[1] == {"phi0": 0.1, "chi": 0.65}
+    z = load_spec({"command": "run", "mode": "zip", "fixed": {"model": 2, "t_end": 1.0},
+                   "axes": {"mu_r": [1.0, 2.0], "si": {"lambda": {"logspace": [1e-9, 1e-8, 2]}}}})
+    assert "t-end" in z.fixed  # the CLI name
+    assert z.points() == [{"mu_r": 1.0, "si.lambda": 1e-9}, {"mu_r": 2.0, "si.lambda": 1e-8}]
+
+
+BAD_SPECS = [
+    ({"command": "eig"}, "command = 'eig' is not one of dispersion, eigs, run, compare"),
+    ({"mode": "product"}, "mode = 'product' is not one of grid, zip"),
+    ({"fixed": {"nkk": 3}}, "fixed 'nkk': 'nkk' is no option of 'dispersion' nor a parameter; "
+                            "did you mean nk"),
+    ({"axes": {"phi0": []}}, "axis 'phi0' is empty"),
+    ({"axes": {"phi0": [0.1, 1.5]}},
+     "axis 'phi0' = 1.5: parameter 'phi0' = 1.5 is outside the allowed range (0, 1)"),
+    ({"axes": {"a": [0.5, 2.0]}},
+     "axis 'a' = 2: parameter 'a' = 2 is outside the allowed range [-1, 1]"),
+    ({"fixed": {"state": "uniform", "k": [3.14]}, "axes": {"model": [2, 4]}},
+     "axis 'model' = 4: model = 4 is not one of 1, 2, 3"),
+    ({"axes": {"chi": {"linspace": [0.5, 0.6]}}}, "axis 'chi': linspace needs [a, b, n]"),
+    ({"axes": {"chi": {"logspace": [-2, 0, 3]}}}, "axis 'chi': logspace = [a, b, n] takes"),
+    ({"mode": "zip", "axes": {"phi0": [0.1, 0.2], "chi": [0.5]}},
+     "mode 'zip' needs axes of one length, got phi0 2, chi 1"),
+    ({"axes": {"k": [1.0], "phi0": [0.2]}}, "axis 'k' is also in [fixed]"),
+    ({"fixed": {"model": 2, "state": "uniform"}},
+     "[fixed]: give either k = [K1, K2, ...] or both kmax and nk"),
+]
+
+
+def _spec(changes):
+    spec = {"command": "dispersion", "mode": "grid",
+            "fixed": {"model": 2, "state": "uniform", "k": [3.14]}, "axes": {"phi0": [0.2]}}
+    for key, value in changes.items():
+        spec[key] = value
+    return spec
+
+
+class _NoSubmission:
+    """A client that fails the test if anything is submitted."""
+
+    def submit(self, *a, **k):  # pragma: no cover - the point of the tests
+        raise AssertionError("a bad spec was submitted")
+
+    map = submit
+
+
+@pytest.mark.parametrize("changes, message", BAD_SPECS)
+def test_bad_specs_fail_before_submission(tmp_path, changes, message):
+    with pytest.raises(SpecError) as exc:
+        sweep(_spec(changes), tmp_path / "out", client=_NoSubmission(), quiet=True)
+    assert message in str(exc.value)
+    assert "\n" not in str(exc.value)
+    assert not (tmp_path / "out").exists()
+
+
+def test_bad_points_of_other_commands_name_the_axis(tmp_path):
+    eigs = {"command": "eigs", "fixed": {"model": 2, "state": "uniform"},
+            "axes": {"n": [16, 4]}}
+    with pytest.raises(SpecError, match=r"axis 'n' = 4: n = 4 is outside the allowed range"):
+        sweep(eigs, tmp_path, client=_NoSubmission())
+    run = copy.deepcopy(RUN_SPEC)
+    run["axes"] = {"scheme": ["sbdf2", "euler9"]}
+    with pytest.raises(SpecError, match=r"axis 'scheme' = 'euler9': scheme 'euler9' unknown"):
+        sweep(run, tmp_path, client=_NoSubmission())
+    run["axes"] = {"dt": [0.01, -1.0]}
+    with pytest.raises(SpecError, match=r"axis 'dt' = -1: dt = -1.0 must be > 0"):
+        sweep(run, tmp_path, client=_NoSubmission())
+    del run["fixed"]["preset"], run["fixed"]["t-end"]
+    with pytest.raises(SpecError, match=r"\[fixed\]: t-end is required without preset"):
+        sweep(run, tmp_path, client=_NoSubmission())
+
+
+def test_cli_bad_spec_is_one_line_and_exit_2(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text(ISSUE_SPEC.replace("[0.1, 0.2, 0.3]", "[0.1, 1.2]"), encoding="utf-8")
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == ("biofilm: error: axis 'phi0' = 1.2: parameter 'phi0' = 1.2 is outside the "
+                   "allowed range (0, 1) for state 'uniform'")
+    assert not (tmp_path / "out").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# dispersion: the combined Dataset, bitwise equal to direct calls; resume; a changed spec
+# ---------------------------------------------------------------------------------------------
+
+
+def test_dispersion_sweep_equals_direct_calls(dispersion_dir):
+    from symbolic.dispersion import evaluate_branches
+
+    out, ds = dispersion_dir
+    assert dict(ds.sizes) == {"phi0": 3, "chi": 2, "k": 2}
+    assert list(ds.chi.values) == [0.55, 0.65] and list(ds.phi0.values) == [0.1, 0.2, 0.3]
+    assert (ds.status.values == "completed").all()
+    k = np.array([3.141592653589793, 6.283185307179586])
+    for phi0 in ds.phi0.values:
+        for chi in ds.chi.values:
+            direct = evaluate_branches(2, "uniform", make_parameters(None, {"chi": chi}), k,
+                                       phi0, None)
+            at = ds.sel(phi0=phi0, chi=chi)
+            for name, values in direct.items():
+                assert np.array_equal(at[name].values, np.real(values)), name
+                if np.iscomplexobj(values):
+                    assert np.array_equal(at[f"{name}_imag"].values, np.imag(values))
+            best = max(direct, key=lambda n: np.max(np.real(direct[n])))
+            assert at.growth_rate.item() == np.max(np.real(direct[best]))
+            assert at.growth_branch.item() == best
+    # the files: sweep.nc (open_sweep), the index, a JSON per point
+    again = open_sweep(out / "sweep")
+    for name in ("phase", "growth_rate"):
+        assert np.array_equal(again[name].values, ds[name].values)
+    index = pd.read_parquet(out / "sweep" / "index.parquet")
+    assert len(index) == 6 and set(index.worker) <= {"0", "1"}
+    assert {"phi0", "chi", "status", "wall_time", "growth_rate", "growth_k",
+            "growth_branch"} <= set(index.columns)
+    assert len(list((out / "sweep" / "points").glob("*.json"))) == 6
+
+
+def test_resume_recomputes_nothing(dispersion_dir, client):
+    out, first = dispersion_dir
+    points = out / "sweep" / "points"
+    stamps = {p.name: p.stat().st_mtime_ns for p in points.iterdir()}
+    walls = pd.read_parquet(out / "sweep" / "index.parquet").wall_time.tolist()
+    ds = sweep(out / "spec.toml", out / "sweep", client=client, quiet=True)
+    assert ds.attrs["points_run"] == 0 and ds.attrs["points_skipped"] == 6
+    assert {p.name: p.stat().st_mtime_ns for p in points.iterdir()} == stamps
+    assert pd.read_parquet(out / "sweep" / "index.parquet").wall_time.tolist() == walls
+    assert np.array_equal(ds.phase.values, first.phase.values)
+
+
+def test_a_changed_spec_is_refused_unless_force(dispersion_dir, client, tmp_path):
+    out, _ = dispersion_dir
+    work = tmp_path / "sweep"
+    shutil.copytree(out / "sweep", work)
+    changed = ISSUE_SPEC.replace("[0.1, 0.2, 0.3]", "[0.1, 0.2, 0.3, 0.4]")
+    with pytest.raises(SweepError, match="holds another sweep"):
+        sweep(changed, work, client=client, quiet=True)
+    ds = sweep(changed, work, client=client, quiet=True, force=True)
+    assert ds.attrs["points_run"] == 2 and ds.attrs["points_skipped"] == 6
+    assert dict(ds.sizes) == {"phi0": 4, "chi": 2, "k": 2}
+
+
+def test_sweep_plot_line_and_map(dispersion_dir, tmp_path, capsys):
+    out, _ = dispersion_dir
+    line, heat = tmp_path / "line.png", tmp_path / "map.png"
+    assert main(["sweep-plot", str(out / "sweep"), "--x", "phi0", "--value", "growth_rate",
+                 "--out", str(line)]) == 0
+    assert main(["sweep-plot", str(out / "sweep"), "--x", "phi0", "--y", "chi", "--value",
+                 "phase", "--out", str(heat)]) == 0
+    assert line.stat().st_size > 0 and heat.stat().st_size > 0
+    assert main(["sweep-plot", str(out / "sweep"), "--x", "Gamma1", "--value", "phase",
+                 "--out", str(line)]) == 2
+    assert "'Gamma1' is not an axis of the sweep" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------------------------
+# run: bitwise equal to direct runs; a stopping point is a result
+# ---------------------------------------------------------------------------------------------
+
+
+def test_run_sweep_equals_direct_runs_and_records_the_stop(client, tmp_path):
+    from spectral.biofilm.driver import run
+    from spectral.biofilm.output import open_run
+
+    ds = sweep(RUN_SPEC, tmp_path, client=client, quiet=True)
+    assert list(ds.status.values[:2]) == ["completed", "completed"]
+    stopped = ds.status.sel(mu_r=50.0).item()
+    assert stopped.startswith("stopped: t = 0.04") and "ln(1 - phi)" in stopped
+    assert 0.0 < ds.stop_time.sel(mu_r=50.0).item() < 0.05
+    assert ds.attrs["n_completed"] == 2 and ds.attrs["n_stopped"] == 1
+    index = pd.read_parquet(tmp_path / "index.parquet").set_index("mu_r")
+    for mu_r in (1.0, 2.0):
+        params = make_parameters("fig1", {"w": 0.05, "A": 0.0, "mu_r": mu_r})
+        direct = run(2, params, M=48, t_end=0.05, grid="single")
+        for name, value in run_scalars(direct).items():
+            assert ds[name].sel(mu_r=mu_r).item() == value, name
+        point = open_run(tmp_path / index.loc[mu_r, "output"])
+        assert np.array_equal(point.phi.values, direct.phi.values)
+        assert np.isnan(ds.stop_time.sel(mu_r=mu_r).item())
+
+
+def test_a_killed_sweep_leaves_a_readable_index_and_resumes(client, tmp_path):
+    """SIGKILL to the process running the sweep (against the test's scheduler): the index
+    holds the points finished so far; the same spec resumes from it."""
+    spec = copy.deepcopy(RUN_SPEC)
+    spec["axes"] = {"mu_r": [1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5]}
+    (tmp_path / "spec.json").write_text(json.dumps(spec), encoding="utf-8")
+    code = ("import json, sys; from sweep import sweep; "
+            "sweep(json.load(open(sys.argv[1])), sys.argv[2], scheduler=sys.argv[3], "
+            "quiet=True)")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}
+    out = tmp_path / "sweep"
+    proc = subprocess.Popen([sys.executable, "-c", code, str(tmp_path / "spec.json"), str(out),
+                             client.scheduler.address], env=env)
+    index = out / "index.parquet"
+    deadline = time.monotonic() + 60
+    while not index.exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert index.exists()
+    before = pd.read_parquet(index)
+    assert 1 <= len(before) <= 8 and set(before.status) == {"completed"}
+    ds = sweep(spec, out, client=client, quiet=True)
+    assert ds.attrs["points_skipped"] == len(before)
+    assert ds.attrs["points_run"] == 8 - len(before)
+    assert (ds.status.values == "completed").all()
