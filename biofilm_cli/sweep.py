@@ -43,6 +43,8 @@ def add_sweep_plot(sub: Any) -> None:
     p.add_argument("--value", required=True, metavar="NAME",
                    help="a variable of sweep.nc (growth_rate, max_phi, a branch: its maximum "
                    "over k or mode, ...)")
+    p.add_argument("--sel", action="append", default=[], metavar="AXIS=VALUE",
+                   help="another axis at one value (the nearest); repeatable")
     p.add_argument("--out", required=True, metavar="FILE", help="PDF/PNG/SVG by extension")
     p.set_defaults(handler=cmd_sweep_plot)
 
@@ -74,8 +76,14 @@ def cmd_sweep_plot(args: argparse.Namespace) -> int:
     from sweep import SweepError
     from sweep.plot import plot_sweep
 
+    sel = {}
+    for item in args.sel:
+        name, eq, value = item.partition("=")
+        if not eq or not name.strip():
+            raise CLIError(f"--sel expects AXIS=VALUE, got '{item}'")
+        sel[name.strip()] = value.strip()
     try:
-        files = plot_sweep(args.dir, args.x, args.value, args.out, y=args.y)
+        files = plot_sweep(args.dir, args.x, args.value, args.out, y=args.y, sel=sel)
     except SweepError as exc:
         raise CLIError(str(exc)) from None
     print("wrote " + ", ".join(str(f) for f in files))

@@ -24,6 +24,8 @@ from sweep.options import COMMANDS, OPTIONS, REQUIRED, SpecError, convert
 from sweep.spec import SweepSpec, canonical_json
 
 #: The key scalars of each command: the columns of the index beyond the common ones.
+#: ``growth_*``: the fastest-growing mode (largest real part; converged ones for ``eigs``)
+#: with ``k > 0`` (``k = 0`` is the neutral mode of the conserved biomass).
 SCALARS: dict[str, tuple[str, ...]] = {
     "dispersion": ("growth_rate", "growth_k", "growth_branch"),
     "eigs": ("growth_rate", "growth_imag", "growth_k", "growth_branch", "growth_mode"),
@@ -302,8 +304,9 @@ def _dispersion(job: Job, out: Path) -> dict[str, Any]:
         if name.endswith("_imag"):
             continue
         v = np.asarray(values, dtype=float)
-        if np.any(np.isfinite(v)):
-            i = int(np.nanargmax(np.where(np.isfinite(v), v, np.nan)))
+        ok = np.isfinite(v) & (k != 0)  # k = 0: the conserved mass, neutral, not a mode
+        if np.any(ok):
+            i = int(np.nanargmax(np.where(ok, v, np.nan)))
             if v[i] > best[0]:
                 best = (float(v[i]), float(k[i]), name)
     return {"growth_rate": best[0] if best[2] else math.nan, "growth_k": best[1],
@@ -317,7 +320,8 @@ def _eigs(job: Job, out: Path) -> dict[str, Any]:
     spec = compute_spectrum(kw["model"], kw["state"], job.params, kw["M"], phi0=kw["phi0"],
                             c0=kw["c0"], target=kw["target"], neigs=kw["neigs"])
     _write_json(out, spec.to_json())
-    top = next((e for e in spec.eigenvalues if e.converged), None)
+    # the fastest converged mode; k = 0 (the conserved biomass, neutral) is no mode
+    top = next((e for e in spec.eigenvalues if e.converged and e.k != 0), None)
     if top is None:
         return {"growth_rate": math.nan, "growth_imag": math.nan, "growth_k": math.nan,
                 "growth_branch": "", "growth_mode": -1}

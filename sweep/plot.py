@@ -1,7 +1,8 @@
 """Figures of a sweep (``biofilm sweep-plot``), in the project's figure style
 (:mod:`figure_style`): a line plot over one axis (one line per value of a second axis, if
 any), a heat map over two with the neutral curve ``value = 0`` (``Re(sigma) = 0`` on a
-stability map) and, on a ``(phi0, chi)`` map, the spinodal ``h''(phi0) = 0``.
+stability map) and, on a ``(phi0, chi)`` map, the spinodal ``h''(phi0) = 0``.  Only
+completed points are drawn (blank where a point failed or its run stopped).
 """
 
 from __future__ import annotations
@@ -46,7 +47,12 @@ def _value(ds: Any, value: str, keep: set[str]) -> Any:
     if da.dtype.kind != "f":
         raise SweepError(f"--value '{value}' is not numeric")
     extra = [d for d in da.dims if d not in keep and d not in _axis_dims(ds)]
-    return da.max(dim=extra, skipna=True) if extra else da
+    if not extra:
+        return da
+    out = da.max(dim=extra, skipna=True)
+    over = ", ".join("n" if d == "mode" else d for d in extra)
+    out.attrs["label"] = rf"$\max_{{{over}}}$ Re $\sigma$ ({value})"
+    return out
 
 
 def _axis_dims(ds: Any) -> set[str]:
@@ -62,9 +68,35 @@ def _check_axis(ds: Any, name: str, flag: str) -> None:
                          f"{', '.join(axes) or '(none)'}")
 
 
-def plot_sweep(ds: Any, x: str, value: str, file: str | Path, y: str | None = None) -> list:
+def select(ds: Any, sel: dict[str, Any]) -> Any:
+    """``ds`` at the values ``sel`` of some axes (the nearest value of a numeric axis)."""
+    import numpy as np
+
+    for name, v in sel.items():
+        _check_axis(ds, name, "--sel")
+        if name not in ds.dims:
+            raise SweepError(f"--sel {name}: select works on the axes of a grid sweep")
+        values = ds[name].values
+        if values.dtype.kind in "fiu":
+            try:
+                v = float(v)
+            except ValueError:
+                raise SweepError(f"--sel {name}={v}: expected a number") from None
+            j = int(np.argmin(np.abs(values - v)))
+        else:
+            hits = np.flatnonzero(values == str(v))
+            if not hits.size:
+                raise SweepError(f"--sel {name}={v}: not a value of the axis")
+            j = int(hits[0])
+        ds = ds.isel({name: j})
+    return ds
+
+
+def plot_sweep(ds: Any, x: str, value: str, file: str | Path, y: str | None = None,
+               sel: dict[str, Any] | None = None) -> list:
     """Draw ``value`` over axis ``x`` (and ``y``) of a sweep (a Dataset or its directory)
-    into ``file`` (PDF/PNG/SVG by extension); the files written."""
+    into ``file`` (PDF/PNG/SVG by extension), the other axes at the values ``sel``; the
+    files written."""
     import numpy as np
 
     from figure_style import PALETTE, new_figure, save
@@ -72,6 +104,8 @@ def plot_sweep(ds: Any, x: str, value: str, file: str | Path, y: str | None = No
 
     if isinstance(ds, str | Path):
         ds = open_sweep(ds)
+    if sel:
+        ds = select(ds, sel)
     _check_axis(ds, x, "--x")
     if y is not None:
         _check_axis(ds, y, "--y")
@@ -80,14 +114,16 @@ def plot_sweep(ds: Any, x: str, value: str, file: str | Path, y: str | None = No
     zip_mode = json.loads(ds.attrs.get("spec", "{}")).get("mode") == "zip"
     keep = {x} if y is None else {x, y}
     da = _value(ds, value, keep)
+    if "status" in ds:  # a stopped run's scalars are those up to its stop: not drawn
+        da = da.where(ds.status == "completed")
     if zip_mode:
         if y is not None:
             raise SweepError("a heat map needs a grid sweep (mode = 'grid'); this one is 'zip'")
         da = da.assign_coords(point=ds[x].values).rename(point=x).sortby(x)
     others = [d for d in da.dims if d not in keep and da.sizes[d] > 1]
     if y is None and len(others) > 1 or y is not None and others:
-        raise SweepError(f"the axes {', '.join(others)} have more than one value: "
-                         f"plot {'one or two' if y is None else 'two'} axes of a sweep")
+        raise SweepError(f"the axes {', '.join(others)} have more than one value: choose "
+                         f"with --sel {others[0]}=VALUE")
     da = da.squeeze(drop=True) if not others else da
     if y is None:
         fig, ax = new_figure()
@@ -103,7 +139,7 @@ def plot_sweep(ds: Any, x: str, value: str, file: str | Path, y: str | None = No
         if np.nanmin(da.values) < 0 < np.nanmax(da.values):
             ax.axhline(0.0, color="0.5", lw=0.6, ls=":")
         ax.set_xlabel(_label(x))
-        ax.set_ylabel(_label(value))
+        ax.set_ylabel(da.attrs.get("label", _label(value)))
         if _geometric(da[x].values):
             ax.set_xscale("log")
     else:
@@ -122,11 +158,14 @@ def plot_sweep(ds: Any, x: str, value: str, file: str | Path, y: str | None = No
             norm, cmap = None, "viridis"
         mesh = ax.pcolormesh(xs, ys, z, shading="nearest", cmap=cmap, norm=norm)
         ax.grid(False)
-        fig.colorbar(mesh, ax=ax, label=_label(value))
+        fig.colorbar(mesh, ax=ax, label=da.attrs.get("label", _label(value)))
         if len(xs) > 1 and len(ys) > 1 and finite.min() < 0 < finite.max():
-            cs = ax.contour(xs, ys, z, levels=[0.0], colors="k", linewidths=1.0)
-            ax.clabel(cs, fmt={0.0: r"Re $\sigma$ = 0" if "growth" in value else "0"},
-                      fontsize=6)
+            ax.contour(xs, ys, z, levels=[0.0], colors="k", linewidths=1.0)
+            stability = ds.attrs.get("command") in ("dispersion", "eigs") and (
+                "label" in da.attrs or value.startswith("growth_rate"))
+            ax.plot([], [], color="k", lw=1.0,
+                    label=r"neutral, Re $\sigma$ = 0" if stability else f"{value} = 0")
+            ax.legend(loc="lower right")
         _spinodal(ax, ds, x, y)
         ax.set_xlabel(_label(x))
         ax.set_ylabel(_label(y))

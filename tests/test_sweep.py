@@ -283,3 +283,17 @@ def test_a_killed_sweep_leaves_a_readable_index_and_resumes(client, tmp_path):
     assert ds.attrs["points_skipped"] == len(before)
     assert ds.attrs["points_run"] == 8 - len(before)
     assert (ds.status.values == "completed").all()
+
+
+@pytest.mark.slow
+def test_a_compare_sweep_records_every_run(client, tmp_path):
+    """One ``compare`` point (~50 s: three runs, the summary and the figures) in a worker."""
+    spec = {"command": "compare",
+            "fixed": {"preset": "fig1", "w": 0.05, "n": 64, "t-end": 0.01, "no-variants": True},
+            "axes": {"chi": [0.55]}}
+    ds = sweep(spec, tmp_path, client=client, quiet=True)
+    assert ds.status.item() == "completed"
+    for m in (1, 2, 3):
+        assert ds[f"model{m}_status"].item() == "completed"
+        assert ds[f"model{m}_t_last"].item() == 0.01
+    assert (tmp_path / ds.output.item() / "summary.json").exists()
