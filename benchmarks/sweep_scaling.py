@@ -7,8 +7,9 @@ Dask path against calling :func:`sweep.execute` in a plain loop.
 
 Each cluster is started and warmed up (one point of each command per worker: imports, sympy
 compilation) before anything is timed, so the times are those of the points, the scheduling
-and the index/``sweep.nc`` writing, not of the start-up (reported separately).  A timing,
-never a pass/fail; the machine is shared, so run it when it is quiet.
+and the index/``sweep.nc`` writing, not of the start-up (reported separately).  The plain
+loop is timed before and after the clusters (the faster is kept).  A timing, never a
+pass/fail; the machine is shared, so run it when it is quiet (``uptime``).
 """
 
 from __future__ import annotations
@@ -75,7 +76,8 @@ def main() -> None:
     ap.add_argument("--eigs-points", type=int, default=256)
     ap.add_argument("--eigs-n", type=int, default=16, help="Chebyshev intervals of eigs")
     ap.add_argument("--run-points", type=int, default=16)
-    ap.add_argument("--run-t-end", type=float, default=1.0)
+    ap.add_argument("--run-t-end", type=float, default=5.0,
+                    help="end time of the runs (5: ~1.5 s each at n = 48)")
     ap.add_argument("--overhead-points", type=int, default=200)
     args = ap.parse_args()
 
@@ -90,7 +92,7 @@ def main() -> None:
     over = dispersion_spec(args.overhead_points)
     loop["overhead"] = _loop(over)
     rows = []
-    for workers in (1, 2):
+    for workers in (1, 2):  # (the loop is timed again after the clusters: the min is kept)
         t0 = time.perf_counter()
         with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                           dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
@@ -102,6 +104,9 @@ def main() -> None:
             times = {name: _sweep(s, client) for name, s in specs.items()}
             times["overhead"] = _sweep(over, client)
         rows.append((workers, start, times))
+    again = {name: _loop(s) for name, s in specs.items()}
+    again["overhead"] = _loop(over)
+    loop = {name: min(loop[name], again[name]) for name in loop}
     n = {"eigs": args.eigs_points, "run": args.run_points, "overhead": args.overhead_points}
     n["eigs"] = math.prod(len(v) if isinstance(v, list) else v["linspace"][2]
                           for v in specs["eigs"]["axes"].values())

@@ -10,7 +10,6 @@ A point's result is a row of the sweep index: ``status`` (``completed``, ``faile
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 import re
@@ -59,17 +58,61 @@ class Job:
             (self.key if self.command == "compare" else f"{self.key}.json")
 
 
-@functools.lru_cache(maxsize=4096)
-def _params_cached(preset: str | None, assignments: str) -> Any:
-    from symbolic.parameters import make_parameters
+#: Parameter sets built so far in this process: canonical inputs -> Parameters.
+_PARAMS: dict[str, Any] = {}
 
-    return make_parameters(preset, json.loads(assignments))
+
+def _params_key(preset: str | None, assignments: Mapping[str, Any]) -> str:
+    return canonical_json({"preset": preset, "set": dict(assignments)})
 
 
 def make_params(preset: str | None, assignments: Mapping[str, Any]) -> Any:
     """:func:`symbolic.parameters.make_parameters`, cached on its inputs (a parameter set
-    costs ~0.2 s of sympy; a map over an option reuses it)."""
-    return _params_cached(preset, canonical_json(dict(assignments)))
+    costs ~0.2 s of sympy; a map over an option reuses it; :func:`seed_parameters` fills the
+    cache from sets built elsewhere)."""
+    from symbolic.parameters import make_parameters
+
+    key = _params_key(preset, assignments)
+    if key not in _PARAMS:
+        _PARAMS[key] = make_parameters(preset, dict(assignments))
+    return _PARAMS[key]
+
+
+def parameter_sets(spec: SweepSpec) -> list[tuple[str | None, dict[str, Any]]]:
+    """The distinct ``(preset, assignments)`` of the points not yet in the cache (points
+    whose options do not convert are left to :func:`prepare_points` to report)."""
+    out: dict[str, tuple[str | None, dict[str, Any]]] = {}
+    for point in spec.points():
+        try:
+            options, assignments = _split(spec.command, spec.settings(point))
+        except ValueError:
+            continue
+        key = _params_key(options.get("preset"), assignments)
+        if key not in _PARAMS:
+            out.setdefault(key, (options.get("preset"), assignments))
+    return list(out.values())
+
+
+def build_parameters(sets: Sequence[tuple[str | None, dict[str, Any]]]) -> list[Any]:
+    """Build parameter sets (in a worker): each a Parameters, or ``None`` where the inputs are
+    bad (the client builds that one again for the message)."""
+    from symbolic.parameters import make_parameters
+
+    out = []
+    for preset, assignments in sets:
+        try:
+            out.append(make_parameters(preset, dict(assignments)))
+        except ValueError:
+            out.append(None)
+    return out
+
+
+def seed_parameters(sets: Sequence[tuple[str | None, dict[str, Any]]],
+                    built: Sequence[Any]) -> None:
+    """Put parameter sets built elsewhere (:func:`build_parameters`) into the cache."""
+    for (preset, assignments), params in zip(sets, built, strict=True):
+        if params is not None:
+            _PARAMS[_params_key(preset, assignments)] = params
 
 
 def point_key(command: str, settings: Mapping[str, Any]) -> str:
@@ -87,8 +130,12 @@ def _split(command: str, settings: Mapping[str, Any]) -> tuple[dict[str, Any], d
     for name, value in settings.items():
         if name in opts:
             options[name] = convert(opts[name], value)
+        elif isinstance(value, str):
+            assignments[name] = value
+        elif isinstance(value, int | float) and not isinstance(value, bool):
+            assignments[name] = float(value)
         else:
-            assignments[name] = value if isinstance(value, str) else float(value)
+            raise ValueError(f"parameter '{name}' must be a number, got {value!r}")
     for name in REQUIRED[command]:
         if name not in options:
             raise ValueError(f"the option '{name}' is required (in [fixed] or [axes])")
@@ -201,13 +248,9 @@ def _show(v: Any) -> str:
     return repr(v) if isinstance(v, str) else f"{v:g}" if isinstance(v, float) else str(v)
 
 
-def prepare_points(spec: SweepSpec) -> list[Job]:
-    """Every point of ``spec``, validated before anything runs; the first bad one raises a
-    :class:`SpecError` naming the axis and the value (or the fixed setting)."""
-    if spec.command not in COMMANDS:  # pragma: no cover - load_spec checked it
-        raise SpecError(f"command = {spec.command!r} is not one of {', '.join(COMMANDS)}")
+def check_values(spec: SweepSpec) -> None:
+    """Each option value on its own (fast): the message names exactly the bad axis value."""
     opts = OPTIONS[spec.command]
-    # the values one by one first: the message names exactly the bad axis value
     for name, values in spec.axes.items():
         if name in opts:
             for v in values:
@@ -221,6 +264,14 @@ def prepare_points(spec: SweepSpec) -> list[Job]:
                 convert(opts[name], v)
             except ValueError as exc:
                 raise SpecError(f"fixed '{name}' = {_show(v)}: {exc}") from None
+
+
+def prepare_points(spec: SweepSpec) -> list[Job]:
+    """Every point of ``spec``, validated before anything runs; the first bad one raises a
+    :class:`SpecError` naming the axis and the value (or the fixed setting)."""
+    if spec.command not in COMMANDS:  # pragma: no cover - load_spec checked it
+        raise SpecError(f"command = {spec.command!r} is not one of {', '.join(COMMANDS)}")
+    check_values(spec)
     jobs = []
     for i, point in enumerate(spec.points()):
         try:

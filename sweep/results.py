@@ -52,9 +52,10 @@ def _atomic(path: Path, write: Any) -> None:
 # ---------------------------------------------------------------------------------------------
 
 
-def check_spec(out_dir: Path, spec: SweepSpec, force: bool) -> bool:
+def check_spec(out_dir: Path, spec: SweepSpec, force: bool, write: bool = True) -> bool:
     """Refuse (:class:`SweepError`) a ``DIR`` that holds another spec, unless ``force``;
-    write ``DIR/spec.json``.  Returns whether the directory held this very spec."""
+    write ``DIR/spec.json`` (if ``write``).  Returns whether the directory held this very
+    spec."""
     path = out_dir / SPEC_FILE
     same = False
     if path.exists():
@@ -67,7 +68,7 @@ def check_spec(out_dir: Path, spec: SweepSpec, force: bool) -> bool:
             raise SweepError(f"'{out_dir}' holds another sweep (spec {old.get('digest')}, this "
                              f"one {spec.digest()}); use another directory, or force=True "
                              f"(--force) to replace it (points of the same inputs are kept)")
-    if not same:
+    if write and not same:
         text = json.dumps({"digest": spec.digest(), "spec": spec.to_dict()}, indent=1)
         _atomic(path, lambda p: p.write_text(text, encoding="utf-8"))
     return same

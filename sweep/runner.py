@@ -13,11 +13,19 @@ import logging
 import os
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Any
 
-from sweep.commands import Job, execute, prepare_points
+from sweep.commands import (
+    Job,
+    build_parameters,
+    check_values,
+    execute,
+    parameter_sets,
+    prepare_points,
+    seed_parameters,
+)
 from sweep.results import (
     POINTS_DIR,
     SweepError,
@@ -31,6 +39,10 @@ from sweep.spec import load_spec
 
 #: BLAS threads of the worker processes (the matrices are small; threads only contend).
 WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+#: More distinct parameter sets than this are built on the cluster (validation before any
+#: point is submitted; ~0.2 s of sympy each in :func:`symbolic.parameters.make_parameters`).
+PARALLEL_PARAMETER_SETS = 32
 
 #: The index is rewritten at most this often while points finish (seconds), and at the end.
 INDEX_INTERVAL = 1.0
@@ -86,24 +98,40 @@ def sweep(spec: Any, out_dir: str | Path, client: Any = None, workers: int | Non
     ``points_run`` and ``points_skipped`` of the result count this call's work.
     """
     spec = load_spec(spec)
-    jobs = prepare_points(spec)
-    out = Path(out_dir)
-    try:
-        (out / POINTS_DIR).mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise SweepError(f"cannot create '{out / POINTS_DIR}': {exc.strerror}") from None
-    check_spec(out, spec, force)
-    keys = {j.key for j in jobs}
-    done = {r["key"]: r for r in read_index(out) if r["key"] in keys}
-    by_key = {j.key: j for j in jobs}
-    for r in done.values():  # the point numbers of this spec (force may renumber them)
-        r["point"] = by_key[r["key"]].index
-    todo = [j for j in jobs if j.key not in done]
-    rows = dict(done)
-    axes = list(spec.axes)
-    if todo:
-        _run_jobs(todo, rows, out, axes, client, scheduler, workers, threads_per_worker,
-                  quiet, len(jobs))
+    with ExitStack() as stack:
+        opened: list[Any] = []
+
+        def get_client() -> Any:
+            if not opened:
+                c = stack.enter_context(_client(client, scheduler, workers,
+                                                threads_per_worker))
+                if not quiet:
+                    print(f"sweep: {_describe(c)}; dashboard {c.dashboard_link}", flush=True)
+                opened.append(c)
+            return opened[0]
+
+        check_values(spec)
+        out = Path(out_dir)
+        check_spec(out, spec, force, write=False)  # refuse another spec's DIR at once
+        sets = parameter_sets(spec)
+        if len(sets) > PARALLEL_PARAMETER_SETS:  # ~0.2 s of sympy each: on the cluster
+            _build_on_cluster(get_client(), sets)
+        jobs = prepare_points(spec)
+        try:
+            (out / POINTS_DIR).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise SweepError(f"cannot create '{out / POINTS_DIR}': {exc.strerror}") from None
+        check_spec(out, spec, force)
+        keys = {j.key for j in jobs}
+        done = {r["key"]: r for r in read_index(out) if r["key"] in keys}
+        by_key = {j.key: j for j in jobs}
+        for r in done.values():  # the point numbers of this spec (force may renumber them)
+            r["point"] = by_key[r["key"]].index
+        todo = [j for j in jobs if j.key not in done]
+        rows = dict(done)
+        axes = list(spec.axes)
+        if todo:
+            _run_jobs(get_client(), todo, rows, out, axes, quiet, len(jobs))
     write_index(out, list(rows.values()), axes)
     ds = combine(spec, list(rows.values()), out)
     ds.attrs.update(points_run=len(todo), points_skipped=len(jobs) - len(todo))
@@ -111,41 +139,53 @@ def sweep(spec: Any, out_dir: str | Path, client: Any = None, workers: int | Non
     return ds
 
 
-def _run_jobs(todo: list[Job], rows: dict[str, dict[str, Any]], out: Path, axes: list[str],
-              client: Any, scheduler: str | None, workers: int | None,
-              threads_per_worker: int, quiet: bool, total: int) -> None:
+def _build_on_cluster(c: Any, sets: list) -> None:
+    """Build the parameter sets of the points on the workers, in chunks; into the cache."""
+    n = max(1, len(c.nthreads()))
+    size = max(1, -(-len(sets) // (4 * n)))
+    chunks = [sets[i:i + size] for i in range(0, len(sets), size)]
+    futures = c.map(build_parameters, chunks, pure=False)
+    for chunk, built in zip(chunks, c.gather(futures), strict=True):
+        seed_parameters(chunk, built)
+
+
+def _status_counts(rows: dict[str, dict[str, Any]]) -> dict[str, int]:
+    st = [r["status"] for r in rows.values()]
+    return {"failed": sum(x.startswith("failed") for x in st),
+            "stopped": sum(x.startswith("stopped") for x in st)}
+
+
+def _run_jobs(c: Any, todo: list[Job], rows: dict[str, dict[str, Any]], out: Path,
+              axes: list[str], quiet: bool, total: int) -> None:
     from distributed import as_completed
 
     points_dir = str(out / POINTS_DIR)
-    with _client(client, scheduler, workers, threads_per_worker) as c:
-        if not quiet:
-            print(f"sweep: {len(todo)} of {total} points to run on {_describe(c)}; "
-                  f"dashboard {c.dashboard_link}", flush=True)
-        futures = {c.submit(execute, j, points_dir, key=f"sweep-point-{j.key}", pure=False): j
-                   for j in todo}
-        bar = _progress(total, total - len(todo), quiet)
-        failed = sum(1 for r in rows.values() if not r["status"].startswith("completed"))
-        last = time.monotonic()
-        try:
-            for fut in as_completed(futures):
-                job = futures[fut]
-                try:
-                    row = fut.result()
-                except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: recorded
-                    row = {"point": job.index, "key": job.key, **job.point,
-                           "status": f"failed: {type(exc).__name__}: "
-                           f"{' '.join(str(exc).split())[:300]}",
-                           "wall_time": float("nan"), "worker": "", "output": ""}
-                rows[job.key] = row
-                failed += not row["status"].startswith("completed")
-                bar.set_postfix(failed=failed, remaining=total - len(rows), refresh=False)
-                bar.update(1)
-                if time.monotonic() - last > INDEX_INTERVAL:
-                    write_index(out, list(rows.values()), axes)
-                    last = time.monotonic()
-        finally:
-            bar.close()
-            write_index(out, list(rows.values()), axes)
+    if not quiet:
+        print(f"sweep: {len(todo)} of {total} points to run", flush=True)
+    futures = {c.submit(execute, j, points_dir, key=f"sweep-point-{j.key}", pure=False): j
+               for j in todo}
+    bar = _progress(total, total - len(todo), quiet)
+    last = time.monotonic()
+    try:
+        for fut in as_completed(futures):
+            job = futures[fut]
+            try:
+                row = fut.result()
+            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: recorded
+                row = {"point": job.index, "key": job.key, **job.point,
+                       "status": f"failed: {type(exc).__name__}: "
+                       f"{' '.join(str(exc).split())[:300]}",
+                       "wall_time": float("nan"), "worker": "", "output": ""}
+            rows[job.key] = row
+            bar.set_postfix(**_status_counts(rows), remaining=total - len(rows),
+                            refresh=False)
+            bar.update(1)
+            if time.monotonic() - last > INDEX_INTERVAL:
+                write_index(out, list(rows.values()), axes)
+                last = time.monotonic()
+    finally:
+        bar.close()
+        write_index(out, list(rows.values()), axes)
 
 
 def _describe(c: Any) -> str:

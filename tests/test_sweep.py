@@ -99,6 +99,8 @@ BAD_SPECS = [
     ({"mode": "zip", "axes": {"phi0": [0.1, 0.2], "chi": [0.5]}},
      "mode 'zip' needs axes of one length, got phi0 2, chi 1"),
     ({"axes": {"k": [1.0], "phi0": [0.2]}}, "axis 'k' is also in [fixed]"),
+    ({"fixed": {"model": 2, "state": "uniform", "k": [3.14], "chi": [0.5, 0.6]}},
+     "[fixed]: parameter 'chi' must be a number, got [0.5, 0.6]"),
     ({"fixed": {"model": 2, "state": "uniform"}},
      "[fixed]: give either k = [K1, K2, ...] or both kmax and nk"),
 ]
@@ -230,6 +232,64 @@ def test_sweep_plot_line_and_map(dispersion_dir, tmp_path, capsys):
     assert "'Gamma1' is not an axis of the sweep" in capsys.readouterr().err
 
 
+def test_zip_sweep_has_one_point_dimension(dispersion_dir, client, tmp_path):
+    spec = load_spec(ISSUE_SPEC).to_dict()
+    spec.update(mode="zip", axes={"phi0": [0.1, 0.3], "chi": [0.55, 0.65]})
+    ds = sweep(spec, tmp_path, client=client, quiet=True)
+    assert dict(ds.sizes) == {"point": 2, "k": 2}
+    assert list(ds.phi0.values) == [0.1, 0.3] and list(ds.chi.values) == [0.55, 0.65]
+    grid = dispersion_dir[1]
+    assert np.array_equal(ds.phase.isel(point=1).values,
+                          grid.phase.sel(phi0=0.3, chi=0.65).values)
+
+
+def test_many_parameter_sets_are_built_on_the_cluster(client, tmp_path, monkeypatch):
+    import sweep.runner as runner
+    from symbolic.dispersion import evaluate_branches
+
+    calls = []
+    build = runner._build_on_cluster
+    monkeypatch.setattr(runner, "PARALLEL_PARAMETER_SETS", 1)
+    monkeypatch.setattr(runner, "_build_on_cluster",
+                        lambda c, sets: (calls.append(len(sets)), build(c, sets)))
+    spec = load_spec(ISSUE_SPEC).to_dict()
+    spec["axes"] = {"chi": [0.561, 0.562, 0.563]}
+    ds = sweep(spec, tmp_path, client=client, quiet=True)
+    assert calls == [3]
+    k = np.array(spec["fixed"]["k"])
+    for chi in (0.561, 0.563):
+        direct = evaluate_branches(2, "uniform", make_parameters(None, {"chi": chi}), k)
+        assert np.array_equal(ds.phase.sel(chi=chi).values, direct["phase"])
+    bad = {**spec, "axes": {"chi": [0.564, 0.565, float("nan")]}}
+    with pytest.raises(SpecError, match=r"axis 'chi' = nan: parameter 'chi'"):
+        sweep(bad, tmp_path / "bad", client=client, quiet=True)
+    assert not (tmp_path / "bad").exists()
+
+
+def test_eigs_sweep_equals_direct_spectra(client, tmp_path):
+    from linear_stability.spectrum import compute_spectrum
+
+    spec = {"command": "eigs", "fixed": {"model": 2, "state": "uniform", "preset": "fig5",
+                                         "n": 16},
+            "axes": {"phi0": [0.2, 0.4]}}
+    ds = sweep(spec, tmp_path, client=client, quiet=True)
+    assert (ds.status.values == "completed").all()
+    assert "phase" in ds and ds.phase.dims == ("phi0", "mode")
+    for phi0 in (0.2, 0.4):
+        direct = compute_spectrum(2, "uniform", make_parameters("fig5"), 16, phi0=phi0)
+        top = next(e for e in direct.eigenvalues if e.converged and e.k != 0)
+        at = ds.sel(phi0=phi0)
+        assert at.growth_rate.item() == top.value.real
+        assert at.growth_branch.item() == top.branch and at.growth_mode.item() == top.mode
+        phase: dict[int, float] = {}
+        for e in direct.branch("phase"):
+            if e.converged:
+                phase[e.mode] = max(phase.get(e.mode, -np.inf), e.value.real)
+        assert phase
+        for mode, value in phase.items():
+            assert at.phase.sel(mode=mode).item() == value
+
+
 # ---------------------------------------------------------------------------------------------
 # run: bitwise equal to direct runs; a stopping point is a result
 # ---------------------------------------------------------------------------------------------
@@ -279,6 +339,9 @@ def test_a_killed_sweep_leaves_a_readable_index_and_resumes(client, tmp_path):
     assert index.exists()
     before = pd.read_parquet(index)
     assert 1 <= len(before) <= 8 and set(before.status) == {"completed"}
+    partial = open_sweep(out)  # no sweep.nc yet: combined from the index
+    assert partial.attrs["n_completed"] == len(before)
+    assert partial.attrs["n_pending"] == 8 - len(before)
     ds = sweep(spec, out, client=client, quiet=True)
     assert ds.attrs["points_skipped"] == len(before)
     assert ds.attrs["points_run"] == 8 - len(before)
