@@ -10,6 +10,17 @@ compilation) before anything is timed, so the times are those of the points, the
 and the index/``sweep.nc`` writing, not of the start-up (reported separately).  The plain
 loop is timed before and after the clusters (the faster is kept).  A timing, never a
 pass/fail; the machine is shared, so run it when it is quiet (``uptime``).
+
+Measured 2026-12-18 on the shared 2-core machine under a load average of ~5 (other jobs
+running: the 1-vs-2-worker ratios are not the machine's, rerun when quiet)::
+
+    sweep                            loop  1 worker  2 workers  speed-up
+    eigs, 256 points, n=16          61.96    119.28      56.06     2.13x
+    run, 16 points, t=5             37.51     21.04      26.02     0.81x
+    dispersion, 200 points           1.04      5.68       4.49     1.27x
+
+    overhead of the Dask path per point (1 worker, dispersion points of 5.2 ms): 23.2 ms
+    (9.7 ms in an earlier run at a load of ~8 with 64 eigs points; target < 50 ms)
 """
 
 from __future__ import annotations
