@@ -25,7 +25,7 @@ from typing import Any, TypeVar
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-__all__ = ["compare", "dispersion", "parameters", "run", "spectrum"]
+__all__ = ["compare", "dispersion", "parameters", "run", "spectrum", "sweep"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -89,3 +89,11 @@ def dispersion(model: int, state: str, k: Sequence[float] | np.ndarray, *,
     if k.ndim != 1 or not np.all(np.isfinite(k)) or np.any(k < 0):
         raise ValueError("k must be a list of finite wavenumbers >= 0")
     return evaluate_branches(model, state, parameters(preset, overrides), k, phi0, c0)
+
+
+def sweep(spec: Any, out_dir: str | Path, **options: Any):
+    """A parameter sweep on Dask (``biofilm sweep``): ``spec`` a TOML path or a mapping of
+    the same schema; returns the combined ``xarray.Dataset`` (:func:`sweep.sweep`)."""
+    from sweep import sweep as run_sweep
+
+    return run_sweep(spec, out_dir, **options)
