@@ -159,32 +159,14 @@ class BiofilmProblem(Problem):
         ``error_fields``: the fields whose local error steers adaptive steps (default
         :data:`ERROR_FIELDS`; fields outside the subsystem are ignored, at least one must be in
         it); the stress fields are scaled field-wise (:meth:`error_fieldwise`)."""
-        if stress_advection not in ("implicit", "explicit"):
-            raise ValueError(f"stress_advection must be 'implicit' or 'explicit', got "
-                             f"{stress_advection!r}")
-        self.stress_advection = stress_advection
-        if stress_rotation not in ("implicit", "explicit"):
-            raise ValueError(f"stress_rotation must be 'implicit' or 'explicit', got "
-                             f"{stress_rotation!r}")
-        if stress_rotation == "implicit" and not abs(params["a"]) < 1.0:
-            raise ValueError(f"stress_rotation='implicit' needs |a| < 1, got a = {params['a']} "
-                             f"(at |a| = 1 the shear part of (4.3) is nilpotent; use 'explicit')")
-        self.stress_rotation = stress_rotation
         spec = model_spec(model)
-        if subsystem not in SUBSYSTEMS:
-            raise ValueError(f"subsystem must be one of {tuple(SUBSYSTEMS)}, got {subsystem!r}")
-        if subsystem == "phi_c" and spec.closure:
-            raise ValueError("subsystem 'phi_c' exists for models 2 and 3 only (model 1 couples "
-                             "phi to tau through the closure)")
+        _check_options(spec, params, M, subsystem, stress_advection, stress_rotation,
+                       error_fields)
+        self.stress_advection = stress_advection
+        self.stress_rotation = stress_rotation
         self.subsystem = subsystem
         self.fields = SUBSYSTEMS[subsystem]
-        unknown = [f for f in error_fields if f not in FIELDS]
-        if unknown or not any(f in self.fields for f in error_fields):
-            raise ValueError(f"error_fields must name fields of {self.fields}, got "
-                             f"{tuple(error_fields)!r}")
         self.error_fields = tuple(f for f in FIELDS if f in error_fields)
-        if int(M) != M or M < 16:
-            raise ValueError(f"M (number of Chebyshev intervals) = {M} must be an integer >= 16")
         self.spec = spec
         self.model = spec.number
         self.params = params
@@ -556,6 +538,33 @@ class BiofilmProblem(Problem):
             phi_c, p["N"], p["chi"]
         )
         return float(self.weights @ f)
+
+
+def _check_options(spec: ModelSpec, params: Any, M: int, subsystem: str,
+                   stress_advection: str, stress_rotation: str,
+                   error_fields: Sequence[str]) -> None:
+    """The checks of :class:`BiofilmProblem`'s arguments (one-line errors)."""
+    if stress_advection not in ("implicit", "explicit"):
+        raise ValueError(f"stress_advection must be 'implicit' or 'explicit', got "
+                         f"{stress_advection!r}")
+    if stress_rotation not in ("implicit", "explicit"):
+        raise ValueError(f"stress_rotation must be 'implicit' or 'explicit', got "
+                         f"{stress_rotation!r}")
+    if stress_rotation == "implicit" and not abs(params["a"]) < 1.0:
+        raise ValueError(f"stress_rotation='implicit' needs |a| < 1, got a = {params['a']} "
+                         f"(at |a| = 1 the shear part of (4.3) is nilpotent; use 'explicit')")
+    if subsystem not in SUBSYSTEMS:
+        raise ValueError(f"subsystem must be one of {tuple(SUBSYSTEMS)}, got {subsystem!r}")
+    if subsystem == "phi_c" and spec.closure:
+        raise ValueError("subsystem 'phi_c' exists for models 2 and 3 only (model 1 couples "
+                         "phi to tau through the closure)")
+    fields = SUBSYSTEMS[subsystem]
+    unknown = [f for f in error_fields if f not in FIELDS]
+    if unknown or not any(f in fields for f in error_fields):
+        raise ValueError(f"error_fields must name fields of {fields}, got "
+                         f"{tuple(error_fields)!r}")
+    if int(M) != M or M < 16:
+        raise ValueError(f"M (number of Chebyshev intervals) = {M} must be an integer >= 16")
 
 
 @functools.lru_cache(maxsize=8)
