@@ -49,7 +49,7 @@ def add_dispersion(sub: Any) -> None:
 def cmd_dispersion(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from symbolic.dispersion import DEFAULT_C0, DEFAULT_PHI0, evaluate_branches
+    from symbolic.dispersion import ALIASES, DEFAULT_C0, DEFAULT_PHI0, evaluate_branches
 
     params = parameters(args)
     if args.k is not None:
@@ -77,6 +77,11 @@ def cmd_dispersion(args: argparse.Namespace) -> int:
         plot_dispersion(args.model, args.state, params, k=k, phi0=args.phi0, c0=args.c0,
                         file=args.plot)
     if args.json:
+        # deprecated names (ALIASES), kept in the JSON for one release; not in text output
+        for old, new in ALIASES[args.state].items():
+            out[old] = out[new]
+            if f"{new}_imag" in out:
+                out[f"{old}_imag"] = out[f"{new}_imag"]
         print(
             json.dumps(
                 {

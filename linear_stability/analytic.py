@@ -21,9 +21,9 @@ State (a) ``phi = phi0, c = 0, tau = 0, v = 0`` (zero lid speed):
 
 State (b) ``phi = 0, c = c0, tau = 0, v = 0``:
 
-* ``growth``: ``mu_r c0/(K_c + c0) - Lambda Gamma2 k^2 / N`` -- (5.6) misses the diffusion: at
-  ``phi = 0`` the flux ``Lambda phi d_y mu`` keeps ``Lambda Gamma2 phi_y / N`` from the
-  ``ln(phi)/N`` term;
+* ``phase`` (the biomass mode; ``growth`` in 0.1.0): ``mu_r c0/(K_c + c0) - Lambda Gamma2 k^2/N``
+  -- (5.6) misses the diffusion: at ``phi = 0`` the flux ``Lambda phi d_y mu`` keeps
+  ``Lambda Gamma2 phi_y / N`` from the ``ln(phi)/N`` term;
 * ``nutrient``: ``-D_s k^2``, ``k = (n + 1/2) pi``;
 * ``velocity``: ``-k^2 / (rho Re_s)``, ``vx ~ sin(n pi y)``;
 * ``stress``: ``-s`` for all four components (no biomass to couple to).
@@ -178,7 +178,7 @@ def solvent_branches(model: int, params: Mapping[str, Any], c0: float) -> list[B
     P = params
     g = _p(P, "mu_r") * c0 / (_p(P, "K_c") + c0)
     return [
-        Branch("growth", ("phi",), "cos", 0,
+        Branch("phase", ("phi",), "cos", 0,
                lambda k: g - _p(P, "Lambda") * _p(P, "Gamma2") * k**2 / _p(P, "N"),
                description="mu_r c0/(K_c + c0) - Lambda Gamma2 k^2/N ((5.6) + diffusion)"),
         Branch("nutrient", ("c",), "half", 0, lambda k: -_p(P, "D_s") * k**2,

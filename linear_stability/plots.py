@@ -19,7 +19,6 @@ from figure_style import OKABE_ITO as OKABE_ITO  # re-exported
 
 BRANCH_LABELS = {
     "phase": r"phase $\sigma_\phi$",
-    "growth": r"growth $\sigma_g$",
     "nutrient": r"nutrient $\sigma_c$",
     "shear_minus": r"shear $\sigma_-$ (viscous)",
     "shear_plus": r"shear $\sigma_+$ (elastic)",
@@ -60,6 +59,9 @@ def plot_dispersion(
     k = np.linspace(0.0, 12 * np.pi, 400) if k is None else np.asarray(k, dtype=float)
     br = analytic.branches(model, state, params, phi0=phi0, c0=c0)
     if branches is not None:
+        from symbolic.dispersion import ALIASES
+
+        branches = [ALIASES.get(state, {}).get(b, b) for b in branches]
         unknown = set(branches) - {b.name for b in br}
         if unknown:
             raise ValueError(f"unknown branch(es) {sorted(unknown)}; state {state!r} has "

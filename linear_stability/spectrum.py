@@ -39,7 +39,7 @@ from symbolic.models import ModelSpec, model_spec
 DEFAULT_NAMES: dict[str, dict[str, str]] = {
     "uniform": {"phi": "phase", "c": "nutrient", "vx": "shear_minus", "tau_xy": "shear_plus",
                 "tau_xx": "stress", "tau_yy": "stress", "tau_zz": "stress"},
-    "solvent": {"phi": "growth", "c": "nutrient", "vx": "velocity", "tau_xy": "stress",
+    "solvent": {"phi": "phase", "c": "nutrient", "vx": "velocity", "tau_xy": "stress",
                 "tau_xx": "stress", "tau_yy": "stress", "tau_zz": "stress"},
     "shear": {"phi": "phase", "c": "nutrient", "vx": "shear_minus", "tau_xy": "shear_plus",
               "tau_xx": "stress_xx", "tau_yy": "stress_yy", "tau_zz": "stress_zz"},
@@ -116,7 +116,11 @@ class Spectrum:
         return np.array([e.value for e in self.eigenvalues])
 
     def branch(self, name: str) -> list[Eigenvalue]:
-        """Eigenvalues labelled ``name``, by mode number."""
+        """Eigenvalues labelled ``name`` (or its deprecated alias, e.g. ``growth``), by mode
+        number."""
+        from symbolic.dispersion import ALIASES
+
+        name = ALIASES.get(self.state, {}).get(name, name)
         out = [e for e in self.eigenvalues if e.branch == name and e.mode is not None]
         return sorted(out, key=lambda e: (e.mode, -e.value.real))
 

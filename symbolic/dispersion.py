@@ -11,8 +11,8 @@ triangular, so its eigenvalues are those of the diagonal blocks -- 1x1 (a rate) 
 ========== ============================= ====================================================
 name       fields                        mode, wavenumber
 ========== ============================= ====================================================
-phase      phi (state ``uniform``)       ``cos(k y)``, ``k = n pi``, n >= 0 (n = 0: mass, s=0)
-growth     phi (state ``solvent``)       ``cos(k y)``, ``k = n pi``, n >= 0
+phase      phi (the biomass mode, both   ``cos(k y)``, ``k = n pi``, n >= 0 (``uniform``, n = 0:
+           states)                       mass, s = 0; ``solvent``: growth minus diffusion)
 nutrient   c                             ``cos(k y)`` with ``k = (n + 1/2) pi``, n >= 0
 shear_plus vx, tau_xy (``uniform``)      ``vx ~ sin(k y)``, ``tau_xy ~ cos(k y)``, n >= 1;
 shear_minus                              ``(J11 + J22)/2 +- sqrt(((J11 - J22)/2)^2 + J12 J21)``
@@ -20,6 +20,9 @@ velocity   vx (``solvent``: no coupling) ``sin(k y)``, ``k = n pi``, n >= 1
 stress     tau_xx, tau_yy, tau_zz (and   ``cos(k y)``, ``k = n pi``; models 1, 2: any profile
            tau_xy at ``solvent``)        (the rate does not depend on k)
 ========== ============================= ====================================================
+
+The solvent state's ``phase`` branch was called ``growth`` in 0.1.0; :data:`ALIASES` lists the
+old names that ``biofilm dispersion --json`` still writes (for one release).
 
 In every branch expression ``k`` is *that branch's* wavenumber (for ``nutrient``,
 ``k = (n + 1/2) pi``); :func:`branch_info` gives the admissible ``k`` of each branch.
@@ -41,6 +44,7 @@ from .notation import P, S
 from .parameters import ParameterError
 
 __all__ = [
+    "ALIASES",
     "Branch",
     "DispersionMatrix",
     "branch_info",
@@ -54,6 +58,9 @@ __all__ = [
 
 DEFAULT_PHI0 = 0.2
 DEFAULT_C0 = 1.0
+#: ``{state: {old name: branch}}``: deprecated branch names still written by
+#: ``biofilm dispersion --json`` (and accepted by ``Spectrum.branch``) for one release.
+ALIASES: dict[str, dict[str, str]] = {"uniform": {}, "solvent": {"growth": "phase"}}
 _CSQRT = sp.Function("csqrt")
 
 
@@ -188,8 +195,7 @@ def _branch_table(spec: ModelSpec, state: str) -> tuple[Branch, ...]:
             if f == "phi" and state == "uniform":
                 rate = _phase_form(rate, S.phi0)
             if f == "phi":
-                name = "phase" if state == "uniform" else "growth"
-                found.append(Branch(name, rate, (f,), "cos(k y)", "n pi, n >= 0", 0, 0.0, False))
+                found.append(Branch("phase", rate, (f,), "cos(k y)", "n pi, n >= 0", 0, 0.0, False))
             elif f == "c":
                 found.append(
                     Branch("nutrient", rate, (f,), "cos(k y)",
@@ -467,8 +473,8 @@ def _comparison() -> tuple[dict, ...]:
     for m in (1, 2, 3):
         rows.append(dict(
             branch="growth", models=(m,), state="solvent", paper_ref="(5.6)",
-            paper_formula=paper, derived=br[(m, "solvent")]["growth"],
-            agrees=_equal(paper, br[(m, "solvent")]["growth"]),
+            paper_formula=paper, derived=br[(m, "solvent")]["phase"],
+            agrees=_equal(paper, br[(m, "solvent")]["phase"]),
             explanation="the flux Lambda phi d_y mu contains Lambda Gamma2 phi d_y(ln phi)/N = "
             "Lambda Gamma2 phi_y/N, linear in phi: a diffusion with coefficient "
             "Lambda Gamma2/N survives at phi = 0, so the rate is mu_r c0/(K_c + c0) - "

@@ -65,7 +65,7 @@ def test_branches_have_the_documented_names_and_symbols():
         u = ds.branches(model, "uniform")
         s = ds.branches(model, "solvent")
         assert set(u) == {"phase", "nutrient", "shear_plus", "shear_minus", "stress"}
-        assert set(s) == {"growth", "nutrient", "velocity", "stress"}
+        assert set(s) == {"phase", "nutrient", "velocity", "stress"}
         for expr in list(u.values()) + list(s.values()):
             assert expr.free_symbols <= allowed
 
@@ -93,7 +93,7 @@ def test_closed_forms_at_the_solvent_state():
         b = ds.branches(model, "solvent")
         beta = (1 + (P.Lambda3 * k**2 if model == 3 else 0)) / P.Lambda1
         growth = P.mu_r * c0 / (P.K_c + c0) - P.Lambda * P.Gamma2 * k**2 / P.N
-        assert sp.simplify(b["growth"] - growth) == 0
+        assert sp.simplify(b["phase"] - growth) == 0
         assert sp.simplify(b["nutrient"] + P.D_s * k**2) == 0
         assert sp.simplify(b["velocity"] + k**2 / (P.rho * P.Re_s)) == 0
         assert sp.simplify(b["stress"] + beta) == 0
@@ -139,12 +139,12 @@ def test_phase_branch_unstable_exactly_inside_the_spinodal():
 def test_paper_5_6_misses_solvent_diffusion():
     paper = P.mu_r * c0 / (P.K_c + c0)
     for model in (1, 2, 3):
-        derived = ds.branches(model, "solvent")["growth"]
+        derived = ds.branches(model, "solvent")["phase"]
         assert sp.simplify(derived - paper + P.Lambda * P.Gamma2 * k**2 / P.N) == 0
     # so growth is not 'at all wave numbers': at Table-1 values it stops near k ~ 110
     p = make_parameters("fig1")
     kk = np.array([1.0, 50.0, 500.0])
-    g = ds.evaluate_branches(2, "solvent", p, kk, None, 1.0)["growth"]
+    g = ds.evaluate_branches(2, "solvent", p, kk, None, 1.0)["phase"]
     assert g[0] > 0 and g[2] < 0
 
 
@@ -220,9 +220,9 @@ def test_evaluate_branches_validation_and_defaults():
         ds.evaluate_branches(2, "shear", p, kk)
     with pytest.raises(ParameterError, match="model"):
         ds.evaluate_branches(5, "uniform", p, kk)
-    one = ds.evaluate_branches(2, "solvent", p, kk)["growth"]
+    one = ds.evaluate_branches(2, "solvent", p, kk)["phase"]
     np.testing.assert_array_equal(one, ds.evaluate_branches(2, "solvent", p, kk, None, 1.0)[
-        "growth"])
+        "phase"])
 
 
 def test_evaluate_modes_uses_each_branch_admissible_wavenumbers():

@@ -80,7 +80,7 @@ def test_plot_dispersion_writes_vector_and_raster(tmp_path) -> None:
 
     k = np.linspace(0, 10, 50)
     plot_dispersion(2, "uniform", PARAMS, k, phi0=0.2, file=tmp_path / "d.pdf")
-    plot_dispersion(3, "solvent", PARAMS, k, c0=1.0, branches=["growth", "stress"],
+    plot_dispersion(3, "solvent", PARAMS, k, c0=1.0, branches=["phase", "stress"],
                     file=tmp_path / "s")
     assert (tmp_path / "d.pdf").stat().st_size > 1000
     assert (tmp_path / "s.pdf").exists() and (tmp_path / "s.png").exists()

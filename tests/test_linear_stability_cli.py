@@ -87,3 +87,61 @@ def test_steady_state_newton_and_spectrum() -> None:
 def test_steady_state_table1_fails_cleanly() -> None:
     with pytest.raises(ValueError, match="N = 1000"):
         make_base_state(2, "steady", make_parameters("fig5"), 32, phi0=0.2)
+
+
+# ---------------------------------------------------------------------------------------------
+# biofilm dispersion: the JSON keys are a contract (issue 20)
+# ---------------------------------------------------------------------------------------------
+
+
+def _documented_branches() -> set[str]:
+    """The branch names README's command table gives for ``biofilm dispersion``."""
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    row = next(line for line in readme.splitlines() if line.startswith("| `biofilm dispersion"))
+    listed = row.split("|")[-2]
+    listed = listed[listed.index("(") + 1: listed.rindex(")")]
+    return set(re.findall(r"`([a-z_]+)`", listed.replace("`NAME_imag`", "")))
+
+
+@pytest.mark.parametrize("model", [1, 2, 3])
+@pytest.mark.parametrize("state", ["uniform", "solvent"])
+def test_dispersion_json_has_the_documented_keys(capsys: pytest.CaptureFixture, model: int,
+                                                 state: str) -> None:
+    from symbolic.dispersion import ALIASES, branch_info
+
+    code, out, _ = run(capsys, "dispersion", "--model", str(model), "--state", state,
+                       "--k", "0,3.14159,31.4159", "--json")
+    assert code == 0
+    d = json.loads(out)
+    keys = set(d["branches"])
+    documented = _documented_branches()
+    real = {key for key in keys if not key.endswith("_imag")}
+    # every key is documented, complex branches add NAME_imag, the biomass mode is 'phase'
+    assert real <= documented, real - documented
+    assert {key[: -len("_imag")] for key in keys - real} <= real
+    assert "phase" in keys
+    info = branch_info(model, state)
+    assert real == set(info) | set(ALIASES[state])
+    for name, b in info.items():
+        assert (f"{name}_imag" in keys) == b.may_be_complex
+    # an alias carries the same numbers as its branch
+    for old, new in ALIASES[state].items():
+        assert d["branches"][old] == d["branches"][new]
+    # the text table's columns are the JSON keys less the deprecated aliases
+    code, text, _ = run(capsys, "dispersion", "--model", str(model), "--state", state,
+                        "--k", "0,3.14159,31.4159")
+    header = text.splitlines()[1].split()
+    assert header[0] == "k" and set(header[1:]) == keys - set(ALIASES[state])
+
+
+def test_dispersion_documented_keys_cover_both_states() -> None:
+    from symbolic.dispersion import ALIASES, branch_info
+
+    names = set()
+    for state in ("uniform", "solvent"):
+        for model in (1, 2, 3):
+            names |= set(branch_info(model, state)) | set(ALIASES[state])
+    assert names == _documented_branches()

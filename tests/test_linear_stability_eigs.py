@@ -48,7 +48,8 @@ def test_solvent_growth_includes_the_linear_diffusion(spectra: dict) -> None:
     """(5.6) gives mu_r c0/(K_c + c0) at all k; the flux keeps Lambda Gamma2 phi_y / N."""
     spec = spectra[2, "solvent"]
     g = PARAMS["mu_r"] / (PARAMS["K_c"] + 1.0)
-    for e in spec.branch("growth"):
+    assert spec.branch("growth") == spec.branch("phase")  # deprecated alias (one release)
+    for e in spec.branch("phase"):
         if e.mode in (1, 2, 3) and e.rel_error is not None:
             expected = g - PARAMS["Lambda"] * PARAMS["Gamma2"] * (e.mode * np.pi) ** 2 / PARAMS["N"]
             assert e.value.real == pytest.approx(expected, rel=1e-9)

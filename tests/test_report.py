@@ -75,9 +75,9 @@ def test_text_is_plain_and_complete():
         assert ref in txt, ref
     for r in ds.paper_comparison():
         assert r["explanation"] in txt
-    for name in ("phase", "nutrient", "shear_plus", "shear_minus", "stress", "growth",
-                 "velocity"):
+    for name in ("phase", "nutrient", "shear_plus", "shear_minus", "stress", "velocity"):
         assert f"s_{name}" in txt
+    assert "s_growth" not in txt  # the biomass branch is 'phase' in both states (issue 20)
 
 
 def test_single_model_reports():
