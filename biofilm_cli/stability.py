@@ -120,6 +120,8 @@ def _complex(text: str) -> complex:
 
 
 def cmd_eigs(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from linear_stability.base_states import STATES
     from linear_stability.spectrum import compute_spectrum
 
@@ -145,11 +147,15 @@ def cmd_eigs(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(spec.to_json(), indent=2))
         return 0
-    print(f"model {spec.model}, state {spec.state}, n = {spec.M} (drift check at n = {spec.M2}), "
+    dc = spec.info["drift_check"]
+    at = f"n = {dc['n2']}" + (f" and {dc['n3']}" if dc.get("n3") else "")
+    print(f"model {spec.model}, state {spec.state}, n = {spec.M} (drift check at {at}), "
           f"{len(spec.eigenvalues)} finite eigenvalues, "
           f"{sum(e.converged for e in spec.eigenvalues)} converged")
+    print(f"converged: relative drift between the resolutions <= {dc['rtol']:g}/{dc['safety']:g}"
+          f" (or zero to the branch floor {dc['floor_rtol']:g} x its median |lambda|)")
     print(f"{'re':>16} {'im':>12} {'branch':>12} {'mode':>5} {'k':>10} {'analytic':>16} "
-          f"{'rel.err':>9} conv")
+          f"{'rel.err':>9} {'drift':>8} conv")
     rows = spec.eigenvalues if target is not None else [e for e in spec.eigenvalues
                                                          if e.converged][: args.max_rows]
     for e in rows:
@@ -157,8 +163,9 @@ def cmd_eigs(args: argparse.Namespace) -> int:
         r = "" if e.rel_error is None else f"{e.rel_error:9.1e}"
         k = "" if e.k is None else f"{e.k:10.5f}"
         m = "" if e.mode is None else f"{e.mode:5d}"
+        d = f"{e.drift:8.1e}" if np.isfinite(e.drift) else "       -"
         print(f"{e.value.real:16.9e} {e.value.imag:12.4e} {e.branch:>12} {m:>5} {k:>10} "
-              f"{a:>16} {r:>9} {'yes' if e.converged else 'no'}")
+              f"{a:>16} {r:>9} {d} {'yes' if e.converged else 'no'}")
     return 0
 
 

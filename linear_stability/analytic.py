@@ -48,6 +48,7 @@ from numpy.typing import ArrayLike, NDArray
 from symbolic.models import ModelSpec, model_spec
 
 Array = NDArray[np.float64]
+CArray = NDArray[np.complex128]
 
 #: Wavenumber families allowed by the walls: ``k = n pi`` (cos or sin) or ``(n + 1/2) pi``.
 FAMILIES = ("cos", "sin", "half")
@@ -249,23 +250,24 @@ def _shear_branch_values(
 ) -> dict[str, NDArray]:
     """Eigenvalues of the normal-mode matrix at state (d), named by continuation in ``gdot``.
 
-    At ``gdot = 0`` the seven eigenvalues are the state-(a) branches (``stress`` split into its
-    three components); the shear rate is raised geometrically to ``gdot`` in ``steps`` steps,
-    each eigenvalue following its nearest successor (linear assignment in relative distance).
+    At ``k = 0`` the velocity has no wall-admissible mode (``sin(0 y) = 0``): its row and column
+    are dropped and ``shear_minus`` (``n_min = 1``) is NaN there.  At ``gdot = 0`` the seven
+    eigenvalues are the state-(a) branches (``stress`` split into its three components); the
+    shear rate is raised geometrically to ``gdot`` in ``steps`` steps, each eigenvalue following
+    its nearest successor (linear assignment in relative distance).
     """
     from scipy.optimize import linear_sum_assignment
-
-    from linear_stability.fourier import dispersion_eigenvalues
 
     phi0 = check_phi0(phi0)
     gdot = float(params["v_shear"]) if gdot is None else float(gdot)
     k = np.atleast_1d(np.asarray(k, dtype=float))
     # gdot = 0: assign the analytic names
-    ev0 = dispersion_eigenvalues(model, params, k, _shear_base(params, phi0, 0.0))
+    ev0 = _admissible_eigenvalues(model, params, k, _shear_base(params, phi0, 0.0))
     ref = uniform_branches(model, params, phi0)
     refv = {b.name: b(k) for b in ref}
     target = np.stack(
-        [refv["phase"], _nutrient_at_k(params, phi0, k), refv["shear_minus"], refv["shear_plus"],
+        [refv["phase"], _nutrient_at_k(params, phi0, k),
+         np.where(k == 0, np.nan, refv["shear_minus"]), refv["shear_plus"],
          refv["stress"], refv["stress"], refv["stress"]], axis=-1
     ).astype(complex)
     cur = np.empty_like(ev0)
@@ -276,13 +278,13 @@ def _shear_branch_values(
     if gdot != 0.0:
         ladder = np.geomspace(abs(gdot) * 1e-6, abs(gdot), steps) * np.sign(gdot)
         for g in ladder:
-            ev = dispersion_eigenvalues(model, params, k, _shear_base(params, phi0, g))
+            ev = _admissible_eigenvalues(model, params, k, _shear_base(params, phi0, g))
             for i in range(k.size):
                 _, cols = linear_sum_assignment(_rel_cost(cur[i], ev[i]))
                 cur[i] = ev[i][cols]
     # double precision tracked the names; the values are recomputed in 30 digits (the small
     # biomass eigenvalues sit next to viscous ones 1e15 times larger)
-    exact = dispersion_eigenvalues(model, params, k, _shear_base(params, phi0, gdot),
+    exact = _admissible_eigenvalues(model, params, k, _shear_base(params, phi0, gdot),
                                    precise=True)
     for i in range(k.size):
         _, cols = linear_sum_assignment(_rel_cost(cur[i], exact[i]))
@@ -291,13 +293,42 @@ def _shear_branch_values(
     return {n: (np.real(v) if np.all(np.imag(v) == 0) else v) for n, v in out.items()}
 
 
+def _admissible_eigenvalues(model: int, params: Mapping[str, Any], k: Array,
+                            base: Mapping[str, float], precise: bool = False) -> CArray:
+    """:func:`linear_stability.fourier.dispersion_eigenvalues`, with the velocity's (not
+    admissible) eigenvalue at ``k = 0`` replaced by NaN (its row and column dropped)."""
+    from linear_stability.fourier import FOURIER_FIELDS, dispersion_eigenvalues, dispersion_matrix
+
+    out = np.asarray(dispersion_eigenvalues(model, params, k, base, precise=precise))
+    zero = np.flatnonzero(np.asarray(k) == 0)
+    if zero.size:
+        iv = FOURIER_FIELDS.index("vx")
+        keep = [i for i in range(len(FOURIER_FIELDS)) if i != iv]
+        Mk = dispersion_matrix(model, params, np.zeros(1), base)[0][np.ix_(keep, keep)]
+        if precise:
+            import mpmath as mp
+
+            with mp.workdps(30):
+                A = mp.matrix([[mp.mpc(complex(x)) for x in row] for row in Mk])
+                ev = np.array([complex(e) for e in mp.eig(A, left=False, right=False)])
+        else:
+            ev = np.linalg.eigvals(Mk)
+        out = out.astype(complex)
+        out[zero] = np.r_[ev, np.nan]
+    return out
+
+
 def _nutrient_at_k(params: Mapping[str, Any], phi0: float, k: Array) -> Array:
     return -_p(params, "D_s") * k**2 - _p(params, "A") * phi0 / (_p(params, "K_0") * (1 - phi0))
 
 
 def _rel_cost(a: NDArray, b: NDArray) -> NDArray:
+    """Relative distances; NaN (a mode that does not exist) pairs only with NaN."""
     scale = np.maximum(np.abs(a)[:, None], np.abs(b)[None, :]) + 1e-300
-    return np.abs(a[:, None] - b[None, :]) / scale
+    with np.errstate(invalid="ignore"):
+        cost = np.abs(a[:, None] - b[None, :]) / scale
+    na, nb = np.isnan(a)[:, None], np.isnan(b)[None, :]
+    return np.where(na & nb, 0.0, np.where(na | nb, 1e300, cost))
 
 
 def shear_branches(

@@ -3,15 +3,18 @@
 :func:`compute_spectrum` is the package's main entry point:
 
 1. build the base state (:mod:`linear_stability.base_states`) and the pencil ``(A, B)``
-   (:mod:`linear_stability.operators`) at ``M`` and at ``M2 ~ 1.5 M``;
+   (:mod:`linear_stability.operators`) at ``M``, ``M2 ~ 1.5 M`` and ``M3 ~ 1.25 M``;
 2. solve densely (all finite eigenvalues, block by block) or, with ``target``, the ``neigs``
    eigenvalues nearest it by shift-invert Arnoldi (:mod:`linear_stability.eigs`);
-3. reject spurious eigenvalues by the drift between the two resolutions (as in eigentools,
-   Oishi et al.): for each eigenvalue at ``M`` the nearest one at ``M2`` (same field block);
-   ``converged`` when ``|lambda_M - lambda_M2| <= drift_rtol |lambda_M| + atol`` with
-   ``atol = 1e-16 max |lambda|`` of the block; the eigentools inverse nearest-neighbour drift
-   ratio ``sigma / |lambda_M - lambda_M2|`` (``sigma`` the distance to the nearest distinct
-   neighbour) is reported too;
+3. reject spurious eigenvalues by their drift between the resolutions (Boyd's nearest
+   drift with a one-to-one pairing, :class:`DriftCheck`): ``drift = max |lambda_M - lambda_Mx|
+   / |lambda_M|`` over ``Mx = M2, M3``, relative to the eigenvalue itself; ``converged`` when
+   ``drift <= rtol / 2`` (default ``rtol = 1e-8``), or, for an eigenvalue that is zero to its
+   branch's precision, both ``|lambda|`` and the drift are below the branch's absolute floor
+   (``1e-14`` times the branch's median ``|lambda|``; never the stiffest branch of the block);
+   the eigentools
+   inverse nearest-neighbour drift ratio ``sigma / |lambda_M - lambda_M2|`` (``sigma`` the
+   distance to the nearest distinct neighbour) is kept as ``inverse_drift``;
 4. label each eigenvalue: the dominant field of its eigenvector (compared in the equilibrated
    variables, where fields have comparable scales), the mode number from the projection of that
    field on ``cos(n pi y)`` (biomass, stress), ``sin(n pi y)`` (velocity) or
@@ -62,7 +65,8 @@ class Eigenvalue:
     analytic: complex | None = None
     rel_error: float | None = None
     converged: bool = False
-    drift: float = math.inf
+    drift: float = math.inf  #: |lambda_M - lambda_M2| / |lambda_M| (see DriftCheck)
+    drift_abs: float = math.inf  #: |lambda_M - lambda_M2|
     inverse_drift: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
@@ -77,7 +81,13 @@ class Eigenvalue:
             "analytic_im": None if a is None else float(np.imag(a)),
             "rel_error": None if self.rel_error is None else float(self.rel_error),
             "converged": bool(self.converged),
+            "drift": _finite_or_none(self.drift),
+            "drift_abs": _finite_or_none(self.drift_abs),
         }
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
 
 
 @dataclass
@@ -110,6 +120,7 @@ class Spectrum:
             "parameters": pars,
             "n": self.M,
             "eigenvalues": [e.to_json() for e in self.eigenvalues],
+            "drift_check": self.info.get("drift_check"),
         }
 
     def values(self) -> NDArray[np.complex128]:
@@ -174,37 +185,103 @@ def mode_number(values: NDArray, family: str, y: NDArray, weights: NDArray) -> t
     return j, float(energy[j] / total) if total > 0 else 0.0
 
 
+@dataclass(frozen=True)
+class DriftCheck:
+    """The spurious-eigenvalue test (Boyd 2001, section 7.5: the *nearest* drift between two
+    resolutions, with a one-to-one pairing as in his *ordinal* drift).
+
+    For an eigenvalue ``lambda`` at ``M`` with partner ``mu`` at ``M2 ~ 3M/2`` (same field
+    block, one-to-one: pairs are taken in increasing relative distance, each ``mu`` confirms at
+    most one ``lambda``), the drift is ``|lambda - mu| / |lambda|``, relative to the eigenvalue
+    itself.  :func:`compute_spectrum` applies the test at ``M2`` and at ``M3 ~ 5M/4`` and keeps
+    the worse: an eigenvalue limited by rounding (a slow mode coupled to the viscous block, as
+    model 1's phase modes n ~ M/2 at the sheared state, off by ~1e-7 at every M) can repeat its
+    error at one resolution by chance, not at two.  The drift estimates the error at ``M``
+    (spectral convergence: the error at ``M2`` is much smaller); ``lambda`` is *converged*,
+    i.e. claimed accurate to ``rtol`` relative, when
+
+    * ``drift <= rtol / safety`` (``safety = 2`` covers the error left at ``M2``), or
+    * it is zero to the branch's precision: ``|lambda| <= floor_b`` and
+      ``|lambda - mu| <= floor_b`` (e.g. the conserved-mass mode ``lambda = 0``).
+
+    The floor is set per branch, never by the stiffest branch sharing a block:
+    ``floor_b = floor_rtol * S_b`` with ``S_b`` the median ``|lambda|`` of the eigenvalues at
+    ``M`` whose eigenvector is dominated by the branch's field.  A slow eigenvalue in the block
+    of a fast branch is held to ``rtol`` relative to itself, whatever its label.
+    """
+
+    rtol: float = 1e-8
+    floor_rtol: float = 1e-14
+    safety: float = 2.0
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.rtol < 1.0):
+            raise ValueError(f"drift_rtol = {self.rtol:g} is outside the allowed range (0, 1)")
+        if not self.safety >= 1.0:
+            raise ValueError(f"drift safety = {self.safety:g} is outside the allowed range "
+                             "[1, inf)")
+        if not (0.0 <= self.floor_rtol < 1.0):
+            raise ValueError(f"drift_floor = {self.floor_rtol:g} is outside the allowed range "
+                             "[0, 1)")
+
+
 def _drift(
-    raw: RawSpectrum, raw2: RawSpectrum, rtol: float
-) -> tuple[NDArray, NDArray, NDArray]:
-    """Per eigenvalue at ``M``: relative drift, eigentools inverse drift, converged flag."""
+    raw: RawSpectrum, raw2: RawSpectrum, names: list[str], check: DriftCheck
+) -> tuple[NDArray, NDArray, NDArray, NDArray, dict[str, float]]:
+    """Per eigenvalue at ``M``: relative drift, absolute drift, eigentools inverse drift ratio,
+    converged flag; and the floor of each (provisional, dominant-field) branch name."""
     lam = raw.values
     n = lam.size
-    drift = np.full(n, np.inf)
+    absdrift = np.full(n, np.inf)
     inv = np.zeros(n)
-    conv = np.zeros(n, dtype=bool)
+    mag = np.abs(lam)
+    floors: dict[str, float] = {}
+    for b in sorted(set(names)):
+        sel = np.array([nm == b for nm in names])
+        floors[b] = check.floor_rtol * float(np.median(mag[sel])) if sel.any() else 0.0
+    floor = np.array([floors[nm] for nm in names]) if n else np.zeros(0)
     groups2 = {tuple(g): i for i, g in enumerate(raw2.blocks)}
-    for j in range(n):
-        g = tuple(raw.blocks[raw.block[j]])
-        if g in groups2:
-            cand = raw2.values[raw2.block == groups2[g]]
-            same = raw.values[raw.block == raw.block[j]]
-        else:
-            cand = raw2.values
-            same = raw.values
-        if cand.size == 0:
+    for ib, g in enumerate(raw.blocks):
+        rows = np.flatnonzero(raw.block == ib)
+        if rows.size == 0:
             continue
-        d = np.abs(cand - lam[j])
-        i = int(np.argmin(d))
-        atol = 1e-16 * float(np.max(np.abs(same)))
-        scale = max(abs(lam[j]), atol)
-        drift[j] = d[i] / scale if scale > 0 else np.inf
-        conv[j] = d[i] <= rtol * abs(lam[j]) + atol
-        others = np.abs(same - lam[j])
-        others = others[others > 1e-10 * max(abs(lam[j]), atol)]
-        sigma = float(others.min()) if others.size else abs(lam[j])
-        inv[j] = sigma / d[i] if d[i] > 0 else np.inf  # eigentools' inverse drift ratio
-    return drift, inv, conv
+        if tuple(g) in groups2:
+            cols = np.flatnonzero(raw2.block == groups2[tuple(g)])
+        else:  # the block structure changed with M (a computed steady state): all of M2
+            cols = np.arange(raw2.values.size)
+        if cols.size == 0:
+            continue
+        mu = raw2.values[cols]
+        dist = np.abs(lam[rows][:, None] - mu[None, :])
+        # one-to-one pairing in increasing relative distance (the floor guards lambda = 0)
+        rel = dist / np.maximum(mag[rows], np.maximum(floor[rows], 1e-300))[:, None]
+        flat_ok = np.flatnonzero(rel.ravel() <= 1.0)
+        order = flat_ok[np.argsort(rel.ravel()[flat_ok], kind="stable")]
+        used_r = np.zeros(rows.size, dtype=bool)
+        used_c = np.zeros(cols.size, dtype=bool)
+        left = rows.size
+        for flat in order:
+            i, j = divmod(int(flat), cols.size)
+            if used_r[i] or used_c[j]:
+                continue
+            used_r[i] = used_c[j] = True
+            absdrift[rows[i]] = dist[i, j]
+            left -= 1
+            if left == 0 or used_c.all():
+                break
+        # eigentools' inverse drift ratio: distance to the nearest distinct neighbour at M
+        # over the distance to the nearest eigenvalue at M2
+        same = lam[rows]
+        for i, jrow in enumerate(rows):
+            d_near = float(dist[i].min())
+            others = np.abs(same - lam[jrow])
+            others = others[others > 1e-10 * max(mag[jrow], floor[jrow])]
+            sigma = float(others.min()) if others.size else mag[jrow]
+            inv[jrow] = sigma / d_near if d_near > 0 else np.inf
+    with np.errstate(divide="ignore", invalid="ignore"):
+        drift = np.where(mag > 0, absdrift / mag, np.where(absdrift == 0, 0.0, np.inf))
+    conv = (drift <= check.rtol / check.safety) | ((mag <= floor) & (absdrift <= floor))
+    return drift, absdrift, inv, conv, floors
 
 
 def _analytic_table(
@@ -217,8 +294,11 @@ def _analytic_table(
         n = np.arange(b.n_min, b.n_min + nmax + 1)
         k = analytic.wavenumber(b.family, n)
         vals = np.asarray(b(k), dtype=complex)
-        fallback = float(np.max(np.abs(vals[: min(10, vals.size)]))) or 1.0
+        head = np.abs(vals[: min(10, vals.size)])
+        fallback = float(np.max(head[np.isfinite(head)], initial=0.0)) or 1.0
         for ni, ki, vi in zip(n[:-1], k[:-1], vals[:-1], strict=True):
+            if not np.isfinite(vi):  # no such mode (shear_minus at k = 0)
+                continue
             scale = abs(vi) if vi != 0 else fallback
             for _ in range(b.multiplicity):
                 rows.append((b.name, int(ni), float(ki), complex(vi), b.fields, scale))
@@ -264,9 +344,7 @@ def _match(
         e.rel_error = abs(e.value - val) / sc
 
 
-def _labels(
-    raw: RawSpectrum, base: BaseState, state: str, drift: NDArray, inv: NDArray, conv: NDArray
-) -> list[Eigenvalue]:
+def _labels(raw: RawSpectrum, base: BaseState, state: str) -> list[Eigenvalue]:
     disc = base.disc
     y = disc.y
     wq = np.asarray(disc.grid.weights)
@@ -302,8 +380,7 @@ def _labels(
         f = dom[j]
         k = None if modes[j] is None else float(analytic.wavenumber(FIELD_FAMILY[f], modes[j]))
         out.append(Eigenvalue(value=complex(raw.values[j]), branch=names[f], mode=modes[j], k=k,
-                              field=f, converged=bool(conv[j]), drift=float(drift[j]),
-                              inverse_drift=float(inv[j])))
+                              field=f))
     return out
 
 
@@ -328,9 +405,11 @@ def compute_spectrum(
     phi0: float | None = None,
     c0: float | None = None,
     M2: int | None = None,
+    M3: int | None = None,
     target: complex | None = None,
     neigs: int | None = None,
-    drift_rtol: float = 1e-6,
+    drift_rtol: float = 1e-8,
+    drift_floor: float = 1e-14,
     nmodes_table: int | None = None,
 ) -> Spectrum:
     """The labelled spectrum (see the module docstring).  Raises ``ValueError`` on bad input."""
@@ -339,16 +418,31 @@ def compute_spectrum(
         raise ValueError(f"state = {state!r} is not one of {', '.join(STATES)}")
     M = check_resolution(M)
     M2 = check_resolution(M2 if M2 is not None else int(round(1.5 * M)), "M2")
+    M3 = check_resolution(M3 if M3 is not None else int(round(1.25 * M)), "M3") if M3 != 0 else 0
+    extra = [M2] + ([M3] if M3 and M3 not in (M, M2) else [])
     if target is not None and neigs is not None and neigs < 1:
         raise ValueError(f"neigs = {neigs} is outside the allowed range [1, inf)")
+    check = DriftCheck(float(drift_rtol), float(drift_floor))
     base = make_base_state(spec, state, params, M, phi0=phi0, c0=c0)
-    base2 = make_base_state(spec, state, params, M2, phi0=phi0, c0=c0,
-                            guess=_interp(base, M2) if state == "steady" else None)
     raw = _solve(base, target, neigs, vectors=True)
-    raw2 = _solve(base2, target, None if neigs is None else 2 * neigs, vectors=False)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        drift, inv, conv = _drift(raw, raw2, drift_rtol)
-    labels = _labels(raw, base, state, drift, inv, conv)
+    labels = _labels(raw, base, state)
+    names = [e.branch for e in labels]
+    results = []
+    for Mx in extra:
+        bx = make_base_state(spec, state, params, Mx, phi0=phi0, c0=c0,
+                             guess=_interp(base, Mx) if state == "steady" else None)
+        rawx = _solve(bx, target, None if neigs is None else 2 * neigs, vectors=False)
+        results.append(_drift(raw, rawx, names, check))
+    # the worst of the resolutions: a rounding-limited eigenvalue whose error happens to repeat
+    # at one resolution does not repeat at two
+    drift = np.max([r[0] for r in results], axis=0)
+    absdrift = np.max([r[1] for r in results], axis=0)
+    inv = results[0][2]
+    conv = np.logical_and.reduce([r[3] for r in results])
+    floors = results[0][4]
+    for e, d, da, iv, c in zip(labels, drift, absdrift, inv, conv, strict=True):
+        e.drift, e.drift_abs, e.inverse_drift = float(d), float(da), float(iv)
+        e.converged = bool(c)
     branches: list[analytic.Branch] = []
     if state in ("uniform", "solvent", "shear"):
         branches = analytic.branches(spec, state, base.params, phi0=phi0, c0=c0)
@@ -357,7 +451,10 @@ def compute_spectrum(
         _match(labels, raw, table)
     labels.sort(key=lambda e: (-e.value.real, -abs(e.value.imag)))
     info = {"branches": branches, "n_infinite": raw.n_infinite, "blocks": raw.blocks,
-            "base": base.info}
+            "base": base.info,
+            "drift_check": {"n2": M2, "n3": extra[1] if len(extra) > 1 else None,
+                            "rtol": check.rtol, "safety": check.safety,
+                            "floor_rtol": check.floor_rtol, "floors": floors}}
     return Spectrum(spec.number, state, M, M2, labels, base, base.params, info)
 
 

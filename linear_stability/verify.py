@@ -12,7 +12,11 @@ the relative error and the tolerance it must meet:
    (phase branch, chi = 0.65, phi0 = 0.2; model-3 stress branch; tolerance 1e-5) -- once with
    this package's Radau IIA integration of the collocation residual (amplitude 1e-8), once with
    the project's transient solver (``spectral.biofilm`` + SBDF4, amplitude 1e-4) -- and at the
-   sheared state (d), where the reference is the EVP (and the 30-digit normal-mode value).
+   sheared state (d), where the reference is the EVP (and the 30-digit normal-mode value);
+4. *drift filter*: every eigenvalue the drift test of :class:`~linear_stability.spectrum.
+   DriftCheck` calls ``converged`` against the nearest exact value of *all* modes
+   (:func:`drift_audit`; models 1, 2, 3, states uniform, solvent and shear; tolerance 1e-8):
+   a spurious eigenvalue let through shows as a large error.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from linear_stability import analytic
 from linear_stability.fourier import dispersion_eigenvalues
@@ -155,6 +160,106 @@ def transient_checks(params: Mapping[str, Any], phi0: float = 0.2, M: int = 32) 
     return out
 
 
+def reference_values(spec: Any, nmax: int | None = None) -> dict[str, NDArray]:
+    """Exact eigenvalues of every mode ``n = 0 ... nmax`` (default ``M + 2``) of the state of
+    ``spec``, keyed by the field that dominates their eigenvectors.
+
+    States uniform and solvent: the closed-form branches at their admissible wavenumbers (each
+    under the fields of its block).  State shear: the 30-digit eigenvalues of the normal-mode
+    matrix ``M(k)`` at ``k = n pi`` for every field but the nutrient, and the nutrient's closed
+    form at ``k = (n + 1/2) pi`` (it decouples).
+    """
+    from linear_stability.operators import FIELDS
+
+    nmax = spec.M + 2 if nmax is None else int(nmax)
+    n = np.arange(nmax + 1)
+    out: dict[str, list[NDArray]] = {f: [] for f in FIELDS}
+    if spec.state in ("uniform", "solvent"):
+        for b in spec.info["branches"]:
+            nb = n[n >= b.n_min]
+            vals = np.asarray(b(analytic.wavenumber(b.family, nb)), dtype=complex)
+            for f in b.fields:
+                out[f].append(vals)
+    elif spec.state == "shear":
+        base = spec.base.info
+        phi0 = float(base.get("phi0", 0.2)) if isinstance(base, Mapping) else 0.2
+        k = np.pi * n
+        ev = np.asarray(_shear_reference(spec.model, spec.params, k, phi0)).ravel()
+        for f in FIELDS:
+            if f != "c":
+                out[f].append(ev)
+        out["c"].append(np.asarray(analytic._nutrient_at_k(spec.params, phi0, np.pi * (n + 0.5)),
+                                   dtype=complex))
+    else:
+        raise ValueError(f"state = {spec.state!r} has no exact reference (one of uniform, "
+                         "solvent, shear)")
+    return {f: (np.concatenate(v) if v else np.zeros(0, complex)) for f, v in out.items()}
+
+
+_SHEAR_REF: dict[tuple, NDArray] = {}
+
+
+def _shear_reference(model: int, params: Mapping[str, Any], k: NDArray, phi0: float) -> NDArray:
+    gdot = float(params["v_shear"])
+    key = (model, analytic._params_key(params), phi0, k.size)
+    if key not in _SHEAR_REF:
+        base = analytic._shear_base(params, phi0, gdot)
+        _SHEAR_REF[key] = analytic._admissible_eigenvalues(model, params, k, base, precise=True)
+    return _SHEAR_REF[key]
+
+
+def drift_audit(spec: Any, ref: dict[str, NDArray] | None = None) -> tuple[float, Any, complex]:
+    """The worst ``converged`` eigenvalue of ``spec`` against the exact values of every mode:
+    ``(error, eigenvalue, nearest exact value)``.
+
+    ``error = min |lambda - a| / |a|`` over the exact values ``a`` of the eigenvalue's dominant
+    field (:func:`reference_values`); for ``a = 0`` (the conserved mass of a biomass
+    eigenvector) the scale is the median ``|lambda|`` of that branch.  Nothing converged gives
+    ``(0, None, 0)``.
+    """
+    ref = reference_values(spec) if ref is None else ref
+    floors = spec.info.get("drift_check", {}).get("floors", {})
+    frtol = spec.info.get("drift_check", {}).get("floor_rtol", 0.0) or 1.0
+    worst: tuple[float, Any, complex] = (0.0, None, 0.0)
+    for e in spec.eigenvalues:
+        if not e.converged:
+            continue
+        a = ref.get(e.field, np.zeros(0, complex))
+        a = a[np.isfinite(a)]
+        if e.field != "phi":
+            a = a[a != 0]
+        if a.size == 0:
+            worst = max(worst, (math.inf, e, complex("nan")), key=lambda t: t[0])
+            continue
+        zero_scale = max(floors.get(e.branch, 0.0) / frtol, 1e-300)
+        scale = np.where(a != 0, np.abs(a), zero_scale)
+        err = np.abs(e.value - a) / scale
+        i = int(np.argmin(err))
+        if err[i] > worst[0] or worst[1] is None:
+            worst = (float(err[i]), e, complex(a[i]))
+    return worst
+
+
+def drift_checks(params: Mapping[str, Any], M: int = 64, phi0: float = 0.2,
+                 spectra: dict | None = None, tol: float = 1e-8) -> list[Check]:
+    """One row per model and state (uniform, solvent, shear): :func:`drift_audit`."""
+    out = []
+    spectra = dict(spectra or {})
+    for model in MODELS:
+        for state, kw in (("uniform", {"phi0": phi0}), ("solvent", {"c0": 1.0}),
+                          ("shear", {"phi0": phi0})):
+            spec = spectra.get((model, state))
+            if spec is None:
+                spec = compute_spectrum(model, state, params, M, **kw)
+            err, e, a = drift_audit(spec)
+            nconv = sum(x.converged for x in spec.eigenvalues)
+            out.append(Check(f"drift filter M={M} model {model} {state}: worst of {nconv} "
+                             "converged vs exact (all modes)",
+                             float(np.real(a)) if e is not None else 0.0,
+                             float(e.value.real) if e is not None else 0.0, err, tol))
+    return out
+
+
 def run_verification(params: Mapping[str, Any] | None = None, M: int = 64) -> list[Check]:
     """All checks with ``params`` (default: preset ``fig5``, chi = 0.65)."""
     if params is None:
@@ -162,8 +267,9 @@ def run_verification(params: Mapping[str, Any] | None = None, M: int = 64) -> li
 
         params = make_parameters("fig5")
     checks = symbolic_checks(params)
-    evp, _ = evp_checks(params, M)
+    evp, spectra = evp_checks(params, M)
     checks += evp
+    checks += drift_checks(params, M, spectra=spectra)
     checks += transient_checks(params)
     return checks
 

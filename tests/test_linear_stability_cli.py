@@ -32,7 +32,7 @@ def test_eigs_json(capsys: pytest.CaptureFixture) -> None:
                        "--preset", "fig5", "--n", "24", "--json")
     assert code == 0
     d = json.loads(out)
-    assert list(d) == ["model", "state", "parameters", "n", "eigenvalues"]
+    assert list(d)[:5] == ["model", "state", "parameters", "n", "eigenvalues"]
     assert d["model"] == 3 and d["state"] == "uniform" and d["n"] == 24
     e0 = d["eigenvalues"][0]
     assert e0["branch"] == "phase" and e0["mode"] == 1 and e0["converged"] is True
@@ -76,7 +76,8 @@ def test_steady_state_newton_and_spectrum() -> None:
     phi = base.fields()["phi"]
     assert base.info["converged"] and phi.max() > 0.3 and phi.min() < 1e-3
     assert abs(float(base.disc.grid.weights @ phi) - 0.2) < 1e-12
-    spec = compute_spectrum(2, "steady", p, 80, phi0=0.2)
+    # the computed profile limits the slow modes to ~1e-8: the sign needs only 1e-6
+    spec = compute_spectrum(2, "steady", p, 80, phi0=0.2, drift_rtol=1e-6)
     conv = [e for e in spec.eigenvalues if e.converged]
     assert len(conv) > 20
     # a phase-separated steady state is linearly stable (up to the conserved-mass zero mode)

@@ -3,6 +3,8 @@ the first 10 modes of every branch at M = 64, all three models, base states (a) 
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import scipy.linalg as sla
@@ -72,10 +74,16 @@ def test_block_structure_at_uniform_state(spectra: dict) -> None:
 
 def test_json_layout(spectra: dict) -> None:
     d = spectra[1, "uniform"].to_json()
-    assert list(d) == ["model", "state", "parameters", "n", "eigenvalues"]
+    # the keys of 0.1.0 first, in their order; then the additions
+    assert list(d)[:5] == ["model", "state", "parameters", "n", "eigenvalues"]
+    assert {"drift_check"} <= set(d)
+    assert set(d["drift_check"]) == {"n2", "n3", "rtol", "safety", "floor_rtol",
+                                      "floors"}
     e = d["eigenvalues"][0]
-    assert list(e) == ["re", "im", "branch", "mode", "k", "analytic_re", "analytic_im",
-                       "rel_error", "converged"]
+    assert list(e)[:9] == ["re", "im", "branch", "mode", "k", "analytic_re", "analytic_im",
+                           "rel_error", "converged"]
+    assert {"drift", "drift_abs"} <= set(e)
+    json.dumps(d, allow_nan=False)  # strict JSON: no inf/NaN (an unpaired drift is null)
     assert d["n"] == 64 and d["parameters"]["chi"] == 0.65
 
 
