@@ -137,7 +137,8 @@ def cmd_eigs(args: argparse.Namespace) -> int:
     neigs = args.neigs if args.neigs is not None else (10 if target is not None else None)
     try:
         spec = compute_spectrum(args.model, args.state, params, args.n, phi0=args.phi0,
-                                c0=args.c0, target=target, neigs=neigs)
+                                c0=args.c0, target=target, neigs=neigs,
+                                regularisation=args.regularisation)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     if args.plot:
@@ -152,6 +153,13 @@ def cmd_eigs(args: argparse.Namespace) -> int:
     print(f"model {spec.model}, state {spec.state}, n = {spec.M} (drift check at {at}), "
           f"{len(spec.eigenvalues)} finite eigenvalues, "
           f"{sum(e.converged for e in spec.eigenvalues)} converged")
+    reg = spec.info.get("regularisation") or {}
+    terms = f"phi_v = {reg.get('phi_v', 0):g}" + (
+        f", phi_d = {reg['phi_d']:g}" if reg.get("phi_d") is not None else "")
+    print(f"regularisation ({reg.get('mode')}): {terms} -- {reg.get('reason')}")
+    note = spec.info.get("base", {}).get("note")
+    if note:
+        print(f"base state: {note}")
     print(f"converged: relative drift between the resolutions <= {dc['rtol']:g}/{dc['safety']:g}"
           f" (or zero to the branch floor {dc['floor_rtol']:g} x its median |lambda|)")
     print(f"{'re':>16} {'im':>12} {'branch':>12} {'mode':>5} {'k':>10} {'analytic':>16} "
@@ -205,6 +213,10 @@ def add_eigs(sub: Any) -> None:
                    "write a negative one as --target=-1e-3)")
     p.add_argument("--neigs", type=int, default=None, metavar="K",
                    help="number of eigenvalues nearest the target (default 10)")
+    p.add_argument("--regularisation", choices=["auto", "on", "off"], default="auto",
+                   help="phi_v (stress kinematics' 1/phi) and model 3's phi_d: 'auto' (default) "
+                   "solves the model as printed where min phi > 10 max(phi_v, phi_d), 'on' "
+                   "always uses them, 'off' never (not at the solvent state)")
     p.add_argument("--max-rows", type=int, default=40, help="table rows (text output)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--plot", default=None, metavar="FILE", help="spectrum figure (PDF/PNG)")

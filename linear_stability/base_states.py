@@ -32,6 +32,133 @@ Array = NDArray[np.float64]
 
 STATES: tuple[str, ...] = ("uniform", "solvent", "steady", "shear")
 
+#: ``regularisation`` of :func:`make_base_state`: ``on`` uses ``params.phi_v`` (the stress
+#: kinematics' cutoff ``phi/(phi^2 + phi_v^2)`` for ``1/phi``) and model 3's ``phi_d``
+#: (``q = phi + phi_d`` in the stress diffusion); ``off`` solves the model as printed
+#: (``phi_v = phi_d = 0``); ``auto`` is ``off`` where the base state's biomass is far from 0
+#: (``min phi > 10 max(phi_v, phi_d)``: uniform and sheared states), ``on`` elsewhere.
+REGULARISATION: tuple[str, ...] = ("auto", "on", "off")
+
+
+def spinodal(N: float, chi: float) -> tuple[float, float] | None:
+    """The spinodal ``h''(phi) = 0`` of the Flory-Huggins energy
+    ``h = phi ln(phi)/N + (1 - phi) ln(1 - phi) + chi phi (1 - phi)``: ``(lo, hi)``, or ``None``
+    below the critical ``chi_c = (1 + N^-1/2)^2 / 2``."""
+    # 1/(N phi) + 1/(1 - phi) - 2 chi = 0  <=>  2 chi N phi^2 + (N - 1 - 2 chi N) phi + 1 = 0
+    a, b, c = 2.0 * chi * N, N - 1.0 - 2.0 * chi * N, 1.0
+    disc = b * b - 4.0 * a * c
+    if chi <= 0 or b >= 0 or disc <= 0:
+        return None
+    r = np.sqrt(disc)
+    lo = 2.0 * c / (-b + r)  # stable forms of the two roots
+    hi = (-b + r) / (2.0 * a)
+    return float(lo), float(hi)
+
+
+def binodal(N: float, chi: float) -> tuple[float, float] | None:
+    """The binodal (coexisting compositions, common tangent of ``h``): ``(lo, hi)`` with
+    ``h'(lo) = h'(hi)`` and ``h(lo) - lo h'(lo) = h(hi) - hi h'(hi)``; ``None`` below the critical
+    point.  Newton's method in ``(ln lo, ln(hi/(1 - hi)))`` from the spinodal outwards."""
+    sp_ = spinodal(N, chi)
+    if sp_ is None:
+        return None
+
+    def h(x: float) -> float:
+        return x * np.log(x) / N + (1 - x) * np.log1p(-x) + chi * x * (1 - x)
+
+    def dh(x: float) -> float:
+        return (np.log(x) + 1.0) / N - np.log1p(-x) - 1.0 + chi * (1.0 - 2.0 * x)
+
+    def d2h(x: float) -> float:
+        return 1.0 / (N * x) + 1.0 / (1.0 - x) - 2.0 * chi
+
+    lo, hi = sp_
+    # start: the symmetric (N = 1) estimate pushed out of the spinodal
+    b0 = min(0.5 * (hi + 1.0), 1.5 * hi)
+    u = np.array([np.log(lo) - 2.0, np.log(b0 / (1.0 - b0))])
+    for _ in range(200):
+        a, b = np.exp(u[0]), 1.0 / (1.0 + np.exp(-u[1]))
+        F = np.array([dh(a) - dh(b), (h(a) - a * dh(a)) - (h(b) - b * dh(b))])
+        # d/du: da/du0 = a, db/du1 = b (1 - b)
+        J = np.array([[d2h(a) * a, -d2h(b) * b * (1 - b)],
+                      [-a * d2h(a) * a, b * d2h(b) * b * (1 - b)]])
+        try:
+            step = np.linalg.solve(J, -F)
+        except np.linalg.LinAlgError:
+            return None
+        t = 1.0
+        while t > 1e-8:
+            un = u + t * step
+            an, bn = np.exp(un[0]), 1.0 / (1.0 + np.exp(-un[1]))
+            if 0 < an < lo and hi < bn < 1:
+                Fn = np.array([dh(an) - dh(bn), (h(an) - an * dh(an)) - (h(bn) - bn * dh(bn))])
+                if np.linalg.norm(Fn) < np.linalg.norm(F) or np.linalg.norm(Fn) < 1e-15:
+                    break
+            t *= 0.5
+        else:
+            break
+        u = un
+        if np.max(np.abs(t * step)) < 1e-14:
+            break
+    a, b = float(np.exp(u[0])), float(1.0 / (1.0 + np.exp(-u[1])))
+    res = max(abs(dh(a) - dh(b)), abs((h(a) - a * dh(a)) - (h(b) - b * dh(b))))
+    return (a, b) if res < 1e-10 else None
+
+
+def phase_diagram_note(N: float, chi: float, phi0: float, phi: Array) -> dict[str, Any]:
+    """``{"binodal", "spinodal", "uniform", "note"}`` for a steady profile ``phi`` of mean
+    ``phi0``: whether it is the uniform state, and why (where ``phi0`` lies in the phase
+    diagram of the Flory-Huggins energy at ``chi``, ``N``)."""
+    bi, spn = binodal(N, chi), spinodal(N, chi)
+    uniform = bool(float(np.max(phi) - np.min(phi)) <= 1e-8 * phi0)
+    where = f"chi = {chi:g}, N = {N:g}"
+    if bi is None:
+        chi_c = 0.5 * (1.0 + N ** -0.5) ** 2
+        why = f"{where} is below the critical chi_c = {chi_c:.6g}: no phase separation"
+    elif not (bi[0] < phi0 < bi[1]):
+        why = (f"phi0 = {phi0:g} lies outside the binodal [{bi[0]:.4g}, {bi[1]:.4g}] at {where}: "
+               "the uniform state is the free-energy minimum")
+    elif spn is not None and not (spn[0] < phi0 < spn[1]):
+        why = (f"phi0 = {phi0:g} lies between the binodal [{bi[0]:.4g}, {bi[1]:.4g}] and the "
+               f"spinodal [{spn[0]:.4g}, {spn[1]:.4g}] at {where}: the uniform state is "
+               "metastable (linearly stable)")
+    else:
+        why = (f"phi0 = {phi0:g} lies inside the spinodal [{spn[0]:.4g}, {spn[1]:.4g}] at "
+               f"{where}: the uniform state is linearly unstable")
+    note = ("the steady profile is the uniform state phi = phi0: " if uniform
+            else "a non-uniform (phase-separated) steady profile; ") + why
+    return {"binodal": None if bi is None else list(bi),
+            "spinodal": None if spn is None else list(spn), "uniform": uniform, "note": note}
+
+
+def regularisation_choice(
+    state: str, params: Any, phi_min: float, phi_d: float, mode: str, stress_diffusion: bool
+) -> dict[str, Any]:
+    """The regularisation actually used: ``{"mode", "phi_v", "phi_d", "reason"}``
+    (``phi_d`` is ``None`` for models without stress diffusion)."""
+    if mode not in REGULARISATION:
+        raise ValueError(f"regularisation = {mode!r} is not one of {', '.join(REGULARISATION)}")
+    phi_v = float(params["phi_v"])
+    pd = float(phi_d) if stress_diffusion else 0.0
+    scale = max(phi_v, pd)
+    if mode == "auto":
+        if scale == 0.0:
+            use, why = False, "phi_v = 0 (and phi_d = 0) given"
+        elif phi_min > 10.0 * scale:
+            use, why = False, (f"min phi = {phi_min:g} > 10 max(phi_v, phi_d) = {10 * scale:g}: "
+                               "the model as printed (no regularisation)")
+        else:
+            use, why = True, (f"min phi = {phi_min:.3g} <= 10 max(phi_v, phi_d) = {10 * scale:g}:"
+                              " the base state needs the regularisation of 1/phi")
+    else:
+        use = mode == "on"
+        why = "requested" + ("" if use else ": the model as printed")
+    if not use and phi_min <= 0.0:
+        raise ValueError(f"regularisation = 'off' is not possible at state {state!r}: phi = 0 "
+                         "there and the stress kinematics divide by phi (use 'on' or 'auto')")
+    return {"mode": mode, "phi_v": phi_v if use else 0.0,
+            "phi_d": (pd if use else 0.0) if stress_diffusion else None, "reason": why}
+
 
 @dataclass
 class BaseState:
@@ -78,10 +205,41 @@ def make_base_state(
     c0: float | None = None,
     phi_d: float = 1e-3,
     guess: Any = None,
+    regularisation: str = "on",
 ) -> BaseState:
-    """Build base state ``state`` of model ``model`` on ``M + 1`` nodes (see module docstring)."""
+    """Build base state ``state`` of model ``model`` on ``M + 1`` nodes (see module docstring).
+
+    ``regularisation`` (:data:`REGULARISATION`) decides whether ``phi_v`` and ``phi_d`` enter;
+    the choice is in ``info["regularisation"]``.
+    """
     if state not in STATES:
         raise ValueError(f"state = {state!r} is not one of {', '.join(STATES)}")
+    if regularisation not in REGULARISATION:
+        raise ValueError(f"regularisation = {regularisation!r} is not one of "
+                         f"{', '.join(REGULARISATION)}")
+    from symbolic.models import model_spec
+
+    sd = model_spec(model).stress_diffusion
+    if state == "solvent":
+        reg = regularisation_choice(state, params, 0.0, phi_d, regularisation, sd)
+    elif state in ("uniform", "shear"):
+        reg = regularisation_choice(state, params, check_phi0(0.2 if phi0 is None else phi0),
+                                    phi_d, regularisation, sd)
+    else:  # steady: decided below from the profile's minimum (the regularisation enters only
+        # the stress equations, which do not feed the steady biomass profile)
+        reg = None
+    if reg is not None:
+        params = _with(params, phi_v=reg["phi_v"])
+        phi_d = reg["phi_d"] if reg["phi_d"] is not None else phi_d
+    out = _make_base_state(model, state, params, M, phi0, c0, phi_d, guess, regularisation, sd)
+    if reg is not None:
+        out.info["regularisation"] = reg
+    return out
+
+
+def _make_base_state(model: Any, state: str, params: Any, M: int, phi0: float | None,
+                     c0: float | None, phi_d: float, guess: Any, regularisation: str,
+                     sd: bool) -> BaseState:
     if state == "solvent":
         c0 = 1.0 if c0 is None else float(c0)
         if not (np.isfinite(c0) and c0 >= 0):
@@ -129,12 +287,18 @@ def make_base_state(
             "N = 1000 the dilute phase is ~exp(-N) and the profile has an unresolvable "
             "contact-line layer: try a smaller N (e.g. --set N=200) or a larger n"
         )
+    reg = regularisation_choice(state, p, float(phi.min()), phi_d, regularisation, sd)
+    if reg["phi_v"] != float(p["phi_v"]) or (sd and reg["phi_d"] != phi_d):
+        p = _with(p, phi_v=reg["phi_v"])
+        disc = Discretisation(model, p, M, phi_d=reg["phi_d"] if sd else phi_d)
+    info["regularisation"] = reg
     f = _zero_fields(disc.n)
     f["phi"] = phi
     f["w"] = -float(p["Gamma1"]) * (disc.D2 @ phi)
     X = polish_steady(disc, disc.join(f), phi0)
     info.update({"phi0": phi0, "mu0": mu0,
                  "residual_after_polish": float(np.max(np.abs(_phi_w_residual(disc, X))))})
+    info.update(phase_diagram_note(float(p["N"]), float(p["chi"]), phi0, phi))
     return BaseState(state, disc, X, info)
 
 

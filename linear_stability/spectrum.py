@@ -86,6 +86,21 @@ class Eigenvalue:
         }
 
 
+def _jsonable(obj: Any) -> Any:
+    """Floats, strings, bools, lists and dicts of them (numpy scalars converted)."""
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return _finite_or_none(float(obj))
+    return obj if obj is None or isinstance(obj, str) else str(obj)
+
+
 def _finite_or_none(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
@@ -121,6 +136,8 @@ class Spectrum:
             "n": self.M,
             "eigenvalues": [e.to_json() for e in self.eigenvalues],
             "drift_check": self.info.get("drift_check"),
+            "regularisation": self.info.get("regularisation"),
+            "base_state": _jsonable(self.info.get("base", {})),
         }
 
     def values(self) -> NDArray[np.complex128]:
@@ -411,8 +428,15 @@ def compute_spectrum(
     drift_rtol: float = 1e-8,
     drift_floor: float = 1e-14,
     nmodes_table: int | None = None,
+    regularisation: str = "auto",
 ) -> Spectrum:
-    """The labelled spectrum (see the module docstring).  Raises ``ValueError`` on bad input."""
+    """The labelled spectrum (see the module docstring).  Raises ``ValueError`` on bad input.
+
+    ``regularisation`` (``auto``, ``on``, ``off``; :data:`~linear_stability.base_states.
+    REGULARISATION`): by default the model as printed (``phi_v = phi_d = 0``) about states whose
+    biomass is far from 0, ``params.phi_v`` and ``phi_d = 1e-3`` where it is not (solvent,
+    steady profiles with a dilute phase); the choice is ``info["regularisation"]``.
+    """
     spec = model_spec(model)
     if state not in STATES:
         raise ValueError(f"state = {state!r} is not one of {', '.join(STATES)}")
@@ -423,14 +447,16 @@ def compute_spectrum(
     if target is not None and neigs is not None and neigs < 1:
         raise ValueError(f"neigs = {neigs} is outside the allowed range [1, inf)")
     check = DriftCheck(float(drift_rtol), float(drift_floor))
-    base = make_base_state(spec, state, params, M, phi0=phi0, c0=c0)
+    base = make_base_state(spec, state, params, M, phi0=phi0, c0=c0,
+                           regularisation=regularisation)
     raw = _solve(base, target, neigs, vectors=True)
     labels = _labels(raw, base, state)
     names = [e.branch for e in labels]
     results = []
     for Mx in extra:
         bx = make_base_state(spec, state, params, Mx, phi0=phi0, c0=c0,
-                             guess=_interp(base, Mx) if state == "steady" else None)
+                             guess=_interp(base, Mx) if state == "steady" else None,
+                             regularisation=regularisation)
         rawx = _solve(bx, target, None if neigs is None else 2 * neigs, vectors=False)
         results.append(_drift(raw, rawx, names, check))
     # the worst of the resolutions: a rounding-limited eigenvalue whose error happens to repeat
@@ -451,7 +477,7 @@ def compute_spectrum(
         _match(labels, raw, table)
     labels.sort(key=lambda e: (-e.value.real, -abs(e.value.imag)))
     info = {"branches": branches, "n_infinite": raw.n_infinite, "blocks": raw.blocks,
-            "base": base.info,
+            "base": base.info, "regularisation": base.info.get("regularisation"),
             "drift_check": {"n2": M2, "n3": extra[1] if len(extra) > 1 else None,
                             "rtol": check.rtol, "safety": check.safety,
                             "floor_rtol": check.floor_rtol, "floors": floors}}

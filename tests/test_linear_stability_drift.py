@@ -123,9 +123,10 @@ def _first_ten_normal_modes_converged(spec) -> None:
     from linear_stability import analytic
 
     k = np.pi * np.arange(10)
-    base = analytic._shear_base(PARAMS, 0.2, float(PARAMS["v_shear"]))
-    ev = analytic._admissible_eigenvalues(3, PARAMS, k, base, precise=True)
-    nut = analytic._nutrient_at_k(PARAMS, 0.2, k)
+    P = spec.params  # with the regularisation the spectrum used
+    base = analytic._shear_base(P, 0.2, float(P["v_shear"]))
+    ev = analytic._admissible_eigenvalues(3, P, k, base, precise=True)
+    nut = analytic._nutrient_at_k(P, 0.2, k)
     exact = []
     for i in range(k.size):
         row = ev[i][np.isfinite(ev[i])]
