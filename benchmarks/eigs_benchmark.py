@@ -2,7 +2,8 @@
 
 * full spectrum of all fields (7 fields + the auxiliary w) at M = 128: assembly of the pencil
   (complex-step Jacobian), dense QZ block by block, and the whole labelled
-  ``compute_spectrum`` (which also solves at M2 = 1.5 M for the drift check);
+  ``compute_spectrum`` (which also solves at M2 = 1.5 M and M3 = 1.25 M for the drift check),
+  with its number of ``converged`` eigenvalues;
 * the 10 eigenvalues nearest a target by shift-invert Arnoldi at M = 128;
 * optionally Dedalus 3's EVP on the biomass branch (first-order formulation, as in
   the Dedalus documentation), run in a separate interpreter given by ``--dedalus-python`` (a venv
@@ -160,13 +161,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"Full spectra, all fields, M = {args.M} (best of {args.repeat}):")
     print(f"{'model':>5} {'state':>8} {'unknowns':>8} {'finite':>6} {'blocks':>6} "
           f"{'assemble':>9} {'dense QZ':>9} {'full':>7} {'labelled*':>9} {'sparse 10':>9} "
-          f"{'sparse/dense':>12}")
+          f"{'sparse/dense':>12} {'converged':>9}")
     for r in full:
         print(f"{r['model']:>5} {r['state']:>8} {r['unknowns']:>8} {r['finite']:>6} "
               f"{r['blocks']:>6} {r['assemble_s']:>8.3f}s {r['dense_s']:>8.3f}s "
               f"{r['full_spectrum_s']:>6.2f}s {r['labelled_s']:>8.2f}s "
-              f"{r['sparse10_s']:>8.3f}s {r['sparse_vs_dense']:>12.1e}")
-    print("* labelled = compute_spectrum: both resolutions (M and 1.5 M), labels, matching")
+              f"{r['sparse10_s']:>8.3f}s {r['sparse_vs_dense']:>12.1e} {r['converged']:>9}")
+    print("* labelled = compute_spectrum: the three resolutions (M, 1.5 M and 1.25 M, the drift "
+          "test), labels, matching")
     print("\nBiomass branch, first 10 modes (n = 1..10), fig5, phi0 = 0.2:")
     for r in bio:
         if "error" in r:

@@ -146,3 +146,24 @@ def test_dispersion_documented_keys_cover_both_states() -> None:
         for model in (1, 2, 3):
             names |= set(branch_info(model, state)) | set(ALIASES[state])
     assert names == _documented_branches()
+
+
+def test_eigs_names_the_regularisation_and_the_steady_state(capsys: pytest.CaptureFixture
+                                                            ) -> None:
+    code, out, _ = run(capsys, "eigs", "--model", "3", "--state", "uniform", "--n", "16",
+                       "--max-rows", "2")
+    assert code == 0
+    assert "regularisation (auto): phi_v = 0, phi_d = 0" in out and "as printed" in out
+    assert any(line.split()[-2:] == ["drift", "conv"] for line in out.splitlines())
+    code, out, _ = run(capsys, "eigs", "--model", "3", "--state", "uniform", "--n", "16",
+                       "--regularisation", "on", "--json")
+    reg = json.loads(out)["regularisation"]
+    assert reg == {"mode": "on", "phi_v": 1e-3, "phi_d": 1e-3, "reason": "requested"}
+    code, out, _ = run(capsys, "eigs", "--model", "2", "--state", "steady", "--n", "16",
+                       "--max-rows", "1")
+    assert code == 0
+    assert "base state: the steady profile is the uniform state" in out
+    assert "outside the binodal [0.001672, 0.1133] at chi = 0.55, N = 1000" in out
+    code, _, err = run(capsys, "eigs", "--model", "2", "--state", "solvent", "--n", "16",
+                       "--regularisation", "off")
+    assert code == 2 and "regularisation = 'off' is not possible" in err
