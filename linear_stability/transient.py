@@ -83,20 +83,28 @@ def measure_rate(
     amplitude: float = 1e-8,
     span: float = 0.5,
     steps: int = 20,
+    regularisation: str = "on",
 ) -> TransientResult:
     """Integrate the nonlinear system from ``X* + amplitude * mode`` and fit the growth rate.
+
+    ``regularisation`` (``on``, as the project's transient solver; ``auto``, ``off``) is used
+    for both the spectrum and the integrated residual.
 
     ``branch``/``mode`` pick the eigenvalue of :func:`compute_spectrum` (its eigenvector is the
     initial perturbation; the matched analytic value, if any, is the reference); ``field`` the
     field whose wall-mode amplitude is measured (default: the eigenvector's dominant field).
     """
-    spec = compute_spectrum(model, state, params, M, phi0=phi0, c0=c0)
+    spec = compute_spectrum(model, state, params, M, phi0=phi0, c0=c0,
+                            regularisation=regularisation)
     cand = [e for e in spec.eigenvalues if e.branch == branch and e.mode == mode]
+    if field is not None and any(e.field == field for e in cand):
+        cand = [e for e in cand if e.field == field]
     if not cand:
         raise ValueError(f"no eigenvalue labelled {branch!r}, mode {mode} in state {state!r}")
     ev = max(cand, key=lambda e: (e.converged, e.rel_error is not None and -e.rel_error))
     field = field or ev.field
-    base = make_base_state(model, state, params, M, phi0=phi0, c0=c0)
+    base = make_base_state(model, state, params, M, phi0=phi0, c0=c0,
+                           regularisation=regularisation)
     disc = base.disc
     R = disc.perturbation_residual(base.X)
     A = disc.jacobian(base.X)
