@@ -49,7 +49,7 @@ def add_dispersion(sub: Any) -> None:
 def cmd_dispersion(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from symbolic.dispersion import DEFAULT_C0, DEFAULT_PHI0, evaluate_branches
+    from symbolic.dispersion import ALIASES, DEFAULT_C0, DEFAULT_PHI0, evaluate_branches
 
     params = parameters(args)
     if args.k is not None:
@@ -77,6 +77,11 @@ def cmd_dispersion(args: argparse.Namespace) -> int:
         plot_dispersion(args.model, args.state, params, k=k, phi0=args.phi0, c0=args.c0,
                         file=args.plot)
     if args.json:
+        # deprecated names (ALIASES), kept in the JSON for one release; not in text output
+        for old, new in ALIASES[args.state].items():
+            out[old] = out[new]
+            if f"{new}_imag" in out:
+                out[f"{old}_imag"] = out[f"{new}_imag"]
         print(
             json.dumps(
                 {
@@ -115,6 +120,8 @@ def _complex(text: str) -> complex:
 
 
 def cmd_eigs(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from linear_stability.base_states import STATES
     from linear_stability.spectrum import compute_spectrum
 
@@ -130,7 +137,8 @@ def cmd_eigs(args: argparse.Namespace) -> int:
     neigs = args.neigs if args.neigs is not None else (10 if target is not None else None)
     try:
         spec = compute_spectrum(args.model, args.state, params, args.n, phi0=args.phi0,
-                                c0=args.c0, target=target, neigs=neigs)
+                                c0=args.c0, target=target, neigs=neigs,
+                                regularisation=args.regularisation)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     if args.plot:
@@ -140,11 +148,22 @@ def cmd_eigs(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(spec.to_json(), indent=2))
         return 0
-    print(f"model {spec.model}, state {spec.state}, n = {spec.M} (drift check at n = {spec.M2}), "
+    dc = spec.info["drift_check"]
+    at = f"n = {dc['n2']}" + (f" and {dc['n3']}" if dc.get("n3") else "")
+    print(f"model {spec.model}, state {spec.state}, n = {spec.M} (drift check at {at}), "
           f"{len(spec.eigenvalues)} finite eigenvalues, "
           f"{sum(e.converged for e in spec.eigenvalues)} converged")
+    reg = spec.info.get("regularisation") or {}
+    terms = f"phi_v = {reg.get('phi_v', 0):g}" + (
+        f", phi_d = {reg['phi_d']:g}" if reg.get("phi_d") is not None else "")
+    print(f"regularisation ({reg.get('mode')}): {terms} -- {reg.get('reason')}")
+    note = spec.info.get("base", {}).get("note")
+    if note:
+        print(f"base state: {note}")
+    print(f"converged: relative drift between the resolutions <= {dc['rtol']:g}/{dc['safety']:g}"
+          f" (or zero to the branch floor {dc['floor_rtol']:g} x its median |lambda|)")
     print(f"{'re':>16} {'im':>12} {'branch':>12} {'mode':>5} {'k':>10} {'analytic':>16} "
-          f"{'rel.err':>9} conv")
+          f"{'rel.err':>9} {'drift':>8} conv")
     rows = spec.eigenvalues if target is not None else [e for e in spec.eigenvalues
                                                          if e.converged][: args.max_rows]
     for e in rows:
@@ -152,8 +171,9 @@ def cmd_eigs(args: argparse.Namespace) -> int:
         r = "" if e.rel_error is None else f"{e.rel_error:9.1e}"
         k = "" if e.k is None else f"{e.k:10.5f}"
         m = "" if e.mode is None else f"{e.mode:5d}"
+        d = f"{e.drift:8.1e}" if np.isfinite(e.drift) else "       -"
         print(f"{e.value.real:16.9e} {e.value.imag:12.4e} {e.branch:>12} {m:>5} {k:>10} "
-              f"{a:>16} {r:>9} {'yes' if e.converged else 'no'}")
+              f"{a:>16} {r:>9} {d} {'yes' if e.converged else 'no'}")
     return 0
 
 
@@ -193,6 +213,10 @@ def add_eigs(sub: Any) -> None:
                    "write a negative one as --target=-1e-3)")
     p.add_argument("--neigs", type=int, default=None, metavar="K",
                    help="number of eigenvalues nearest the target (default 10)")
+    p.add_argument("--regularisation", choices=["auto", "on", "off"], default="auto",
+                   help="phi_v (stress kinematics' 1/phi) and model 3's phi_d: 'auto' (default) "
+                   "solves the model as printed where min phi > 10 max(phi_v, phi_d), 'on' "
+                   "always uses them, 'off' never (not at the solvent state)")
     p.add_argument("--max-rows", type=int, default=40, help="table rows (text output)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--plot", default=None, metavar="FILE", help="spectrum figure (PDF/PNG)")

@@ -32,7 +32,7 @@ def test_eigs_json(capsys: pytest.CaptureFixture) -> None:
                        "--preset", "fig5", "--n", "24", "--json")
     assert code == 0
     d = json.loads(out)
-    assert list(d) == ["model", "state", "parameters", "n", "eigenvalues"]
+    assert list(d)[:5] == ["model", "state", "parameters", "n", "eigenvalues"]
     assert d["model"] == 3 and d["state"] == "uniform" and d["n"] == 24
     e0 = d["eigenvalues"][0]
     assert e0["branch"] == "phase" and e0["mode"] == 1 and e0["converged"] is True
@@ -76,7 +76,8 @@ def test_steady_state_newton_and_spectrum() -> None:
     phi = base.fields()["phi"]
     assert base.info["converged"] and phi.max() > 0.3 and phi.min() < 1e-3
     assert abs(float(base.disc.grid.weights @ phi) - 0.2) < 1e-12
-    spec = compute_spectrum(2, "steady", p, 80, phi0=0.2)
+    # the computed profile limits the slow modes to ~1e-8: the sign needs only 1e-6
+    spec = compute_spectrum(2, "steady", p, 80, phi0=0.2, drift_rtol=1e-6)
     conv = [e for e in spec.eigenvalues if e.converged]
     assert len(conv) > 20
     # a phase-separated steady state is linearly stable (up to the conserved-mass zero mode)
@@ -87,3 +88,82 @@ def test_steady_state_newton_and_spectrum() -> None:
 def test_steady_state_table1_fails_cleanly() -> None:
     with pytest.raises(ValueError, match="N = 1000"):
         make_base_state(2, "steady", make_parameters("fig5"), 32, phi0=0.2)
+
+
+# ---------------------------------------------------------------------------------------------
+# biofilm dispersion: the JSON keys are a contract (issue 20)
+# ---------------------------------------------------------------------------------------------
+
+
+def _documented_branches() -> set[str]:
+    """The branch names README's command table gives for ``biofilm dispersion``."""
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    row = next(line for line in readme.splitlines() if line.startswith("| `biofilm dispersion"))
+    listed = row.split("|")[-2]
+    listed = listed[listed.index("(") + 1: listed.rindex(")")]
+    return set(re.findall(r"`([a-z_]+)`", listed.replace("`NAME_imag`", "")))
+
+
+@pytest.mark.parametrize("model", [1, 2, 3])
+@pytest.mark.parametrize("state", ["uniform", "solvent"])
+def test_dispersion_json_has_the_documented_keys(capsys: pytest.CaptureFixture, model: int,
+                                                 state: str) -> None:
+    from symbolic.dispersion import ALIASES, branch_info
+
+    code, out, _ = run(capsys, "dispersion", "--model", str(model), "--state", state,
+                       "--k", "0,3.14159,31.4159", "--json")
+    assert code == 0
+    d = json.loads(out)
+    keys = set(d["branches"])
+    documented = _documented_branches()
+    real = {key for key in keys if not key.endswith("_imag")}
+    # every key is documented, complex branches add NAME_imag, the biomass mode is 'phase'
+    assert real <= documented, real - documented
+    assert {key[: -len("_imag")] for key in keys - real} <= real
+    assert "phase" in keys
+    info = branch_info(model, state)
+    assert real == set(info) | set(ALIASES[state])
+    for name, b in info.items():
+        assert (f"{name}_imag" in keys) == b.may_be_complex
+    # an alias carries the same numbers as its branch
+    for old, new in ALIASES[state].items():
+        assert d["branches"][old] == d["branches"][new]
+    # the text table's columns are the JSON keys less the deprecated aliases
+    code, text, _ = run(capsys, "dispersion", "--model", str(model), "--state", state,
+                        "--k", "0,3.14159,31.4159")
+    header = text.splitlines()[1].split()
+    assert header[0] == "k" and set(header[1:]) == keys - set(ALIASES[state])
+
+
+def test_dispersion_documented_keys_cover_both_states() -> None:
+    from symbolic.dispersion import ALIASES, branch_info
+
+    names = set()
+    for state in ("uniform", "solvent"):
+        for model in (1, 2, 3):
+            names |= set(branch_info(model, state)) | set(ALIASES[state])
+    assert names == _documented_branches()
+
+
+def test_eigs_names_the_regularisation_and_the_steady_state(capsys: pytest.CaptureFixture
+                                                            ) -> None:
+    code, out, _ = run(capsys, "eigs", "--model", "3", "--state", "uniform", "--n", "16",
+                       "--max-rows", "2")
+    assert code == 0
+    assert "regularisation (auto): phi_v = 0, phi_d = 0" in out and "as printed" in out
+    assert any(line.split()[-2:] == ["drift", "conv"] for line in out.splitlines())
+    code, out, _ = run(capsys, "eigs", "--model", "3", "--state", "uniform", "--n", "16",
+                       "--regularisation", "on", "--json")
+    reg = json.loads(out)["regularisation"]
+    assert reg == {"mode": "on", "phi_v": 1e-3, "phi_d": 1e-3, "reason": "requested"}
+    code, out, _ = run(capsys, "eigs", "--model", "2", "--state", "steady", "--n", "16",
+                       "--max-rows", "1")
+    assert code == 0
+    assert "base state: the steady profile is the uniform state" in out
+    assert "outside the binodal [0.001672, 0.1133] at chi = 0.55, N = 1000" in out
+    code, _, err = run(capsys, "eigs", "--model", "2", "--state", "solvent", "--n", "16",
+                       "--regularisation", "off")
+    assert code == 2 and "regularisation = 'off' is not possible" in err
