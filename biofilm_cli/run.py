@@ -67,7 +67,7 @@ def add_run(sub: Any) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from spectral.biofilm.driver import RunOptions, run
+    from spectral.biofilm.driver import OutputError, RunOptions, run
     from spectral.biofilm.monitors import RunStoppedError
     from spectral.timestepping import available_schemes
     from spectral.timestepping.exceptions import IntegrationError
@@ -105,6 +105,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     except (RunStoppedError, IntegrationError) as exc:
         print(f"biofilm: run stopped: {exc} (snapshots so far kept in {args.out})",
               file=sys.stderr)
+        return 3
+    except OutputError as exc:  # e.g. a full disk; the message says what the file keeps
+        print(f"biofilm: run stopped: {exc}", file=sys.stderr)
         return 3
     if not args.quiet:
         if "warning" in ds.attrs:

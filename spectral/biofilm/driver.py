@@ -37,7 +37,13 @@ from spectral.biofilm.front import AdaptationPolicy, Landing, detect_front
 from spectral.biofilm.initial import Profile, initial_state
 from spectral.biofilm.monitors import RunStoppedError, check_state
 from spectral.biofilm.options import RunOptions, default_error_fields, save_schedule
-from spectral.biofilm.output import GridHistoryWriter, SnapshotWriter, check_writable, open_run
+from spectral.biofilm.output import (
+    GridHistoryWriter,
+    OutputError,
+    SnapshotWriter,
+    check_writable,
+    open_run,
+)
 from spectral.biofilm.problem import BiofilmProblem, Safeguards
 from spectral.biofilm.run_trackers import (
     FrontFollower,
@@ -243,6 +249,9 @@ def _integrate(problem: BiofilmProblem, X0: np.ndarray, t_end: float, times: np.
             error_control=opts.error_control,
         )
         solver_stats = result.stats
+    except OutputError as exc:  # reported below, once the file is written again
+        status = f"failed: {exc}"
+        solver_stats = getattr(getattr(exc, "result", None), "stats", {})
     except (RunStoppedError, IntegrationError) as exc:
         status = f"failed: {exc}"
         solver_stats = getattr(getattr(exc, "result", None), "stats", {})
@@ -261,7 +270,9 @@ def _integrate(problem: BiofilmProblem, X0: np.ndarray, t_end: float, times: np.
                      stats_cpu_time=time.process_time() - c0 - state.output_cpu)
         writer.close(status, remaps=state.remaps, **stats) \
             if isinstance(writer, GridHistoryWriter) else writer.close(status, **stats)
+    if writer.error is not None:  # a write failed (the run stopped there) or closing did
+        raise OutputError(f"{writer.error}; {writer.summary()}")
 
 
-__all__ = ["OUTPUT_FIELDS", "RunOptions", "RunStoppedError", "make_options", "run",
-           "run_attributes"]
+__all__ = ["OUTPUT_FIELDS", "OutputError", "RunOptions", "RunStoppedError", "make_options",
+           "run", "run_attributes"]

@@ -1,12 +1,23 @@
 """netCDF output written as the run goes (netCDF4, unlimited ``t``), read back by xarray.
 
 A run that fails or is interrupted keeps every snapshot already written: each snapshot is
-flushed to disk, and the file's ``status`` attribute says ``running``, ``completed`` or
-``failed: <reason>``.
+flushed to disk, and the file's ``status`` attribute says ``running``, ``completed``,
+``interrupted`` or ``failed: <reason>``.
+
+A write that fails (a full disk, an I/O error) raises :class:`OutputError`, which stops the
+run.  The writer keeps a copy of every snapshot in memory (the driver loads the whole file at
+the end anyway) and then writes the file again, with the snapshots before the failure and
+``status = failed: ...``.  Measured with netCDF4 (HDF5) on a full 200 kB tmpfs: after the
+first ``NetCDF: HDF error`` the file on disk no longer opens in another process, closing it
+fails too, and HDF5 keeps its descriptor open, so the space of the broken file is freed only
+once that descriptor is released (:func:`release_descriptors`).  Rewritten in one go, the
+snapshots before the failure took 202.8 kB where the broken file had held 205.1 kB.
 """
 
 from __future__ import annotations
 
+import errno
+import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -59,12 +70,93 @@ def _attr(v: Any) -> Any:
     return str(v)
 
 
+class OutputError(RuntimeError):
+    """Writing the netCDF output failed (e.g. the disk is full); the message says what failed
+    and, once the writer is closed, what the file keeps."""
+
+
+#: what netCDF4 raises when a write fails: ``RuntimeError("NetCDF: HDF error")`` for HDF5
+#: errors (no errno), an :class:`OSError` subclass for errors with an errno
+_WRITE_ERRORS = (OSError, RuntimeError)
+
+
+def _reason(exc: BaseException, path: Path) -> str:
+    """The cause of a failed write, with the free space of the file system."""
+    text = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+    if isinstance(exc, OSError) and exc.errno == errno.ENOSPC:
+        text = os.strerror(errno.ENOSPC)
+    try:
+        st = os.statvfs(path.parent if str(path.parent) else ".")
+        text += f" ({st.f_bavail * st.f_frsize / 1024:.0f} kB free on its file system)"
+    except (OSError, AttributeError):  # pragma: no cover - no statvfs
+        pass
+    return text
+
+
+def release_descriptors(path: str | Path) -> int:
+    """Point the descriptors this process still holds on ``path`` at ``/dev/null``; return
+    how many.  HDF5 keeps a file open when closing it fails (e.g. on a full disk): until its
+    descriptor is released, removing the file frees no space.  The descriptor stays valid (a
+    later flush by HDF5 goes to ``/dev/null``).  Linux only (``/proc/self/fd``); elsewhere
+    nothing is released."""
+    fd_dir = "/proc/self/fd"
+    try:
+        entries = os.listdir(fd_dir)
+    except OSError:  # pragma: no cover - not Linux
+        return 0
+    target = os.path.realpath(path)
+    n = 0
+    for name in entries:
+        try:
+            link = os.readlink(os.path.join(fd_dir, name))
+        except OSError:
+            continue
+        if link in (target, target + " (deleted)"):
+            null = os.open(os.devnull, os.O_RDWR)
+            try:
+                os.dup2(null, int(name))
+            finally:
+                os.close(null)
+            n += 1
+    return n
+
+
+def _discard(f: netCDF4.Dataset | None, path: Path | None = None, remove: bool = False) -> None:
+    """Close ``f`` ignoring errors, release the descriptors on ``path``, remove it."""
+    if f is not None:
+        try:
+            f.close()
+        except Exception:  # noqa: BLE001 - a broken file: nothing more to do with it
+            pass
+    if path is not None:
+        release_descriptors(path)
+        if remove:
+            try:
+                path.unlink()
+            except FileNotFoundError:
+                pass
+
+
+def _new_file(path: Path) -> netCDF4.Dataset:
+    """A new netCDF4 file; nothing left behind if creating it fails."""
+    try:
+        return netCDF4.Dataset(path, "w", format="NETCDF4")
+    except BaseException:
+        _discard(None, path, remove=True)
+        raise
+
+
 class SnapshotWriter:
     """Appends snapshots ``(t, fields, monitors)`` to a netCDF file, flushing each one.
 
     Written with the netCDF4 library: h5netcdf (used before) spent ~0.4 s per run creating
     the ~30 variables and appending the snapshots, as much as 1000 steps of a run at M = 80
-    (it re-derives the size of the unlimited dimension for every variable)."""
+    (it re-derives the size of the unlimited dimension for every variable).
+
+    A failed write raises :class:`OutputError` (and every later write does); :meth:`close`
+    then writes the file again from the copy in memory (:attr:`records`), with the snapshots
+    before the failure: :attr:`error` says what failed, :attr:`kept` how many snapshots the
+    file holds, :meth:`summary` both in words."""
 
     def __init__(
         self,
@@ -75,61 +167,196 @@ class SnapshotWriter:
     ) -> None:
         self.path = Path(path)
         self.fields = tuple(fields)
-        self._file = netCDF4.Dataset(self.path, "w", format="NETCDF4")
-        f = self._file
-        f.createDimension("y", len(y))
-        f.createDimension("t", None)
-        vy = self.create_variable("y", ("y",))
-        vy[:] = y
-        vy.long_name = "height in the shear cell (substratum y=0, lid y=1)"
-        vt = self.create_variable("t", ("t",))
-        vt.long_name = "dimensionless time (units of t0)"
-        for name in self.fields:
-            self.create_variable(name, ("t", "y"))
-        for name in MONITORS:
-            self.create_variable(name, ("t",))
-        for k, v in attrs.items():
-            f.setncattr(k, _attr(v))
-        f.setncattr("status", "running")
+        self.y = np.array(y, dtype=float)
+        self.attrs = dict(attrs)
+        #: every snapshot written, by variable name (a copy: the file may have to be rewritten)
+        self.records: list[dict[str, Any]] = []
         self.count = 0
         self.max_tail_tau = 0.0
-        f.sync()
+        #: the first write failure (``None``: none)
+        self.error: str | None = None
+        #: snapshots in the file after a failure was repaired by :meth:`close` (``None``: no
+        #: file could be written)
+        self.kept: int | None = None
+        self._dirty = False  # a write was interrupted half-way (e.g. KeyboardInterrupt)
+        self._closed = False
+        self._remaps: Sequence[tuple[float, float, float]] = ()
+        self._file: netCDF4.Dataset | None = None
+        self._file = self._guard("creating", self._create, self.path)
 
-    def create_variable(self, name: str, dims: tuple[str, ...]) -> netCDF4.Variable:
+    # ------------------------------------------------------------------ layout
+    def _variables(self) -> list[tuple[str, tuple[str, ...]]]:
+        """The per-snapshot variables after ``t``, with their dimensions."""
+        return ([(name, ("t", "y")) for name in self.fields]
+                + [(name, ("t",)) for name in MONITORS])
+
+    def _define(self, f: netCDF4.Dataset) -> None:
+        """Dimensions, variables and attributes of a new file (status ``running``)."""
+        f.createDimension("y", len(self.y))
+        f.createDimension("t", None)
+        vy = self.create_variable("y", ("y",), f)
+        vy[:] = self.y
+        vy.long_name = "height in the shear cell (substratum y=0, lid y=1)"
+        vt = self.create_variable("t", ("t",), f)
+        vt.long_name = "dimensionless time (units of t0)"
+        for name, dims in self._variables():
+            self.create_variable(name, dims, f)
+        for k, v in self.attrs.items():
+            f.setncattr(k, _attr(v))
+        f.setncattr("status", "running")
+
+    def _finish(self, f: netCDF4.Dataset) -> None:
+        """What a subclass adds at the end (the front grid: the remaps)."""
+
+    def _create(self, path: Path) -> netCDF4.Dataset:
+        f = _new_file(path)
+        try:
+            self._define(f)
+            f.sync()
+        except BaseException:
+            _discard(f, path, remove=True)
+            raise
+        return f
+
+    def create_variable(self, name: str, dims: tuple[str, ...],
+                        f: netCDF4.Dataset | None = None) -> netCDF4.Variable:
         """A float64 variable, NaN where never written (e.g. after a crash mid-snapshot)."""
-        return self._file.createVariable(name, "f8", dims, fill_value=np.nan)
+        return (f or self._file).createVariable(name, "f8", dims, fill_value=np.nan)
 
     def set_attr(self, name: str, value: Any) -> None:
         self._file.setncattr(name, _attr(value))
 
-    def write(self, t: float, fields: Mapping[str, np.ndarray], monitors: Mapping[str, float]):
+    # ------------------------------------------------------------------ writing
+    def _guard(self, what: str, fn: Any, *args: Any) -> Any:
+        """``fn(*args)``; a write error becomes :class:`OutputError` and breaks the writer."""
+        if self.error is not None:
+            raise OutputError(self.error)
+        try:
+            return fn(*args)
+        except (RecursionError, NotImplementedError):  # programming errors, not I/O
+            raise
+        except _WRITE_ERRORS as exc:
+            self.error = f"{what} '{self.path}' failed: {_reason(exc, self.path)}"
+            f, self._file = self._file, None
+            _discard(f, self.path)
+            raise OutputError(self.error) from exc
+        except BaseException:  # e.g. KeyboardInterrupt between two variables
+            self._dirty = True
+            raise
+
+    def _put(self, k: int, rec: Mapping[str, Any]) -> None:
         f = self._file
-        k = self.count
-        f.variables["t"][k] = t
+        f.variables["t"][k] = rec["t"]
         for name in self.fields:
-            f.variables[name][k, :] = fields[name]
+            f.variables[name][k, :] = rec[name]
         for name in MONITORS:
-            f.variables[name][k] = monitors.get(name, np.nan)
-        self.max_tail_tau = max(self.max_tail_tau, float(monitors.get("tail_tau", 0.0) or 0.0))
-        self.count += 1
+            f.variables[name][k] = rec[name]
         f.sync()
 
+    def write(self, t: float, fields: Mapping[str, np.ndarray], monitors: Mapping[str, float]):
+        k = self.count
+        rec: dict[str, Any] = {"t": t}
+        rec.update((name, np.array(fields[name], dtype=float)) for name in self.fields)
+        rec.update((name, monitors.get(name, np.nan)) for name in MONITORS)
+        self._guard(f"writing snapshot {k} (t = {t:.6g}) to", self._put, k, rec)
+        self.records.append(rec)
+        self.max_tail_tau = max(self.max_tail_tau, float(monitors.get("tail_tau", 0.0) or 0.0))
+        self.count += 1
+
+    # ------------------------------------------------------------------ closing
     def close(self, status: str = "completed", **attrs: Any) -> None:
-        if self._file is None:
+        """Write the final attributes and ``status``, close the file.  After a write failure
+        (or if closing fails): write the file again from :attr:`records`."""
+        if self._closed:
             return
+        self._closed = True
         from spectral.biofilm.monitors import stress_warning
 
-        f = self._file
-        limit = f.getncattr("safeguard_tail_limit") if "safeguard_tail_limit" in f.ncattrs() \
-            else None
+        final: dict[str, Any] = {}
+        limit = self.attrs.get("safeguard_tail_limit")
         warning = stress_warning(self.max_tail_tau, float(limit)) if limit is not None else None
         if warning is not None:
-            self.set_attr("warning", warning)
-        for k, v in attrs.items():
-            self.set_attr(k, v)
-        self.set_attr("status", status)
-        f.close()
+            final["warning"] = warning
+        final.update(attrs)
+        if self.error is None and not self._dirty and self._file is not None:
+            def finish() -> None:
+                f = self._file
+                self._finish(f)
+                for k, v in final.items():
+                    f.setncattr(k, _attr(v))
+                f.setncattr("status", status)
+                f.close()
+
+            try:
+                self._guard("closing", finish)
+                self._file = None
+                self.kept = self.count
+                return
+            except OutputError:
+                pass
+        if self.error is not None and self.error not in status:
+            status = (f"failed: {self.error}" if status in ("completed", "running")
+                      else f"{status}; then {self.error}")
+        _discard(self._file, self.path)
         self._file = None
+        self.kept = self._rewrite(final, status)
+
+    def _write_all(self, path: Path, n: int, attrs: Mapping[str, Any]) -> None:
+        """A complete file with the first ``n`` records and the attributes ``attrs``."""
+        f = _new_file(path)
+        try:
+            self._define(f)
+            recs = self.records[:n]
+            if n:
+                f.variables["t"][:n] = np.array([r["t"] for r in recs], dtype=float)
+                for name, _ in self._variables():
+                    f.variables[name][:n] = np.array([r.get(name, np.nan) for r in recs],
+                                                     dtype=float)
+            self._finish(f)
+            for k, v in attrs.items():
+                f.setncattr(k, _attr(v))
+            f.close()
+        except BaseException:
+            _discard(f, path, remove=True)
+            raise
+
+    def _rewrite(self, final: Mapping[str, Any], status: str) -> int | None:
+        """Write the file again from memory; the number of snapshots it holds (``None``: no
+        file).  First next to the broken file (``FILE.part``, then renamed); without room for
+        both, in place of the broken one, with fewer snapshots if even that does not fit."""
+        n = len(self.records)
+        part = self.path.with_name(self.path.name + ".part")
+        try:
+            self._write_all(part, n, {**final, "status": status})
+            os.replace(part, self.path)
+            return n
+        except _WRITE_ERRORS:
+            pass
+        _discard(None, self.path, remove=True)
+        for m in dict.fromkeys((n, n - 1, n // 2, 1, 0)):
+            if m < 0:
+                continue
+            note = "" if m == n else (f" (the file keeps only the first {m} of the {n} "
+                                      f"snapshots written: no room for more)")
+            try:
+                self._write_all(self.path, m, {**final, "status": status + note})
+                return m
+            except _WRITE_ERRORS:
+                continue
+        return None
+
+    def summary(self) -> str:
+        """What the file holds after a failure, in words."""
+        n = len(self.records)
+        if self.kept is None:
+            return f"no file could be kept ({n} snapshots were lost)"
+        if self.kept == 0:
+            return f"'{self.path}' keeps no snapshot"
+        t_last = self.records[self.kept - 1]["t"]
+        if self.kept < n:
+            return (f"'{self.path}' keeps only the first {self.kept} of the {n} snapshots "
+                    f"written (t <= {t_last:g}): no room for more")
+        return f"'{self.path}' keeps the {n} snapshots before (t <= {t_last:g})"
 
 
 #: per-snapshot scalars of the front grid: the grid history and, for adaptive steps, the step
@@ -144,29 +371,45 @@ class GridHistoryWriter(SnapshotWriter):
 
     def __init__(self, path, s, fields, attrs) -> None:
         super().__init__(path, s, tuple(fields) + ("y_node",), attrs)
-        f = self._file
+
+    def _variables(self) -> list[tuple[str, tuple[str, ...]]]:
+        return super()._variables() + [(name, ("t",)) for name in GRID_SCALARS]
+
+    def _define(self, f: netCDF4.Dataset) -> None:
+        super()._define(f)
         f.variables["y"].long_name = (
             "computational coordinate s of the Chebyshev nodes (physical heights: y_node)"
         )
         f.variables["y_node"].long_name = "height of the nodes in the shear cell"
-        for name in GRID_SCALARS:
-            self.create_variable(name, ("t",))
-        f.sync()
 
     def write_grid(self, scalars: Mapping[str, float]) -> None:
-        """The grid scalars of the snapshot just written."""
+        """The grid scalars of the snapshot just written (a failure drops that snapshot)."""
         k = self.count - 1
-        for name in GRID_SCALARS:
-            self._file.variables[name][k] = scalars.get(name, np.nan)
-        self._file.sync()
+        values = {name: scalars.get(name, np.nan) for name in GRID_SCALARS}
+
+        def put() -> None:
+            for name in GRID_SCALARS:
+                self._file.variables[name][k] = values[name]
+            self._file.sync()
+
+        try:
+            self._guard(f"writing snapshot {k} (t = {self.records[k]['t']:.6g}) to", put)
+        except OutputError:
+            self.records.pop()
+            self.count -= 1
+            raise
+        self.records[k].update(values)
+
+    def _finish(self, f: netCDF4.Dataset) -> None:
+        if self._remaps:
+            f.createDimension("remap", len(self._remaps))
+            for j, name in enumerate(("remap_t", "remap_center", "remap_y_front")):
+                v = self.create_variable(name, ("remap",), f)
+                v[:] = [r[j] for r in self._remaps]
 
     def close(self, status: str = "completed", remaps=None, **attrs: Any) -> None:
-        if self._file is not None and remaps:
-            f = self._file
-            f.createDimension("remap", len(remaps))
-            for j, name in enumerate(("remap_t", "remap_center", "remap_y_front")):
-                v = self.create_variable(name, ("remap",))
-                v[:] = [r[j] for r in remaps]
+        if remaps:
+            self._remaps = list(remaps)
         super().close(status, **attrs)
 
 
