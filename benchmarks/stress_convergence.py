@@ -65,7 +65,7 @@ def run(model: int, M: int, rate: float, t_end: float, cache: Path | None,
     out: dict = {"stop_t": np.nan, "stop_y": np.nan}
     try:
         ds = run_front_resolved(model, params, M=M, t_end=t_end, dt=step(rate),
-                                save_times=saves, out=tmp)
+                                save_times=saves, out=tmp, overwrite=True)
     except RunStoppedError as exc:
         from spectral.biofilm.output import open_run
 

@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from typing import Any
 
@@ -62,6 +63,8 @@ def add_run(sub: Any) -> None:
                    help="front: Chebyshev grid mapped to follow the biofilm front (default); "
                    "single: one plain Chebyshev grid")
     p.add_argument("--out", required=True, metavar="FILE.nc")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an existing --out file (default: refuse it)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(handler=cmd_run)
 
@@ -72,6 +75,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     from spectral.timestepping import available_schemes
     from spectral.timestepping.exceptions import IntegrationError
 
+    if not args.overwrite and os.path.exists(args.out):
+        raise CLIError(f"--out '{args.out}' exists; give --overwrite to replace it")
     params = parameters(args)
     scheme = args.scheme or RunOptions.scheme
     if scheme not in available_schemes():
@@ -98,8 +103,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             rtol=args.rtol, atol=args.atol, error_fields=args.error_fields,
             front_courant=args.front_courant, stress_rotation=args.stress_rotation,
         )
-        ds = run(args.model, params, options, out=args.out, quiet=args.quiet,
-                 command_line="biofilm " + " ".join(args.argv))
+        ds = run(args.model, params, options, out=args.out, overwrite=args.overwrite,
+                 quiet=args.quiet, command_line="biofilm " + " ".join(args.argv))
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     except (RunStoppedError, IntegrationError) as exc:

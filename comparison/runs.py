@@ -118,7 +118,8 @@ def run_one(
             # stops on it and the file records when and where (the warning only adds noise)
             warnings.filterwarnings("ignore", "invalid value encountered", RuntimeWarning)
             ds = run_front_resolved(spec.model, params, M=M, t_end=t_end,
-                                    save_times=save_times, out=path, quiet=True,
+                                    save_times=save_times, out=path, overwrite=True,
+                                    quiet=True,
                                     command_line=command_line)
         status = str(ds.attrs.get("status", "completed"))
     except (RunStoppedError, IntegrationError, np.linalg.LinAlgError) as exc:

@@ -178,7 +178,7 @@ def test_cli_run_shows_progress_with_time_and_step_unless_quiet(tmp_path, capsys
     assert main(base) == 0
     err = capsys.readouterr().err
     assert "model 2" in err and "t=0.02" in err and "dt=" in err and "steps=" in err
-    assert main(base + ["--quiet"]) == 0
+    assert main(base + ["--quiet", "--overwrite"]) == 0
     assert capsys.readouterr().err == ""
 
 

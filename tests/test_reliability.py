@@ -179,3 +179,37 @@ def test_a_full_disk_keeps_every_snapshot_written(tmp_path):
         assert np.all(np.isfinite(ds.phi.values)) and list(mnt.iterdir()) == [out]
     finally:
         subprocess.run(["umount", str(mnt)], capture_output=True)
+
+
+# ---------------------------------------------------------------------------------------------
+# 2. the overwrite policy
+# ---------------------------------------------------------------------------------------------
+
+RUN_FAST = ["run", "--model", "2", "--preset", "fig1", "--set", "w=0.05", "--n", "48",
+            "--grid", "single", "--t-end", "0.02", "--quiet"]
+
+
+def test_an_existing_out_is_refused_unless_overwrite(tmp_path, capsys):
+    out = tmp_path / "done.nc"
+    assert main(RUN_FAST + ["--out", str(out)]) == 0
+    before = out.read_bytes()
+    capsys.readouterr()
+    assert main(RUN_FAST + ["--t-end", "0.01", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"biofilm: error: --out '{out}' exists; give --overwrite to replace it\n"
+    assert out.read_bytes() == before
+    assert main(RUN_FAST + ["--t-end", "0.01", "--overwrite", "--out", str(out)]) == 0
+    assert float(open_run(out).t[-1]) == 0.01
+
+
+def test_the_python_driver_refuses_an_existing_out_unless_overwrite(tmp_path):
+    from spectral.biofilm.output import OutputExistsError
+
+    p = make_parameters("fig1", FAST)
+    out = tmp_path / "api.nc"
+    out.write_bytes(b"precious")
+    with pytest.raises(OutputExistsError, match="exists; pass overwrite=True"):
+        run(2, p, M=M, grid="single", t_end=0.02, out=out)
+    assert out.read_bytes() == b"precious"
+    ds = run(2, p, M=M, grid="single", t_end=0.02, out=out, overwrite=True)
+    assert ds.attrs["status"] == "completed"

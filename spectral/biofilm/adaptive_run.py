@@ -26,7 +26,10 @@ from spectral.biofilm.options import (
 
 
 def run_front_resolved(model: int, params: Any, **keywords: Any) -> xr.Dataset:
-    """``spectral.biofilm.driver.run(model, params, grid="front", **keywords)``."""
+    """``spectral.biofilm.driver.run(model, params, grid="front", **keywords)``; as
+    before the driver's ``overwrite`` keyword, an existing ``out`` is replaced
+    (``overwrite=True`` by default)."""
+    keywords.setdefault("overwrite", True)
     return run(model, params, grid="front", **keywords)
 
 

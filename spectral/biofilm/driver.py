@@ -40,6 +40,7 @@ from spectral.biofilm.options import RunOptions, default_error_fields, save_sche
 from spectral.biofilm.output import (
     GridHistoryWriter,
     OutputError,
+    OutputExistsError,
     SnapshotWriter,
     check_writable,
     open_run,
@@ -161,6 +162,7 @@ def run(
     options: RunOptions | None = None,
     *,
     out: str | Path | None = None,
+    overwrite: bool = False,
     quiet: bool = True,
     profiles: Mapping[str, Profile] | None = None,
     safeguards: Safeguards | None = None,
@@ -173,7 +175,9 @@ def run(
     ``options`` (a :class:`~spectral.biofilm.options.RunOptions`) or its fields as keywords
     (``M=96, grid="single", rtol=1e-3, ...``; fields of
     :class:`~spectral.biofilm.front.AdaptationPolicy` such as ``width`` build the policy).
-    ``out``: the netCDF file (written as the run goes; default: a temporary one).
+    ``out``: the netCDF file (written as the run goes; default: a temporary one); an existing
+    one is refused (:class:`~spectral.biofilm.output.OutputExistsError`, before any work)
+    unless ``overwrite``.
     ``profiles``: initial fields replaced by callables ``y -> values``.  ``log`` receives a
     line per remap and per snapshot.  Raises :class:`RunStoppedError` when a check fails and
     :class:`IntegrationError` when the time stepper fails (the file keeps the snapshots so
@@ -182,7 +186,7 @@ def run(
     opts = make_options(options, option_keywords)
     t_end = opts.end_time(params)
     times = save_schedule(t_end, opts.save_times, opts.save_every)
-    out = check_writable(out) if out is not None else None
+    out = check_writable(out, overwrite) if out is not None else None
     grid, center, grid_desc = _grid(opts, params, profiles)
     error_fields = opts.error_fields or default_error_fields(model)
 
@@ -274,5 +278,5 @@ def _integrate(problem: BiofilmProblem, X0: np.ndarray, t_end: float, times: np.
         raise OutputError(f"{writer.error}; {writer.summary()}")
 
 
-__all__ = ["OUTPUT_FIELDS", "OutputError", "RunOptions", "RunStoppedError", "make_options",
-           "run", "run_attributes"]
+__all__ = ["OUTPUT_FIELDS", "OutputError", "OutputExistsError", "RunOptions", "RunStoppedError",
+           "make_options", "run", "run_attributes"]

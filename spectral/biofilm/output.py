@@ -44,14 +44,23 @@ MONITORS: tuple[str, ...] = (
 )
 
 
-def check_writable(path: str | Path) -> Path:
-    """Fail before any stepping if ``path`` cannot be written (a probe file that did not
-    exist before is removed again: a run that fails its later input checks leaves nothing)."""
+class OutputExistsError(FileExistsError):
+    """The output file exists and ``overwrite`` was not given."""
+
+
+def check_writable(path: str | Path, overwrite: bool = True) -> Path:
+    """Fail before any stepping if ``path`` cannot be written, or exists and ``overwrite`` is
+    false (:class:`OutputExistsError`).  A probe file that did not exist before is removed
+    again: a run that fails its later input checks leaves nothing."""
     path = Path(path)
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.exists():
         raise ValueError(f"--out: directory '{parent}' does not exist")
     existed = path.exists()
+    if existed and not overwrite:
+        raise OutputExistsError(f"out = '{path}' exists; pass overwrite=True to replace it")
+    if path.is_dir():
+        raise ValueError(f"--out: '{path}' is a directory")
     try:
         with open(path, "ab"):
             pass

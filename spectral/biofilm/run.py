@@ -19,7 +19,10 @@ DEFAULT_DT = SINGLE_GRID_DT
 
 
 def run(model: int, params: Any, **keywords: Any) -> xr.Dataset:
-    """``spectral.biofilm.driver.run(model, params, grid="single", **keywords)``."""
+    """``spectral.biofilm.driver.run(model, params, grid="single", **keywords)``; as
+    before the driver's ``overwrite`` keyword, an existing ``out`` is replaced
+    (``overwrite=True`` by default)."""
+    keywords.setdefault("overwrite", True)
     return driver.run(model, params, grid="single", **keywords)
 
 
