@@ -16,9 +16,12 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse
+import contextlib
 import importlib.metadata
+import signal
 import sys
-from collections.abc import Callable, Sequence
+import time
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from biofilm_cli.compare import add_compare, add_figures
@@ -64,16 +67,67 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    args.argv = list(argv) if argv is not None else sys.argv[1:]
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM, raised where the program is (a run closes its file with status
+    ``interrupted``); ``signum`` says which."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__()
+        self.signum = signum
+
+
+#: seconds after the first SIGINT/SIGTERM in which a repeated one is ignored (the run is
+#: closing its file); after that a repeated signal interrupts again
+REPEAT_GRACE = 5.0
+
+
+@contextlib.contextmanager
+def _signals_interrupt() -> Iterator[None]:
+    """While inside: SIGINT or SIGTERM raises :class:`Interrupted`; a repeated one within
+    :data:`REPEAT_GRACE` seconds is ignored (the file is being closed).  The previous handlers
+    are restored on exit."""
+    first: list[float] = []
+
+    def handler(signum: int, frame: Any) -> None:
+        now = time.monotonic()
+        if first and now - first[0] < REPEAT_GRACE:
+            return
+        first[:] = [now]
+        raise Interrupted(signum)
+
+    previous = {}
     try:
-        return int(args.handler(args) or 0)
-    except USER_ERRORS as exc:
-        return report_error(exc)
-    except BrokenPipeError:  # pragma: no cover - e.g. `biofilm derive | head`
-        return 0
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, handler)
+    except ValueError:  # pragma: no cover - not the main thread: leave the handlers alone
+        pass
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run one sub-command; the exit status (2: bad input, 3: a run stopped, 128 + the signal
+    number on SIGINT (130) and SIGTERM (143): one line on stderr, no traceback)."""
+    with _signals_interrupt():
+        try:
+            parser = build_parser()
+            args = parser.parse_args(argv)
+            args.argv = list(argv) if argv is not None else sys.argv[1:]
+            try:
+                return int(args.handler(args) or 0)
+            except USER_ERRORS as exc:
+                return report_error(exc)
+            except BrokenPipeError:  # pragma: no cover - e.g. `biofilm derive | head`
+                return 0
+        except KeyboardInterrupt as exc:
+            signum = getattr(exc, "signum", None) or signal.SIGINT
+            detail = f": {exc}" if str(exc) else ""
+            print(f"biofilm: interrupted by {signal.Signals(signum).name}{detail}",
+                  file=sys.stderr)
+            return 128 + int(signum)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -213,3 +213,57 @@ def test_the_python_driver_refuses_an_existing_out_unless_overwrite(tmp_path):
     assert out.read_bytes() == b"precious"
     ds = run(2, p, M=M, grid="single", t_end=0.02, out=out, overwrite=True)
     assert ds.attrs["status"] == "completed"
+
+
+# ---------------------------------------------------------------------------------------------
+# 3. signals
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("sig, code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_a_signal_ends_the_run_with_status_interrupted_and_one_line(tmp_path, sig, code):
+    import signal
+    import time
+
+    out = tmp_path / "sig.nc"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "biofilm_cli", *RUN_FAST, "--t-end", "1000", "--save-every",
+         "0.05", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(), cwd=tmp_path)
+    try:
+        deadline = time.monotonic() + 120
+        while not out.exists() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.1)
+        time.sleep(1.0)  # a few snapshots
+        assert proc.poll() is None, proc.communicate()
+        proc.send_signal(getattr(signal, sig))
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == code, err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert err.startswith(f"biofilm: interrupted by {sig}: at t = ")
+    assert f"'{out}' keeps the " in err and err.rstrip().endswith("status interrupted")
+    ds = open_run(out)
+    assert ds.attrs["status"] == "interrupted" and ds.sizes["t"] >= 2
+    assert np.all(np.isfinite(ds.phi.values))
+
+
+def test_an_interrupt_in_python_closes_the_file_as_interrupted(tmp_path):
+    """A KeyboardInterrupt inside the run (here from a log callback) becomes RunInterrupted (a
+    KeyboardInterrupt) after the file is closed with status interrupted."""
+    from spectral.biofilm.driver import RunInterrupted
+
+    def log(line: str) -> None:
+        if line.startswith("snapshot t = 0.2"):
+            raise KeyboardInterrupt
+
+    out = tmp_path / "ki.nc"
+    with pytest.raises(RunInterrupted, match=r"at t = 0\.2 after \d+ steps; .* keeps the 3 "
+                                             r"snapshots written \(t <= 0\.2\)"):
+        run(2, make_parameters("fig1", FAST), M=M, grid="single", t_end=1.0, dt=0.01,
+            save_every=0.1, out=out, log=log)
+    ds = open_run(out)
+    assert ds.attrs["status"] == "interrupted" and ds.sizes["t"] == 3

@@ -69,6 +69,16 @@ INITIAL_TAIL_LIMIT = 1e-4
 MODEL_NAMES = {1: "separable model 1", 2: "separable model 2", 3: "nonseparable"}
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """The run was interrupted (Ctrl-C, or a signal the caller turned into a
+    :class:`KeyboardInterrupt` carrying ``signum``): the file was closed with status
+    ``interrupted``; the message says when and what the file keeps."""
+
+    def __init__(self, message: str, signum: int | None = None) -> None:
+        super().__init__(message)
+        self.signum = signum
+
+
 def version() -> str:
     try:
         return importlib.metadata.version("biofilm-kinetics")
@@ -179,9 +189,12 @@ def run(
     one is refused (:class:`~spectral.biofilm.output.OutputExistsError`, before any work)
     unless ``overwrite``.
     ``profiles``: initial fields replaced by callables ``y -> values``.  ``log`` receives a
-    line per remap and per snapshot.  Raises :class:`RunStoppedError` when a check fails and
+    line per remap and per snapshot.  Raises :class:`RunStoppedError` when a check fails,
     :class:`IntegrationError` when the time stepper fails (the file keeps the snapshots so
-    far and says why in ``status``).
+    far and says why in ``status``), :class:`~spectral.biofilm.output.OutputError` when
+    writing the file fails (e.g. a full disk: the file is written again with the snapshots
+    before, the message says what it keeps) and :class:`RunInterrupted` (a
+    :class:`KeyboardInterrupt`) on an interrupt (status ``interrupted``).
     """
     opts = make_options(options, option_keywords)
     t_end = opts.end_time(params)
@@ -213,19 +226,25 @@ def run(
     with _output_path(out) as path:
         writer = (GridHistoryWriter(path, problem.grid.s, out_fields, attrs) if front
                   else SnapshotWriter(path, problem.y, out_fields, attrs))
-        state = RunState(problem, m0=problem.mass(X0), y_front=None if not front else center)
-        trackers: list[Any] = [StateChecks(state)]
-        if front:
-            trackers.append(FrontFollower(
-                state, opts.policy, phi_ref=float(np.max(fields0["phi"])), center=center,
-                make_problem=make_problem, courant=opts.courant, h_cap=opts.h_cap,
-                fixed_dt=None if callable(opts.resolved_dt) else opts.resolved_dt,
-                schedule=[] if opts.mapping is not None else opts.remap_schedule,
-                transfer_history=opts.transfer_history, adaptive=opts.adaptive, log=log))
-        trackers += [NetCDFOutput(state, writer, times, out_fields, grid_history=front),
-                     RunLog(state, t_end, f"model {model}", quiet, times, log,
-                            show_remaps=front)]
-        check_state(problem, X0, 0.0)
+        try:
+            state = RunState(problem, m0=problem.mass(X0),
+                             y_front=None if not front else center)
+            trackers: list[Any] = [StateChecks(state)]
+            if front:
+                trackers.append(FrontFollower(
+                    state, opts.policy, phi_ref=float(np.max(fields0["phi"])), center=center,
+                    make_problem=make_problem, courant=opts.courant, h_cap=opts.h_cap,
+                    fixed_dt=None if callable(opts.resolved_dt) else opts.resolved_dt,
+                    schedule=[] if opts.mapping is not None else opts.remap_schedule,
+                    transfer_history=opts.transfer_history, adaptive=opts.adaptive, log=log))
+            trackers += [NetCDFOutput(state, writer, times, out_fields, grid_history=front),
+                         RunLog(state, t_end, f"model {model}", quiet, times, log,
+                                show_remaps=front)]
+            check_state(problem, X0, 0.0)
+        except BaseException as exc:  # the file must not stay "running"
+            writer.close("interrupted" if isinstance(exc, KeyboardInterrupt)
+                         else f"failed: {exc}")
+            raise
         _integrate(problem, X0, t_end, times, opts, trackers, writer, state)
         return open_run(path)
 
@@ -237,6 +256,7 @@ def _integrate(problem: BiofilmProblem, X0: np.ndarray, t_end: float, times: np.
     adaptive = opts.adaptive
     dt = None if adaptive else Landing(opts.resolved_dt, times)
     status = "completed"
+    interrupted: KeyboardInterrupt | None = None
     w0, c0 = time.perf_counter(), time.process_time()
     solver_stats: dict[str, Any] = {}
     try:
@@ -260,9 +280,9 @@ def _integrate(problem: BiofilmProblem, X0: np.ndarray, t_end: float, times: np.
         status = f"failed: {exc}"
         solver_stats = getattr(getattr(exc, "result", None), "stats", {})
         raise
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # reported below, once the file is closed
         status = "interrupted"
-        raise
+        interrupted = exc
     except Exception as exc:  # e.g. a singular implicit system: the file must not say completed
         t = getattr(getattr(exc, "result", None), "t_final", np.nan)
         status = f"failed: t = {t:.6g}: {type(exc).__name__}: {exc}"
@@ -274,9 +294,15 @@ def _integrate(problem: BiofilmProblem, X0: np.ndarray, t_end: float, times: np.
                      stats_cpu_time=time.process_time() - c0 - state.output_cpu)
         writer.close(status, remaps=state.remaps, **stats) \
             if isinstance(writer, GridHistoryWriter) else writer.close(status, **stats)
+    if interrupted is not None:
+        signum = getattr(interrupted, "signum", None)
+        raise RunInterrupted(
+            f"at t = {state.t:.6g} after {state.steps} steps; "
+            f"{writer.summary('written')}, status interrupted"
+            + (f" ({writer.error})" if writer.error else ""), signum) from None
     if writer.error is not None:  # a write failed (the run stopped there) or closing did
         raise OutputError(f"{writer.error}; {writer.summary()}")
 
 
-__all__ = ["OUTPUT_FIELDS", "OutputError", "OutputExistsError", "RunOptions", "RunStoppedError",
-           "make_options", "run", "run_attributes"]
+__all__ = ["OUTPUT_FIELDS", "OutputError", "OutputExistsError", "RunInterrupted", "RunOptions",
+           "RunStoppedError", "make_options", "run", "run_attributes"]

@@ -16,9 +16,12 @@ snapshots before the failure took 202.8 kB where the broken file had held 205.1 
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
-from collections.abc import Mapping, Sequence
+import signal
+import threading
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -128,6 +131,40 @@ def release_descriptors(path: str | Path) -> int:
                 os.close(null)
             n += 1
     return n
+
+
+_DEFERRED = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM") if hasattr(signal, name))
+
+
+@contextlib.contextmanager
+def signals_deferred() -> Iterator[None]:
+    """SIGINT and SIGTERM are recorded while inside and passed to their handlers on exit.
+
+    Writes need it: the index code of netCDF4 (``netCDF4/utils.py``) has bare ``except:``
+    clauses that swallow the :class:`KeyboardInterrupt` of a signal handled there (measured:
+    a Ctrl-C then went unnoticed), and a snapshot is never left half-written.  Blocking the
+    signals (``pthread_sigmask``) is not enough: the kernel then delivers them to another
+    thread (BLAS, HDF5) and Python still runs the handler in the main thread mid-write."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+
+    def record(signum: int, frame: Any) -> None:
+        caught.append(signum)
+
+    previous = {sig: signal.signal(sig, record) for sig in _DEFERRED}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        if caught:
+            handler = previous[caught[0]]
+            if callable(handler):
+                handler(caught[0], None)
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(caught[0])
 
 
 def _discard(f: netCDF4.Dataset | None, path: Path | None = None, remove: bool = False) -> None:
@@ -267,10 +304,12 @@ class SnapshotWriter:
         rec: dict[str, Any] = {"t": t}
         rec.update((name, np.array(fields[name], dtype=float)) for name in self.fields)
         rec.update((name, monitors.get(name, np.nan)) for name in MONITORS)
-        self._guard(f"writing snapshot {k} (t = {t:.6g}) to", self._put, k, rec)
-        self.records.append(rec)
-        self.max_tail_tau = max(self.max_tail_tau, float(monitors.get("tail_tau", 0.0) or 0.0))
-        self.count += 1
+        with signals_deferred():
+            self._guard(f"writing snapshot {k} (t = {t:.6g}) to", self._put, k, rec)
+            self.records.append(rec)
+            self.max_tail_tau = max(self.max_tail_tau,
+                                    float(monitors.get("tail_tau", 0.0) or 0.0))
+            self.count += 1
 
     # ------------------------------------------------------------------ closing
     def close(self, status: str = "completed", **attrs: Any) -> None:
@@ -278,6 +317,10 @@ class SnapshotWriter:
         (or if closing fails): write the file again from :attr:`records`."""
         if self._closed:
             return
+        with signals_deferred():
+            self._close(status, **attrs)
+
+    def _close(self, status: str, **attrs: Any) -> None:
         self._closed = True
         from spectral.biofilm.monitors import stress_warning
 
@@ -354,8 +397,8 @@ class SnapshotWriter:
                 continue
         return None
 
-    def summary(self) -> str:
-        """What the file holds after a failure, in words."""
+    def summary(self, which: str = "before") -> str:
+        """What the file holds after a failure, in words (``the N snapshots <which>``)."""
         n = len(self.records)
         if self.kept is None:
             return f"no file could be kept ({n} snapshots were lost)"
@@ -365,7 +408,7 @@ class SnapshotWriter:
         if self.kept < n:
             return (f"'{self.path}' keeps only the first {self.kept} of the {n} snapshots "
                     f"written (t <= {t_last:g}): no room for more")
-        return f"'{self.path}' keeps the {n} snapshots before (t <= {t_last:g})"
+        return f"'{self.path}' keeps the {n} snapshots {which} (t <= {t_last:g})"
 
 
 #: per-snapshot scalars of the front grid: the grid history and, for adaptive steps, the step
@@ -401,13 +444,14 @@ class GridHistoryWriter(SnapshotWriter):
                 self._file.variables[name][k] = values[name]
             self._file.sync()
 
-        try:
-            self._guard(f"writing snapshot {k} (t = {self.records[k]['t']:.6g}) to", put)
-        except OutputError:
-            self.records.pop()
-            self.count -= 1
-            raise
-        self.records[k].update(values)
+        with signals_deferred():
+            try:
+                self._guard(f"writing snapshot {k} (t = {self.records[k]['t']:.6g}) to", put)
+            except OutputError:
+                self.records.pop()
+                self.count -= 1
+                raise
+            self.records[k].update(values)
 
     def _finish(self, f: netCDF4.Dataset) -> None:
         if self._remaps:

@@ -40,6 +40,9 @@ class RunState:
     n_remaps: int = 0
     restarts: int = 0
     remaps: list[tuple[float, float, float]] = field(default_factory=list)
+    #: time and step count of the last accepted step (what an interrupted run reports)
+    t: float = 0.0
+    steps: int = 0
     #: wall and CPU time spent in output (left out of the run's step timings)
     output_wall: float = 0.0
     output_cpu: float = 0.0
@@ -58,6 +61,7 @@ class StateChecks(Tracker):
 
     def handle(self, info: StepInfo) -> None:
         self._n += 1
+        self.state.t, self.state.steps = info.t, info.step
         check_state(self.state.problem, info.X, info.t,
                     resolution=self._n % self.RESOLUTION_EVERY == 0)
         return None
