@@ -25,7 +25,7 @@ from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from biofilm_cli.compare import add_compare, add_figures
-from biofilm_cli.options import USER_ERRORS, report_error
+from biofilm_cli.options import USER_ERRORS, check_finite, report_error
 from biofilm_cli.params import add_derive, add_params
 from biofilm_cli.run import add_run
 from biofilm_cli.stability import add_dispersion, add_eigs, add_verify
@@ -64,6 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add in COMMANDS:
         add(sub)
+    parser.set_defaults(commands=sub.choices)
     return parser
 
 
@@ -117,6 +118,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args = parser.parse_args(argv)
             args.argv = list(argv) if argv is not None else sys.argv[1:]
             try:
+                check_finite(args, args.commands[args.command])
                 return int(args.handler(args) or 0)
             except USER_ERRORS as exc:
                 return report_error(exc)

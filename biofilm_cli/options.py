@@ -13,6 +13,7 @@ the thread limits of :mod:`biofilm_cli.main` must be set before numpy loads.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 from symbolic.parameters import (
@@ -46,16 +47,87 @@ def add_parameter_options(p: argparse.ArgumentParser, *, preset_help: str = PRES
 
 
 def parameters(args: argparse.Namespace) -> Parameters:
-    """The parameters chosen by ``--preset`` and ``--set``."""
-    return make_parameters(args.preset, parse_assignments(args.assignments))
+    """The parameters chosen by ``--preset`` and ``--set``; with ``args.model`` (1, 2, 3),
+    checked for that model (:meth:`~symbolic.parameters.Parameters.check_model`: a derived
+    parameter the model uses must be valid, one it does not use is not checked)."""
+    params = make_parameters(args.preset, parse_assignments(args.assignments))
+    model = getattr(args, "model", None)
+    if str(model) in ("1", "2", "3"):
+        params.check_model(int(model))
+    return params
 
 
 def float_list(text: str, name: str) -> list[float]:
-    """``"1, 2.5,3"`` -> ``[1.0, 2.5, 3.0]``; :class:`CLIError` naming option ``name``."""
+    """``"1, 2.5,3"`` -> ``[1.0, 2.5, 3.0]``; :class:`CLIError` naming option ``name`` (also
+    for ``nan``/``inf``: "not a finite number")."""
     try:
-        return [float(x) for x in text.split(",") if x.strip()]
+        values = [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
         raise CLIError(f"{name} expects comma-separated numbers, got '{text}'") from None
+    for x in values:
+        if not math.isfinite(x):
+            raise CLIError(f"{name} {x:g}: not a finite number")
+    return values
+
+
+#: flags whose value may be ``inf`` (``--front-courant inf``: no limit)
+INF_ALLOWED = ("front_courant",)
+
+
+def check_finite(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
+    """Every number given to a flag of ``parser`` (a sub-command) is finite: ``nan`` or
+    ``inf`` is a :class:`CLIError` "FLAG nan: not a finite number" (``+inf`` where
+    :data:`INF_ALLOWED`)."""
+    for action in parser._actions:
+        value = getattr(args, action.dest, None)
+        for x in value if isinstance(value, list) else [value]:
+            if isinstance(x, float) and not math.isfinite(x) and not (
+                    x > 0 and action.dest in INF_ALLOWED):
+                flag = action.option_strings[0] if action.option_strings else action.dest
+                raise CLIError(f"{flag} {x:g}: not a finite number")
+
+
+#: the largest estimated memory of the dense matrices a command may allocate (bytes); above it
+#: (or above the memory available) the command stops with the estimate before allocating
+MEMORY_LIMIT = 4 * 2**30
+
+
+def available_memory() -> float:
+    """``MemAvailable`` of ``/proc/meminfo`` in bytes (inf where unknown)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024
+    except OSError:  # pragma: no cover - not Linux
+        pass
+    return math.inf
+
+
+def check_memory(flag: str, value: int, estimate: float, formula: str, *,
+                 force: bool = False, force_flag: str | None = None) -> None:
+    """:class:`CLIError` when ``estimate`` bytes exceed :data:`MEMORY_LIMIT` or the memory
+    available (unless ``force``), naming ``flag value``, the estimate and its formula."""
+    limit = min(MEMORY_LIMIT, available_memory())
+    if estimate > limit and not force:
+        which = "the limit" if limit == MEMORY_LIMIT else "the memory available"
+        hint = f"; {force_flag} to go on" if force_flag else ""
+        raise CLIError(f"{flag} {value} needs about {estimate / 2**30:.3g} GiB ({formula}), "
+                       f"more than {which} ({limit / 2**30:.3g} GiB){hint}")
+
+
+#: the fewest Chebyshev intervals of ``biofilm eigs`` (linear_stability's own minimum)
+EIGS_MIN_N = 8
+
+
+def check_eigs_size(n: int) -> None:
+    """``biofilm eigs --n``: at least :data:`EIGS_MIN_N`; the dense QZ problem of 7 fields on
+    ``n + 1`` nodes (complex: two matrices and their QZ workspace) within the memory limit."""
+    if n < EIGS_MIN_N:
+        raise CLIError(f"--n {n} must be an integer >= {EIGS_MIN_N} (Chebyshev intervals)")
+    size = 7 * (n + 1)
+    check_memory("--n", n, 16.0 * size**2 * 4, f"4 complex dense matrices of size "
+                 f"7 (n+1) = {size}")
 
 
 def report_error(exc: BaseException) -> int:

@@ -6,10 +6,41 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 from typing import Any
 
-from biofilm_cli.options import CLIError, add_parameter_options, parameters
+from biofilm_cli.options import CLIError, add_parameter_options, check_memory, parameters
+from symbolic.parameters import ParameterError
+
+#: option names of :class:`~spectral.biofilm.options.RunOptions` (and their messages) -> flags
+FLAGS = {
+    "t_end": "--t-end", "save_every": "--save-every", "save_times": "--save-times",
+    "save time": "--save-times", "dt": "--dt", "rtol": "--rtol", "atol": "--atol",
+    "graded": "--graded", "front_courant": "--front-courant", "error_fields": "--error-fields",
+    "stress_rotation": "--stress-rotation", "scheme": "--scheme", "grid": "--grid", "M": "--n",
+}
+
+#: dense (M+1) x (M+1) matrices of a run, measured: the peak memory of a single-grid run grew
+#: by 25 x 8 (M+1)^2 bytes (M = 1024: 217 MB, M = 2048: 797 MB); 30 with a margin, twice that
+#: on the front grid (the old and the new problem at a remap)
+DENSE_MATRICES = {"single": 30, "front": 60}
+
+
+def flag_names(message: str) -> str:
+    """A message of the driver with the option names replaced by the flags (``t_end = 0`` ->
+    ``--t-end 0``)."""
+    message = message.replace("(dt=None)", "(no --dt)")
+    for name, flag in FLAGS.items():
+        message = re.sub(rf"(?<![\w.-]){name} = ", f"{flag} ", message)
+        if name != "M":
+            message = re.sub(rf"(?<![\w.'-]){name}(?![\w'=(])", flag, message)
+    return re.sub(r"\bincrease M\b", "increase --n", message)
+
+
+def run_memory(M: int, grid: str) -> float:
+    """Estimated bytes of the dense matrices of a run (:data:`DENSE_MATRICES`)."""
+    return 8.0 * (M + 1) ** 2 * DENSE_MATRICES[grid]
 
 
 def _times(text: str) -> list[float]:
@@ -66,17 +97,27 @@ def add_run(sub: Any) -> None:
     p.add_argument("--overwrite", action="store_true",
                    help="replace an existing --out file (default: refuse it)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--force", action="store_true",
+                   help="go on although the memory estimate of --n exceeds the limit (4 GiB "
+                   "or the memory available)")
     p.set_defaults(handler=cmd_run)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     from spectral.biofilm.driver import OutputError, RunOptions, run
     from spectral.biofilm.monitors import RunStoppedError
+    from spectral.biofilm.options import MIN_M
     from spectral.timestepping import available_schemes
     from spectral.timestepping.exceptions import IntegrationError
 
     if not args.overwrite and os.path.exists(args.out):
         raise CLIError(f"--out '{args.out}' exists; give --overwrite to replace it")
+    if args.save_times is not None and not args.save_times:
+        raise CLIError("--save-times needs at least one time (T1,T2,...)")
+    if args.n >= MIN_M:
+        check_memory("--n", args.n, run_memory(args.n, args.grid),
+                     f"{DENSE_MATRICES[args.grid]} dense (n+1)^2 matrices of 8 bytes",
+                     force=args.force, force_flag="--force")
     params = parameters(args)
     scheme = args.scheme or RunOptions.scheme
     if scheme not in available_schemes():
@@ -105,8 +146,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         )
         ds = run(args.model, params, options, out=args.out, overwrite=args.overwrite,
                  quiet=args.quiet, command_line="biofilm " + " ".join(args.argv))
+    except ParameterError:
+        raise
     except ValueError as exc:
-        raise CLIError(str(exc)) from None
+        raise CLIError(flag_names(str(exc))) from None
     except (RunStoppedError, IntegrationError) as exc:
         print(f"biofilm: run stopped: {exc} (snapshots so far kept in {args.out})",
               file=sys.stderr)

@@ -11,7 +11,13 @@ import json
 import time
 from typing import Any
 
-from biofilm_cli.options import CLIError, add_parameter_options, float_list, parameters
+from biofilm_cli.options import (
+    CLIError,
+    add_parameter_options,
+    check_eigs_size,
+    float_list,
+    parameters,
+)
 
 #: ``--preset`` and ``--set`` help of ``eigs`` and ``verify``.
 _PRESET_HELP = "a figure of the paper's section 7 (sets Lambda, chi, Lambda1)"
@@ -121,6 +127,7 @@ def cmd_eigs(args: argparse.Namespace) -> int:
     if args.model not in ("1", "2", "3"):
         raise CLIError(f"--model = {args.model!r} is not one of 1, 2, 3")
     args.model = int(args.model)
+    check_eigs_size(args.n)
     if args.state not in STATES:
         raise CLIError(f"--state = {args.state!r} is not one of {', '.join(STATES)}")
     params = parameters(args)

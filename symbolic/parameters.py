@@ -96,6 +96,8 @@ def _check(name: str, value: float, allowed: Range) -> float:
         x = float(value)
     except (TypeError, ValueError):
         raise ParameterError(f"parameter '{name}' must be a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise ParameterError(f"parameter '{name}' = {x:g} is not a finite number")
     if not allowed.contains(x):
         raise ParameterError(
             f"parameter '{name}' = {x:g} is outside the allowed range {allowed}"
@@ -460,9 +462,22 @@ def closure_modulus_value(params: Mapping[str, Any]) -> float:
     """
     choice = params["closure_modulus"]
     if choice == ClosureModulus.PAPER:
-        return float(params["Gamma2"]) / float(params["N"])
+        G = float(params["Gamma2"]) / float(params["N"])
+        if not (math.isfinite(G) and G > 0):  # pragma: no cover - Gamma2, N > 0
+            raise ParameterError(f"the closure modulus G = Gamma2/N = {G:g} must be > 0")
+        return G
     if choice == ClosureModulus.CONSISTENT:
-        return 1.0 / (float(params["a"]) * float(params["Re_n"]) * float(params["Lambda1"]))
+        a = float(params["a"])
+        den = a * float(params["Re_n"]) * float(params["Lambda1"])
+        G = 1.0 / den if den != 0 else math.nan
+        if not (math.isfinite(G) and G > 0):
+            what = "is undefined" if not math.isfinite(G) else f"= {G:.4g} is negative"
+            raise ParameterError(
+                f"the closure modulus G = 1/(a Re_n Lambda1) of closure_modulus=consistent "
+                f"{what} for a = {a:g}; the closure ln det(tau + G I) needs G > 0: use a > 0 "
+                f"or closure_modulus=Gamma2/N"
+            )
+        return G
     raise ParameterError(
         f"parameter 'closure_modulus' = {choice!r} is not one of {ClosureModulus.CHOICES}"
     )
@@ -530,6 +545,10 @@ class Parameters(Mapping[str, Any]):
     t_end: float | None = None
     notes: tuple[str, ...] = ()
     overridden: tuple[str, ...] = field(default_factory=tuple)
+    #: derived parameters whose value (NaN: undefined) is outside their range for the inputs
+    #: given, with the message naming those inputs: an error only for a model that uses the
+    #: parameter (:meth:`check_model`)
+    invalid: dict[str, str] = field(default_factory=dict)
 
     def __getitem__(self, key: str) -> Any:
         try:
@@ -550,8 +569,28 @@ class Parameters(Mapping[str, Any]):
 
     @property
     def G(self) -> float:
-        """Model-1 closure modulus selected by ``closure_modulus``."""
-        return closure_modulus_value(self.data)
+        """Model-1 closure modulus selected by ``closure_modulus`` (NaN where it is undefined
+        or not positive, e.g. ``a <= 0`` with ``consistent``: :meth:`check_model` says why)."""
+        try:
+            return closure_modulus_value(self.data)
+        except ParameterError:
+            return math.nan
+
+    def check_model(self, model: Any) -> None:
+        """Raise :class:`ParameterError` if ``model`` (a number or a
+        :class:`~symbolic.models.ModelSpec`) uses a parameter that is invalid for the inputs
+        given: ``Lambda3`` (the stress diffusion, model 3) and the closure modulus ``G``
+        (model 1).  A parameter a model does not use is not checked for it."""
+        from symbolic.models import model_spec
+
+        spec = model_spec(model)
+        if spec.stress_diffusion and "Lambda3" in self.invalid:
+            raise ParameterError(f"model {spec.number}: {self.invalid['Lambda3']}")
+        if spec.closure:
+            try:
+                closure_modulus_value(self.data)
+            except ParameterError as exc:
+                raise ParameterError(f"model {spec.number}: {exc}") from None
 
     def replace(self, **overrides: Any) -> Parameters:
         """A new set with further overrides (same preset)."""
@@ -577,7 +616,7 @@ class Parameters(Mapping[str, Any]):
                     "inputs": inputs,
                     "description": p.description,
                     "source": self.sources[name],
-                    "note": p.note,
+                    "note": self.invalid.get(name, p.note),
                 }
             )
         for name, p in NUMERICAL.items():
@@ -681,6 +720,7 @@ def make_parameters(
             raise _unknown(k)
 
     values: dict[str, Any] = {}
+    invalid: dict[str, str] = {}
     # dimensional inputs
     subs: dict[sp.Symbol, float] = {_kB: BOLTZMANN}
     for name, d in DIMENSIONAL.items():
@@ -700,13 +740,19 @@ def make_parameters(
                 expr = p.formula.subs(subs).subs(
                     {_dl(k): values[k] for k in values if not k.startswith("si.")}
                 )
-                if not expr.is_finite:
+                sources.setdefault(p.name, p.source)
+                if group is second:  # from other dimensionless numbers: checked per model
+                    v = float(expr) if expr.is_finite else math.nan
+                    if not p.allowed.contains(v):
+                        invalid[p.name] = _derived_message(p, v, values, sources)
+                        values[p.name] = v
+                        continue
+                elif not expr.is_finite:  # pragma: no cover - Table 1 inputs are > 0
                     raise ParameterError(
                         f"parameter '{p.name}' = {p.formula_text} is undefined for these "
                         f"inputs; set it explicitly with --set {p.name}=VALUE"
                     )
                 v = float(expr)
-                sources.setdefault(p.name, p.source)
             else:
                 v = p.default
                 sources.setdefault(p.name, p.source)
@@ -729,15 +775,29 @@ def make_parameters(
         t_end=t_end,
         notes=notes,
         overridden=tuple(k for k in merged if sources.get(k) == "override"),
+        invalid=invalid,
     )
+
+
+def _derived_message(p: DimensionlessParameter, v: float, values: Mapping[str, Any],
+                     sources: Mapping[str, str]) -> str:
+    """Why the derived ``p`` is invalid, naming the inputs that were given (set or preset)."""
+    inputs = p.dimensionless_inputs()
+    given = [k for k in inputs if sources.get(k, "").startswith(("override", "preset"))]
+    named = ", ".join(f"{k} = {values[k]:g}" for k in (given or inputs))
+    value = "is undefined" if not math.isfinite(v) else f"= {v:.4g} is outside {p.allowed}"
+    return (f"parameter '{p.name}' = {p.formula_text} {value} for {named}; change "
+            f"{' or '.join(given or inputs)} or set {p.name} itself (--set {p.name}=VALUE)")
 
 
 def parse_assignments(items: Iterable[str] | None) -> dict[str, Any]:
     """Parse ``["NAME=VALUE", ...]`` (the CLI's ``--set``) into a dict.
 
-    Numbers are parsed as floats; ``closure_modulus`` keeps its string.
+    Numbers are parsed as floats (``nan``, ``inf``: "not a finite number"); ``closure_modulus``
+    keeps its string.  A name given twice is an error (was: the last one won).
     """
     out: dict[str, Any] = {}
+    raws: dict[str, str] = {}
     for item in items or ():
         if "=" not in item:
             raise ParameterError(f"--set expects NAME=VALUE, got '{item}'")
@@ -745,6 +805,10 @@ def parse_assignments(items: Iterable[str] | None) -> dict[str, Any]:
         name, raw = name.strip(), raw.strip()
         if name not in known_names():
             raise _unknown(name)
+        if name in raws:
+            raise ParameterError(f"--set {name} is given twice ({name}={raws[name]} and "
+                                 f"{name}={raw}); give each parameter once")
+        raws[name] = raw
         if name in NUMERICAL and isinstance(NUMERICAL[name].allowed, tuple):
             out[name] = raw
             continue
@@ -752,4 +816,6 @@ def parse_assignments(items: Iterable[str] | None) -> dict[str, Any]:
             out[name] = float(raw)
         except ValueError:
             raise ParameterError(f"parameter '{name}' must be a number, got '{raw}'") from None
+        if not math.isfinite(out[name]):
+            raise ParameterError(f"parameter '{name}' = {raw} is not a finite number")
     return out

@@ -50,7 +50,7 @@ def test_eigs_target(capsys: pytest.CaptureFixture) -> None:
     ("argv", "needle"),
     [
         (["--state", "uniform", "--phi0", "1.5"], "phi0"),
-        (["--state", "uniform", "--n", "4"], "n = 4"),
+        (["--state", "uniform", "--n", "4"], "--n 4 must be an integer >= 8"),
         (["--state", "solvent", "--neigs", "3"], "--target"),
         (["--state", "uniform", "--set", "chi=abc"], "chi"),
     ],

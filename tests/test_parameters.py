@@ -144,10 +144,12 @@ def test_bad_input_names_the_parameter(overrides, fragment):
     assert fragment in str(exc.value)
 
 
-def test_a_zero_needs_explicit_lambda3():
+def test_a_zero_needs_explicit_lambda3_for_model_3_only():
+    p = make_parameters(overrides={"a": 0.0})  # models 1 and 2 do not use Lambda3
+    p.check_model(2)
     with pytest.raises(ParameterError, match="Lambda3"):
-        make_parameters(overrides={"a": 0.0})
-    assert make_parameters(overrides={"a": 0.0, "Lambda3": 0.0})["a"] == 0.0
+        p.check_model(3)
+    make_parameters(overrides={"a": 0.0, "Lambda3": 0.0}).check_model(3)
 
 
 def test_unknown_preset():

@@ -267,3 +267,108 @@ def test_an_interrupt_in_python_closes_the_file_as_interrupted(tmp_path):
             save_every=0.1, out=out, log=log)
     ds = open_run(out)
     assert ds.attrs["status"] == "interrupted" and ds.sizes["t"] == 3
+
+
+# ---------------------------------------------------------------------------------------------
+# 4. bad input: one line, exit 2, the flag or parameter named
+# ---------------------------------------------------------------------------------------------
+
+RUN = ["run", "--model", "2", "--preset", "fig1", "--quiet"]
+MSG_LAMBDA3 = ("model 3: parameter 'Lambda3' = Lambda / (a Re_n) = -0.01 is outside [0, inf) "
+               "for a = -0.5; change a or set Lambda3 itself (--set Lambda3=VALUE)")
+MSG_G0 = ("model 1: the closure modulus G = 1/(a Re_n Lambda1) of closure_modulus=consistent "
+          "is undefined for a = 0; the closure ln det(tau + G I) needs G > 0: use a > 0 or "
+          "closure_modulus=Gamma2/N")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (RUN + ["--t-end", "nan"], "--t-end nan: not a finite number"),
+    (RUN + ["--t-end", "inf"], "--t-end inf: not a finite number"),
+    (RUN + ["--t-end", "-1"], "--t-end -1.0 must be a positive number"),
+    (RUN + ["--atol", "nan"], "--atol nan: not a finite number"),
+    (RUN + ["--save-every", "nan"], "--save-every nan: not a finite number"),
+    (RUN + ["--save-times", "1,nan"], "--save-times nan: not a finite number"),
+    (RUN + ["--save-times", ","], "--save-times needs at least one time (T1,T2,...)"),
+    (RUN + ["--t-end", "1", "--save-times", "5"], "--save-times 5 is outside [0, --t-end 1]"),
+    (RUN + ["--rtol", "2"], "--rtol 2.0 must be < 1 (a relative error per step)"),
+    (RUN + ["--rtol", "0"], "adaptive steps (no --dt) need --rtol > 0, got 0.0"),
+    (RUN + ["--dt", "0"], "--dt 0.0 must be > 0"),
+    (RUN + ["--n", "0"], "--n 0 must be an integer >= 16 (Chebyshev intervals)"),
+    (RUN + ["--n", "7"], "--n 7 must be an integer >= 16 (Chebyshev intervals)"),
+    (RUN + ["--n", "100000"], "--n 100000 needs about 4.47e+03 GiB (60 dense (n+1)^2 matrices "
+                              "of 8 bytes), more than the limit (4 GiB); --force to go on"),
+    (RUN + ["--grid", "single", "--n", "100000"], "--n 100000 needs about 2.24e+03 GiB (30 "
+     "dense (n+1)^2 matrices of 8 bytes), more than the limit (4 GiB); --force to go on"),
+    (RUN + ["--set", "a=nan"], "parameter 'a' = nan is not a finite number"),
+    (RUN + ["--set", "si.lambda=inf"], "parameter 'si.lambda' = inf is not a finite number"),
+    (RUN + ["--set", "a=0.5", "--set", "a=0.6"],
+     "--set a is given twice (a=0.5 and a=0.6); give each parameter once"),
+    (["run", "--model", "3", "--preset", "fig1", "--set", "a=-0.5"], MSG_LAMBDA3),
+    (["run", "--model", "1", "--preset", "fig1", "--set", "a=0", "--set",
+      "closure_modulus=consistent"], MSG_G0),
+    (["run", "--model", "1", "--preset", "fig6", "--set", "a=-0.5"],
+     "model 1: the closure modulus G = 1/(a Re_n Lambda1) of closure_modulus=consistent = -800 "
+     "is negative for a = -0.5; the closure ln det(tau + G I) needs G > 0: use a > 0 or "
+     "closure_modulus=Gamma2/N"),
+    (["dispersion", "--model", "2", "--state", "uniform", "--k", "1,nan"],
+     "--k nan: not a finite number"),
+    (["dispersion", "--model", "2", "--state", "uniform", "--k", "inf"],
+     "--k inf: not a finite number"),
+    (["dispersion", "--model", "2", "--state", "uniform", "--kmax", "inf", "--nk", "3"],
+     "--kmax inf: not a finite number"),
+    (["dispersion", "--model", "3", "--state", "uniform", "--set", "a=-0.5", "--k", "1"],
+     MSG_LAMBDA3),
+    (["eigs", "--model", "2", "--state", "uniform", "--n", "3"],
+     "--n 3 must be an integer >= 8 (Chebyshev intervals)"),
+    (["eigs", "--model", "2", "--state", "uniform", "--n", "0"],
+     "--n 0 must be an integer >= 8 (Chebyshev intervals)"),
+    (["eigs", "--model", "2", "--state", "uniform", "--n", "5000"],
+     "--n 5000 needs about 73 GiB (4 complex dense matrices of size 7 (n+1) = 35007), more "
+     "than the limit (4 GiB)"),
+    (["eigs", "--model", "2", "--state", "uniform", "--phi0", "nan"],
+     "--phi0 nan: not a finite number"),
+    (["params", "--set", "chi=nan"], "parameter 'chi' = nan is not a finite number"),
+])
+def test_bad_input_is_one_line_naming_the_flag(tmp_path, monkeypatch, capsys, argv, message):
+    monkeypatch.chdir(tmp_path)
+    if argv[0] == "run":
+        argv = argv + ["--out", "bad.nc"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err == f"biofilm: error: {message}\n"
+    assert not (tmp_path / "bad.nc").exists()
+
+
+def test_every_documented_a_works_for_the_models_that_allow_it(tmp_path, capsys):
+    """a in [-1, 1]: models 1 (paper closure modulus) and 2 run with a <= 0; model 3 runs
+    with a < 0 once Lambda3 is set; params shows Lambda3 and G as nan where undefined."""
+    base = ["run", "--preset", "fig1", "--set", "w=0.05", "--n", "48", "--grid", "single",
+            "--t-end", "0.05", "--quiet"]
+    for model, extra in (("1", ["--set", "a=-0.5"]), ("2", ["--set", "a=-1"]),
+                         ("2", ["--set", "a=0", "--set", "closure_modulus=consistent"]),
+                         ("3", ["--set", "a=-0.5", "--set", "Lambda3=0.01"])):
+        out = tmp_path / f"a{model}{len(extra)}.nc"
+        assert main(base + ["--model", model] + extra + ["--out", str(out)]) == 0, \
+            capsys.readouterr().err
+        ds = open_run(out)
+        assert ds.attrs["status"] == "completed" and np.all(np.isfinite(ds.tau_xy.values))
+    assert main(["params", "--set", "a=0", "--set", "closure_modulus=consistent"]) == 0
+    rows = {line.split()[0]: line.split()[1] for line in capsys.readouterr().out.splitlines()
+            if line.strip() and not line.startswith(("preset", "note", "name"))}
+    assert rows["Lambda3"] == "nan" and rows["G"] == "nan" and rows["a"] == "0"
+
+
+def test_derived_parameters_are_checked_for_the_model_that_uses_them():
+    from symbolic.parameters import ParameterError
+
+    p = make_parameters("fig6", {"a": -0.5})
+    assert p["Lambda3"] == pytest.approx(-0.01) and np.isnan(p.G)
+    p.check_model(2)
+    with pytest.raises(ParameterError, match=r"^model 3: parameter 'Lambda3'"):
+        p.check_model(3)
+    with pytest.raises(ParameterError, match=r"^model 1: the closure modulus .* is negative"):
+        p.check_model(1)
+    with pytest.raises(ParameterError, match="model 3: parameter 'Lambda3'"):
+        run(3, p, M=M, grid="single", t_end=0.01)
+    with pytest.raises(ParameterError, match="'Lambda3' = -1 is outside"):
+        make_parameters("fig1", {"Lambda3": -1.0})  # given, not derived: checked at once

@@ -24,6 +24,8 @@ from spectral.mapped_grid import Map
 from symbolic.models import ModelSpec, model_spec
 
 DEFAULT_M = 128
+#: the fewest Chebyshev intervals of a run (:class:`~spectral.biofilm.problem.BiofilmProblem`)
+MIN_M = 16
 DEFAULT_SCHEME = "sbdf2"
 GRIDS = ("front", "single")
 
@@ -143,6 +145,10 @@ class RunOptions:
         set_ = object.__setattr__
         if self.grid not in GRIDS:
             raise ValueError(f"grid = {self.grid!r} must be one of {', '.join(GRIDS)}")
+        if isinstance(self.M, bool) or not isinstance(self.M, (int, np.integer)) \
+                or self.M < MIN_M:
+            raise ValueError(f"M = {self.M!r} must be an integer >= {MIN_M} (Chebyshev "
+                             f"intervals)")
         if self.save_times is not None:
             set_(self, "save_times", tuple(float(t) for t in self.save_times))
         if self.remap_schedule is not None:
@@ -173,6 +179,8 @@ class RunOptions:
         rtol = self.rtol if self.rtol is not None or not adaptive else DEFAULT_RTOL
         if adaptive and not (rtol is not None and np.isfinite(rtol) and rtol > 0):
             raise ValueError(f"adaptive steps (dt=None) need rtol > 0, got {rtol!r}")
+        if adaptive and not rtol < 1:
+            raise ValueError(f"rtol = {rtol!r} must be < 1 (a relative error per step)")
         atol = self.atol if self.atol is not None or rtol is None else 1e-3 * rtol
         if adaptive and not (np.isfinite(atol) and atol >= 0):
             raise ValueError(f"atol = {atol!r} must be finite and >= 0")

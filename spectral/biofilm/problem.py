@@ -171,6 +171,9 @@ class BiofilmProblem(Problem):
                              f"(at |a| = 1 the shear part of (4.3) is nilpotent; use 'explicit')")
         self.stress_rotation = stress_rotation
         spec = model_spec(model)
+        check_model = getattr(params, "check_model", None)
+        if check_model is not None:  # derived parameters the model uses (Lambda3, G)
+            check_model(spec)
         if subsystem not in SUBSYSTEMS:
             raise ValueError(f"subsystem must be one of {tuple(SUBSYSTEMS)}, got {subsystem!r}")
         if subsystem == "phi_c" and spec.closure:
