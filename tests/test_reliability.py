@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import errno
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -372,3 +373,60 @@ def test_derived_parameters_are_checked_for_the_model_that_uses_them():
         run(3, p, M=M, grid="single", t_end=0.01)
     with pytest.raises(ParameterError, match="'Lambda3' = -1 is outside"):
         make_parameters("fig1", {"Lambda3": -1.0})  # given, not derived: checked at once
+
+
+# ---------------------------------------------------------------------------------------------
+# 5. floating-point errors and step-size underflow: one stop naming the field and the place
+# ---------------------------------------------------------------------------------------------
+
+
+def test_a_numpy_floating_point_error_is_the_stop_not_a_warning(tmp_path, recwarn):
+    """An overflow inside the run (here in a log callback) is not printed as a RuntimeWarning:
+    the next step stops with a message naming it, the time, the largest field and where."""
+    from spectral.biofilm.monitors import RunStoppedError
+
+    def log(line: str) -> None:
+        if line.startswith("snapshot t = 0.2"):
+            np.float64(1e308) * np.float64(10.0)  # overflow
+
+    out = tmp_path / "fp.nc"
+    with pytest.raises(RunStoppedError) as exc:
+        run(2, make_parameters("fig1", FAST), M=M, grid="single", t_end=1.0, dt=0.01,
+            save_every=0.1, out=out, log=log)
+    msg = str(exc.value)
+    assert "floating-point error: numpy overflow in the step after t = 0.2" in msg
+    assert "the largest value is " in msg and " at y = " in msg and "\n" not in msg
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+    ds = open_run(out)
+    assert ds.attrs["status"].startswith("failed: t = 0.21") and ds.sizes["t"] == 3
+
+
+def test_a_step_size_underflow_names_the_field_and_the_place(tmp_path, monkeypatch):
+    from spectral.timestepping import controller
+    from spectral.timestepping.exceptions import StepSizeError
+
+    real = controller.ErrorNorm.__call__
+    calls = {"n": 0}
+
+    def failing(self, error, X_old, X_new):
+        calls["n"] += 1
+        return real(self, error, X_old, X_new) if calls["n"] < 30 else 10.0
+
+    monkeypatch.setattr(controller.ErrorNorm, "__call__", failing)
+    out = tmp_path / "uf.nc"
+    with pytest.raises(StepSizeError) as exc:
+        run(2, make_parameters("fig1", FAST), M=M, grid="single", t_end=1.0, rtol=1e-3,
+            out=out)
+    msg = str(exc.value)
+    assert msg.startswith("step size underflow: dt = ")
+    assert re.search(r"; the error is largest in (phi|c|vx|tau_\w\w) at y = [0-9.e-]+$", msg), msg
+    assert open_run(out).attrs["status"] == f"failed: {msg}"
+
+
+def test_error_norm_worst_component():
+    from spectral.timestepping.controller import ErrorNorm
+
+    norm = ErrorNorm(1e-3, 1e-6, 4, weights=[1, 1, 0, 1])
+    X = np.ones(4)
+    assert norm.worst(np.array([1e-4, 3e-4, 1.0, 2e-4]), X, X) == 1  # 2 has weight 0
+    assert norm.worst(np.array([1e-4, 3e-4, 1.0, np.nan]), X, X) == 3

@@ -249,6 +249,15 @@ def run(
         return open_run(path)
 
 
+def _component(problem: BiofilmProblem, i: int) -> str:
+    """Which field and place unknown ``i`` is (for a step-size underflow)."""
+    for name, sl in problem.slices.items():
+        if sl.start <= i < sl.stop:
+            return f"the error is largest in {name} at y = {problem.y[i - sl.start]:.6g}"
+    return "the error is largest in the growth integral" if i == problem.iQ else \
+        f"the error is largest in unknown {i}"
+
+
 def _integrate(problem: BiofilmProblem, X0: np.ndarray, t_end: float, times: np.ndarray,
                opts: RunOptions, trackers: list[Any], writer: SnapshotWriter,
                state: RunState) -> None:
@@ -260,23 +269,27 @@ def _integrate(problem: BiofilmProblem, X0: np.ndarray, t_end: float, times: np.
     w0, c0 = time.perf_counter(), time.process_time()
     solver_stats: dict[str, Any] = {}
     try:
-        result = integrate(
-            problem, X0, (0.0, t_end), opts.scheme, dt=dt,
-            rtol=opts.resolved_rtol if opts.resolved_rtol is not None else 1e-6,
-            atol=opts.resolved_atol if opts.resolved_atol is not None else 1e-9,
-            save_times=(), trackers=trackers,
-            error_weights=problem.error_weights() if adaptive else None,
-            error_fieldwise=problem.error_fieldwise() if adaptive else (),
-            # plain LU solves: apply_linear serves the SBDF error estimate's product only
-            refine=False, first_step=1e-6 * t_end if adaptive else None, time_scale=t_end,
-            dt_min=1e-14 * t_end if adaptive else None, dt_max=opts.h_cap,
-            error_control=opts.error_control,
-        )
+        with np.errstate(over="call", invalid="call", divide="call", under="ignore",
+                         call=state.record_fp_error):
+            result = integrate(
+                problem, X0, (0.0, t_end), opts.scheme, dt=dt,
+                rtol=opts.resolved_rtol if opts.resolved_rtol is not None else 1e-6,
+                atol=opts.resolved_atol if opts.resolved_atol is not None else 1e-9,
+                save_times=(), trackers=trackers,
+                error_weights=problem.error_weights() if adaptive else None,
+                error_fieldwise=problem.error_fieldwise() if adaptive else (),
+                # plain LU solves: apply_linear serves the SBDF error estimate's product only
+                refine=False, first_step=1e-6 * t_end if adaptive else None, time_scale=t_end,
+                dt_min=1e-14 * t_end if adaptive else None, dt_max=opts.h_cap,
+                error_control=opts.error_control,
+            )
         solver_stats = result.stats
     except OutputError as exc:  # reported below, once the file is written again
         status = f"failed: {exc}"
         solver_stats = getattr(getattr(exc, "result", None), "stats", {})
     except (RunStoppedError, IntegrationError) as exc:
+        if getattr(exc, "component", None) is not None:  # a step-size underflow: name it
+            exc.args = (f"{exc.args[0]}; {_component(state.problem, exc.component)}",)
         status = f"failed: {exc}"
         solver_stats = getattr(getattr(exc, "result", None), "stats", {})
         raise

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from spectral.biofilm.front import AdaptationPolicy, detect_front, front_step_limit, remap
-from spectral.biofilm.monitors import check_state, monitors
+from spectral.biofilm.monitors import RunStoppedError, check_state, monitors
 from spectral.biofilm.output import SnapshotWriter
 from spectral.biofilm.problem import BiofilmProblem
 from spectral.biofilm.progress import RunProgress
@@ -43,6 +43,16 @@ class RunState:
     #: time and step count of the last accepted step (what an interrupted run reports)
     t: float = 0.0
     steps: int = 0
+    #: the first numpy floating-point error of the run (overflow, invalid value, division
+    #: by zero), with the time of the last accepted step before it; ``None``: none
+    fp_error: str | None = None
+    fp_count: int = 0
+
+    def record_fp_error(self, kind: str, flag: int) -> None:
+        """The ``np.seterrcall`` callback: remember the first error, count them."""
+        self.fp_count += 1
+        if self.fp_error is None:
+            self.fp_error = f"numpy {kind} in the step after t = {self.t:.6g}"
     #: wall and CPU time spent in output (left out of the run's step timings)
     output_wall: float = 0.0
     output_cpu: float = 0.0
@@ -61,10 +71,36 @@ class StateChecks(Tracker):
 
     def handle(self, info: StepInfo) -> None:
         self._n += 1
-        self.state.t, self.state.steps = info.t, info.step
-        check_state(self.state.problem, info.X, info.t,
+        st = self.state
+        fp_error = st.fp_error
+        check_state(st.problem, info.X, info.t,
                     resolution=self._n % self.RESOLUTION_EVERY == 0)
+        if fp_error is not None:  # a floating-point error is the stop, not a warning
+            raise RunStoppedError(fp_stop_message(st.problem, info.X, fp_error, st.fp_count),
+                                  info.t, largest_value(st.problem, info.X)[2])
+        st.t, st.steps = info.t, info.step
         return None
+
+
+def largest_value(problem: BiofilmProblem, X: np.ndarray) -> tuple[str, float, float]:
+    """The field with the largest ``|value|`` (a non-finite one first), the value, where."""
+    best = ("", 0.0, np.nan)
+    for name, sl in problem.slices.items():
+        v = X[sl]
+        bad = np.flatnonzero(~np.isfinite(v))
+        j = int(bad[0]) if bad.size else int(np.argmax(np.abs(v)))
+        if bad.size or abs(v[j]) > abs(best[1]) or not best[0]:
+            best = (name, float(v[j]), float(problem.y[j]))
+            if bad.size:
+                break
+    return best
+
+
+def fp_stop_message(problem: BiofilmProblem, X: np.ndarray, fp_error: str, count: int) -> str:
+    name, value, y = largest_value(problem, X)
+    more = f" ({count} in all)" if count > 1 else ""
+    return (f"floating-point error: {fp_error}{more}; the largest value is {name} = "
+            f"{value:.3g} at y = {y:.6g}")
 
 
 class FrontFollower(Tracker):

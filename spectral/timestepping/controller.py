@@ -86,6 +86,19 @@ class ErrorNorm:
             return float(np.max(np.abs(r[self._active])))
         return float(np.sqrt(np.sum(self.weights * r**2) / np.sum(self.weights)))
 
+    def worst(self, error: Array, X_old: Array, X_new: Array) -> int:
+        """The component whose scaled error ``|e_i|/sc_i`` (weighted) dominates the norm: a
+        non-finite one first (reports of a failed step; the norm itself is unchanged)."""
+        size = np.maximum(np.abs(X_old), np.abs(X_new))
+        for g in self.fieldwise:
+            size[g] = np.max(size[g])
+        scale = self.atol + self.rtol * size
+        scale = np.where(scale > 0, scale, np.finfo(float).tiny)
+        with np.errstate(all="ignore"):
+            r = np.where(self._active, np.abs(error / scale) * np.sqrt(self.weights), 0.0)
+        bad = np.flatnonzero(self._active & ~np.isfinite(r))
+        return int(bad[0]) if bad.size else int(np.argmax(r))
+
     def size_of(self, X: Array) -> float:
         """Norm of ``X`` itself relative to the scale at ``X`` (initial step selection)."""
         return self(X, X, X)

@@ -17,7 +17,13 @@ class IntegrationError(RuntimeError):
 
 
 class StepSizeError(IntegrationError):
-    """The adaptive step size fell below ``dt_min``."""
+    """The adaptive step size fell below ``dt_min``.  ``component``: the index of the unknown
+    whose error dominated the last rejected step (``None``: unknown), for a caller that
+    knows which field and place it is."""
+
+    def __init__(self, message: str, result: Any = None, component: int | None = None) -> None:
+        super().__init__(message, result)
+        self.component = component
 
 
 class SingularSystemError(np.linalg.LinAlgError):

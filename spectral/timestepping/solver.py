@@ -165,6 +165,7 @@ class IMEXSolver:
         self._check = problem.check if problem.implements("check") else None
         self.n_steps = 0
         self.n_rejected = 0
+        self._worst: int | None = None
         self.last_dt = np.nan
         self.wall_time = 0.0
         self.scheme.start(self.t, self.X)
@@ -299,7 +300,8 @@ class IMEXSolver:
             if h_try < self.dt_min and not clipped:
                 raise StepSizeError(
                     f"step size underflow: dt = {h_try:.3e} < dt_min = {self.dt_min:.3e} at "
-                    f"t = {self.t:.6g} (scheme {self.scheme.name}, {self.n_rejected} rejections)"
+                    f"t = {self.t:.6g} (scheme {self.scheme.name}, {self.n_rejected} rejections)",
+                    component=self._worst,
                 )
             result, X_new = self._candidate(h_try, estimate=True)
             finite = bool(np.all(np.isfinite(X_new)))
@@ -336,11 +338,15 @@ class IMEXSolver:
                 self._h = min(h_try * factor, self.dt_max)
                 return h_try
             self.n_rejected += 1
+            # the unknown whose error dominated (named by a step-size underflow)
+            self._worst = (self.error_norm.worst(result.error, self.X, X_new) if finite
+                           else int(np.flatnonzero(~np.isfinite(X_new))[0]))
             h = h_try * self.controller.factor(err, q, False)
             if h < self.dt_min:
                 raise StepSizeError(
                     f"step size underflow: dt = {h:.3e} < dt_min = {self.dt_min:.3e} at "
-                    f"t = {self.t:.6g} (scheme {self.scheme.name}, error norm {err:.3g})"
+                    f"t = {self.t:.6g} (scheme {self.scheme.name}, error norm {err:.3g})",
+                    component=self._worst,
                 )
 
     def _derivative(self, X: Array, t: float, eps: float) -> Array:
