@@ -430,3 +430,75 @@ def test_error_norm_worst_component():
     X = np.ones(4)
     assert norm.worst(np.array([1e-4, 3e-4, 1.0, 2e-4]), X, X) == 1  # 2 has weight 0
     assert norm.worst(np.array([1e-4, 3e-4, 1.0, np.nan]), X, X) == 3
+
+
+# ---------------------------------------------------------------------------------------------
+# fuzz: random parameter sets inside the documented ranges
+# ---------------------------------------------------------------------------------------------
+
+#: documented ranges sampled by the fuzz (Table 1 and docs/model.md section 6; ``a`` in its
+#: full range [-1, 1])
+FUZZ_RANGES = {
+    "a": (-1.0, 1.0), "chi": (0.5, 0.7), "si.lambda": (1e-10, 1e-8),
+    "si.lambda1": (50.0, 1e5), "A": (0.0, 4000.0), "mu_r": (0.0, 0.056),
+    "phi_b": (0.05, 0.5), "y_i": (0.15, 0.5), "w": (0.05, 0.1), "v_shear": (-1.0, 1.0),
+    "c_star": (0.0, 1.0),
+}
+LOG_SCALE = ("si.lambda", "si.lambda1")
+
+
+def _fuzz_case(rng: np.random.Generator) -> tuple[int, str, dict[str, object]]:
+    over: dict[str, object] = {}
+    for name, (lo, hi) in FUZZ_RANGES.items():
+        over[name] = float(np.exp(rng.uniform(np.log(lo), np.log(hi))) if name in LOG_SCALE
+                           else rng.uniform(lo, hi))
+    if rng.random() < 0.3:
+        over["closure_modulus"] = "consistent"
+    return int(rng.integers(1, 4)), ("single", "front")[int(rng.integers(0, 2))], over
+
+
+@pytest.mark.slow
+def test_fuzz_random_parameter_sets_complete_or_stop_with_a_named_reason(tmp_path):
+    """>= 200 random sets (models 1-3, both grids, short runs): each completes without NaN, or
+    stops with a one-line reason (a parameter error before the run, or a failed check / step
+    with time, place and quantity) and a file whose status says so."""
+    from spectral.biofilm.monitors import RunStoppedError
+    from spectral.timestepping.exceptions import IntegrationError
+    from symbolic.parameters import ParameterError
+
+    rng = np.random.default_rng(16)
+    n = int(os.environ.get("BIOFILM_FUZZ_N", "200"))
+    outcomes: dict[str, int] = {}
+    for k in range(n):
+        model, grid, over = _fuzz_case(rng)
+        out = tmp_path / f"fuzz{k}.nc"
+        case = f"case {k}: model {model}, grid {grid}, {over}"
+        try:
+            p = make_parameters("fig1", over)
+            ds = run(model, p, M=64 if grid == "single" else 96, grid=grid, t_end=0.2,
+                     save_every=0.1, out=out)
+        except ParameterError as exc:  # before anything ran: named, no file
+            assert str(exc) and "\n" not in str(exc) and not out.exists(), case
+            outcomes["parameter error"] = outcomes.get("parameter error", 0) + 1
+            continue
+        except ValueError as exc:  # an input check of the driver (e.g. M for w), no file
+            assert str(exc) and "\n" not in str(exc) and not out.exists(), case
+            outcomes["input error"] = outcomes.get("input error", 0) + 1
+            print(f"{case}: {exc}")
+            continue
+        except (RunStoppedError, IntegrationError) as exc:
+            msg = str(exc)
+            assert msg and "\n" not in msg, case
+            ds = open_run(out)
+            assert ds.attrs["status"].startswith("failed: "), case
+            assert np.all(np.isfinite(ds.phi.values)), case
+            outcomes["stopped"] = outcomes.get("stopped", 0) + 1
+            print(f"{case}: {msg}")
+            continue
+        assert ds.attrs["status"] == "completed", case
+        for name in ("phi", "c", "vx", "tau_xx", "tau_xy", "tau_yy", "tau_zz"):
+            assert np.all(np.isfinite(ds[name].values)), (case, name)
+        outcomes["completed"] = outcomes.get("completed", 0) + 1
+    print(outcomes)
+    assert sum(outcomes.values()) == n
+    assert outcomes.get("completed", 0) >= n // 2, outcomes
