@@ -177,8 +177,8 @@ def test_cli_steps_options(tmp_path, capsys):
     capsys.readouterr()
     for argv, fragment in (
         (["--graded", "0"], "--graded"),
-        (["--error-fields", "phi,vy"], "error_fields"),
-        (["--front-courant", "-1"], "front_courant"),
+        (["--error-fields", "phi,vy"], "--error-fields"),
+        (["--front-courant", "-1"], "--front-courant"),
         (["--grid", "single", "--graded", "0.01"], "front grid"),
     ):
         out = tmp_path / "bad.nc"
