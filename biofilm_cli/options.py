@@ -48,12 +48,14 @@ def add_parameter_options(p: argparse.ArgumentParser, *, preset_help: str = PRES
 
 def parameters(args: argparse.Namespace) -> Parameters:
     """The parameters chosen by ``--preset`` and ``--set``; with ``args.model`` (1, 2, 3),
-    checked for that model (:meth:`~symbolic.parameters.Parameters.check_model`: a derived
-    parameter the model uses must be valid, one it does not use is not checked)."""
+    checked for that model (:func:`symbolic.models.check_parameters`: a derived parameter
+    the model uses must be valid, one it does not use is not checked)."""
+    from symbolic.models import check_parameters
+
     params = make_parameters(args.preset, parse_assignments(args.assignments))
     model = getattr(args, "model", None)
     if str(model) in ("1", "2", "3"):
-        params.check_model(int(model))
+        check_parameters(params, int(model))
     return params
 
 

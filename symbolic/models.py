@@ -38,7 +38,7 @@ import sympy as sp
 from . import free_energy as fe
 from . import kinematics as km
 from .notation import FIELDS, STRESS_COMPONENTS, P, S, field_functions, t, x, y, z
-from .parameters import ParameterError
+from .parameters import ParameterError, Parameters, closure_modulus_value
 
 __all__ = [
     "BoundaryCondition",
@@ -117,6 +117,23 @@ def model_spec(model: int | ModelSpec) -> ModelSpec:
         if spec is not None:
             return spec
     raise ParameterError(f"model must be 1, 2 or 3, got {model!r}")
+
+
+def check_parameters(params: object, model: int | ModelSpec) -> None:
+    """Raise :class:`ParameterError` if ``model`` uses a parameter of ``params`` (a
+    :class:`~symbolic.parameters.Parameters`) that is invalid for the inputs given: ``Lambda3``
+    (the stress diffusion, model 3) and the closure modulus ``G`` (the closure, model 1).  A
+    parameter a model does not use is not checked for it (``a <= 0`` works for model 2)."""
+    spec = model_spec(model)
+    if not isinstance(params, Parameters):  # a plain mapping: nothing derived to check
+        return
+    if spec.stress_diffusion and "Lambda3" in params.invalid:
+        raise ParameterError(f"model {spec.number}: {params.invalid['Lambda3']}")
+    if spec.closure:
+        try:
+            closure_modulus_value(params.data)
+        except ParameterError as exc:
+            raise ParameterError(f"model {spec.number}: {exc}") from None
 
 
 def growth(phi: sp.Expr = S.phi, c: sp.Expr = S.c) -> sp.Expr:

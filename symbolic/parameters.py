@@ -547,7 +547,7 @@ class Parameters(Mapping[str, Any]):
     overridden: tuple[str, ...] = field(default_factory=tuple)
     #: derived parameters whose value (NaN: undefined) is outside their range for the inputs
     #: given, with the message naming those inputs: an error only for a model that uses the
-    #: parameter (:meth:`check_model`)
+    #: parameter (:func:`symbolic.models.check_parameters`)
     invalid: dict[str, str] = field(default_factory=dict)
 
     def __getitem__(self, key: str) -> Any:
@@ -570,27 +570,12 @@ class Parameters(Mapping[str, Any]):
     @property
     def G(self) -> float:
         """Model-1 closure modulus selected by ``closure_modulus`` (NaN where it is undefined
-        or not positive, e.g. ``a <= 0`` with ``consistent``: :meth:`check_model` says why)."""
+        or not positive, e.g. ``a <= 0`` with ``consistent``:
+        :func:`symbolic.models.check_parameters` says why)."""
         try:
             return closure_modulus_value(self.data)
         except ParameterError:
             return math.nan
-
-    def check_model(self, model: Any) -> None:
-        """Raise :class:`ParameterError` if ``model`` (a number or a
-        :class:`~symbolic.models.ModelSpec`) uses a parameter that is invalid for the inputs
-        given: ``Lambda3`` (the stress diffusion, model 3) and the closure modulus ``G``
-        (model 1).  A parameter a model does not use is not checked for it."""
-        from symbolic.models import model_spec
-
-        spec = model_spec(model)
-        if spec.stress_diffusion and "Lambda3" in self.invalid:
-            raise ParameterError(f"model {spec.number}: {self.invalid['Lambda3']}")
-        if spec.closure:
-            try:
-                closure_modulus_value(self.data)
-            except ParameterError as exc:
-                raise ParameterError(f"model {spec.number}: {exc}") from None
 
     def replace(self, **overrides: Any) -> Parameters:
         """A new set with further overrides (same preset)."""

@@ -145,11 +145,13 @@ def test_bad_input_names_the_parameter(overrides, fragment):
 
 
 def test_a_zero_needs_explicit_lambda3_for_model_3_only():
+    from symbolic.models import check_parameters
+
     p = make_parameters(overrides={"a": 0.0})  # models 1 and 2 do not use Lambda3
-    p.check_model(2)
+    check_parameters(p, 2)
     with pytest.raises(ParameterError, match="Lambda3"):
-        p.check_model(3)
-    make_parameters(overrides={"a": 0.0, "Lambda3": 0.0}).check_model(3)
+        check_parameters(p, 3)
+    check_parameters(make_parameters(overrides={"a": 0.0, "Lambda3": 0.0}), 3)
 
 
 def test_unknown_preset():

@@ -360,15 +360,16 @@ def test_every_documented_a_works_for_the_models_that_allow_it(tmp_path, capsys)
 
 
 def test_derived_parameters_are_checked_for_the_model_that_uses_them():
+    from symbolic.models import check_parameters
     from symbolic.parameters import ParameterError
 
     p = make_parameters("fig6", {"a": -0.5})
     assert p["Lambda3"] == pytest.approx(-0.01) and np.isnan(p.G)
-    p.check_model(2)
+    check_parameters(p, 2)
     with pytest.raises(ParameterError, match=r"^model 3: parameter 'Lambda3'"):
-        p.check_model(3)
+        check_parameters(p, 3)
     with pytest.raises(ParameterError, match=r"^model 1: the closure modulus .* is negative"):
-        p.check_model(1)
+        check_parameters(p, 1)
     with pytest.raises(ParameterError, match="model 3: parameter 'Lambda3'"):
         run(3, p, M=M, grid="single", t_end=0.01)
     with pytest.raises(ParameterError, match="'Lambda3' = -1 is outside"):

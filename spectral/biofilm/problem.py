@@ -50,7 +50,7 @@ from spectral.biofilm.blocks import (
 from spectral.biofilm.closure import check_closure
 from spectral.chebyshev import ChebyshevGrid
 from spectral.timestepping.problem import Problem
-from symbolic.models import ModelSpec, model_spec
+from symbolic.models import ModelSpec, check_parameters, model_spec
 
 Array = NDArray[np.float64]
 
@@ -171,9 +171,7 @@ class BiofilmProblem(Problem):
                              f"(at |a| = 1 the shear part of (4.3) is nilpotent; use 'explicit')")
         self.stress_rotation = stress_rotation
         spec = model_spec(model)
-        check_model = getattr(params, "check_model", None)
-        if check_model is not None:  # derived parameters the model uses (Lambda3, G)
-            check_model(spec)
+        check_parameters(params, spec)  # the derived parameters the model uses (Lambda3, G)
         if subsystem not in SUBSYSTEMS:
             raise ValueError(f"subsystem must be one of {tuple(SUBSYSTEMS)}, got {subsystem!r}")
         if subsystem == "phi_c" and spec.closure:
