@@ -33,7 +33,7 @@ def flag_names(message: str) -> str:
     message = message.replace("(dt=None)", "(no --dt)")
     for name, flag in FLAGS.items():
         message = re.sub(rf"(?<![\w.-]){name} = ", f"{flag} ", message)
-        if name != "M":
+        if name not in ("M", "grid", "scheme"):  # words of prose too ("on this grid")
             message = re.sub(rf"(?<![\w.'-]){name}(?![\w'=(])", flag, message)
     return re.sub(r"\bincrease M\b", "increase --n", message)
 
