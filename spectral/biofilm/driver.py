@@ -39,7 +39,14 @@ from spectral.biofilm.front import AdaptationPolicy, Landing, detect_front
 from spectral.biofilm.initial import Profile, initial_state
 from spectral.biofilm.monitors import RunStoppedError, check_state
 from spectral.biofilm.options import RunOptions, default_error_fields, save_schedule
-from spectral.biofilm.output import GridHistoryWriter, SnapshotWriter, check_writable, open_run
+from spectral.biofilm.output import (
+    GridHistoryWriter,
+    OutputError,
+    OutputExistsError,
+    SnapshotWriter,
+    check_writable,
+    open_run,
+)
 from spectral.biofilm.problem import BiofilmProblem, Safeguards
 from spectral.biofilm.run_trackers import (
     FrontFollower,
@@ -62,6 +69,16 @@ INITIAL_TAIL_LIMIT = 1e-4
 
 #: the ``model_name`` attribute of the output (kept as written by earlier versions)
 MODEL_NAMES = {1: "separable model 1", 2: "separable model 2", 3: "nonseparable"}
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """The run was interrupted (Ctrl-C, or a signal the caller turned into a
+    :class:`KeyboardInterrupt` carrying ``signum``): the file was closed with status
+    ``interrupted``; the message says when and what the file keeps."""
+
+    def __init__(self, message: str, signum: int | None = None) -> None:
+        super().__init__(message)
+        self.signum = signum
 
 
 def version() -> str:
@@ -159,6 +176,7 @@ def run(
     options: RunOptions | None = None,
     *,
     out: str | Path | None = None,
+    overwrite: bool = False,
     quiet: bool = True,
     profiles: Mapping[str, Profile] | None = None,
     safeguards: Safeguards | None = None,
@@ -171,16 +189,21 @@ def run(
     ``options`` (a :class:`~spectral.biofilm.options.RunOptions`) or its fields as keywords
     (``M=96, grid="single", rtol=1e-3, ...``; fields of
     :class:`~spectral.biofilm.front.AdaptationPolicy` such as ``width`` build the policy).
-    ``out``: the netCDF file (written as the run goes; default: a temporary one).
+    ``out``: the netCDF file (written as the run goes; default: a temporary one); an existing
+    one is refused (:class:`~spectral.biofilm.output.OutputExistsError`, before any work)
+    unless ``overwrite``.
     ``profiles``: initial fields replaced by callables ``y -> values``.  ``log`` receives a
-    line per remap and per snapshot.  Raises :class:`RunStoppedError` when a check fails and
+    line per remap and per snapshot.  Raises :class:`RunStoppedError` when a check fails,
     :class:`IntegrationError` when the time stepper fails (the file keeps the snapshots so
-    far and says why in ``status``).
+    far and says why in ``status``), :class:`~spectral.biofilm.output.OutputError` when
+    writing the file fails (e.g. a full disk: the file is written again with the snapshots
+    before, the message says what it keeps) and :class:`RunInterrupted` (a
+    :class:`KeyboardInterrupt`) on an interrupt (status ``interrupted``).
     """
     opts = make_options(options, option_keywords)
     t_end = opts.end_time(params)
     times = save_schedule(t_end, opts.save_times, opts.save_every)
-    out = check_writable(out) if out is not None else None
+    out = check_writable(out, overwrite) if out is not None else None
     grid, center, grid_desc = _grid(opts, params, profiles)
     error_fields = opts.error_fields or default_error_fields(model)
 
@@ -207,21 +230,36 @@ def run(
     with _output_path(out) as path:
         writer = (GridHistoryWriter(path, problem.grid.s, out_fields, attrs) if front
                   else SnapshotWriter(path, problem.y, out_fields, attrs))
-        state = RunState(problem, m0=problem.mass(X0), y_front=None if not front else center)
-        trackers: list[Any] = [StateChecks(state)]
-        if front:
-            trackers.append(FrontFollower(
-                state, opts.policy, phi_ref=float(np.max(fields0["phi"])), center=center,
-                make_problem=make_problem, courant=opts.courant, h_cap=opts.h_cap,
-                fixed_dt=None if callable(opts.resolved_dt) else opts.resolved_dt,
-                schedule=[] if opts.mapping is not None else opts.remap_schedule,
-                transfer_history=opts.transfer_history, adaptive=opts.adaptive, log=log))
-        trackers += [NetCDFOutput(state, writer, times, out_fields, grid_history=front),
-                     RunLog(state, t_end, f"model {model}", quiet, times, log,
-                            show_remaps=front)]
-        check_state(problem, X0, 0.0)
+        try:
+            state = RunState(problem, m0=problem.mass(X0),
+                             y_front=None if not front else center)
+            trackers: list[Any] = [StateChecks(state)]
+            if front:
+                trackers.append(FrontFollower(
+                    state, opts.policy, phi_ref=float(np.max(fields0["phi"])), center=center,
+                    make_problem=make_problem, courant=opts.courant, h_cap=opts.h_cap,
+                    fixed_dt=None if callable(opts.resolved_dt) else opts.resolved_dt,
+                    schedule=[] if opts.mapping is not None else opts.remap_schedule,
+                    transfer_history=opts.transfer_history, adaptive=opts.adaptive, log=log))
+            trackers += [NetCDFOutput(state, writer, times, out_fields, grid_history=front),
+                         RunLog(state, t_end, f"model {model}", quiet, times, log,
+                                show_remaps=front)]
+            check_state(problem, X0, 0.0)
+        except BaseException as exc:  # the file must not stay "running"
+            writer.close("interrupted" if isinstance(exc, KeyboardInterrupt)
+                         else f"failed: {exc}")
+            raise
         _integrate(problem, X0, t_end, times, opts, trackers, writer, state)
         return open_run(path)
+
+
+def _component(problem: BiofilmProblem, i: int) -> str:
+    """Which field and place unknown ``i`` is (for a step-size underflow)."""
+    for name, sl in problem.slices.items():
+        if sl.start <= i < sl.stop:
+            return f"the error is largest in {name} at y = {problem.y[i - sl.start]:.6g}"
+    return "the error is largest in the growth integral" if i == problem.iQ else \
+        f"the error is largest in unknown {i}"
 
 
 def _integrate(problem: BiofilmProblem, X0: np.ndarray, t_end: float, times: np.ndarray,
@@ -231,29 +269,37 @@ def _integrate(problem: BiofilmProblem, X0: np.ndarray, t_end: float, times: np.
     adaptive = opts.adaptive
     dt = None if adaptive else Landing(opts.resolved_dt, times)
     status = "completed"
+    interrupted: KeyboardInterrupt | None = None
     w0, c0 = time.perf_counter(), time.process_time()
     solver_stats: dict[str, Any] = {}
     try:
-        result = integrate(
-            problem, X0, (0.0, t_end), opts.scheme, dt=dt,
-            rtol=opts.resolved_rtol if opts.resolved_rtol is not None else 1e-6,
-            atol=opts.resolved_atol if opts.resolved_atol is not None else 1e-9,
-            save_times=(), trackers=trackers,
-            error_weights=problem.error_weights() if adaptive else None,
-            error_fieldwise=problem.error_fieldwise() if adaptive else (),
-            # plain LU solves: apply_linear serves the SBDF error estimate's product only
-            refine=False, first_step=1e-6 * t_end if adaptive else None, time_scale=t_end,
-            dt_min=1e-14 * t_end if adaptive else None, dt_max=opts.h_cap,
-            error_control=opts.error_control,
-        )
+        with np.errstate(over="call", invalid="call", divide="call", under="ignore",
+                         call=state.record_fp_error):
+            result = integrate(
+                problem, X0, (0.0, t_end), opts.scheme, dt=dt,
+                rtol=opts.resolved_rtol if opts.resolved_rtol is not None else 1e-6,
+                atol=opts.resolved_atol if opts.resolved_atol is not None else 1e-9,
+                save_times=(), trackers=trackers,
+                error_weights=problem.error_weights() if adaptive else None,
+                error_fieldwise=problem.error_fieldwise() if adaptive else (),
+                # plain LU solves: apply_linear serves the SBDF error estimate's product only
+                refine=False, first_step=1e-6 * t_end if adaptive else None, time_scale=t_end,
+                dt_min=1e-14 * t_end if adaptive else None, dt_max=opts.h_cap,
+                error_control=opts.error_control,
+            )
         solver_stats = result.stats
+    except OutputError as exc:  # reported below, once the file is written again
+        status = f"failed: {exc}"
+        solver_stats = getattr(getattr(exc, "result", None), "stats", {})
     except (RunStoppedError, IntegrationError) as exc:
+        if getattr(exc, "component", None) is not None:  # a step-size underflow: name it
+            exc.args = (f"{exc.args[0]}; {_component(state.problem, exc.component)}",)
         status = f"failed: {exc}"
         solver_stats = getattr(getattr(exc, "result", None), "stats", {})
         raise
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # reported below, once the file is closed
         status = "interrupted"
-        raise
+        interrupted = exc
     except Exception as exc:  # e.g. a singular implicit system: the file must not say completed
         t = getattr(getattr(exc, "result", None), "t_final", np.nan)
         status = f"failed: t = {t:.6g}: {type(exc).__name__}: {exc}"
@@ -265,7 +311,15 @@ def _integrate(problem: BiofilmProblem, X0: np.ndarray, t_end: float, times: np.
                      stats_cpu_time=time.process_time() - c0 - state.output_cpu)
         writer.close(status, remaps=state.remaps, **stats) \
             if isinstance(writer, GridHistoryWriter) else writer.close(status, **stats)
+    if interrupted is not None:
+        signum = getattr(interrupted, "signum", None)
+        raise RunInterrupted(
+            f"at t = {state.t:.6g} after {state.steps} steps; "
+            f"{writer.summary('written')}, status interrupted"
+            + (f" ({writer.error})" if writer.error else ""), signum) from None
+    if writer.error is not None:  # a write failed (the run stopped there) or closing did
+        raise OutputError(f"{writer.error}; {writer.summary()}")
 
 
-__all__ = ["OUTPUT_FIELDS", "RunOptions", "RunStoppedError", "make_options", "run",
-           "run_attributes"]
+__all__ = ["OUTPUT_FIELDS", "OutputError", "OutputExistsError", "RunInterrupted", "RunOptions",
+           "RunStoppedError", "make_options", "run", "run_attributes"]

@@ -50,7 +50,7 @@ from spectral.biofilm.blocks import (
 from spectral.biofilm.closure import check_closure
 from spectral.chebyshev import ChebyshevGrid
 from spectral.timestepping.problem import Problem
-from symbolic.models import ModelSpec, model_spec
+from symbolic.models import ModelSpec, check_parameters, model_spec
 
 Array = NDArray[np.float64]
 
@@ -162,6 +162,7 @@ class BiofilmProblem(Problem):
         spec = model_spec(model)
         _check_options(spec, params, M, subsystem, stress_advection, stress_rotation,
                        error_fields)
+        check_parameters(params, spec)  # the derived parameters the model uses (Lambda3, G)
         self.stress_advection = stress_advection
         self.stress_rotation = stress_rotation
         self.subsystem = subsystem
