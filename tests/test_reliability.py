@@ -112,8 +112,9 @@ def test_a_failed_write_stops_the_run_and_keeps_every_snapshot_before(tmp_path, 
     assert ds.sizes["t"] == 3
     assert ds.attrs["status"].startswith("failed: writing snapshot 3 (t = 0.3)")
     for name in ("t", "phi", "tau_xx", "mass", "y"):
-        np.testing.assert_array_equal(ds[name].values, ref[name].values[: 3 if name != "y"
-                                                                        else None])
+        time_dependent = "t" in ref[name].dims  # y(t, s) on the front grid, y on the single
+        np.testing.assert_array_equal(ds[name].values,
+                                      ref[name].values[: 3 if time_dependent else None])
     if grid == "front":
         np.testing.assert_array_equal(ds.map_center.values, ref.map_center.values[:3])
         np.testing.assert_array_equal(ds.y.values, ref.y.values[:3])
@@ -158,10 +159,10 @@ def _tmpfs(path: Path, size: str) -> bool:
 
 
 def test_a_full_disk_keeps_every_snapshot_written(tmp_path):
-    """A 200 kB tmpfs fills up during the run: one line, exit 3, and a readable file with the
+    """A 256 kB tmpfs fills up during the run: one line, exit 3, and a readable file with the
     snapshots before the failure (needs root to mount; skipped otherwise)."""
     mnt = tmp_path / "small"
-    if not _tmpfs(mnt, "200k"):
+    if not _tmpfs(mnt, "256k"):
         pytest.skip("mounting a tmpfs is not permitted here")
     try:
         out = mnt / "full.nc"
