@@ -88,8 +88,8 @@ def add_run(sub: Any) -> None:
                    "grid, full system; default 0.15; inf: no limit)")
     p.add_argument("--stress-rotation", choices=["explicit", "implicit"], default="explicit",
                    help="the shear part gdot G0 tau of the stress equations: explicit (default) "
-                   "or implicit (no step limit from it, a smoother late-time stress; ~40 %% "
-                   "more CPU per step)")
+                   "or implicit (no step limit from it, a smoother late-time stress; more CPU per "
+                   "step, measured in docs/transient.md)")
     p.add_argument("--grid", choices=["front", "single"], default="front",
                    help="front: Chebyshev grid mapped to follow the biofilm front (default); "
                    "single: one plain Chebyshev grid")

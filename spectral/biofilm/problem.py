@@ -154,7 +154,8 @@ class BiofilmProblem(Problem):
         step, :class:`~spectral.biofilm.blocks.RotationCoupledOperator`).  Explicit, SBDF2's
         extrapolation is weakly unstable on the imaginary axis: it caps the step at ~0.65 on
         fig1 and lets the late-time stress grow at the default cap 0.5 (measured, fig1 model
-        2, M = 128, t = 200: max ``|phi tau_xy|`` 0.51 explicit, 0.06 implicit; ~45 % more CPU).
+        2, M = 128, t = 200: max ``|phi tau_xy|`` 0.51 explicit, 0.06 implicit;
+        its cost per step: docs/transient.md).
 
         ``error_fields``: the fields whose local error steers adaptive steps (default
         :data:`ERROR_FIELDS`; fields outside the subsystem are ignored, at least one must be in
