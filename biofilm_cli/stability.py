@@ -55,7 +55,13 @@ def add_dispersion(sub: Any) -> None:
 def cmd_dispersion(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from symbolic.dispersion import ALIASES, DEFAULT_C0, DEFAULT_PHI0, evaluate_branches
+    from symbolic.dispersion import (
+        ALIASES,
+        DEFAULT_C0,
+        DEFAULT_PHI0,
+        branch_lists,
+        evaluate_branches,
+    )
 
     params = parameters(args)
     if args.k is not None:
@@ -70,13 +76,8 @@ def cmd_dispersion(args: argparse.Namespace) -> int:
         if args.nk < 1:
             raise CLIError(f"--nk must be >= 1, got {args.nk}")
         k = np.linspace(0.0, args.kmax, args.nk)
-    branches = evaluate_branches(args.model, args.state, params, k, args.phi0, args.c0)
-    out: dict[str, list[float]] = {}
-    for name, values in branches.items():
-        values = np.broadcast_to(np.asarray(values), k.shape)
-        out[name] = np.real(values).astype(float).tolist()
-        if np.iscomplexobj(values):
-            out[f"{name}_imag"] = np.imag(values).astype(float).tolist()
+    out = branch_lists(evaluate_branches(args.model, args.state, params, k, args.phi0,
+                                         args.c0), k)
     if args.plot:
         from linear_stability.plots import plot_dispersion
 

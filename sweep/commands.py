@@ -322,18 +322,12 @@ def dispersion_branches(kw: Mapping[str, Any], params: Any) -> tuple[Any, dict[s
     computes them (:func:`symbolic.dispersion.evaluate_branches`)."""
     import numpy as np
 
-    from symbolic.dispersion import evaluate_branches
+    from symbolic.dispersion import branch_lists, evaluate_branches
 
     k = np.array(kw["k"], dtype=float) if kw["k"] is not None else \
         np.linspace(0.0, kw["kmax"], kw["nk"])
-    branches = evaluate_branches(kw["model"], kw["state"], params, k, kw["phi0"], kw["c0"])
-    out: dict[str, list[float]] = {}
-    for name, values in branches.items():
-        values = np.broadcast_to(np.asarray(values), k.shape)
-        out[name] = np.real(values).astype(float).tolist()
-        if np.iscomplexobj(values):
-            out[f"{name}_imag"] = np.imag(values).astype(float).tolist()
-    return k, out
+    return k, branch_lists(evaluate_branches(kw["model"], kw["state"], params, k, kw["phi0"],
+                                             kw["c0"]), k)
 
 
 def _dispersion(job: Job, out: Path) -> dict[str, Any]:
@@ -409,7 +403,9 @@ def run_scalars(ds: Any) -> dict[str, Any]:
 def _run(job: Job, out: Path) -> dict[str, Any]:
     from spectral.biofilm.driver import run
 
-    ds = run(job.kwargs["model"], job.params, out=out, quiet=True, **job.kwargs["options"])
+    # the sweep owns its point files: a point left unfinished by a killed sweep is redone
+    ds = run(job.kwargs["model"], job.params, out=out, quiet=True, overwrite=True,
+             **job.kwargs["options"])
     return {**run_scalars(ds), "stop_time": math.nan}
 
 

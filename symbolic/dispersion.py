@@ -33,6 +33,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cache
+from typing import Any
 
 import numpy as np
 import sympy as sp
@@ -335,6 +336,19 @@ def evaluate_branches(
         else:
             v = np.real_if_close(v).astype(float)
         out[name] = v
+    return out
+
+
+def branch_lists(values: Mapping[str, Any], k: np.ndarray) -> dict[str, list[float]]:
+    """Branch values (from :func:`evaluate_branches`) as JSON-ready lists over ``k``: the real
+    parts under the branch's name, the imaginary parts of a complex branch as ``NAME_imag``
+    (the output of ``biofilm dispersion --json``)."""
+    out: dict[str, list[float]] = {}
+    for name, v in values.items():
+        v = np.broadcast_to(np.asarray(v), np.shape(k))
+        out[name] = np.real(v).astype(float).tolist()
+        if np.iscomplexobj(v):
+            out[f"{name}_imag"] = np.imag(v).astype(float).tolist()
     return out
 
 
