@@ -1,0 +1,233 @@
+"""Every row of the transient problem against the symbolic model equations (issue #21).
+
+The solver's form is ``M dX/dt + L(X*) X = F(X)`` (spectral/timestepping/problem.py); with
+``X* = X`` its time derivative on the evolving rows is ``F(X) - L(X) X`` (``M`` is the identity
+there) and its boundary rows are algebraic, ``(L X - F)_r = 0``.  Both are evaluated at an
+analytic state and compared with the equations of :mod:`symbolic.models` (unregularised,
+``d_t field`` solved from the conservation forms ``d_t density = rhs``: see
+``tests/symbolic_rows.py``), whose jets are differentiated exactly by sympy.  The only error
+left is the solver's collocation error.
+
+The state (all fields non-trivial, every term visible at the O(1) parameters of
+``symbolic_rows.PARAMS``): ``phi = 0.3 + 0.1 cos(pi y)`` (``phi_y = phi_yyy = 0`` at the walls,
+so the zero-flux conditions built into the biomass operator hold), ``c`` with ``c_y(0) = 0``,
+``c(1) = c_star``, ``vx`` with ``vx(0) = 0``, ``vx(1) = v_shear``, stresses of ``cos(k pi y)``
+shapes (``tau_y = 0`` at the walls, so model 1's ``d_y mu = 0`` there and model 3's (4.16)
+hold) with ``tau + G I`` positive definite.  Safeguards off: ``phi_v = phi_d = 0``,
+``mobility_floor = 0`` (inactive: ``phi > 0``); ``solvent_floor`` (1e-6) and the clip
+``max(c, 0)`` are inactive at this state (``phi <= 0.4``, ``c >= 0.5``).
+
+Tolerance (relative to the largest expected value of the row), by the highest ``y``-derivative
+in the row's symbolic equation (:func:`row_tolerance`).  The state is entire: at ``M = 36`` its
+truncation error is below the rounding of the collocation derivatives (model 1's ``ln det`` is
+the slowest: 8.6e-7 at ``M = 32``, at the floor from ``M = 36``).  That floor grows like
+``eps M^(2k)`` for a ``k``-th derivative; measured at ``M = 36`` (models 1, 2, 3): rows with a
+fourth derivative (``phi``: ``d_y J``; ``tau_xy``, ``tau_yy``: ``e = d_y ve``, ``ve`` has
+``phi_yyy``) 5e-8 ... 5.6e-7, all other rows 1.7e-11 ... 5.9e-10.  Tolerances 5e-6 and 1e-8:
+about 10 times the floor, and far below every term of the equations (the smallest one a
+mutation audit flipped, ``J c_y`` in the nutrient rows, is a few per cent of its row).
+Finer grids do not help: the floor of the fourth-order rows is 1.6e-5 at ``M = 48`` and
+3e-4 at ``M = 64`` (``~M^8 eps``), so 1e-8 is out of reach for those rows at any ``M``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import spectral.biofilm.problem as problem_module
+from spectral.biofilm.problem import STRESS, BiofilmProblem, Safeguards
+from symbolic import models as md
+from symbolic.notation import y
+from symbolic.parameters import make_parameters
+from tests import symbolic_rows as sr
+
+M = 36
+#: relative tolerance by the highest y-derivative of a row (module docstring)
+RTOL = {4: 5e-6, 3: 1e-8, 2: 1e-8, 1: 1e-8, 0: 1e-8}
+STRESS_FORMS = getattr(problem_module, "STRESS_FORMS", ("tau",))
+pi = sp.pi
+
+
+def parameters(**over):
+    return make_parameters(None, {**sr.PARAMS, **over})
+
+
+def analytic_state() -> dict[str, sp.Expr]:
+    p = sr.PARAMS
+    return {
+        "phi": sp.Float(0.3) + sp.Float(0.1) * sp.cos(pi * y),
+        "c": p["c_star"] - sp.Float(0.3) * sp.cos(pi * y / 2),
+        "vx": p["v_shear"] * (y**2 + sp.Float(0.3) * sp.sin(pi * y)),
+        "tau_xx": sp.Float(0.15) + sp.Float(0.1) * sp.cos(pi * y),
+        "tau_xy": sp.Float(-0.1) + sp.Float(0.12) * sp.cos(2 * pi * y),
+        "tau_yy": sp.Float(0.08) - sp.Float(0.1) * sp.cos(pi * y),
+        "tau_zz": sp.Float(0.05) + sp.Float(0.07) * sp.cos(3 * pi * y),
+    }
+
+
+def problem(model, form="tau", M=M, **safeguards):
+    sg = Safeguards(**{"phi_v": 0.0, "phi_d": 0.0, **safeguards})
+    kw = {} if form == "tau" else {"stress_form": form}
+    return BiofilmProblem(model, parameters(), M, safeguards=sg, **kw)
+
+
+def nodal(state, pb):
+    return {f: np.asarray(sp.lambdify(y, e, "numpy")(pb.y), dtype=float) * np.ones(pb.n)
+            for f, e in state.items()}
+
+
+def stored_state(pb, state, form):
+    """``X`` of the analytic state; in the ``tau_n`` form the stress slots hold ``phi tau``."""
+    v = nodal(state, pb)
+    if form == "tau_n":
+        for name in STRESS:
+            v[name] = v["phi"] * v[name]
+    return pb.join(v)
+
+
+def solver_time_derivative(pb, X):
+    """``M^{-1}(F(X) - L(X) X)`` on the evolving rows (``M`` is 0/1 diagonal)."""
+    return pb.rhs(X) - pb.linear_operator(X) @ X
+
+
+def symbolic_time_derivatives(model, state, nodes):
+    return {f: sr.evaluate(e, state, nodes) for f, e in sr.time_derivatives(model).items()}
+
+
+def expected_stress_rows(form, dt, state, nodes):
+    """The expected time derivative of what the solver stores in the stress slots.
+
+    ``tau``: the symbolic stress equations themselves.  ``tau_n = phi tau`` (conservation
+    form, (2.62)): the product rule on the symbolic right-hand sides,
+    ``d_t tau_n = phi d_t tau + tau d_t phi``."""
+    if form == "tau":
+        return {name: dt[name] for name in STRESS}
+    if form == "tau_n":
+        v = {f: np.asarray(sp.lambdify(y, state[f], "numpy")(nodes), dtype=float)
+             * np.ones(nodes.shape) for f in ("phi",) + STRESS}
+        return {name: v["phi"] * dt[name] + v[name] * dt["phi"] for name in STRESS}
+    raise NotImplementedError(form)
+
+
+def derivative_order(expr):
+    """The highest ``y``-derivative in a pointwise symbolic expression."""
+    return max((sr.jet_of(s.name)[1] for s in expr.free_symbols if sr.jet_of(s.name)),
+               default=0)
+
+
+def row_tolerance(model, name, form="tau"):
+    dt = sr.time_derivatives(model)
+    order = derivative_order(dt[name])
+    if name in STRESS and form == "tau_n":  # d_t tau_n = phi d_t tau + tau d_t phi
+        order = max(order, derivative_order(dt["phi"]))
+    return RTOL[order]
+
+
+def relative_error(got, expected):
+    return float(np.max(np.abs(got - expected)) / np.max(np.abs(expected)))
+
+
+@pytest.fixture(scope="module")
+def state():
+    s = analytic_state()
+    nodes = np.linspace(0, 1, 201)
+    assert sr.closure_positive(s, sr.G_VALUE, nodes)
+    # the state satisfies the boundary conditions of every model (symbolic, (4.7)-(4.17))
+    for model in (1, 2, 3):
+        for bc in md.model(model, None, False).boundary_conditions:
+            val = sr.evaluate(sr.pointwise(bc.expr), s, np.array([float(bc.wall)]))
+            assert abs(val[0]) < 1e-12, (model, bc.field, bc.wall, bc.kind)
+    return s
+
+
+@pytest.mark.parametrize("form", STRESS_FORMS)
+@pytest.mark.parametrize("model", [1, 2, 3])
+def test_rows_equal_the_symbolic_equations(model, form, state):
+    """``F - L X`` row by row equals ``d_t field`` of the symbolic model (phi, c, vx, stress),
+    and the growth-integral row equals ``int g_n dy`` (Gauss-Legendre of the symbolic g_n)."""
+    pb = problem(model, form)
+    X = stored_state(pb, state, form)
+    dX = solver_time_derivative(pb, X)
+    dt = symbolic_time_derivatives(model, state, pb.y)
+    interior = slice(1, -1)
+    checks = {"phi": (dt["phi"], slice(None)), "c": (dt["c"], interior),
+              "vx": (dt["vx"], interior)}
+    for name, exp in expected_stress_rows(form, dt, state, pb.y).items():
+        checks[name] = (exp, slice(None))
+    for name, (exp, rows) in checks.items():
+        got = dX[pb.slices[name]][rows]
+        err = relative_error(got, exp[rows])
+        assert err < row_tolerance(model, name, form), (name, err)
+    xg, wg = np.polynomial.legendre.leggauss(40)
+    xg = 0.5 * (xg + 1)
+    g_n = sr.evaluate(sr.pointwise(md.growth(md.field_functions()["phi"],
+                                             md.field_functions()["c"])), state, xg)
+    assert dX[pb.iQ] == pytest.approx(0.5 * wg @ g_n, rel=1e-12)
+
+
+@pytest.mark.parametrize("model", [1, 2, 3])
+def test_boundary_rows_are_the_boundary_conditions(model, state):
+    """The algebraic rows' residual ``(L X - F)_r`` is the symbolic boundary condition's
+    residual (``c_y(0)``, ``c(1) - c_star``, ``vx(0)``, ``vx(1) - v_shear``), checked at a state
+    that violates each of them; at the state of the fixture they vanish."""
+    pb = problem(model)
+    off = dict(state)
+    off["c"] = state["c"] + sp.Float(0.07) * sp.sin(pi * y / 3) + sp.Float(0.05)
+    off["vx"] = state["vx"] + sp.Float(0.04) + sp.Float(0.09) * y
+    m = md.model(model, None, False)
+    rows = {("c", 0): pb.slices["c"].start, ("c", 1): pb.slices["c"].stop - 1,
+            ("vx", 0): pb.slices["vx"].start, ("vx", 1): pb.slices["vx"].stop - 1}
+    assert sorted(rows.values()) == sorted(pb.algebraic_rows().tolist())
+    for st in (state, off):
+        X = pb.join(nodal(st, pb))
+        residual = pb.linear_operator(X) @ X - pb.rhs(X)
+        assert np.array_equal(pb.algebraic_rhs(X), pb.rhs(X)[pb.algebraic_rows()])
+        for (field, wall), r in rows.items():
+            (bc,) = m.bcs(field, wall)
+            exp = sr.evaluate(sr.pointwise(bc.reduced), st, np.array([float(wall)]))[0]
+            assert abs(residual[r] - exp) <= 1e-11 * (1 + abs(exp)), (field, wall)
+            if st is off:
+                assert abs(exp) > 1e-2  # the check is not 0 = 0
+    assert np.all(pb.mass_matrix().diagonal()[pb.algebraic_rows()] == 0)
+
+
+@pytest.mark.parametrize("model", [1, 2, 3])
+def test_kinematics_equal_the_symbolic_velocities(model, state):
+    """``kinematics``: ``ve = -Lambda d_y mu`` (2.17), ``ve_c`` (= ``ve`` without the cutoff)
+    and ``e = d_y ve_c``, ``gdot = d_y vx``, ``J = -biomass_flux`` and model 1's closure ``C``
+    (up to its constant) against the symbolic model."""
+    pb = problem(model)
+    X = pb.join(nodal(state, pb))
+    kin = pb.kinematics(X)
+    exp = {name: sr.evaluate(sr.model_quantity(model, name), state, pb.y)
+           for name in ("ve", "ve_c", "e")}
+    exp["J"] = -sr.evaluate(sr.model_quantity(model, "biomass_flux"), state, pb.y)
+    exp["gdot"] = sr.evaluate(sp.Symbol("vx_y"), state, pb.y)
+    tol = {"ve": RTOL[3], "ve_c": RTOL[3], "e": RTOL[4], "J": RTOL[3], "gdot": RTOL[1]}
+    for name, e in exp.items():
+        assert relative_error(kin[name], e) < tol[name], name
+    if model == 1:
+        C = sr.evaluate(sr.model_quantity(model, "closure"), state, pb.y)
+        assert np.ptp(kin["C"] - C) < 1e-12 * np.max(np.abs(C))  # equal up to a constant
+        assert np.ptp(C) > 1e-2
+
+
+@pytest.mark.parametrize("model", [1, 2])
+def test_regularised_stress_velocity_equals_the_symbolic_cutoff(model, state):
+    """With ``phi_v > 0`` the stress sees the regularised model of :mod:`symbolic.models`
+    (``ve_c = biomass_flux phi/(phi^2 + phi_v^2)``): ``ve_c``, ``e`` and the stress rows."""
+    phi_v = 0.2
+    pb = problem(model, phi_v=phi_v)
+    X = pb.join(nodal(state, pb))
+    kin = pb.kinematics(X)
+    params = {**sr.PARAMS, "phi_v": phi_v}
+    for name in ("ve_c", "e"):
+        e = sr.evaluate(sr.model_quantity(model, name, True), state, pb.y, params)
+        assert relative_error(kin[name], e) < RTOL[4 if name == "e" else 3], name
+    dX = solver_time_derivative(pb, X)
+    dt = sr.time_derivatives(model, True)
+    for name in STRESS:
+        e = sr.evaluate(dt[name], state, pb.y, params)
+        assert relative_error(dX[pb.slices[name]], e) < row_tolerance(model, name), name
