@@ -86,19 +86,38 @@ def model_quantity(number: int, name: str, regularised: bool = False) -> sp.Expr
     return pointwise(expr)
 
 
+_MAX_ORDER = 5
+
+
+@cache
+def _field_jets(expr: sp.Expr, nodes: tuple[float, ...]) -> tuple[np.ndarray, ...]:
+    """``d_y^k expr`` at ``nodes`` for ``k = 0 ... _MAX_ORDER`` (one lambdify per field)."""
+    derivs = [expr]
+    for _ in range(_MAX_ORDER):
+        derivs.append(sp.diff(derivs[-1], y))
+    x = np.asarray(nodes)
+    vals = sp.lambdify(y, derivs, "numpy")(x)
+    return tuple(np.asarray(v, dtype=float) * np.ones(x.shape) for v in vals)
+
+
 def state_jets(state: dict[str, sp.Expr], names: set[str], nodes: np.ndarray
                ) -> dict[str, np.ndarray]:
     """Values of the jet symbols ``names`` (``phi_yyy``, ...) at ``nodes`` for analytic
     fields ``state`` (sympy expressions of ``y``)."""
     out = {}
+    key = tuple(float(v) for v in np.asarray(nodes).ravel())
     for name in names:
         jet = jet_of(name)
-        assert jet is not None and jet[2] == 0, name
+        assert jet is not None and jet[2] == 0 and jet[1] <= _MAX_ORDER, name
         f, ny, _ = jet
-        expr = sp.diff(state[f], y, ny)
-        out[name] = np.asarray(sp.lambdify(y, expr, "numpy")(nodes), dtype=float) * np.ones(
-            nodes.shape)
+        out[name] = _field_jets(state[f], key)[ny]
     return out
+
+
+@cache
+def _compiled(expr: sp.Expr):
+    syms = sorted(expr.free_symbols, key=lambda s: s.name)
+    return syms, sp.lambdify(syms, expr, "numpy", cse=True)
 
 
 def evaluate(expr: sp.Expr, state: dict[str, sp.Expr], nodes: np.ndarray,
@@ -106,7 +125,7 @@ def evaluate(expr: sp.Expr, state: dict[str, sp.Expr], nodes: np.ndarray,
     """A pointwise expression at ``nodes`` with the jets of ``state`` and the parameter
     values ``params`` (default :data:`PARAMS`, ``G`` = Gamma2/N)."""
     values = numeric_params(params)
-    syms = sorted(expr.free_symbols, key=lambda s: s.name)
+    syms, fn = _compiled(expr)
     jets = state_jets(state, {s.name for s in syms if jet_of(s.name)}, nodes)
     args = []
     for s in syms:
@@ -116,7 +135,6 @@ def evaluate(expr: sp.Expr, state: dict[str, sp.Expr], nodes: np.ndarray,
             args.append(values[s.name])
         else:
             raise KeyError(f"no value for symbol {s.name}")
-    fn = sp.lambdify(syms, expr, "numpy")
     return np.asarray(fn(*args), dtype=float) * np.ones(nodes.shape)
 
 
@@ -127,6 +145,7 @@ def numeric_params(params: dict[str, float] | None = None) -> dict[str, float]:
     return p
 
 
+@cache
 def directional_derivative(expr: sp.Expr) -> tuple[sp.Expr, dict[sp.Symbol, sp.Symbol]]:
     """``d/d eps expr(jets + eps delta_jets)`` at ``eps = 0`` by the forward differentiator of
     :mod:`symbolic.linearisation`, with the base jets kept as symbols (any base, not only the
@@ -146,7 +165,7 @@ def evaluate_derivative(expr: sp.Expr, base: dict[str, sp.Expr], pert: dict[str,
     d, delta = directional_derivative(expr)
     inverse = {v: k for k, v in delta.items()}
     values = numeric_params(params)
-    syms = sorted(d.free_symbols, key=lambda s: s.name)
+    syms, fn = _compiled(d)
     base_names = {s.name for s in syms if jet_of(s.name)}
     pert_names = {inverse[s].name for s in syms if s in inverse}
     bj = state_jets(base, base_names, nodes)
@@ -159,7 +178,6 @@ def evaluate_derivative(expr: sp.Expr, base: dict[str, sp.Expr], pert: dict[str,
             args.append(bj[s.name])
         else:
             args.append(values[s.name])
-    fn = sp.lambdify(syms, d, "numpy")
     return np.asarray(fn(*args), dtype=float) * np.ones(nodes.shape)
 
 
