@@ -93,6 +93,10 @@ def test_explicit_stage_projection_is_the_quasi_static_momentum_balance(prepared
     residual = (pb.rhs(P) - L @ P)[sv]
     scale = np.abs(L.blocks[pb.fields.index("vx")]).max() * np.abs(P[sv]).max()
     assert np.abs(residual).max() < 1e-12 * scale
-    assert abs(P[sv][0]) < 1e-14 and abs(P[sv][-1] - pb.params["v_shear"]) < 1e-12
+    # the Dirichlet rows are carried by the solve: their error is its relative backward error
+    # (~1e-16 ... 1e-13, rows of size 1 next to rows of size ||L_v||), scaled by the velocity
+    v_scale = max(abs(pb.params["v_shear"]), np.abs(P[sv]).max())
+    assert abs(P[sv][0]) <= 1e-12 * v_scale
+    assert abs(P[sv][-1] - pb.params["v_shear"]) <= 1e-12 * v_scale
     assert np.abs(P[sv] - pb.project_explicit_stage(X0)[sv]).max() < 1e-10
     assert np.abs(X[sv] - P[sv]).max() > 0.05  # it did move vx

@@ -166,3 +166,37 @@ def test_state_validation():
         ln.linearise(2, "shear")
     assert ln.base_state("uniform")["phi"] == S.phi0
     assert ln.base_state("solvent")["c"] == S.c0
+
+
+def test_forward_power_rule_with_nonzero_coefficients():
+    """``_forward`` about a non-zero base (not one of the constant states): the power rule
+    ``d(b^e) = e b^(e-1) db + b^e ln(b) de`` with base and exponent both depending on the
+    fields, negative and fractional exponents, and a coefficient in front, against sympy's
+    derivative of the substituted expression in ``eps``."""
+    F = {f: sp.Function(f)(y, sp.Symbol("t")) for f in ("phi", "c")}
+    phi, c = F["phi"], F["c"]
+    phi_y = sp.Derivative(phi, y)
+    expr = (3 * phi**2 * c + (P.K_c + c) ** -2 + phi**c + 5 * phi_y**3 / (1 - phi)
+            + sp.sqrt(phi) * sp.log(c))
+    b = dict(zip((phi, c, phi_y), sp.symbols("p0 c0 q0"), strict=True))
+    d = dict(zip((phi, c, phi_y), sp.symbols("dp dc dq"), strict=True))
+    value, deriv = ln._forward(expr, b, d, {})
+    eps = sp.Symbol("eps")
+    moved = expr.xreplace({phi_y: b[phi_y] + eps * d[phi_y]})
+    moved = moved.xreplace({phi: b[phi] + eps * d[phi], c: b[c] + eps * d[c]})
+    expected = sp.diff(moved, eps).subs(eps, 0)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        point = {s: float(v) for s, v in zip(
+            [*b.values(), *d.values(), P.K_c], rng.uniform(0.2, 1.5, 7), strict=True)}
+        point[b[phi]] = float(rng.uniform(0.1, 0.9))  # 1 - phi > 0
+        got, want = float(deriv.subs(point)), float(expected.subs(point))
+        assert abs(got - want) <= 1e-12 * max(1.0, abs(want))
+        assert float(value.subs(point)) == pytest.approx(float(moved.subs(eps, 0).subs(point)))
+    # one power on its own: 3 phi^(5/2) -> (15/2) p0^(3/2) dp; phi^c -> both terms
+    _, d1 = ln._forward(3 * phi ** sp.Rational(5, 2), b, d, {})
+    assert sp.simplify(d1 - sp.Rational(15, 2) * b[phi] ** sp.Rational(3, 2) * d[phi]) == 0
+    _, d2 = ln._forward(phi**c, b, d, {})
+    p0, c0 = b[phi], b[c]
+    power = c0 * p0 ** (c0 - 1) * d[phi] + p0**c0 * sp.log(p0) * d[c]
+    assert sp.simplify(d2 - power) == 0
