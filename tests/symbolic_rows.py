@@ -115,27 +115,42 @@ def state_jets(state: dict[str, sp.Expr], names: set[str], nodes: np.ndarray
 
 
 @cache
-def _compiled(expr: sp.Expr):
-    syms = sorted(expr.free_symbols, key=lambda s: s.name)
-    return syms, sp.lambdify(syms, expr, "numpy", cse=True)
+def _compiled(exprs: tuple[sp.Expr, ...]):
+    """One lambdify for several expressions (shared subexpressions, no docstring: the
+    printing dominates the cost of these tests)."""
+    syms = sorted(set().union(*(e.free_symbols for e in exprs)), key=lambda s: s.name)
+    return syms, sp.lambdify(syms, list(exprs), "numpy", cse=True, docstring_limit=0)
+
+
+def _call(exprs, values_of, nodes):
+    syms, fn = _compiled(tuple(exprs))
+    args = []
+    for s in syms:
+        v = values_of(s)
+        if v is None:
+            raise KeyError(f"no value for symbol {s.name}")
+        args.append(v)
+    return [np.asarray(r, dtype=float) * np.ones(nodes.shape) for r in fn(*args)]
+
+
+def evaluate_all(exprs: dict[str, sp.Expr], state: dict[str, sp.Expr], nodes: np.ndarray,
+                 params: dict[str, float] | None = None) -> dict[str, np.ndarray]:
+    """Pointwise expressions at ``nodes`` with the jets of ``state`` and the parameter
+    values ``params`` (default :data:`PARAMS`, ``G`` = Gamma2/N)."""
+    values = numeric_params(params)
+    names = {s.name for e in exprs.values() for s in e.free_symbols if jet_of(s.name)}
+    jets = state_jets(state, names, nodes)
+
+    def value_of(s):
+        return jets.get(s.name, values.get(s.name))
+
+    return dict(zip(exprs, _call(exprs.values(), value_of, nodes), strict=True))
 
 
 def evaluate(expr: sp.Expr, state: dict[str, sp.Expr], nodes: np.ndarray,
              params: dict[str, float] | None = None) -> np.ndarray:
-    """A pointwise expression at ``nodes`` with the jets of ``state`` and the parameter
-    values ``params`` (default :data:`PARAMS`, ``G`` = Gamma2/N)."""
-    values = numeric_params(params)
-    syms, fn = _compiled(expr)
-    jets = state_jets(state, {s.name for s in syms if jet_of(s.name)}, nodes)
-    args = []
-    for s in syms:
-        if s.name in jets:
-            args.append(jets[s.name])
-        elif s.name in values:
-            args.append(values[s.name])
-        else:
-            raise KeyError(f"no value for symbol {s.name}")
-    return np.asarray(fn(*args), dtype=float) * np.ones(nodes.shape)
+    """One pointwise expression at ``nodes`` (:func:`evaluate_all`)."""
+    return evaluate_all({"_": expr}, state, nodes, params)["_"]
 
 
 def numeric_params(params: dict[str, float] | None = None) -> dict[str, float]:
@@ -157,28 +172,32 @@ def directional_derivative(expr: sp.Expr) -> tuple[sp.Expr, dict[sp.Symbol, sp.S
     return d, delta
 
 
+def evaluate_derivatives(exprs: dict[str, sp.Expr], base: dict[str, sp.Expr],
+                         pert: dict[str, sp.Expr], nodes: np.ndarray,
+                         params: dict[str, float] | None = None) -> dict[str, np.ndarray]:
+    """The directional derivatives of ``exprs`` about the analytic ``base`` in the direction
+    of the analytic ``pert``, at ``nodes``."""
+    ders = {k: directional_derivative(e) for k, e in exprs.items()}
+    inverse = {v: k for _, delta in ders.values() for k, v in delta.items()}
+    values = numeric_params(params)
+    free = set().union(*(d.free_symbols for d, _ in ders.values()))
+    bj = state_jets(base, {s.name for s in free if jet_of(s.name)}, nodes)
+    pj = state_jets(pert, {inverse[s].name for s in free if s in inverse}, nodes)
+
+    def value_of(s):
+        if s in inverse:
+            return pj[inverse[s].name]
+        return bj.get(s.name, values.get(s.name))
+
+    results = _call([d for d, _ in ders.values()], value_of, nodes)
+    return dict(zip(exprs, results, strict=True))
+
+
 def evaluate_derivative(expr: sp.Expr, base: dict[str, sp.Expr], pert: dict[str, sp.Expr],
                         nodes: np.ndarray, params: dict[str, float] | None = None
                         ) -> np.ndarray:
-    """The directional derivative of ``expr`` about the analytic ``base`` in the direction of
-    the analytic ``pert``, at ``nodes``."""
-    d, delta = directional_derivative(expr)
-    inverse = {v: k for k, v in delta.items()}
-    values = numeric_params(params)
-    syms, fn = _compiled(d)
-    base_names = {s.name for s in syms if jet_of(s.name)}
-    pert_names = {inverse[s].name for s in syms if s in inverse}
-    bj = state_jets(base, base_names, nodes)
-    pj = state_jets(pert, pert_names, nodes)
-    args = []
-    for s in syms:
-        if s in inverse:
-            args.append(pj[inverse[s].name])
-        elif s.name in bj:
-            args.append(bj[s.name])
-        else:
-            args.append(values[s.name])
-    return np.asarray(fn(*args), dtype=float) * np.ones(nodes.shape)
+    """One directional derivative (:func:`evaluate_derivatives`)."""
+    return evaluate_derivatives({"_": expr}, base, pert, nodes, params)["_"]
 
 
 def closure_positive(state: dict[str, sp.Expr], G: float, nodes: np.ndarray) -> bool:

@@ -145,9 +145,10 @@ def test_interior_rows_equal_the_symbolic_linearisation(setup):
     r = evp_residual(disc, A, B, v)
     dt = sr.time_derivatives(model)
     evolving = disc.split(disc.mass_diagonal)
+    lins = sr.evaluate_derivatives(dt, base, v, disc.y)
     for name in FIELDS:
         rows = evolving[name] == 1.0
-        lin = sr.evaluate_derivative(dt[name], base, v, disc.y)
+        lin = lins[name]
         vf = np.asarray(sp.lambdify(y, v[name], "numpy")(disc.y), dtype=float) * np.ones(disc.n)
         expected = lin - LAMBDA * vf
         scale = max(np.max(np.abs(lin)), LAMBDA * np.max(np.abs(vf)))

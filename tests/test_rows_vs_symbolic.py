@@ -93,7 +93,7 @@ def solver_time_derivative(pb, X):
 
 
 def symbolic_time_derivatives(model, state, nodes):
-    return {f: sr.evaluate(e, state, nodes) for f, e in sr.time_derivatives(model).items()}
+    return sr.evaluate_all(sr.time_derivatives(model), state, nodes)
 
 
 def expected_stress_rows(form, dt, state, nodes):
@@ -136,9 +136,12 @@ def state():
     assert sr.closure_positive(s, sr.G_VALUE, nodes)
     # the state satisfies the boundary conditions of every model (symbolic, (4.7)-(4.17))
     for model in (1, 2, 3):
-        for bc in md.model(model, None, False).boundary_conditions:
-            val = sr.evaluate(sr.pointwise(bc.expr), s, np.array([float(bc.wall)]))
-            assert abs(val[0]) < 1e-12, (model, bc.field, bc.wall, bc.kind)
+        for wall in (0, 1):
+            bcs = md.model(model, None, False).bcs(wall=wall)
+            vals = sr.evaluate_all({(b.field, b.kind): sr.pointwise(b.expr) for b in bcs}, s,
+                                   np.array([float(wall)]))
+            for key, val in vals.items():
+                assert abs(val[0]) < 1e-12, (model, wall, key)
     return s
 
 
@@ -201,15 +204,15 @@ def test_kinematics_equal_the_symbolic_velocities(model, state):
     pb = problem(model)
     X = pb.join(nodal(state, pb))
     kin = pb.kinematics(X)
-    exp = {name: sr.evaluate(sr.model_quantity(model, name), state, pb.y)
-           for name in ("ve", "ve_c", "e")}
-    exp["J"] = -sr.evaluate(sr.model_quantity(model, "biomass_flux"), state, pb.y)
+    exp = sr.evaluate_all({name: sr.model_quantity(model, name) for name in
+                           ("ve", "ve_c", "e", "biomass_flux", "closure")}, state, pb.y)
+    exp["J"] = -exp.pop("biomass_flux")
+    C = exp.pop("closure")
     exp["gdot"] = sr.evaluate(sp.Symbol("vx_y"), state, pb.y)
     tol = {"ve": RTOL[3], "ve_c": RTOL[3], "e": RTOL[4], "J": RTOL[3], "gdot": RTOL[1]}
     for name, e in exp.items():
         assert relative_error(kin[name], e) < tol[name], name
     if model == 1:
-        C = sr.evaluate(sr.model_quantity(model, "closure"), state, pb.y)
         assert np.ptp(kin["C"] - C) < 1e-12 * np.max(np.abs(C))  # equal up to a constant
         assert np.ptp(C) > 1e-2
 
@@ -223,11 +226,13 @@ def test_regularised_stress_velocity_equals_the_symbolic_cutoff(model, state):
     X = pb.join(nodal(state, pb))
     kin = pb.kinematics(X)
     params = {**sr.PARAMS, "phi_v": phi_v}
-    for name in ("ve_c", "e"):
-        e = sr.evaluate(sr.model_quantity(model, name, True), state, pb.y, params)
+    reg = sr.evaluate_all({n: sr.model_quantity(model, n, True) for n in ("ve_c", "e")},
+                          state, pb.y, params)
+    for name, e in reg.items():
         assert relative_error(kin[name], e) < RTOL[4 if name == "e" else 3], name
     dX = solver_time_derivative(pb, X)
-    dt = sr.time_derivatives(model, True)
+    dt = sr.evaluate_all({n: sr.time_derivatives(model, True)[n] for n in STRESS}, state,
+                         pb.y, params)
     for name in STRESS:
-        e = sr.evaluate(dt[name], state, pb.y, params)
+        e = dt[name]
         assert relative_error(dX[pb.slices[name]], e) < row_tolerance(model, name), name
