@@ -24,8 +24,9 @@ the slowest: 8.6e-7 at ``M = 32``, at the floor from ``M = 36``).  That floor gr
 ``eps M^(2k)`` for a ``k``-th derivative; measured at ``M = 36`` (models 1, 2, 3): rows with a
 fourth derivative (``phi``: ``d_y J``; ``tau_xy``, ``tau_yy``: ``e = d_y ve``, ``ve`` has
 ``phi_yyy``) 5e-8 ... 5.6e-7, all other rows 1.7e-11 ... 5.9e-10.  Tolerances 5e-6 and 1e-8:
-about 10 times the floor, and far below every term of the equations (the smallest one a
-mutation audit flipped, ``J c_y`` in the nutrient rows, is a few per cent of its row).
+about 10 times the floor, and far below every term of the equations (the terms a mutation
+audit flipped: the elastic force ``a d_y(phi tau_xy)/rho`` is 10 % of the vx row, ``J c_y``
+and the ``K_0``-dependence of the consumption ~24 % of the c row; MUTATIONS.md).
 Finer grids do not help: the floor of the fourth-order rows is 1.6e-5 at ``M = 48`` and
 3e-4 at ``M = 64`` (``~M^8 eps``), so 1e-8 is out of reach for those rows at any ``M``.
 """
