@@ -66,6 +66,7 @@ class CahnHilliardProblem(Problem):
     """
 
     linear_is_constant = False
+    autonomous = True  # no source (manufactured variants: False)
 
     def __init__(
         self,
@@ -205,13 +206,15 @@ class CahnHilliardProblem(Problem):
         return G if s is None else G + s
 
     def jacobian(self, X: Array, t: float) -> Array:
-        """Analytic ``dG/dX`` (dense), for implicit ODE solvers."""
+        """Analytic ``dG/dX`` (dense): the problem's ``jacobian`` hook (Rosenbrock schemes)
+        and the Jacobian for other implicit ODE solvers,
+
+            J = D Z [ diag(m'(u) D mu) + diag(m(u)) D (diag(f''(u)) - kappa N2) ]."""
         Dmu = self.D @ self.chemical_potential(X)
-        dmu = self.d2f(X)[None, :] * self._eye - self.kappa * self.N2
-        inner = np.diag(self.mobility_derivative(X) * Dmu) + self.mobility(X)[:, None] * (
-            self.D @ dmu
-        )
-        return self.DZ @ inner
+        # one dense product: D Z diag(m) (D diag(f'') - kappa D N2), kappa D N2 cached
+        J = (self.DZ * self.mobility(X)[None, :]) @ (self.D * self.d2f(X)[None, :] - self._kP)
+        J += self.DZ * (self.mobility_derivative(X) * Dmu)[None, :]
+        return J
 
     def mass(self, X: Array) -> float:
         """Clenshaw-Curtis integral of ``u``."""
@@ -260,6 +263,30 @@ class MixedCahnHilliardProblem(CahnHilliardProblem):
         self._mass = np.zeros((2 * n, 2 * n))
         self._mass[:n, :n] = np.eye(n)
         self._kN2 = self.kappa * self.N2
+
+    def jacobian(self, X: Array, t: float) -> Array:
+        """Analytic ``df/dX`` of ``f = F - L(X) X`` (dense, ``2n x 2n``):
+
+            [[D Z diag(m'(u) D mu),       D Z m(u) D],
+             [diag(f''(u)) - kappa N2,    -I        ]]   (the second row: the constraint)."""
+        n, u, mu = self.n, X[: self.n], X[self.n :]
+        J = np.empty((2 * n, 2 * n))
+        J[:n, :n] = self.DZ * (self.mobility_derivative(u) * (self.D @ mu))[None, :]
+        J[:n, n:] = (self.DZ * self.mobility(u)[None, :]) @ self.D
+        J[n:, :n] = -self._kN2
+        J[n:, :n][np.diag_indices(n)] += self.d2f(u)
+        J[n:, n:] = -self._eye
+        return J
+
+    def full_rhs(self, X: Array, t: float) -> Array:
+        """``f(X, t) = F(X, t) - L(X) X`` of the mixed form (the second block: the constraint
+        ``f'(u) - kappa N2 u - mu``)."""
+        u, mu = X[: self.n], X[self.n :]
+        top = self.DZ @ (self.mobility(u) * (self.D @ mu))
+        s = self.source(t)
+        if s is not None:
+            top = top + s
+        return np.concatenate([top, self.chemical_potential(u) - mu])
 
     def state(self, u: Array) -> Array:
         """The consistent mixed state ``[u, mu(u)]``."""
@@ -332,6 +359,8 @@ class ManufacturedCahnHilliard(CahnHilliardProblem):
     which satisfies ``u_y = u_yyy = 0`` at the walls.
     """
 
+    autonomous = False
+
     def __init__(
         self, grid: ChebyshevGrid, exact: ExactSolution | None = None, **kwargs: Any
     ) -> None:
@@ -387,6 +416,14 @@ class ManufacturedDiffusion(Problem):
 
     def mass_matrix(self) -> Array:
         return self._mass
+
+    def jacobian(self, X: Array, t: float) -> Array:
+        """Analytic ``df/dX``: ``nu D (diag(1 + u^2) D + diag(2 u D u))`` on the interior rows,
+        ``-B`` (the Dirichlet rows, constraints ``0 = g(t) - B X``) on the boundary rows."""
+        J = self.nu * (self.D * (1.0 + X**2)[None, :]) @ self.D
+        J += self.nu * self.D * (2.0 * X * (self.D @ X))[None, :]
+        J[self.bc.rows] = -self.bc.B
+        return J
 
     def linear_operator(self, X_star: Array, t: float) -> Array:
         return self.bc.operator(self._operator(X_star))

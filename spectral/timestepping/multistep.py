@@ -141,6 +141,9 @@ class SBDF(Scheme):
     """Variable-step SBDF-k; subclasses set ``order`` (k)."""
 
     has_error_estimate: ClassVar[bool] = True
+    estimate_kind: ClassVar[str] = "Milne-device estimate (no embedded pair)"
+    family: ClassVar[str] = "IMEX multistep (SBDF, variable step)"
+    reference: ClassVar[str] = "Wang & Ruuth, J. Comput. Math. 26 (2008) 838-855"
 
     def start(self, t0: float, X0: Array) -> None:
         k = self.order
@@ -278,6 +281,7 @@ class SBDF1(SBDF):
     (1995) 797-823, "1-SBDF"); variable step trivially."""
 
     order = 1
+    reference = "Ascher, Ruuth & Wetton, SIAM J. Numer. Anal. 32 (1995) 797-823"
 
 
 @register_scheme("sbdf2")

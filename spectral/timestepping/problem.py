@@ -51,6 +51,25 @@ object with ``solve(b)``; with a diagonal ``M`` the schemes then use its own fac
     blew up within ~7 steps at every ``h``.  The balance is the stiff limit of the component,
     so the change is ``O(eps)``; the implicit stages are not touched.
 
+``jacobian(X, t) -> matrix``
+    ``J = df/dX`` of the full right-hand side ``f(X, t) = F(X, t) - L(X, t) X`` of the ODE (1)
+    with ``X* = X``, i.e. including the dependence of the coefficients of ``L`` on the state
+    that the IMEX schemes freeze: ``M dX/dt = f(X, t)``.  On the algebraic rows ``J`` is the
+    derivative of the constraint ``0 = F_r - L_r X``.  Used by the linearly implicit
+    (Rosenbrock) schemes of :mod:`.rosenbrock`, which solve ``(M - h gamma J) k = ...`` with
+    singular ``M`` as an index-1 DAE (Hairer & Wanner II, sec. VI.4).  A dense array, a
+    scipy.sparse matrix, or a structured object with ``shape``, ``@`` and
+    ``factorize(a, mass_diagonal, h)`` returning an object with ``solve(b)`` for
+    ``a M + h J``.  Default: forward differences, column by column, with the increment
+    ``sqrt(eps) max(|X_j|, 1)`` (``N + 1`` evaluations of ``f``; entries accurate to about
+    ``sqrt(eps)`` relative to ``f``'s scale): override it with the exact derivative where
+    the order of a Rosenbrock scheme matters (their order conditions assume the exact
+    ``J``).
+
+Class attributes (not hooks): ``linear_is_constant`` (``L`` depends neither on ``X*`` nor on
+``t``) and ``autonomous`` (``F`` and ``L`` do not depend on ``t``: the Rosenbrock schemes then
+skip the time derivative ``df/dt``, otherwise taken by central differences).
+
 Algebraic rows: their ``F_r`` should depend on ``t`` only (boundary values).  The schemes
 impose ``L_r X = F_r(t)`` exactly at every stage time.
 """
@@ -74,7 +93,11 @@ HOOKS: tuple[str, ...] = (
     "enforce_invariants",
     "algebraic_rhs",
     "project_explicit_stage",
+    "jacobian",
 )
+
+#: relative increment of the default finite-difference Jacobian (forward differences)
+FD_JACOBIAN_STEP = float(np.sqrt(np.finfo(float).eps))
 
 
 class Problem(ABC):
@@ -87,6 +110,8 @@ class Problem(ABC):
 
     #: ``True`` if ``L`` depends neither on ``X_star`` nor on ``t`` (factorisations are reused).
     linear_is_constant: bool = False
+    #: ``True`` if neither ``F`` nor ``L`` depends on ``t`` (Rosenbrock: no ``df/dt``).
+    autonomous: bool = False
 
     @abstractmethod
     def mass_matrix(self) -> Matrix:
@@ -128,6 +153,23 @@ class Problem(ABC):
         """An explicit RK stage value with its quasi-static components re-solved (default:
         unchanged)."""
         return X
+
+    def jacobian(self, X: Array, t: float) -> Matrix:
+        """``df/dX`` of ``f(X, t) = F(X, t) - L(X, t) X`` (default: forward differences, column
+        ``j`` with the increment ``delta_j = sqrt(eps) max(|X_j|, 1)``, dense)."""
+        X = np.asarray(X, dtype=float)
+
+        def f(Y: Array) -> Array:
+            F = np.asarray(self.rhs(Y, t), dtype=float).ravel()
+            return F - np.asarray(self.apply_linear(Y, Y, t), dtype=float).ravel()
+
+        f0 = f(X)
+        J = np.empty((f0.size, X.size))
+        for j in range(X.size):
+            Y = X.copy()
+            Y[j] += FD_JACOBIAN_STEP * max(abs(X[j]), 1.0)
+            J[:, j] = (f(Y) - f0) / (Y[j] - X[j])  # the increment as represented
+        return J
 
     def implements(self, hook: str) -> bool:
         """Whether this problem's class overrides the optional ``hook`` (the schemes then use

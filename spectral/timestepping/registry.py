@@ -38,6 +38,24 @@ class Scheme(ABC):
     order: ClassVar[int] = 0
     #: ``True`` if :meth:`attempt` returns an error estimate (adaptive stepping possible)
     has_error_estimate: ClassVar[bool] = False
+    #: order of the embedded solution of the error estimate (``None``: no embedded pair)
+    embedded_order: ClassVar[int | None] = None
+    #: how the error is estimated when there is no embedded pair (``""``: no estimate)
+    estimate_kind: ClassVar[str] = ""
+    #: kind of scheme, for listings (e.g. "IMEX multistep")
+    family: ClassVar[str] = ""
+    #: literature reference of the coefficients (short form)
+    reference: ClassVar[str] = ""
+
+    @classmethod
+    def summary(cls) -> str:
+        """One line: name, order, embedded order (or the kind of estimate), family, reference."""
+        if cls.embedded_order is not None:
+            est = f"embedded order {cls.embedded_order}"
+        else:
+            est = cls.estimate_kind or ("error estimate" if cls.has_error_estimate else
+                                        "no error estimate")
+        return f"{cls.name:8s} order {cls.order}, {est}; {cls.family}; {cls.reference}"
 
     def __init__(self, system: ImplicitSystem) -> None:
         self.system = system

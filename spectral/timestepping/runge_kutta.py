@@ -85,6 +85,8 @@ class IMEXRungeKutta(Scheme):
     #: treatment of a solution-dependent ``L``: frozen at ``X_n`` (1) or per stage (3)
     operator_update: ClassVar[str] = "frozen"
     has_error_estimate: ClassVar[bool] = True
+    estimate_kind: ClassVar[str] = "step doubling (no embedded pair)"
+    family: ClassVar[str] = "IMEX Runge-Kutta (ESDIRK + explicit)"
 
     def start(self, t0: float, X0: Array) -> None:
         self._LX_start: Array | None = None  # L(X_n, t_n) X_n at the current step start
@@ -301,6 +303,7 @@ class ARS443(IMEXRungeKutta):
     step doubling."""
 
     order = 3
+    reference = "Ascher, Ruuth & Spiteri, Appl. Numer. Math. 25 (1997) 151-167"
     A_I = _arr(
         [
             [0, 0, 0, 0, 0],
@@ -337,6 +340,7 @@ class ARK324(IMEXRungeKutta):
     order = 3
     embedded_order = 2
     operator_update = "stagewise"
+    reference = "Kennedy & Carpenter, Appl. Numer. Math. 44 (2003) 139-181, ARK3(2)4L[2]SA"
     _b = [
         Fr(1471266399579, 7840856788654),
         Fr(-4482444167858, 7529755066697),
@@ -389,6 +393,7 @@ class ARK436(IMEXRungeKutta):
     order = 4
     embedded_order = 3
     operator_update = "stagewise"
+    reference = "Kennedy & Carpenter, Appl. Numer. Math. 44 (2003) 139-181, ARK4(3)6L[2]SA"
     _b = [Fr(82889, 524892), 0, Fr(15625, 83664), Fr(69875, 102672), Fr(-2260, 8211), Fr(1, 4)]
     A_E = _arr(
         [

@@ -20,6 +20,7 @@ class WorkStats:
     operator_assemblies: int = 0
     factorizations: int = 0
     linear_solves: int = 0
+    jacobian_evaluations: int = 0
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
@@ -158,6 +159,31 @@ class ImplicitSystem:
         if self._has_diff:
             return self.linear_difference(L.X_star, X_b, X, L.t, t_b)
         return (L @ X) - self.apply_linear(X_b, X, t_b)
+
+    # --------------------------------------------------------------- the full ODE (Rosenbrock)
+    def full_rhs(self, X: Array, t: float) -> Array:
+        """``f(X, t) = F(X, t) - L(X, t) X``: the right-hand side of ``M dX/dt = f``."""
+        return self.rhs(X, t) - self.apply_linear(X, X, t)
+
+    def jacobian(self, X: Array, t: float) -> Matrix:
+        """``df/dX`` by the problem's ``jacobian`` hook (exact, or the base class's finite
+        differences): a dense array, a CSC matrix, or the problem's structured object."""
+        self.stats.jacobian_evaluations += 1
+        J = self.problem.jacobian(X, t)
+        if J.shape != (self.size, self.size):
+            raise ValueError(f"jacobian() has shape {J.shape}, expected {(self.size,) * 2}")
+        if callable(getattr(J, "factorize", None)):
+            return J
+        return sps.csc_matrix(J) if sps.issparse(J) else np.asarray(J, dtype=float)
+
+    def factorize_jacobian(self, a: float, h: float, J: Matrix) -> Factorization:
+        """LU factors of ``a M + h J`` (a structured ``J`` with diagonal ``M``: its own
+        ``factorize``); counted in :attr:`stats`, not cached (one per Rosenbrock step)."""
+        self.stats.factorizations += 1
+        if self.mass_diagonal is not None and callable(getattr(J, "factorize", None)):
+            return J.factorize(a, self.mass_diagonal, h)
+        return Factorization(combine(a, self.M, h, J), what=f"Rosenbrock system {a:.6g} M + "
+                             f"{h:.6g} J")
 
     def mass_apply(self, X: Array) -> Array:
         if self.mass_is_identity:
