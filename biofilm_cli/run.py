@@ -57,9 +57,28 @@ def _names(text: str) -> list[str]:
     return names
 
 
+class ListSchemes(argparse.Action):
+    """``--list-schemes``: print every registered time stepper, one line each (name, order,
+    error estimate, kind, reference), and exit 0 (like ``--version``: no other flag needed)."""
+
+    def __init__(self, option_strings: list[str], dest: str, **kwargs: Any) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: Any, option_string: str | None = None) -> None:
+        from spectral.timestepping import available_schemes, get_scheme
+
+        for name in available_schemes():
+            print(get_scheme(name).summary())
+        parser.exit(0)
+
+
 def add_run(sub: Any) -> None:
     """Add the ``run`` sub-command to the ``biofilm`` parser."""
     p = sub.add_parser("run", help="a transient run of one model, written to netCDF")
+    p.add_argument("--list-schemes", action=ListSchemes,
+                   help="print the time steppers of --scheme (order, error estimate, kind, "
+                   "reference) and exit")
     p.add_argument("--model", type=int, choices=[1, 2, 3], required=True)
     add_parameter_options(p)
     p.add_argument("--n", type=int, default=128, metavar="M", help="Chebyshev intervals")
@@ -123,7 +142,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     if scheme not in available_schemes():
         names = ", ".join(available_schemes())
         raise CLIError(f"--scheme '{scheme}' unknown; choose one of {names}")
-    if not scheme.startswith("sbdf"):
+    if scheme.startswith(("ros", "rodas")):
+        print(f"biofilm: warning: --scheme {scheme}: a Rosenbrock scheme needs the Jacobian of "
+              f"the biofilm equations, which has no exact form yet: it is built by finite "
+              f"differences (n + 1 evaluations per step, slow); use sbdf1-4",
+              file=sys.stderr)
+    elif not scheme.startswith("sbdf"):
         print(f"biofilm: warning: --scheme {scheme}: the IMEX Runge-Kutta schemes blow up in the "
               f"stress within the first steps of runs with a biofilm front (measured on fig1); "
               f"use sbdf1-4 (docs/transient.md, 'Time order on the full system')",
