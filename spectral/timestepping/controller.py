@@ -139,6 +139,6 @@ class PIController:
             if self._prev is not None:
                 f *= self._prev ** (self.beta2 / q)
             self._prev = err
-            return float(np.clip(f, self.min_factor, hi))
+            return float(min(max(f, self.min_factor), hi))
         f = self.safety * err ** (-1.0 / q)
-        return float(np.clip(f, self.min_factor, min(1.0, hi)))
+        return float(min(max(f, self.min_factor), min(1.0, hi)))

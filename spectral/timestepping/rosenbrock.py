@@ -153,6 +153,9 @@ class Rosenbrock(Scheme):
                     self._same[i] = j
                     break
         self._dm = self.m - self.mh
+        # stage i: one product [a_i; gamma C_i] @ U[:i] gives the argument increment and the
+        # M-term of (2) multiplied by h gamma (the right-hand side solved is h gamma r)
+        self._AC = np.stack([self.a, self.gamma * self.C], axis=1)  # (s, 2, s)
 
     @classmethod
     def classical(cls) -> dict[str, Array]:
@@ -181,32 +184,29 @@ class Rosenbrock(Scheme):
 
     def attempt(self, t: float, X: Array, h: float, estimate: bool) -> StepResult:
         sys = self.system
-        a, C, c, d, s, n = self.a, self.C, self.c, self.d, len(self.m), X.size
+        AC, c, d, s, n = self._AC, self.c, self.d, len(self.m), X.size
         J, f0 = self._jacobian(t, X)
         hg = h * self.gamma
         fac = sys.factorize_jacobian(1.0, -hg, J)  # M - h gamma J
         ft = self._time_derivative(t, X, h)
+        identity = sys.mass_is_identity
         U = np.empty((s, n))
         fs: list[Array] = [f0] * s
         for i in range(s):
             if i == 0:
-                r = f0
+                b = hg * f0
             else:
+                YC = AC[i, :, :i] @ U[:i]  # [sum a_ij u_j, gamma sum c_ij u_j]
                 j = self._same[i]
-                if j is not None:
-                    fs[i] = fs[j]
-                else:
-                    fs[i] = sys.full_rhs(X + a[i, :i] @ U[:i], t + c[i] * h)
-                MCu = C[i, :i] @ U[:i]
-                if not sys.mass_is_identity:
-                    MCu = sys.mass_apply(MCu)
-                r = fs[i] + MCu * (1.0 / h)
+                fs[i] = fs[j] if j is not None else sys.full_rhs(X + YC[0], t + c[i] * h)
+                b = hg * fs[i]
+                b += YC[1] if identity else sys.mass_apply(YC[1])
             if ft is not None and d[i]:
-                r = r + (d[i] * h) * ft
-            U[i] = fac.solve(hg * r)
-            sys.stats.linear_solves += 1
+                b += (hg * d[i] * h) * ft
+            U[i] = fac.solve(b)
+        sys.stats.linear_solves += s
         X_new = X + self.m @ U
-        if not np.all(np.isfinite(X_new)):
+        if not np.isfinite(X_new.sum()):  # one reduction instead of an elementwise test
             X_new = np.full_like(X, np.nan)
         error = self._dm @ U if estimate else None
         return StepResult(t + h, X_new, error, self.embedded_order + 1, self.order, {})
