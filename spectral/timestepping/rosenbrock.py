@@ -27,13 +27,20 @@ Singular ``M``: the zero rows of ``M`` are constraints ``0 = f_r(X, t)`` (bounda
 the ``mu`` rows of the mixed Cahn-Hilliard form).  (2) treats ``M y' = f`` as an index-1 DAE
 (HW II, sec. VI.4): the schemes here are stiffly accurate (except ROS3P), so ``y_1`` is the
 result of the last stage and satisfies the linearised constraints.  Their DAE order is
-``order`` if the extra index-1 conditions hold (checked for RODAS4/RODASP in the tests).
+``order`` if the extra index-1 conditions hold (the order-3 one is checked for RODAS4, RODASP
+and RODAS5 in the tests).
+
+Measured (tests/test_rosenbrock.py): on the stiff Cahn-Hilliard problem (``h |lambda| >> 1``)
+ROS3P and RODASP show their order, RODAS4 ~3.85 and RODAS5 ~3.4 (the order reduction of
+Rosenbrock methods on stiff parabolic problems, which RODASP's extra conditions avoid);
+with time-dependent Dirichlet rows (ManufacturedDiffusion, M = 16) all lose order: measured
+slopes 1.3-1.8 (RODAS5) to 2.3-3.2 (RODASP), as for the IMEX RK schemes.
 
 Order conditions (:func:`order_condition_residuals`): for every rooted tree ``t`` with at
 most ``p`` vertices, ``sum_j b_j Phi_j(t) = 1/gamma(t)``, where a vertex with one child
 carries ``beta = alpha + Gamma`` (diagonal included) and a vertex with ``k >= 2`` children the
-product of ``k`` factors ``alpha Phi(child)`` (HW IV.7, Theorem 7.? and Table 7.1: with the
-diagonal of ``beta`` included the right-hand sides are the Butcher ``1/gamma(t)``).
+product of ``k`` factors ``alpha Phi(child)`` (HW IV.7, Table 7.1 in an equivalent form: with
+the diagonal of ``beta`` included the right-hand sides are the Butcher ``1/gamma(t)``).
 
 Time derivative ``f_t``: zero for a problem with ``autonomous = True``, otherwise a central
 difference with the increment ``eps^(1/3) max(|t|, h)``, of ``F`` and of ``(L(X, t + dt) -
@@ -105,7 +112,7 @@ def order_condition_residuals(
 
 def dae_condition_residual(alpha: Array, beta: Array, b: Array) -> float:
     """``sum b_i w_ij alpha_j^2 - 1`` with ``w = beta^-1``: the index-1 condition for order 3
-    of the algebraic components (HW II, sec. VI.4, Table 4.?; Roche, Numer. Math. 52 (1988))."""
+    of the algebraic components (HW II, sec. VI.4; Roche, Numer. Math. 52 (1988) 45-63)."""
     return float(b @ np.linalg.solve(beta, alpha.sum(axis=1) ** 2) - 1.0)
 
 
@@ -209,7 +216,8 @@ class Rosenbrock(Scheme):
         if not np.isfinite(X_new.sum()):  # one reduction instead of an elementwise test
             X_new = np.full_like(X, np.nan)
         error = self._dm @ U if estimate else None
-        return StepResult(t + h, X_new, error, self.embedded_order + 1, self.order, {})
+        q = (self.embedded_order if self.embedded_order is not None else self.order - 1) + 1
+        return StepResult(t + h, X_new, error, q, self.order, {})
 
 
 # ---------------------------------------------------------------------- the schemes
@@ -260,7 +268,7 @@ def _rodas_form(gamma: float, a_rows: list[list[float]], C_rows: list[list[float
 
 @register_scheme("rodas4")
 class RODAS4(Rosenbrock):
-    """RODAS4: Hairer & Wanner, *Solving ODEs II*, sec. VI.4 (Table 4.3?) and their code
+    """RODAS4: Hairer & Wanner, *Solving ODEs II*, sec. VI.4, and their code
     ``rodas.f`` (coefficient set ``METH = 1``).  Order 4 (ODEs and index-1 DAEs), embedded
     order 3, 6 stages (6 evaluations of ``f``), ``gamma = 1/4``, L-stable, stiffly accurate
     (both solutions).  Coefficients: the 16 published digits of ``rodas.f``."""
