@@ -18,7 +18,8 @@ FLAGS = {
     "t_end": "--t-end", "save_every": "--save-every", "save_times": "--save-times",
     "save time": "--save-times", "dt": "--dt", "rtol": "--rtol", "atol": "--atol",
     "graded": "--graded", "front_courant": "--front-courant", "error_fields": "--error-fields",
-    "stress_rotation": "--stress-rotation", "scheme": "--scheme", "grid": "--grid", "M": "--n",
+    "stress_rotation": "--stress-rotation", "stress_form": "--stress-form",
+    "stress_rtol": "--stress-rtol", "scheme": "--scheme", "grid": "--grid", "M": "--n",
 }
 
 #: dense (M+1) x (M+1) matrices of a run, measured: the peak memory of a single-grid run grew
@@ -109,6 +110,14 @@ def add_run(sub: Any) -> None:
                    help="the shear part gdot G0 tau of the stress equations: explicit (default) "
                    "or implicit (no step limit from it, a smoother late-time stress; more CPU per "
                    "step, measured in docs/transient.md)")
+    p.add_argument("--stress-form", choices=["tau", "tau_n"], default="tau",
+                   help="the evolved stress: tau, per unit biomass (4.3)/(4.6) (default), or "
+                   "tau_n = phi tau in conservation form (3.4)/(2.62), every stress term "
+                   "implicit and the stress in the step control (docs/transient.md, "
+                   "'Conservative stress')")
+    p.add_argument("--stress-rtol", type=float, default=None, metavar="RTOL",
+                   help="tolerance of the stress in adaptive steps, when it is in "
+                   "--error-fields (default: --rtol)")
     p.add_argument("--grid", choices=["front", "single"], default="front",
                    help="front: Chebyshev grid mapped to follow the biofilm front (default); "
                    "single: one plain Chebyshev grid")
@@ -167,6 +176,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             save_every=args.save_every, scheme=scheme, dt=args.dt, graded=args.graded,
             rtol=args.rtol, atol=args.atol, error_fields=args.error_fields,
             front_courant=args.front_courant, stress_rotation=args.stress_rotation,
+            stress_form=args.stress_form, stress_rtol=args.stress_rtol,
         )
         ds = run(args.model, params, options, out=args.out, overwrite=args.overwrite,
                  quiet=args.quiet, command_line="biofilm " + " ".join(args.argv))

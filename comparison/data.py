@@ -99,8 +99,11 @@ def on_heights(ds: xr.Dataset, k: int, y: Sequence[float] | np.ndarray,
     if "ve" in fields and "ve" in ds:
         vals["ve"] = _ve_on_heights(ds, k, y, vals["phi"])
     out = {}
+    evolved = ds.attrs.get("stress_form") == "tau_n"  # phi tau is the run's own variable
     for f in fields:
-        if f in PRODUCTS:
+        if f in PRODUCTS and evolved and f in ds:
+            out[f] = P @ ds[f].values[k]
+        elif f in PRODUCTS:
             if f[4:] in vals:
                 out[f] = vals["phi"] * vals[f[4:]]
         elif f in vals:

@@ -23,7 +23,7 @@ def check_closure(problem: Any, X: np.ndarray, t: float, where: str = "") -> Non
     """Model 1: raise :class:`RunStoppedError` unless ``tau + G I`` is positive definite at
     every node (the closure (4.5) ``ln det(tau + G I)`` exists only then).  ``where`` tells
     which state failed (e.g. the extrapolated state of a step)."""
-    f = problem.split(X)
+    f = problem.stress(X)
     d1, d2, d3 = terms.closure_determinant_factors(
         f["tau_xx"], f["tau_xy"], f["tau_yy"], f["tau_zz"], problem.G
     )

@@ -47,7 +47,7 @@ from spectral.biofilm.output import (
     check_writable,
     open_run,
 )
-from spectral.biofilm.problem import BiofilmProblem, Safeguards
+from spectral.biofilm.problem import STRESS, BiofilmProblem, Safeguards
 from spectral.biofilm.run_trackers import (
     FrontFollower,
     NetCDFOutput,
@@ -63,6 +63,7 @@ from spectral.timestepping.exceptions import IntegrationError
 #: sees).
 OUTPUT_FIELDS: tuple[str, ...] = (
     "phi", "c", "vx", "ve", "ve_c", "tau_xx", "tau_xy", "tau_yy", "tau_zz",
+    "phi_tau_xx", "phi_tau_xy", "phi_tau_yy", "phi_tau_zz",
 )
 #: A Chebyshev tail of the initial ``phi`` above this means the grid cannot hold the step.
 INITIAL_TAIL_LIMIT = 1e-4
@@ -205,15 +206,20 @@ def run(
     times = save_schedule(t_end, opts.save_times, opts.save_every)
     out = check_writable(out, overwrite) if out is not None else None
     grid, center, grid_desc = _grid(opts, params, profiles)
-    error_fields = opts.error_fields or default_error_fields(model)
+    error_fields = opts.error_fields or default_error_fields(model, opts.stress_form)
 
     def make_problem(g: MappedGrid | None) -> BiofilmProblem:
         return BiofilmProblem(model, params, opts.M, safeguards=safeguards,
                               subsystem=opts.subsystem, grid=g,
-                              stress_rotation=opts.stress_rotation, error_fields=error_fields)
+                              stress_rotation=opts.stress_rotation, error_fields=error_fields,
+                              stress_form=opts.stress_form,
+                              stress_weight=opts.stress_weight)
 
     problem = make_problem(grid)
     fields0, init_desc = initial_state(problem.y, params, profiles)
+    if opts.stress_form == "tau_n" and opts.subsystem == "full":  # the slots hold phi tau
+        for name in STRESS:
+            fields0[name] = fields0["phi"] * fields0[name]
     tail0 = problem.grid.tail(fields0["phi"])
     if tail0 > INITIAL_TAIL_LIMIT:
         raise ValueError(

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from spectral.biofilm.front import AdaptationPolicy
-from spectral.biofilm.problem import ERROR_FIELDS, FIELDS
+from spectral.biofilm.problem import ERROR_FIELDS, FIELDS, STRESS_FORMS
 from spectral.mapped_grid import Map
 from symbolic.models import ModelSpec, model_spec
 
@@ -27,6 +27,8 @@ DEFAULT_M = 128
 #: the fewest Chebyshev intervals of a run (:class:`~spectral.biofilm.problem.BiofilmProblem`)
 MIN_M = 16
 DEFAULT_SCHEME = "sbdf2"
+#: the evolved form of the stress (:data:`~spectral.biofilm.problem.STRESS_FORMS`)
+DEFAULT_STRESS_FORM = "tau"
 GRIDS = ("front", "single")
 
 #: the largest default step with the explicit stress rotation (full system).  SBDF2's explicit
@@ -81,14 +83,18 @@ class GradedStep:
 GRADED_DT = GradedStep(0.0025, 2.5e-4, H_MAX)
 
 
-def default_error_fields(model: int | ModelSpec) -> tuple[str, ...]:
+def default_error_fields(model: int | ModelSpec, stress_form: str = "tau") -> tuple[str, ...]:
     """The fields that steer adaptive steps by default: ``phi`` and ``c`` for models 2 and 3,
     whose ``phi, c`` equations do not involve the stress, so that the step sequence, the remaps
     and hence ``phi, c`` are the same in both models to the last bit (the identity of
     docs/model.md section 7); model 1 couples ``phi`` to ``tau`` (the closure) and adds the
     stress (:data:`~spectral.biofilm.problem.ERROR_FIELDS`).  The stress of models 2 and 3 is
-    kept stable by the front step limit instead, which depends on ``phi`` only."""
-    return ERROR_FIELDS if model_spec(model).closure else ("phi", "c")
+    kept stable by the front step limit instead, which depends on ``phi`` only.  With the
+    conservative stress (``stress_form = "tau_n"``) the stress steers the steps of every
+    model (its own tolerance: ``stress_rtol``)."""
+    if stress_form == "tau_n" or model_spec(model).closure:
+        return ERROR_FIELDS
+    return ("phi", "c")
 
 
 def _positive(name: str, value: Any, allow_inf: bool = False) -> float:
@@ -135,6 +141,8 @@ class RunOptions:
     front_courant: float | None = None
     dt_max: float | None = None
     stress_rotation: str = "explicit"
+    stress_form: str = DEFAULT_STRESS_FORM
+    stress_rtol: float | None = None
     subsystem: str = "full"
     policy: AdaptationPolicy | None = None
     transfer_history: bool = True
@@ -166,6 +174,14 @@ class RunOptions:
         if self.stress_rotation not in ("explicit", "implicit"):
             raise ValueError(f"stress_rotation must be 'explicit' or 'implicit', got "
                              f"{self.stress_rotation!r}")
+        if self.stress_form not in STRESS_FORMS:
+            raise ValueError(f"stress_form must be one of {', '.join(STRESS_FORMS)}, got "
+                             f"{self.stress_form!r}")
+        if self.stress_form == "tau_n" and self.stress_rotation != "explicit":
+            raise ValueError("stress_rotation applies to stress_form 'tau' only (with 'tau_n' "
+                             "every stress term is implicit)")
+        if self.stress_rtol is not None:
+            _positive("stress_rtol", self.stress_rtol)
         if self.error_control not in ("step", "unit-step"):
             raise ValueError(f"error_control must be 'step' or 'unit-step', got "
                              f"{self.error_control!r}")
@@ -191,7 +207,8 @@ class RunOptions:
                 if getattr(self, name) is not None:
                     raise ValueError(f"{name} needs adaptive steps (dt=None), got dt = {dt!r}")
         if self.dt_max is None:  # the stability cap of the explicit stress rotation
-            explicit = self.subsystem == "full" and self.stress_rotation == "explicit"
+            explicit = (self.subsystem == "full" and self.stress_form == "tau"
+                        and self.stress_rotation == "explicit")
             h_cap = H_MAX if adaptive and explicit else np.inf
         else:
             h_cap = _positive("dt_max", self.dt_max, allow_inf=True)
@@ -240,6 +257,14 @@ class RunOptions:
     def adaptive(self) -> bool:
         return self.resolved_dt is None
 
+    @property
+    def stress_weight(self) -> float:
+        """The weight of the stress unknowns in the RMS error norm: ``(rtol/stress_rtol)^2``,
+        so that the stress is held to ``stress_rtol`` (1 without ``stress_rtol``)."""
+        if self.stress_rtol is None or self.resolved_rtol is None:
+            return 1.0
+        return (self.resolved_rtol / self.stress_rtol) ** 2
+
     def replace(self, **changes: Any) -> RunOptions:
         """A copy with ``changes`` (validated again)."""
         return dataclasses.replace(self, **changes)
@@ -260,7 +285,8 @@ class RunOptions:
             "dt": (repr(dt) if callable(dt) else dt) if dt is not None else "",
             "rtol": self.resolved_rtol if dt is None else "",
             "atol": self.resolved_atol if dt is None else "",
-            "stress_rotation": self.stress_rotation,
+            "stress_rotation": self.stress_rotation if self.stress_form == "tau" else "implicit",
+            "stress_form": self.stress_form,
             "subsystem": self.subsystem,
         }
         if dt is None:

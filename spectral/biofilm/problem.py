@@ -41,7 +41,7 @@ import numpy as np
 import scipy.sparse as sps
 from numpy.typing import NDArray
 
-from spectral.biofilm import terms
+from spectral.biofilm import conservative, terms
 from spectral.biofilm.blocks import (
     BlockDiagonalOperator,
     RotationCoupledOperator,
@@ -69,6 +69,9 @@ SUBSYSTEMS: dict[str, tuple[str, ...]] = {"full": FIELDS, "phi_c": ("phi", "c")}
 #: the norm it carried 97 % of the estimate (at the front) and the run took 163693 steps to
 #: t = 2 (docs/transient.md, "Adaptive steps").
 ERROR_FIELDS: tuple[str, ...] = ("phi", "c") + STRESS
+#: the evolved form of the network stress: ``tau_n`` (``phi tau``, conservation form (3.4),
+#: (2.62); :mod:`spectral.biofilm.conservative`) or ``tau`` (per unit biomass, (4.3)/(4.6))
+STRESS_FORMS: tuple[str, ...] = ("tau_n", "tau")
 
 
 @dataclass(frozen=True)
@@ -134,6 +137,8 @@ class BiofilmProblem(Problem):
         stress_advection: str = "implicit",
         stress_rotation: str = "explicit",
         error_fields: Sequence[str] = ERROR_FIELDS,
+        stress_form: str = "tau",
+        stress_weight: float = 1.0,
     ) -> None:
         """``grid`` replaces the default ``ChebyshevGrid(M)`` by any grid with the same
         interface (``y`` ascending, ``n``, ``D(1)``, ``weights``, ``to_coeffs``, ``tail``,
@@ -159,10 +164,28 @@ class BiofilmProblem(Problem):
 
         ``error_fields``: the fields whose local error steers adaptive steps (default
         :data:`ERROR_FIELDS`; fields outside the subsystem are ignored, at least one must be in
-        it); the stress fields are scaled field-wise (:meth:`error_fieldwise`)."""
+        it); the stress fields are scaled field-wise (:meth:`error_fieldwise`).
+
+        ``stress_form``: what the stress slots of the state hold (:data:`STRESS_FORMS`).
+        ``"tau"``: the per-biomass ``tau`` of (4.3)/(4.6), split as above.  ``"tau_n"``: the
+        network stress ``tau_n = phi tau`` in conservation form ((3.4), (2.62)), every term
+        linear in it implicit (:mod:`spectral.biofilm.conservative`; ``stress_advection``
+        and ``stress_rotation`` then must keep their defaults, they do not apply); the
+        per-biomass stress is reconstructed as ``tau = tau_n phi/(phi^2 + phi_v^2)``
+        (:meth:`stress`), also in model 1's closure."""
         spec = model_spec(model)
         _check_options(spec, params, M, subsystem, stress_advection, stress_rotation,
                        error_fields)
+        if stress_form not in STRESS_FORMS:
+            raise ValueError(f"stress_form must be one of {STRESS_FORMS}, got {stress_form!r}")
+        if stress_form == "tau_n" and (stress_advection, stress_rotation) != ("implicit",
+                                                                               "explicit"):
+            raise ValueError("stress_advection and stress_rotation apply to stress_form 'tau' "
+                             "only (with 'tau_n' every stress term is implicit)")
+        self.stress_form = stress_form
+        if not (np.isfinite(stress_weight) and stress_weight > 0):
+            raise ValueError(f"stress_weight = {stress_weight!r} must be > 0")
+        self.stress_weight = float(stress_weight)
         check_parameters(params, spec)  # the derived parameters the model uses (Lambda3, G)
         self.stress_advection = stress_advection
         self.stress_rotation = stress_rotation
@@ -219,6 +242,24 @@ class BiofilmProblem(Problem):
         X[self.iQ] = Q
         return X
 
+    def stress(self, X: Array) -> dict[str, Array]:
+        """The per-biomass stress ``tau_ij``: the state's stress slots (form ``tau``) or
+        ``tau_n r`` with ``r = phi/(phi^2 + phi_v^2)`` (form ``tau_n``, the regularised
+        reconstruction of :func:`~spectral.biofilm.conservative.reconstruction`)."""
+        f = self.split(X)
+        if self.stress_form == "tau":
+            return {name: f[name] for name in STRESS}
+        r = conservative.reconstruction(f["phi"], self.safeguards.phi_v)
+        return {name: r * f[name] for name in STRESS}
+
+    def network_stress(self, X: Array) -> dict[str, Array]:
+        """``phi tau_ij`` (the paper's plotted stress): the state's slots (form ``tau_n``) or
+        ``phi tau`` (form ``tau``)."""
+        f = self.split(X)
+        if self.stress_form == "tau_n":
+            return {name: f[name] for name in STRESS}
+        return {name: f["phi"] * f[name] for name in STRESS}
+
     def algebraic_rows(self) -> Array:
         """Indices of the boundary rows (zero rows of ``M``)."""
         n = self.n
@@ -229,11 +270,12 @@ class BiofilmProblem(Problem):
 
     def error_weights(self) -> Array:
         """Per-unknown weights for the step-size controller: 1 on the fields of
-        ``error_fields`` (and the growth integral), 0 elsewhere and on the boundary rows."""
+        ``error_fields`` (and the growth integral; ``stress_weight`` on the stress), 0
+        elsewhere and on the boundary rows."""
         w = np.zeros(self.size)
         for f in self.error_fields:
             if f in self.slices:
-                w[self.slices[f]] = 1.0
+                w[self.slices[f]] = self.stress_weight if f in STRESS else 1.0
         w[self.iQ] = 1.0
         w[self.algebraic_rows()] = 0.0
         return w
@@ -306,7 +348,9 @@ class BiofilmProblem(Problem):
         dC = np.zeros(self.n)
         C = np.zeros(self.n)
         if self.spec.closure:
-            C = terms.closure_term(f["tau_xx"], f["tau_xy"], f["tau_yy"], f["tau_zz"], self.G)
+            st = self.stress(X) if self.stress_form == "tau_n" else f
+            C = terms.closure_term(st["tau_xx"], st["tau_xy"], st["tau_yy"], st["tau_zz"],
+                                   self.G)
             dC = self.D @ C
         # d_y mu without the singular 1/phi: d_y mu = -Gamma1 phi_yyy + Gamma2 h'' phi_y + dC
         # J = Lambda m d_y mu, ve = -Lambda d_y mu; ve_c = ve m^2 / (m^2 + phi_v^2) is regular
@@ -351,6 +395,14 @@ class BiofilmProblem(Problem):
         Lc[-1, -1] = 1.0  # c(1) = c_star
         blocks["c"] = Lc
 
+        if self.subsystem == "full" and self.stress_form == "tau_n":
+            blocks["vx"] = self.momentum_operator(coef)
+            ve_c, rate, diffusion, P = self._conservative_parts(X_star, kin)
+            B = conservative.component_block(self.D, self.DZ, ve_c, kin["e"], rate, diffusion)
+            # (tau_xx, tau_xy, tau_yy) share one coupled block, tau_zz has B alone
+            ordered = [blocks["phi"], blocks["c"], blocks["vx"],
+                       conservative.coupled_block(B, P), B, np.zeros(1)]
+            return BlockDiagonalOperator(ordered)
         if self.subsystem == "full":
             blocks["vx"] = self.momentum_operator(coef)
             # stress: relaxation (+ model 3's diffusion) implicit
@@ -380,6 +432,23 @@ class BiofilmProblem(Problem):
                                            terms.rotation_matrix(p["a"]))
         return op
 
+    def _conservative_parts(self, X_star: Array, kin: dict[str, Array]
+                            ) -> tuple[Array, Array, tuple[float, Array] | None, Array]:
+        """The coefficients of the ``tau_n`` operator at ``X_star``
+        (:mod:`spectral.biofilm.conservative`): ``ve_c``, ``rate = 1/Lambda1 - gt``, model 3's
+        ``(Lambda3/Lambda1, phi_y r)`` and the coupling ``P``."""
+        p = self.params
+        coef = kin["coef"]
+        gt = p["mu_r"] * coef["c_pos"] / (p["K_c"] + coef["c_pos"])
+        rate = 1.0 / p["Lambda1"] - gt
+        diffusion = None
+        if self.spec.stress_diffusion:
+            phi = X_star[self.slices["phi"]]
+            r = conservative.reconstruction(phi, self.safeguards.phi_v)
+            diffusion = (p["Lambda3"] / p["Lambda1"], (self.D @ phi) * r)
+        return kin["ve_c"], rate, diffusion, conservative.coupling(kin["gdot"], kin["e"],
+                                                                   p["a"])
+
     def apply_linear(self, X_star: Array, X: Array, t: float = 0.0) -> Array:
         """``L(X*) X`` without assembling ``L`` (field by field, the operators of
         :meth:`linear_operator` applied as products with ``D``, ``K``, ``DK``): used for the
@@ -406,6 +475,15 @@ class BiofilmProblem(Problem):
             Lv = (-1.0 / p["rho"]) * (D @ (coef["nu"] * (D @ v)))
             Lv[0], Lv[-1] = v[0], v[-1]
             out["vx"] = Lv
+            if self.stress_form == "tau_n":
+                ve_c, rate, diffusion, P = self._conservative_parts(X_star, kin)
+                for name in STRESS:
+                    out[name] = conservative.apply_component(D, self.DZ, ve_c, kin["e"],
+                                                             rate, diffusion, f[name])
+                coupled = conservative.apply_coupling(P, [f[name] for name in ROTATED])
+                for name, pc in zip(ROTATED, coupled, strict=True):
+                    out[name] = out[name] - pc
+                return self.join(out, Q=0.0)
             L1 = p["Lambda1"]
             if self.spec.stress_diffusion:
                 dq = self._stress_diffusion_weight(X_star)
@@ -436,11 +514,14 @@ class BiofilmProblem(Problem):
         Lv[-1, -1] = 1.0
         return Lv
 
-    def momentum_force(self, tau_xy: Array, coef: dict[str, Array]) -> Array:
+    def momentum_force(self, stress_xy: Array, coef: dict[str, Array]) -> Array:
         """The ``vx`` rows of ``F``: the network force ``(a/rho) d_y(phi tau_xy)`` (4.3), and
-        the boundary values ``0``, ``v_shear`` on the boundary rows."""
+        the boundary values ``0``, ``v_shear`` on the boundary rows.  ``stress_xy``: the
+        state's ``tau_xy`` slot (``phi tau_xy`` is ``phi_c tau_xy`` in form ``tau``, the slot
+        itself in form ``tau_n``)."""
         p = self.params
-        Fv = (p["a"] / p["rho"]) * (self.D @ (coef["phi_c"] * tau_xy))
+        network = stress_xy if self.stress_form == "tau_n" else coef["phi_c"] * stress_xy
+        Fv = (p["a"] / p["rho"]) * (self.D @ network)
         Fv[0] = 0.0
         Fv[-1] = p["v_shear"]
         return Fv
@@ -492,7 +573,12 @@ class BiofilmProblem(Problem):
         Fc[0] = 0.0
         Fc[-1] = p["c_star"]
         out["c"] = Fc
-        if self.subsystem == "full":
+        if self.subsystem == "full" and self.stress_form == "tau_n":
+            out["vx"] = self.momentum_force(f["tau_xy"], coef)
+            src = conservative.sources(coef["phi_c"], kin["gdot"], kin["e"], p["Lambda1"],
+                                       p["Re_n"])
+            out.update(zip(STRESS, src, strict=True))
+        elif self.subsystem == "full":
             out["vx"] = self.momentum_force(f["tau_xy"], coef)
             L1 = p["Lambda1"]
             src = terms.stress_source(
@@ -515,9 +601,15 @@ class BiofilmProblem(Problem):
     # ----------------------------------------------------------------------------------------
 
     def derived(self, X: Array) -> dict[str, Array]:
-        """Fields written next to the state: ``ve`` and the stress-kinematics ``ve_c``."""
+        """Fields written next to the state: ``ve``, the stress-kinematics ``ve_c``, the flux
+        ``J``, the per-biomass stress ``tau_*`` (:meth:`stress`) and ``phi_tau_*``
+        (:meth:`network_stress`)."""
         kin = self.kinematics(X)
-        return {"ve": kin["ve"], "ve_c": kin["ve_c"], "J": kin["J"]}
+        out = {"ve": kin["ve"], "ve_c": kin["ve_c"], "J": kin["J"]}
+        if self.subsystem == "full":
+            out.update(self.stress(X))
+            out.update({f"phi_{k}": v for k, v in self.network_stress(X).items()})
+        return out
 
     def mass(self, X: Array) -> float:
         """Total biomass ``int phi dy`` (Clenshaw-Curtis)."""

@@ -1,0 +1,113 @@
+"""The conservative stress ``tau_n = phi tau`` (paper (3.4), (2.62)): its implicit operator.
+
+The equations are :func:`symbolic.stress_forms.conservative_stress` (regularised), in flux form
+
+    d_t tau_n = -d_y(ve_c tau_n) + P(y) tau_n - tau_n/Lambda1 + gt tau_n + phi S
+                [+ (Lambda3/Lambda1) d_y(d_y tau_n - phi_y tau)]                      (model 3)
+
+with ``ve_c = ve phi^2/(phi^2 + phi_v^2)`` (so ``ve_c tau_n = (phi ve) tau``, the discrete
+biomass flux times the reconstructed stress ``tau = r tau_n``, ``r = phi/(phi^2 + phi_v^2)``),
+``gt = g_n/phi = mu_r c/(K_c + c)`` the per-biomass growth rate, the sources
+``S = (0, gdot, 2 e, 0)/(Lambda1 Re_n)`` and the pointwise coupling of ``(tau_xx, tau_xy,
+tau_yy)``
+
+    P(y) = gdot G0 + e diag(0, a, 2 a)                                                   (1)
+
+(rotation and stretching: :func:`~spectral.biofilm.terms.rotation_matrix`,
+:func:`~spectral.biofilm.terms.stress_source`).  Every term linear in the stress is implicit:
+``L`` holds the block ``B = diag(ve_c) D + diag(e + 1/Lambda1 - gt) [- (Lambda3/Lambda1) D Z (D -
+diag(phi_y r))]`` for each component and ``-P`` between the three coupled ones, coefficients at
+``X*``; they share one dense ``3n x 3n`` block (one LU per step: 6.5 ms at M = 128 against
+0.5 ms for an ``n x n`` block; the step it buys: benchmarks/stress_convergence.py).
+At the walls ``ve_c = 0`` and ``Z`` zeroes model 3's diffusive flux (``tau_y = 0``, (4.16)).
+
+Transport: ``d_y(ve_c tau_n)`` is collocated as ``ve_c d_y tau_n + e tau_n`` (``e = D ve_c``),
+not as ``D (ve_c tau_n)``.  The two are equal for resolved fields; at the contact line, where
+``ve_c`` turns sharply to 0 and ``tau_n`` piles up, the collocated flux form grew a grid-scale
+(odd-even) oscillation at steps above ~1e-3 (measured: fig1, model 2, M = 128, fixed
+``dt = 0.007``: ``max |phi tau_xy|`` 0.0073 at t = 3 expanded, 1.7 in flux form, 0.16 in the
+skew-symmetric average of both; the per-biomass ``tau`` form at ``dt = 0.007``: 0.026).
+So ``int tau_n`` is conserved by the transport to the discretisation error, not to
+rounding, and ``tau_n = k phi`` is carried like ``k phi`` to the same accuracy (tested).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from spectral.biofilm.terms import rotation_matrix
+
+Array = NDArray[np.float64]
+
+#: the stretching factors of (1): ``e`` multiplies ``(0, a, 2a)`` on ``(xx, xy, yy)``
+STRETCHING = np.array([0.0, 1.0, 2.0])
+
+
+def reconstruction(phi: Array, phi_v: float) -> Array:
+    """``r`` with ``tau = r tau_n``: ``phi/(phi^2 + phi_v^2)`` (``1/phi`` for ``phi_v = 0``,
+    where ``phi > 0``; 0 elsewhere).  The named regularisation ``phi_v`` (docs/model.md
+    section 9): where ``phi >> phi_v`` it is ``1/phi`` to relative ``(phi_v/phi)^2``."""
+    phi = np.asarray(phi, dtype=float)
+    if phi_v > 0:
+        return phi / (phi**2 + phi_v**2)
+    with np.errstate(divide="ignore"):
+        return np.where(phi > 0, 1.0 / np.where(phi > 0, phi, 1.0), 0.0)
+
+
+def coupling(gdot: Array, e: Array, a: float) -> Array:
+    """``P[c, d](y)`` of (1), shape ``(3, 3, n)``."""
+    G0 = rotation_matrix(a)
+    P = G0[:, :, None] * np.asarray(gdot)[None, None, :]
+    for k in range(3):
+        P[k, k] += a * STRETCHING[k] * e
+    return P
+
+
+def component_block(D: Array, DZ: Array, ve_c: Array, e: Array, rate: Array,
+                    diffusion: tuple[float, Array] | None = None) -> Array:
+    """``B = diag(ve_c) D + diag(e + rate) [- kappa D Z (D - diag(w))]`` with ``rate =
+    1/Lambda1 - gt``, ``e = D ve_c`` and ``diffusion = (kappa, w)``, ``kappa =
+    Lambda3/Lambda1``, ``w = phi_y r``.  The transport ``d_y(ve_c tau_n)`` is collocated in its
+    expanded form ``ve_c d_y tau_n + e tau_n`` (module docstring, "Transport")."""
+    B = ve_c[:, None] * D
+    B[np.diag_indices_from(B)] += e + rate
+    if diffusion is not None:
+        kappa, w = diffusion
+        B -= kappa * (DZ @ (D - np.diag(w)))
+    return B
+
+
+def coupled_block(B: Array, P: Array) -> Array:
+    """``I_3 (x) B - P`` on ``(tau_xx, tau_xy, tau_yy)`` stacked: the ``3n x 3n`` block of ``L``."""
+    n = B.shape[0]
+    L3 = np.zeros((3 * n, 3 * n))
+    idx = np.arange(n)
+    for c in range(3):
+        L3[c * n:(c + 1) * n, c * n:(c + 1) * n] = B
+        for d in range(3):
+            if np.any(P[c, d]):
+                L3[c * n + idx, d * n + idx] -= P[c, d]
+    return L3
+
+
+def apply_component(D: Array, DZ: Array, ve_c: Array, e: Array, rate: Array,
+                    diffusion: tuple[float, Array] | None, tau: Array) -> Array:
+    """``B tau`` without assembling ``B`` (:func:`component_block`)."""
+    out = ve_c * (D @ tau) + (e + rate) * tau
+    if diffusion is not None:
+        kappa, w = diffusion
+        out -= kappa * (DZ @ (D @ tau - w * tau))
+    return out
+
+
+def apply_coupling(P: Array, taus: list[Array]) -> list[Array]:
+    """``(P tau)_c = sum_d P[c, d] tau_d``."""
+    return [sum(P[c, d] * taus[d] for d in range(3)) for c in range(3)]
+
+
+def sources(phi: Array, gdot: Array, e: Array, Lambda1: float, Re_n: float) -> list[Array]:
+    """``phi S``: the stress-free part of the ``tau_n`` equations, ``(xx, xy, yy, zz)``."""
+    k = phi / (Lambda1 * Re_n)
+    zero = np.zeros_like(phi)
+    return [zero, k * gdot, 2.0 * k * e, zero]

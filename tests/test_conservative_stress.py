@@ -1,0 +1,118 @@
+"""The conservative stress ``tau_n = phi tau`` (paper (3.4), (2.62)): symbolic derivation and
+its discretisation (:mod:`symbolic.stress_forms`, :mod:`spectral.biofilm.conservative`).
+
+The rows of the ``tau_n`` form against the symbolic equations are in
+tests/test_rows_vs_symbolic.py (parametrised over the stress forms)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from spectral.biofilm import conservative
+from spectral.biofilm.problem import STRESS, BiofilmProblem, Safeguards
+from symbolic.notation import STRESS_COMPONENTS
+from symbolic.parameters import make_parameters
+from symbolic.stress_forms import conservative_stress, product_rule_residual
+
+
+@pytest.mark.parametrize("model", [2, 3])
+@pytest.mark.parametrize("component", STRESS_COMPONENTS)
+def test_tau_n_equation_is_phi_times_tau_plus_tau_times_phi(model, component):
+    """(3.4)/(2.62), derived from the 3-D tensors, equal ``phi (4.3)/(4.6) + tau (biomass)``:
+    the paper's two forms of the stress equation agree exactly (model 1 differs from model 2
+    only in the biomass flux, which enters both sides as the same ``phi ve``)."""
+    assert product_rule_residual(model, component) == 0
+
+
+def test_flux_is_the_biomass_flux_times_the_reconstructed_stress():
+    """Regularised: the stress flux is ``(phi ve) tau`` with ``tau = tau_n phi/(phi^2 +
+    phi_v^2)``, and ``tau_n = k phi`` (``k`` constant) has the flux ``k phi ve`` up to the
+    factor ``phi^2/(phi^2 + phi_v^2)``."""
+    import sympy as sp
+
+    from symbolic.models import model
+    from symbolic.notation import P
+
+    cons = conservative_stress(2, regularised=True)
+    m = model(2)
+    phi = m.fields["phi"]
+    k = sp.Symbol("k")
+    flux = cons.fluxes["tau_xy"].xreplace({cons.fields["tau_xy"]: k * phi})
+    expected = k * m.fluxes["phi"] * phi**2 / (phi**2 + P.phi_v**2)
+    assert sp.simplify(flux - expected) == 0
+
+
+def _state(pb: BiofilmProblem, k: dict[str, float] | None = None) -> np.ndarray:
+    y = pb.y
+    phi = 0.3 + 0.1 * np.cos(np.pi * y)
+    fields = {
+        "phi": phi,
+        "c": 0.6 + 0.1 * np.cos(np.pi * y / 2),
+        "vx": y + 0.1 * np.sin(np.pi * y),
+    }
+    taus = {"tau_xx": 0.2 + 0.1 * np.cos(np.pi * y), "tau_xy": 0.1 + 0.05 * np.cos(2 * np.pi * y),
+            "tau_yy": -0.1 + 0.07 * np.cos(np.pi * y), "tau_zz": 0.05 * np.cos(3 * np.pi * y)}
+    for name in STRESS:
+        fields[name] = phi * (taus[name] if k is None else k[name])
+    fields["c"][-1] = pb.params["c_star"]
+    return pb.join(fields)
+
+
+def _params(**over):
+    base = dict(Lambda=1e-2, Gamma1=1.0, Gamma2=1.0, Re_ps=1.0, Re_s=1.0, Lambda1=1.0,
+                Re_n=1.0, a=0.6, mu_r=0.5, A=0.7, K_0=0.7, K_c=0.3, D_s=1.0, rho=1.0,
+                v_shear=1.0, c_star=0.6, phi_v=0.0, N=2.0, chi=0.3)
+    base.update(over)
+    return make_parameters("fig1", base)
+
+
+@pytest.mark.parametrize("model", [1, 2, 3])
+def test_operator_and_its_product_agree(model):
+    """``linear_operator(X*) @ X == apply_linear(X*, X)`` in the ``tau_n`` form (the coupled
+    3n block of rotation and stretching, the component blocks, model 3's diffusion)."""
+    pb = BiofilmProblem(model, _params(), 32, stress_form="tau_n",
+                        safeguards=Safeguards(phi_v=0.0))
+    Xs = _state(pb)
+    X = _state(pb) * (1 + 0.1 * np.sin(np.arange(pb.size)))
+    L = pb.linear_operator(Xs)
+    a = L @ X
+    b = pb.apply_linear(Xs, X)
+    assert np.max(np.abs(a - b)) <= 1e-10 * np.max(np.abs(a))
+
+
+def test_uniform_stress_is_carried_like_phi():
+    """``tau_n = k phi`` with every stress term but the transport and the growth switched off
+    (``Lambda1 -> inf``, ``gdot = 0`` by ``v_shear = 0`` and ``vx = 0``, ``a = 0``, sources
+    ``1/(Lambda1 Re_n) -> 0``): its time derivative is ``k`` times the flux divergence and
+    growth of ``phi``.  The state is resolved at M = 24, so what is left is the rounding of
+    the fourth-derivative rows (it grows like eps M^8: 3e-11 at M = 24, 7e-9 at M = 48)."""
+    p = _params(Lambda1=1e12, a=0.0, v_shear=0.0)
+    ks = {"tau_xx": 0.3, "tau_xy": -0.2, "tau_yy": 0.5, "tau_zz": 1.0}
+    errs = []
+    for M in (24,):
+        pb = BiofilmProblem(2, p, M, stress_form="tau_n", safeguards=Safeguards(phi_v=0.0))
+        X = _state(pb, ks)
+        X[pb.slices["vx"]] = 0.0
+        dX = pb.rhs(X) - pb.apply_linear(X, X)
+        dphi = dX[pb.slices["phi"]]
+        errs.append(max(np.max(np.abs(dX[pb.slices[n]] - ks[n] * dphi)) for n in STRESS)
+                    / np.max(np.abs(dphi)))
+    assert errs[0] < 1e-9
+
+
+def test_reconstruction_is_one_over_phi_where_phi_exceeds_phi_v():
+    phi = np.array([0.0, 1e-4, 1e-3, 0.01, 0.2])
+    r = conservative.reconstruction(phi, 1e-3)
+    assert r[0] == 0.0
+    assert abs(r[-1] * phi[-1] - 1) < (1e-3 / 0.2) ** 2 * 1.01
+    assert abs(r[2] * phi[2] - 0.5) < 1e-15  # phi = phi_v: half
+    r0 = conservative.reconstruction(phi, 0.0)
+    assert r0[0] == 0.0 and np.allclose(r0[1:] * phi[1:], 1.0)
+
+
+def test_options_of_the_tau_form_are_refused_with_tau_n():
+    with pytest.raises(ValueError, match="stress_form 'tau' only"):
+        BiofilmProblem(2, _params(), 32, stress_form="tau_n", stress_rotation="implicit")
+    with pytest.raises(ValueError, match="stress_form must be one of"):
+        BiofilmProblem(2, _params(), 32, stress_form="phi_tau")
