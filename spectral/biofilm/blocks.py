@@ -104,6 +104,10 @@ class BlockFactorization:
                 done[key] = lu
                 self.parts.append((s, lu))
 
+    def parts_by_start(self) -> list[tuple[int, object]]:
+        """``(first row, factor)`` of every block (a diagonal or LAPACK ``getrf`` factors)."""
+        return [(int(s.start), f) for s, f in self.parts]
+
     def solve(self, R: Array) -> Array:
         R = np.asarray(R, dtype=float)
         X = np.empty_like(R)
@@ -234,4 +238,86 @@ class RotationFactorization:
         T = np.outer(op.V[:, 0].real, sigma0) + 2.0 * (np.outer(op.V[:, 1], sigma_p)).real
         for c, s in enumerate(op.coupled):
             X[s] = T[c]
+        return X
+
+
+class TriangularCoupledOperator:
+    """``L = B + C``: a :class:`BlockDiagonalOperator` ``B`` plus couplings ``C`` that act from
+    earlier blocks on later ones only (block lower triangular), so ``a M + h L`` is solved by
+    forward substitution: the blocks of ``B`` as before, then each coupled block again with
+    ``h C X`` of the blocks it depends on moved to the right-hand side.
+
+    ``couplings``: ``(rows, cols, matrix)`` with slices of the state; every ``cols`` must end
+    at or before the start of the block that holds ``rows``.  The conservative stress uses it
+    for its sources, which are linear in ``phi`` and ``vx`` with coefficients from ``X*``
+    (:mod:`spectral.biofilm.conservative`)."""
+
+    def __init__(self, base: BlockDiagonalOperator,
+                 couplings: Sequence[tuple[slice, slice, Array]]) -> None:
+        self.base = base
+        self.blocks, self.offsets, self.shape = base.blocks, base.offsets, base.shape
+        self.couplings = [(r, c, np.asarray(m, dtype=float)) for r, c, m in couplings]
+        for r, c, m in self.couplings:
+            k = self._block_of(r)
+            lo = int(self.offsets[k])
+            if not (r.stop <= int(self.offsets[k + 1]) and c.stop <= lo):
+                raise ValueError("couplings must act from earlier blocks on a later one")
+            if m.shape != (r.stop - r.start, c.stop - c.start):
+                raise ValueError(f"coupling of shape {m.shape} does not fit its slices")
+
+    def _block_of(self, rows: slice) -> int:
+        return int(np.searchsorted(self.offsets, rows.start, side="right") - 1)
+
+    def __matmul__(self, X: Array) -> Array:
+        X = np.asarray(X, dtype=float)
+        out = self.base @ X
+        for r, c, m in self.couplings:
+            out[r] += m @ X[c]
+        return out
+
+    def __getitem__(self, rows) -> Array:
+        rows = np.atleast_1d(np.asarray(rows, dtype=int))
+        out = self.base[rows]
+        for i, row in enumerate(rows):
+            for r, c, m in self.couplings:
+                if r.start <= row < r.stop:
+                    out[i, c] += m[row - r.start]
+        return out
+
+    def tocsc(self) -> sps.csc_matrix:
+        n = self.shape[0]
+        C = sps.lil_matrix((n, n))
+        for r, c, m in self.couplings:
+            C[r, c] = m
+        return (self.base.tocsc() + C.tocsc()).tocsc()
+
+    def toarray(self) -> Array:
+        return self.tocsc().toarray()
+
+    def factorize(self, a: float, mass_diagonal: Array, h: float) -> TriangularFactorization:
+        return TriangularFactorization(self, a, np.asarray(mass_diagonal, dtype=float), h)
+
+
+class TriangularFactorization:
+    """LU factors of ``a M + h L`` for a :class:`TriangularCoupledOperator` (its docstring)."""
+
+    def __init__(self, op: TriangularCoupledOperator, a: float, mass: Array, h: float) -> None:
+        self.op, self.h = op, h
+        self.base = BlockFactorization(op.base, a, mass, h)
+        self._parts = dict(self.base.parts_by_start())
+
+    def solve(self, R: Array) -> Array:
+        R = np.asarray(R, dtype=float)
+        X = self.base.solve(R)
+        by_block: dict[int, list[tuple[slice, slice, Array]]] = {}
+        for r, c, m in self.op.couplings:
+            by_block.setdefault(self.op._block_of(r), []).append((r, c, m))
+        for k in sorted(by_block):  # forward substitution, block by block
+            lo, hi = int(self.op.offsets[k]), int(self.op.offsets[k + 1])
+            rhs = R[lo:hi].copy()
+            for r, c, m in by_block[k]:
+                rhs[r.start - lo:r.stop - lo] -= self.h * (m @ X[c])
+            f = self._parts[lo]
+            X[lo:hi] = rhs / f if isinstance(f, np.ndarray) else dgetrs(f[0], f[1], rhs,
+                                                                        trans=1)[0]
         return X

@@ -104,10 +104,3 @@ def apply_component(D: Array, DZ: Array, ve_c: Array, e: Array, rate: Array,
 def apply_coupling(P: Array, taus: list[Array]) -> list[Array]:
     """``(P tau)_c = sum_d P[c, d] tau_d``."""
     return [sum(P[c, d] * taus[d] for d in range(3)) for c in range(3)]
-
-
-def sources(phi: Array, gdot: Array, e: Array, Lambda1: float, Re_n: float) -> list[Array]:
-    """``phi S``: the stress-free part of the ``tau_n`` equations, ``(xx, xy, yy, zz)``."""
-    k = phi / (Lambda1 * Re_n)
-    zero = np.zeros_like(phi)
-    return [zero, k * gdot, 2.0 * k * e, zero]

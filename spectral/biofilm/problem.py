@@ -45,6 +45,7 @@ from spectral.biofilm import conservative, terms
 from spectral.biofilm.blocks import (
     BlockDiagonalOperator,
     RotationCoupledOperator,
+    TriangularCoupledOperator,
     pointwise_coupling,
 )
 from spectral.biofilm.closure import check_closure
@@ -402,7 +403,10 @@ class BiofilmProblem(Problem):
             # (tau_xx, tau_xy, tau_yy) share one coupled block, tau_zz has B alone
             ordered = [blocks["phi"], blocks["c"], blocks["vx"],
                        conservative.coupled_block(B, P), B, np.zeros(1)]
-            return BlockDiagonalOperator(ordered)
+            S_xy, S_yy = self._source_operators(coef)
+            sl = self.slices
+            return TriangularCoupledOperator(BlockDiagonalOperator(ordered), [
+                (sl["tau_xy"], sl["vx"], -S_xy), (sl["tau_yy"], sl["phi"], -S_yy)])
         if self.subsystem == "full":
             blocks["vx"] = self.momentum_operator(coef)
             # stress: relaxation (+ model 3's diffusion) implicit
@@ -449,6 +453,36 @@ class BiofilmProblem(Problem):
         return kin["ve_c"], rate, diffusion, conservative.coupling(kin["gdot"], kin["e"],
                                                                    p["a"])
 
+    def _velocity_coefficients(self, coef: dict[str, Array]) -> tuple[Array, Array, Array]:
+        """``(alpha, beta, gamma)`` with ``ve_c = alpha DK phi + beta D phi + gamma d_y C``
+        (:meth:`kinematics`; ``C`` model 1's closure), coefficients from ``coef``."""
+        p = self.params
+        m, b, phi_v = coef["m"], coef["b"], self.safeguards.phi_v
+        if phi_v > 0:
+            w = self.Z / (m**2 + phi_v**2)
+            return (p["Lambda"] * p["Gamma1"] * m**2 * w, -p["Lambda"] * p["Gamma2"] * m * b * w,
+                    -p["Lambda"] * m**2 * w)
+        inv = self.Z / np.maximum(m, 1e-300)
+        return (p["Lambda"] * p["Gamma1"] * m * inv, -p["Lambda"] * p["Gamma2"] * b * inv,
+                -p["Lambda"] * m * inv)
+
+    def _source_operators(self, coef: dict[str, Array]) -> tuple[Array, Array]:
+        """The stress sources of the ``tau_n`` form as operators, coefficients from ``coef``:
+        ``phi gdot/(Lambda1 Re_n) = S_xy vx`` and ``2 phi e/(Lambda1 Re_n) = S_yy phi``
+        (+ model 1's closure part, explicit), with ``e = D ve_c`` and ``ve_c`` linear in
+        ``phi`` (:meth:`_velocity_coefficients`).  In ``L`` they take the sources from the
+        new ``phi`` and ``vx`` of the step (forward substitution,
+        :class:`~spectral.biofilm.blocks.TriangularCoupledOperator`) instead of the
+        extrapolated state: a remap's interpolation error kicks ``e``, which differentiates
+        ``phi`` four times, and the biomass equation relaxes the kick within a step
+        (docs/transient.md, "Conservative stress")."""
+        p = self.params
+        k = coef["phi_c"] / (p["Lambda1"] * p["Re_n"])
+        alpha, beta, _ = self._velocity_coefficients(coef)
+        S_xy = k[:, None] * self.D
+        S_yy = (2.0 * k)[:, None] * (self.D @ (alpha[:, None] * self.DK + beta[:, None] * self.D))
+        return S_xy, S_yy
+
     def apply_linear(self, X_star: Array, X: Array, t: float = 0.0) -> Array:
         """``L(X*) X`` without assembling ``L`` (field by field, the operators of
         :meth:`linear_operator` applied as products with ``D``, ``K``, ``DK``): used for the
@@ -483,6 +517,11 @@ class BiofilmProblem(Problem):
                 coupled = conservative.apply_coupling(P, [f[name] for name in ROTATED])
                 for name, pc in zip(ROTATED, coupled, strict=True):
                     out[name] = out[name] - pc
+                k = coef["phi_c"] / (p["Lambda1"] * p["Re_n"])
+                alpha, beta, _ = self._velocity_coefficients(coef)
+                out["tau_xy"] = out["tau_xy"] - k * (D @ f["vx"])
+                out["tau_yy"] = out["tau_yy"] - 2.0 * k * (
+                    D @ (alpha * (self.DK @ f["phi"]) + beta * (D @ f["phi"])))
                 return self.join(out, Q=0.0)
             L1 = p["Lambda1"]
             if self.spec.stress_diffusion:
@@ -575,9 +614,12 @@ class BiofilmProblem(Problem):
         out["c"] = Fc
         if self.subsystem == "full" and self.stress_form == "tau_n":
             out["vx"] = self.momentum_force(f["tau_xy"], coef)
-            src = conservative.sources(coef["phi_c"], kin["gdot"], kin["e"], p["Lambda1"],
-                                       p["Re_n"])
-            out.update(zip(STRESS, src, strict=True))
+            # the sources are in L (:meth:`_source_operators`), but for model 1's closure part
+            out.update({name: np.zeros(self.n) for name in STRESS})
+            if self.spec.closure:
+                _, _, gamma = self._velocity_coefficients(coef)
+                k = coef["phi_c"] / (p["Lambda1"] * p["Re_n"])
+                out["tau_yy"] = 2.0 * k * (self.D @ (gamma * (self.D @ kin["C"])))
         elif self.subsystem == "full":
             out["vx"] = self.momentum_force(f["tau_xy"], coef)
             L1 = p["Lambda1"]
