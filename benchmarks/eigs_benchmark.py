@@ -10,7 +10,9 @@
   with dedalus installed; never a project dependency), against our biomass block at the same
   resolution.
 
-Run: ``python -m benchmarks.eigs_benchmark [--M 128] [--repeat 3] [--dedalus-python PATH]``.
+Run: ``python -m benchmarks.eigs_benchmark [--M 128] [--repeat 3] [--dedalus-python PATH]``;
+``--matrix 64,128`` prints only the before/now table of ``compute_spectrum`` (models 1-3,
+uniform and sheared states).
 Timings are the best of ``--repeat`` runs (the machines are shared and the noise is additive);
 compare ratios within one run.
 """
@@ -67,6 +69,78 @@ def bench_full(M: int, repeat: int) -> list[dict[str, Any]]:
             "converged": sum(e.converged for e in spec.eigenvalues),
         })
     return rows
+
+
+def _cold() -> None:
+    """Forget the per-process caches that a fresh ``biofilm eigs`` does not have (parameter
+    sets, the sheared state's analytic table); the sympy normal-mode matrix stays (derived once
+    per process: reported separately)."""
+    from linear_stability import analytic
+    from symbolic import parameters
+
+    parameters._CACHE.clear()
+    analytic._SHEAR_CACHE.clear()
+
+
+def bench_matrix(Ms: list[int], repeat: int) -> list[dict[str, Any]]:
+    """``compute_spectrum`` (full labelled spectrum with the drift check) for models 1-3 at
+    the uniform and sheared states: the code before (no parameter cache, the drift resolutions
+    one after the other) against now (parameter cache, drift resolutions in threads next to the
+    solve at M), same run, same numbers (checked); and the sparse path (``--target``)."""
+    from linear_stability.spectrum import compute_spectrum
+    from symbolic import parameters
+    from symbolic.parameters import make_parameters
+
+    P = make_parameters("fig5")
+    for m in (1, 2, 3):  # warm-up: imports, the sympy normal-mode matrices
+        compute_spectrum(m, "shear", P, 16, phi0=0.2)
+    rows = []
+    for M in Ms:
+        for state in ("uniform", "shear"):
+            for model in (1, 2, 3):
+                def before(m=model, s=state, M=M):
+                    _cold()
+                    real = parameters._CACHE_SIZE
+                    parameters._CACHE_SIZE = 0  # every call evaluates the sympy formulas
+                    try:
+                        return compute_spectrum(m, s, P, M, phi0=0.2, concurrent=False)
+                    finally:
+                        parameters._CACHE_SIZE = real
+
+                def now(m=model, s=state, M=M):
+                    _cold()
+                    return compute_spectrum(m, s, P, M, phi0=0.2)
+
+                def sparse(m=model, s=state, M=M):
+                    _cold()
+                    return compute_spectrum(m, s, P, M, phi0=0.2, target=-1e-3, neigs=10)
+
+                t_b, sb = _median_time(before, repeat)
+                t_n, sn = _median_time(now, repeat)
+                t_s, _ = _median_time(sparse, repeat)
+                same = [(e.value, e.converged) for e in sb.eigenvalues] == [
+                    (e.value, e.converged) for e in sn.eigenvalues]
+                rows.append({"n": M, "state": state, "model": model, "before_s": t_b,
+                             "now_s": t_n, "ratio": t_b / t_n, "sparse10_s": t_s,
+                             "finite": len(sn.eigenvalues),
+                             "converged": sum(e.converged for e in sn.eigenvalues),
+                             "identical": same})
+                print(f"  ... n = {M} {state} model {model}: {t_b:.1f} s -> {t_n:.1f} s",
+                      file=sys.stderr, flush=True)
+    return rows
+
+
+def print_matrix(rows: list[dict[str, Any]], repeat: int) -> None:
+    print(f"compute_spectrum, full labelled spectrum with drift check, fig5, phi0 = 0.2 "
+          f"(best of {repeat}, one run):")
+    print(f"{'n':>4} {'state':>8} {'model':>5} {'before':>8} {'now':>8} {'ratio':>6} "
+          f"{'sparse 10':>9} {'finite':>6} {'converged':>9} {'identical':>9}")
+    for r in rows:
+        print(f"{r['n']:>4} {r['state']:>8} {r['model']:>5} {r['before_s']:>7.2f}s "
+              f"{r['now_s']:>7.2f}s {r['ratio']:>6.2f} {r['sparse10_s']:>8.2f}s "
+              f"{r['finite']:>6} {r['converged']:>9} {str(r['identical']):>9}")
+    print("before = no parameter cache, drift resolutions one after the other; now = the "
+          "default; sparse 10 = --target -1e-3 --neigs 10 (shift-invert, drift at 2 x 10)")
 
 
 _DEDALUS_SCRIPT = textwrap.dedent(
@@ -152,7 +226,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--dedalus-python", default=None)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--matrix", default=None, metavar="N1,N2",
+                    help="only the before/now table of compute_spectrum at these n "
+                    "(models 1-3, uniform and shear), e.g. 64,128")
     args = ap.parse_args(argv)
+    if args.matrix:
+        rows = bench_matrix([int(x) for x in args.matrix.split(",")], args.repeat)
+        if args.json:
+            print(json.dumps({"matrix": rows}, indent=2))
+        else:
+            print_matrix(rows, args.repeat)
+        return 0
     full = bench_full(args.M, args.repeat)
     bio = bench_biomass(args.M_biomass, args.repeat, args.dedalus_python)
     if args.json:

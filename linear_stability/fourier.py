@@ -57,15 +57,21 @@ def _matrix_expr(spec: ModelSpec) -> tuple[sp.Matrix, tuple[sp.Symbol, ...]]:
     def dy(f: sp.Expr, m: int = 1) -> sp.Expr:
         return sp.diff(f, y, m)
 
+    def lin(f: sp.Expr) -> sp.Expr:
+        """The first-order Taylor polynomial in ``eps`` (all that d/d eps at 0 keeps: the
+        intermediate expressions stay small)."""
+        return f.subs(eps, 0) + eps * sp.diff(f, eps).subs(eps, 0)
+
     Lam, G1, G2, Nn = P["Lambda"], P["Gamma1"], P["Gamma2"], P["N"]
     if spec.closure:  # model 1's closure term in mu (4.5)
         Cl = sp.Rational(1, 2) * (
             txx + tyy + tzz - G * sp.log(((txx + G) * (tyy + G) - txy**2) * (tzz + G))
         )
+        Cl = lin(Cl)
     else:
         Cl = sp.Integer(0)
     b = 1 / Nn + phi / (1 - phi) - 2 * chi * phi  # phi h''(phi)
-    J = Lam * (phi * (-G1 * dy(phi, 3) + dy(Cl)) + G2 * b * dy(phi))
+    J = lin(Lam * (phi * (-G1 * dy(phi, 3) + dy(Cl)) + G2 * b * dy(phi)))
     g_n = P["mu_r"] * phi * c / (P["K_c"] + c)
     g_c = P["A"] * phi * c / (P["K_0"] + c)
     R_phi = dy(J) + g_n
@@ -73,7 +79,7 @@ def _matrix_expr(spec: ModelSpec) -> tuple[sp.Matrix, tuple[sp.Symbol, ...]]:
     nu = phi / P["Re_ps"] + (1 - phi) / P["Re_s"]
     gdot = dy(vx)
     R_v = dy(nu * gdot + a * phi * txy) / P["rho"]
-    ve = -J * phi / (phi**2 + P["phi_v"] ** 2)
+    ve = lin(-J * phi / (phi**2 + P["phi_v"] ** 2))
     e = dy(ve)
     L1, Ren = P["Lambda1"], P["Re_n"]
     F = [
@@ -106,7 +112,9 @@ def _matrix_expr(spec: ModelSpec) -> tuple[sp.Matrix, tuple[sp.Symbol, ...]]:
 @functools.cache
 def _matrix_function(spec: ModelSpec) -> Callable[..., Any]:
     Mx, symbols = _matrix_expr(spec)
-    return sp.lambdify(symbols, Mx, modules="numpy")
+    # entries as a nested list (not a Matrix): the constant ones stay scalars and broadcast
+    # against an array of wavenumbers (one call for all k)
+    return sp.lambdify(symbols, Mx.tolist(), modules="numpy")
 
 
 def dispersion_matrix(
@@ -126,8 +134,10 @@ def dispersion_matrix(
     pv = [float(params[n]) for n in PARAMETER_NAMES]
     bv = [b[n] for n in BASE_NAMES]
     out = np.empty(k.shape + (7, 7), dtype=complex)
-    for idx in np.ndindex(k.shape):
-        out[idx] = np.asarray(f(k[idx], *pv, *bv), dtype=complex)
+    rows = f(k, *pv, *bv)  # elementwise: the same arithmetic as one wavenumber at a time
+    for i, row in enumerate(rows):
+        for j, entry in enumerate(row):
+            out[..., i, j] = entry
     return out
 
 

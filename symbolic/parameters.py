@@ -675,13 +675,51 @@ def _unknown(name: str) -> ParameterError:
     return ParameterError(f"unknown parameter '{name}'{hint} (see `biofilm params`)")
 
 
+#: :func:`make_parameters` results by ``(preset, overrides)`` (the sympy evaluation of the
+#: derived parameters costs ~0.3 s a call; an eigenvalue problem builds ~6 sets per spectrum)
+_CACHE: dict[tuple, Parameters] = {}
+_CACHE_SIZE = 256
+
+
+def _cache_key(preset: str | None, overrides: Mapping[str, Any] | None) -> tuple | None:
+    """Exact key (``repr`` keeps ``-0.0``, a float and an equal int apart); ``None`` when a
+    value is not a plain number or string."""
+    items = []
+    for k, v in (overrides or {}).items():
+        if not isinstance(v, (str, int, float)):
+            return None
+        items.append((str(k), type(v).__name__, repr(v)))
+    return (preset, tuple(items))
+
+
+def _copy(p: Parameters) -> Parameters:
+    return Parameters(data=dict(p.data), sources=dict(p.sources), preset=p.preset,
+                      t_end=p.t_end, notes=p.notes, overridden=p.overridden,
+                      invalid=dict(p.invalid))
+
+
 def make_parameters(
     preset: str | None = None, overrides: Mapping[str, Any] | None = None
 ) -> Parameters:
     """Build a validated :class:`Parameters`: Table 1, then ``preset``, then ``overrides``.
 
     Raises :class:`ParameterError` naming the parameter and its allowed range on bad input.
+    Results are cached by ``(preset, overrides)``; each call returns its own copy.
     """
+    key = _cache_key(preset, overrides)
+    if key is not None and key in _CACHE:
+        return _copy(_CACHE[key])
+    out = _make_parameters(preset, overrides)
+    if key is not None and _CACHE_SIZE > 0:
+        while len(_CACHE) >= _CACHE_SIZE:
+            _CACHE.pop(next(iter(_CACHE)))
+        _CACHE[key] = _copy(out)
+    return out
+
+
+def _make_parameters(
+    preset: str | None, overrides: Mapping[str, Any] | None
+) -> Parameters:
     if preset is not None and preset not in PRESETS:
         raise ParameterError(
             f"unknown preset '{preset}'; choose one of {', '.join(PRESETS)}"
