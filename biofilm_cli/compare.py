@@ -55,6 +55,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise CLIError(f"--jobs must be >= 1, got {args.jobs}")
     if args.preset is None and args.t_end is None:
         raise CLIError("--t-end is required without --preset")
+    if args.n >= 2:  # the smallest grids are refused by the runs themselves
+        from biofilm_cli.options import check_memory
+        from biofilm_cli.run import DENSE_MATRICES, run_memory
+
+        check_memory("--n", args.n, args.jobs * run_memory(args.n, "front"),
+                     f"{args.jobs} runs x {DENSE_MATRICES['front']} dense (n+1)^2 matrices "
+                     "of 8 bytes")
     try:
         res = compare(args.preset, parse_assignments(args.assignments), args.out_dir, M=args.n,
                       t_end=args.t_end, jobs=args.jobs, variants=not args.no_variants,

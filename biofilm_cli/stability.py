@@ -19,6 +19,15 @@ from biofilm_cli.options import (
     parameters,
 )
 
+#: Largest wavenumber of ``biofilm dispersion`` (``--k``, ``--kmax``): the wall modes are
+#: ``k = n pi`` (n = 0, 1, ...); beyond ~1e8 the ``k^4`` terms leave the range in which the
+#: branches are meaningful in double precision (k = 1e300 overflows).
+K_MAX = 1e8
+#: Most wavenumbers of one ``biofilm dispersion`` (``--nk``, the length of ``--k``).
+NK_MAX = 100_000
+#: Most table rows of ``biofilm eigs`` text output (``--max-rows``).
+MAX_ROWS_LIMIT = 100_000
+
 #: ``--preset`` and ``--set`` help of ``eigs`` and ``verify``.
 _PRESET_HELP = "a figure of the paper's section 7 (sets Lambda, chi, Lambda1)"
 _SET_HELP = "override one parameter; repeatable"
@@ -68,13 +77,19 @@ def cmd_dispersion(args: argparse.Namespace) -> int:
         k = np.array(float_list(args.k, "--k"))
         if k.size == 0:
             raise CLIError("--k needs at least one wavenumber")
+        if k.size > NK_MAX:
+            raise CLIError(f"--k has {k.size} wavenumbers, more than the allowed {NK_MAX}")
+        for ki in k:
+            if not 0.0 <= ki <= K_MAX:
+                raise CLIError(f"--k {ki:g} is outside the allowed range [0, {K_MAX:g}] "
+                               "(wavenumber k = n pi of the wall modes; k = 0: the uniform mode)")
     else:
         if args.kmax is None or args.nk is None:
             raise CLIError("give either --k K1,K2,... or both --kmax K and --nk N")
-        if not args.kmax > 0:
-            raise CLIError(f"--kmax must be > 0, got {args.kmax:g}")
-        if args.nk < 1:
-            raise CLIError(f"--nk must be >= 1, got {args.nk}")
+        if not 0.0 < args.kmax <= K_MAX:
+            raise CLIError(f"--kmax {args.kmax:g} is outside the allowed range (0, {K_MAX:g}]")
+        if not 1 <= args.nk <= NK_MAX:
+            raise CLIError(f"--nk {args.nk} is outside the allowed range [1, {NK_MAX}]")
         k = np.linspace(0.0, args.kmax, args.nk)
     out = branch_lists(evaluate_branches(args.model, args.state, params, k, args.phi0,
                                          args.c0), k)
@@ -120,10 +135,17 @@ def cmd_dispersion(args: argparse.Namespace) -> int:
 
 
 def _complex(text: str) -> complex:
+    import cmath
+
+    t = text.replace(" ", "")
     try:
-        return complex(text.replace(" ", "").replace("i", "j"))
+        z = complex(float(t)) if t.lower().lstrip("+-") in ("inf", "infinity", "nan") \
+            else complex(t.replace("i", "j"))
     except ValueError:
         raise CLIError(f"--target must be a real or complex number, got '{text}'") from None
+    if not cmath.isfinite(z):
+        raise CLIError(f"--target {text}: not a finite number")
+    return z
 
 
 def cmd_eigs(args: argparse.Namespace) -> int:
@@ -141,14 +163,24 @@ def cmd_eigs(args: argparse.Namespace) -> int:
     params = parameters(args)
     if args.neigs is not None and args.target is None:
         raise CLIError("--neigs needs --target S (the shift of the sparse solver)")
+    if args.neigs is not None and args.neigs < 1:
+        raise CLIError(f"--neigs {args.neigs} is outside the allowed range [1, inf)")
+    if not 1 <= args.max_rows <= MAX_ROWS_LIMIT:
+        raise CLIError(f"--max-rows {args.max_rows} is outside the allowed range "
+                       f"[1, {MAX_ROWS_LIMIT}]")
     target = None if args.target is None else _complex(args.target)
     neigs = args.neigs if args.neigs is not None else (10 if target is not None else None)
     try:
         spec = compute_spectrum(args.model, args.state, params, args.n, phi0=args.phi0,
                                 c0=args.c0, target=target, neigs=neigs,
                                 regularisation=args.regularisation)
-    except ValueError as exc:
-        raise CLIError(str(exc)) from None
+    except ValueError as exc:  # the library's names -> the flags
+        msg = str(exc)
+        for name, flag in (("neigs = ", "--neigs "), ("phi0 = ", "--phi0 "),
+                           ("c0 = ", "--c0 ")):
+            if msg.startswith(name):
+                msg = flag + msg[len(name):]
+        raise CLIError(msg) from None
     if args.plot:
         from linear_stability.plots import plot_spectrum
 
@@ -188,6 +220,7 @@ def cmd_eigs(args: argparse.Namespace) -> int:
 def cmd_verify(args: argparse.Namespace) -> int:
     from linear_stability.verify import format_table, run_verification
 
+    check_eigs_size(args.n)
     params = parameters(args)
     t0 = time.perf_counter()
     checks = run_verification(params, M=args.n)
