@@ -16,15 +16,18 @@ def add_compare(sub: Any) -> None:
     p = sub.add_parser("compare", help="run models 1, 2, 3 of a preset and compare them "
                        "(figures, summary.json, summary.md, netCDF files)")
     add_parameter_options(p)
-    p.add_argument("--n", type=int, default=128, metavar="M", help="Chebyshev intervals")
+    p.add_argument("--n", type=int, default=128, metavar="M",
+                   help="Chebyshev intervals of every run (default: 128)")
     p.add_argument("--t-end", type=float, default=None, help="end time (default: the preset's)")
     p.add_argument("--jobs", type=int, default=default_jobs(), metavar="J",
-                   help=f"runs in parallel (default {default_jobs()} = min(3, cores))")
+                   help=f"runs in parallel (default: {default_jobs()} = min(3, cores))")
     p.add_argument("--no-variants", action="store_true",
                    help="only models 1, 2, 3 (no model 1 with the consistent closure modulus "
                    "when the preset uses Gamma2/N)")
-    p.add_argument("--out-dir", required=True, metavar="DIR")
-    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--out-dir", required=True, metavar="DIR",
+                   help="where the figures, summaries and run files go (required; compare "
+                   "rewrites its own files there)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines (default: shown)")
     p.set_defaults(handler=cmd_compare)
 
 
@@ -34,15 +37,19 @@ def add_figures(sub: Any) -> None:
     from comparison.runs import default_jobs
 
     p = sub.add_parser("figures", help="regenerate every published figure (figures/)")
-    p.add_argument("--out-dir", default="figures", metavar="DIR")
+    p.add_argument("--out-dir", default="figures", metavar="DIR",
+                   help="where the figures go (default: figures)")
     p.add_argument("--run-dir", default="out/figures-runs", metavar="DIR",
-                   help="where the runs' netCDF files go (git-ignored)")
+                   help="where the runs' netCDF files go (default: out/figures-runs, "
+                   "git-ignored)")
     p.add_argument("--only", choices=list(GROUPS), default=None, metavar="NAME",
-                   help=f"one group: {', '.join(GROUPS)}")
-    p.add_argument("--jobs", type=int, default=default_jobs(), metavar="J")
+                   help=f"one group: {', '.join(GROUPS)} (default: all)")
+    p.add_argument("--jobs", type=int, default=default_jobs(), metavar="J",
+                   help=f"runs in parallel (default: {default_jobs()} = min(3, cores))")
     p.add_argument("--reuse-runs", action="store_true",
-                   help="keep finished run files in --run-dir (only re-draw)")
-    p.add_argument("--quiet", action="store_true")
+                   help="keep finished run files in --run-dir (only re-draw; default: run "
+                   "again)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines (default: shown)")
     p.set_defaults(handler=cmd_figures)
 
 

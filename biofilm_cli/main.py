@@ -68,6 +68,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add in COMMANDS:
         add(sub)
+    # each sub-command's --help opens with its one-line description (the help of the list)
+    for action in sub._choices_actions:
+        p = sub.choices[action.dest]
+        if p.description is None:
+            p.description = action.help[:1].upper() + action.help[1:] + "."
     parser.set_defaults(commands=sub.choices)
     return parser
 

@@ -22,7 +22,8 @@ def add_derive(sub: Any) -> None:
     p = sub.add_parser("derive", help="the derivation chain, free energy to dispersion relations")
     p.add_argument("--model", type=int, choices=[1, 2, 3], default=None,
                    help="one model (default: all three)")
-    p.add_argument("--format", choices=["text", "latex", "markdown"], default="text")
+    p.add_argument("--format", choices=["text", "latex", "markdown"], default="text",
+                   help="output format (default: text)")
     p.set_defaults(handler=cmd_derive)
 
 

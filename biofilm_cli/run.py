@@ -60,13 +60,17 @@ def _names(text: str) -> list[str]:
 def add_run(sub: Any) -> None:
     """Add the ``run`` sub-command to the ``biofilm`` parser."""
     p = sub.add_parser("run", help="a transient run of one model, written to netCDF")
-    p.add_argument("--model", type=int, choices=[1, 2, 3], required=True)
+    p.add_argument("--model", type=int, choices=[1, 2, 3], required=True,
+                   help="the model, docs/model.md section 2 (required)")
     add_parameter_options(p)
-    p.add_argument("--n", type=int, default=128, metavar="M", help="Chebyshev intervals")
+    p.add_argument("--n", type=int, default=128, metavar="M",
+                   help="Chebyshev intervals (M + 1 nodes), >= 16 (default: 128)")
     p.add_argument("--t-end", type=float, default=None, help="end time (default: the preset's)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--save-times", type=_times, default=None, metavar="T1,T2,...")
-    g.add_argument("--save-every", type=float, default=None, metavar="DT")
+    g.add_argument("--save-times", type=_times, default=None, metavar="T1,T2,...",
+                   help="snapshot times in [0, t_end] (default: t = 0 and t_end only)")
+    g.add_argument("--save-every", type=float, default=None, metavar="DT",
+                   help="a snapshot every DT (default: t = 0 and t_end only)")
     p.add_argument("--scheme", default=None,
                    help="time stepper (default sbdf2; sbdf1-4 suit the biofilm models; the IMEX "
                    "Runge-Kutta schemes fail on runs with a contact line, docs/transient.md)")
@@ -74,10 +78,12 @@ def add_run(sub: Any) -> None:
     s.add_argument("--rtol", type=float, default=None,
                    help="adaptive steps with this tolerance (the default on the front grid, "
                    "rtol 3e-3, error per step; single grid: default fixed dt 0.01)")
-    s.add_argument("--dt", type=float, default=None, help="fixed step size")
+    s.add_argument("--dt", type=float, default=None,
+                   help="fixed step size (default: adaptive steps on the front grid, 0.01 on "
+                   "the single grid)")
     s.add_argument("--graded", type=float, default=None, metavar="RATE",
-                   help="prescribed steps h = RATE t in [RATE/10, 0.5] (front grid; the "
-                   "default before adaptive steps was 0.0025)")
+                   help="prescribed steps h = RATE t in [RATE/10, 0.5] (front grid; "
+                   "default: adaptive steps, --rtol)")
     p.add_argument("--atol", type=float, default=None,
                    help="absolute tolerance of adaptive steps (default 1e-3 rtol)")
     p.add_argument("--error-fields", type=_names, default=None, metavar="F1,F2,...",
@@ -93,10 +99,12 @@ def add_run(sub: Any) -> None:
     p.add_argument("--grid", choices=["front", "single"], default="front",
                    help="front: Chebyshev grid mapped to follow the biofilm front (default); "
                    "single: one plain Chebyshev grid")
-    p.add_argument("--out", required=True, metavar="FILE.nc")
+    p.add_argument("--out", required=True, metavar="FILE.nc",
+                   help="the netCDF file written (required; an existing one is refused unless "
+                   "--overwrite)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an existing --out file (default: refuse it)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true", help="no progress bar (default: shown)")
     p.add_argument("--force", action="store_true",
                    help="go on although the memory estimate of --n exceeds the limit (4 GiB "
                    "or the memory available)")

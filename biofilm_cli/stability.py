@@ -45,19 +45,25 @@ def _add_parameter_options(p: argparse.ArgumentParser) -> None:
 def add_dispersion(sub: Any) -> None:
     """Add the ``dispersion`` sub-command to the ``biofilm`` parser."""
     p = sub.add_parser("dispersion", help="evaluate every branch of the dispersion relation")
-    p.add_argument("--model", type=int, choices=[1, 2, 3], required=True)
-    p.add_argument("--state", choices=["uniform", "solvent"], required=True)
+    p.add_argument("--model", type=int, choices=[1, 2, 3], required=True,
+                   help="the model (required)")
+    p.add_argument("--state", choices=["uniform", "solvent"], required=True,
+                   help="uniform biomass phi0, or pure solvent with nutrient c0 (required)")
     p.add_argument("--phi0", type=float, default=None,
                    help="uniform biomass fraction (state 'uniform'; default 0.2)")
     p.add_argument("--c0", type=float, default=None,
                    help="nutrient level (state 'solvent'; default 1)")
     add_parameter_options(p)
-    p.add_argument("--k", default=None, help="comma-separated wavenumbers")
-    p.add_argument("--kmax", type=float, default=None)
-    p.add_argument("--nk", type=int, default=None)
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--k", default=None, metavar="K1,K2,...",
+                   help="comma-separated wavenumbers in [0, 1e8] (the wall modes: k = n pi); "
+                   "default: --kmax/--nk")
+    p.add_argument("--kmax", type=float, default=None,
+                   help="largest wavenumber of an even sampling from k = 0 (with --nk)")
+    p.add_argument("--nk", type=int, default=None,
+                   help="number of wavenumbers of the sampling, in [1, 100000] (with --kmax)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--plot", default=None, metavar="FILE",
-                   help="draw the branches (PDF/PNG/SVG by extension)")
+                   help="draw the branches (PDF/PNG/SVG by extension; default: none)")
     p.set_defaults(handler=cmd_dispersion)
 
 
@@ -239,13 +245,14 @@ def add_eigs(sub: Any) -> None:
     """Add the ``eigs`` sub-command to the ``biofilm`` parser."""
     p = sub.add_parser(
         "eigs", help="Chebyshev eigenvalues of the linearised system, labelled by branch")
-    p.add_argument("--model", required=True, metavar="{1,2,3}")
+    p.add_argument("--model", required=True, metavar="{1,2,3}", help="the model (required)")
     p.add_argument("--state", required=True, metavar="{uniform,solvent,steady,shear}",
                    help="(a) uniform phi0, (b) solvent phi = 0, c = c0, (c) non-uniform steady "
                    "biomass profile of mean phi0, (d) steady Couette shear at v_shear")
     p.add_argument("--phi0", type=float, default=None,
                    help="biomass fraction (mean for 'steady'), in (0, 1); default 0.2")
-    p.add_argument("--c0", type=float, default=None, help="nutrient level (state solvent)")
+    p.add_argument("--c0", type=float, default=None,
+                   help="nutrient level (state solvent), >= 0; default 1")
     _add_parameter_options(p)
     p.add_argument("--n", type=int, default=64, metavar="M",
                    help="Chebyshev intervals (M + 1 nodes), >= 8; default 64")
@@ -253,14 +260,17 @@ def add_eigs(sub: Any) -> None:
                    help="shift for the sparse shift-invert solver (real or complex; "
                    "write a negative one as --target=-1e-3)")
     p.add_argument("--neigs", type=int, default=None, metavar="K",
-                   help="number of eigenvalues nearest the target (default 10)")
+                   help="number of eigenvalues nearest the target, >= 1 (default 10)")
     p.add_argument("--regularisation", choices=["auto", "on", "off"], default="auto",
                    help="phi_v (stress kinematics' 1/phi) and model 3's phi_d: 'auto' (default) "
                    "solves the model as printed where min phi > 10 max(phi_v, phi_d), 'on' "
                    "always uses them, 'off' never (not at the solvent state)")
-    p.add_argument("--max-rows", type=int, default=40, help="table rows (text output)")
-    p.add_argument("--json", action="store_true")
-    p.add_argument("--plot", default=None, metavar="FILE", help="spectrum figure (PDF/PNG)")
+    p.add_argument("--max-rows", type=int, default=40,
+                   help="table rows of the text output, in [1, 100000] (default: 40)")
+    p.add_argument("--json", action="store_true",
+                   help="machine-readable output: every finite eigenvalue")
+    p.add_argument("--plot", default=None, metavar="FILE",
+                   help="spectrum figure (PDF/PNG; default: none)")
     p.set_defaults(handler=cmd_eigs)
 
 
@@ -268,7 +278,8 @@ def add_verify(sub: Any) -> None:
     """Add the ``verify`` sub-command to the ``biofilm`` parser."""
     p = sub.add_parser(
         "verify", help="symbolic -> analytic -> EVP -> transient verification table")
-    _add_parameter_options(p)
-    p.add_argument("--n", type=int, default=64, metavar="M", help="EVP resolution (default 64)")
-    p.add_argument("--json", action="store_true")
+    add_parameter_options(p, preset_help=_PRESET_HELP + " (default: fig5)", set_help=_SET_HELP)
+    p.add_argument("--n", type=int, default=64, metavar="M",
+                   help="EVP resolution, >= 8 (default 64)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(handler=cmd_verify, preset="fig5")

@@ -16,7 +16,7 @@ def add_sweep(sub: Any) -> None:
         description="Run the points of SPEC.toml (command, mode, [fixed], [axes]; see "
         "examples/sweeps/) on a Dask cluster: a LocalCluster of worker processes, or the "
         "scheduler at --scheduler.  Finished points in DIR are not run again.")
-    p.add_argument("spec", metavar="SPEC.toml")
+    p.add_argument("spec", metavar="SPEC.toml", help="the sweep's specification")
     p.add_argument("--out", required=True, metavar="DIR",
                    help="the sweep directory: index.parquet, points/, sweep.nc")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -36,8 +36,8 @@ def add_sweep(sub: Any) -> None:
 def add_sweep_plot(sub: Any) -> None:
     """Add the ``sweep-plot`` sub-command to the ``biofilm`` parser."""
     p = sub.add_parser("sweep-plot", help="a line plot or a stability map of a sweep")
-    p.add_argument("dir", metavar="DIR")
-    p.add_argument("--x", required=True, metavar="AXIS")
+    p.add_argument("dir", metavar="DIR", help="a sweep directory (biofilm sweep --out)")
+    p.add_argument("--x", required=True, metavar="AXIS", help="the horizontal axis (required)")
     p.add_argument("--y", default=None, metavar="AXIS",
                    help="a second axis: a heat map with the neutral contour value = 0")
     p.add_argument("--value", required=True, metavar="NAME",
