@@ -209,18 +209,54 @@ def cmd_eigs(args: argparse.Namespace) -> int:
     print(f"converged: relative drift between the resolutions <= {dc['rtol']:g}/{dc['safety']:g}"
           f" (or zero to the branch floor {dc['floor_rtol']:g} x its median |lambda|)")
     print(f"{'re':>16} {'im':>12} {'branch':>12} {'mode':>5} {'k':>10} {'analytic':>16} "
-          f"{'rel.err':>9} {'drift':>8} conv")
-    rows = spec.eigenvalues if target is not None else [e for e in spec.eigenvalues
-                                                         if e.converged][: args.max_rows]
-    for e in rows:
+          f"{'rel.err':>9} {'drift':>8} conv  mult")
+    shown = spec.eigenvalues if target is not None else [e for e in spec.eigenvalues
+                                                          if e.converged]
+    groups = group_degenerate(shown)
+    for g in groups[: args.max_rows]:
+        e = g[0]
         a = "" if e.analytic is None else f"{e.analytic.real:16.9e}"
-        r = "" if e.rel_error is None else f"{e.rel_error:9.1e}"
-        k = "" if e.k is None else f"{e.k:10.5f}"
-        m = "" if e.mode is None else f"{e.mode:5d}"
-        d = f"{e.drift:8.1e}" if np.isfinite(e.drift) else "       -"
+        errs = [x.rel_error for x in g if x.rel_error is not None]
+        r = f"{max(errs):9.1e}" if errs else ""
+        k = "" if e.k is None or len(g) > 1 and len({x.mode for x in g}) > 1 else f"{e.k:10.5f}"
+        m = "" if e.mode is None or len({x.mode for x in g}) > 1 else f"{e.mode:5d}"
+        d = max(x.drift for x in g)
+        d = f"{d:8.1e}" if np.isfinite(d) else "       -"
+        mult = f"  x{len(g)}" if len(g) > 1 else ""
         print(f"{e.value.real:16.9e} {e.value.imag:12.4e} {e.branch:>12} {m:>5} {k:>10} "
-              f"{a:>16} {r:>9} {d} {'yes' if e.converged else 'no'}")
+              f"{a:>16} {r:>9} {d} {'yes' if e.converged else 'no ':3}{mult}")
+    what = "eigenvalues" if target is not None else "converged eigenvalues"
+    if len(groups) > args.max_rows:
+        n_left = sum(len(g) for g in groups[args.max_rows:])
+        print(f"... {len(groups) - args.max_rows} more lines ({n_left} {what}) not shown: "
+              f"the first {args.max_rows} of {len(groups)} lines (--max-rows N, or --json for "
+              "every eigenvalue)")
+    elif target is None and len(shown) < len(spec.eigenvalues):
+        print(f"({len(spec.eigenvalues) - len(shown)} eigenvalues that are not converged are "
+              "not shown; --json lists every eigenvalue)")
     return 0
+
+
+#: eigenvalues closer than this, relative, are one degenerate mode in the text output of eigs
+DEGENERATE_RTOL = 1e-10
+
+
+def group_degenerate(eigs: list[Any], rtol: float = DEGENERATE_RTOL) -> list[list[Any]]:
+    """Eigenvalues of one branch that agree to ``rtol`` relative (e.g. the ``-1/Lambda1``
+    stress modes, one per node), with the same ``converged`` flag and both matched or both
+    unmatched to an analytic value: one list each, in the order of their first member."""
+    groups: list[list[Any]] = []
+    for e in eigs:
+        for g in groups:
+            g0 = g[0]
+            if (e.branch == g0.branch and e.converged == g0.converged
+                    and (e.analytic is None) == (g0.analytic is None)
+                    and abs(e.value - g0.value) <= rtol * max(abs(g0.value), abs(e.value))):
+                g.append(e)
+                break
+        else:
+            groups.append([e])
+    return groups
 
 
 def cmd_verify(args: argparse.Namespace) -> int:

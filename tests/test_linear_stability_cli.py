@@ -167,3 +167,25 @@ def test_eigs_names_the_regularisation_and_the_steady_state(capsys: pytest.Captu
     code, _, err = run(capsys, "eigs", "--model", "2", "--state", "solvent", "--n", "16",
                        "--regularisation", "off")
     assert code == 2 and "regularisation = 'off' is not possible" in err
+
+
+def test_eigs_text_groups_degenerate_modes_and_says_when_it_truncates(
+        capsys: pytest.CaptureFixture) -> None:
+    code, out, _ = run(capsys, "eigs", "--model", "2", "--state", "uniform", "--n", "16",
+                       "--max-rows", "5")
+    assert code == 0
+    lines = out.splitlines()
+    table = lines[lines.index(next(ln for ln in lines if ln.strip().startswith("re "))) + 1:]
+    rows, notice = table[:-1], table[-1]
+    assert len(rows) == 5
+    # the -1/Lambda1 stress modes: one line with a multiplicity, not one line each
+    stress = [ln for ln in rows if " stress " in ln]
+    assert stress and all(ln.rstrip().split()[-1].startswith("x") for ln in stress)
+    assert sum(int(ln.rstrip().split()[-1][1:]) for ln in stress) >= 16
+    assert notice.startswith("... ") and "not shown: the first 5 of" in notice
+    # JSON: every eigenvalue, one entry each, keys unchanged
+    code, out, _ = run(capsys, "eigs", "--model", "2", "--state", "uniform", "--n", "16",
+                       "--json")
+    data = json.loads(out)
+    assert len(data["eigenvalues"]) == 113
+    assert {"re", "im", "branch", "mode", "k", "converged", "drift"} <= set(data["eigenvalues"][0])
