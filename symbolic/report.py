@@ -376,6 +376,7 @@ def _sec_kinematics() -> list:
               "mobility times modulus, $\\lambda\\nu k_B T$, whose dimensionless form is the "
               "$\\Lambda_3$ of (4.2):"),
         _Eq(sp.Symbol("Lambda3"), sc["Lambda3"], "(4.2)"),
+        *_sec_paper_typos(),
         _Heading(3, "Reduction to the shear cell"),
         _Para("With $v_n = (v_x(y,t), v^e(y,t), 0)$, $\\dot\\gamma = \\partial_y v_x$, "
               "$e = \\partial_y v^e$ and the stress a function of $(y,t)$, the velocity "
@@ -402,6 +403,55 @@ def _sec_kinematics() -> list:
         for key in ("tau_xy", "N1", "N2", "tau_yy"):
             blocks.append(_Eq(sp.Symbol(key), v[key], label))
     return blocks
+
+
+def paper_typos() -> dict[str, sp.Expr]:
+    """The checks behind the paper's misprints in (4.2) and in sections 5, 6 (docs/model.md
+    section 2): ``Lambda3_ratio_printed`` is ``(Lambda_printed / (a Re_n)) / Lambda3_(4.2)``
+    (``1/t0``: without ``t0`` the two forms of ``Lambda3`` in section 4 disagree),
+    ``Lambda3_ratio`` the same with ``t0`` (1), ``Bi_printed`` and ``Bi`` the inertia number
+    with the printed ``rho_0^2`` and with ``t0^2`` at ``f0 = rho0 h^4/t0^2``."""
+    lam, t0, f0, h, eta_n, a, rho0, rt = sp.symbols(
+        "lambda t_0 f_0 h eta_n a rho_0 rhotilde_0", positive=True)
+    Re_n = f0 * t0 / (eta_n * h**2)
+    lam3 = lam * eta_n / (h**2 * a)  # (4.2)'s own Lambda3
+    f0_inertia = rho0 * h**4 / t0**2  # the text below (4.2): Bi = 1 defines f0
+    return {
+        "Lambda_printed": lam * f0 / h**4,
+        "Lambda": lam * t0 * f0 / h**4,
+        "Lambda3_ratio_printed": sp.simplify(lam * f0 / h**4 / (a * Re_n) / lam3),
+        "Lambda3_ratio": sp.simplify(lam * t0 * f0 / h**4 / (a * Re_n) / lam3),
+        "Bi_printed": sp.simplify((rho0 * h**4 / (f0 * rt**2)).subs(f0, f0_inertia)),
+        "Bi": sp.simplify((rho0 * h**4 / (f0 * t0**2)).subs(f0, f0_inertia)),
+    }
+
+
+def _sec_paper_typos() -> list:
+    t = paper_typos()
+    return [
+        _Para("Misprints of the paper in these parameters (docs/model.md section 2; the code "
+              "uses the corrected forms). (a) The mobility of (4.2) is printed "
+              "$\\Lambda = \\lambda f_0/h^4$, without $t_0$: it must read "
+              "$\\Lambda = \\lambda t_0 f_0/h^4$ (with it Table 1 gives the figure captions' "
+              "values), the only form with which (4.2)'s two expressions of the stress "
+              "diffusion constant, $\\lambda\\eta_n/(h^2 a)$ and $\\Lambda/(a Re_n)$, agree "
+              "(their ratio, printed and corrected):"),
+        _Eq(("Lambda_printed/(a Re_n)/Lambda3", r"\Lambda_{\mathrm{printed}}/(a\,Re_n)/\Lambda_3"),
+            t["Lambda3_ratio_printed"], "(4.2) as printed"),
+        _Eq(("Lambda/(a Re_n)/Lambda3", r"\Lambda/(a\,Re_n)/\Lambda_3"),
+            t["Lambda3_ratio"], "with t_0"),
+        _Para("(b) The inertia number of (4.2) is printed "
+              "$Bi = \\rho_0 h^4/(f_0 \\tilde\\rho_0^2)$; the square belongs to $t_0$, "
+              "$Bi = \\rho_0 h^4/(f_0 t_0^2)$, the only form in which $Bi = 1$ gives the force "
+              "scale $f_0 = \\rho_0 h^4/t_0^2$ that the text states. With that $f_0$, printed "
+              "and corrected:"),
+        _Eq(("Bi_printed", r"Bi_{\mathrm{printed}}"), t["Bi_printed"], "(4.2) as printed"),
+        _Eq(sp.Symbol("Bi"), t["Bi"], "with t_0^2"),
+        _Para("(c) The nonseparable model's stress diffusion constant is $\\Lambda_3$ in (4.2) "
+              "and (4.6); the paper's section 5 calls it $\\Lambda_2$ and its section 6 "
+              "$\\Delta_2$: one constant, $\\Lambda_3 = \\Lambda/(a Re_n)$ (Lambda3 in the "
+              "code)."),
+    ]
 
 
 def _compact_model(m: md.Model) -> dict[str, sp.Expr]:
@@ -462,6 +512,9 @@ def _sec_model(spec: md.ModelSpec) -> list:
                                                                       m.fields["phi"]))
         blocks.append(_Eq(sym(f"{cmp}_t") + sym("ve") * sym(f"{cmp}_y"), rhs,
                           "(4.6)" if spec.stress_diffusion else "(4.3), (6.9)"))
+    if spec.stress_diffusion:
+        blocks.append(_Para("$\\Lambda_3$ is the paper's $\\Lambda_2$ of section 5 and "
+                            "$\\Delta_2$ of section 6 (misprints, section 3 above)."))
     blocks.append(_Para("with $\\dot\\gamma = \\partial_y v_x$ and $e = \\partial_y v^e$. "
                         "Boundary conditions (docs/model.md s. 4), as residuals that vanish at "
                         "the wall, already reduced with $\\phi_y = 0$:"))

@@ -8,6 +8,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+import sympy as sp
 
 from symbolic import dispersion as ds
 from symbolic import report
@@ -106,3 +107,16 @@ def test_derivation_notes_are_consistent_with_paper_comparison():
         if not r["agrees"] and r["paper_formula"] is not None:
             ref = r["paper_ref"].split()[0].split("/")[0].strip("',")
             assert ref in summary, ref
+
+
+def test_derive_names_the_paper_misprints():
+    """Bi's t0^2, the t0 missing from (4.2)'s Lambda, Lambda2/Delta2 = Lambda3 (issue 17)."""
+    t = report.paper_typos()
+    assert sp.simplify(t["Lambda3_ratio"] - 1) == 0 and sp.simplify(t["Bi"] - 1) == 0
+    t0 = sp.Symbol("t_0", positive=True)
+    assert sp.simplify(t["Lambda3_ratio_printed"] * t0 - 1) == 0
+    txt = report.derivation(3, "text")
+    for needle in ("Bi = rho_0 h^4/(f_0 t_0^2)", "Lambda = lambda t_0 f_0/h^4",
+                   "without t_0", "Lambda_2", "Delta_2", "Bi_printed = t_0**2/rhotilde_0**2"):
+        assert needle in txt, needle
+    assert "Lambda_2" not in report.derivation(2, "text").split("Misprints")[0]
