@@ -84,9 +84,10 @@ def _cold() -> None:
 
 def bench_matrix(Ms: list[int], repeat: int) -> list[dict[str, Any]]:
     """``compute_spectrum`` (full labelled spectrum with the drift check) for models 1-3 at
-    the uniform and sheared states: the code before (no parameter cache, the drift resolutions
-    one after the other) against now (parameter cache, drift resolutions in threads next to the
-    solve at M), same run, same numbers (checked); and the sparse path (``--target``)."""
+    the uniform and sheared states: the code before (every parameter set evaluated in sympy)
+    against now (parameter sets cached), same run, same numbers (checked); and the sparse path
+    (``--target``).  The one-time sympy derivation of the normal-mode matrix (sheared state) is
+    left out of both (warm-up): :func:`bench_normal_modes` times it."""
     from linear_stability.spectrum import compute_spectrum
     from symbolic import parameters
     from symbolic.parameters import make_parameters
@@ -103,7 +104,7 @@ def bench_matrix(Ms: list[int], repeat: int) -> list[dict[str, Any]]:
                     real = parameters._CACHE_SIZE
                     parameters._CACHE_SIZE = 0  # every call evaluates the sympy formulas
                     try:
-                        return compute_spectrum(m, s, P, M, phi0=0.2, concurrent=False)
+                        return compute_spectrum(m, s, P, M, phi0=0.2)
                     finally:
                         parameters._CACHE_SIZE = real
 
@@ -130,6 +131,30 @@ def bench_matrix(Ms: list[int], repeat: int) -> list[dict[str, Any]]:
     return rows
 
 
+_NORMAL_MODES_SCRIPT = textwrap.dedent(
+    r"""
+    import json, sys, time
+    from linear_stability import fourier
+    from symbolic.models import model_spec
+    t0 = time.perf_counter()
+    fourier._matrix_function(model_spec(int(sys.argv[1])))
+    print(json.dumps({"derive_s": time.perf_counter() - t0}))
+    """
+)
+
+
+def bench_normal_modes() -> list[dict[str, Any]]:
+    """The one-time sympy derivation + lambdify of the normal-mode matrix ``M(k)`` per model
+    (each in a fresh interpreter: ``functools.cache`` keeps it for the process)."""
+    rows = []
+    for m in (1, 2, 3):
+        res = subprocess.run([sys.executable, "-c", _NORMAL_MODES_SCRIPT, str(m)],
+                             capture_output=True, text=True, timeout=600)
+        d = json.loads(res.stdout.strip().splitlines()[-1])
+        rows.append({"model": m, "derive_s": d["derive_s"]})
+    return rows
+
+
 def print_matrix(rows: list[dict[str, Any]], repeat: int) -> None:
     print(f"compute_spectrum, full labelled spectrum with drift check, fig5, phi0 = 0.2 "
           f"(best of {repeat}, one run):")
@@ -139,8 +164,8 @@ def print_matrix(rows: list[dict[str, Any]], repeat: int) -> None:
         print(f"{r['n']:>4} {r['state']:>8} {r['model']:>5} {r['before_s']:>7.2f}s "
               f"{r['now_s']:>7.2f}s {r['ratio']:>6.2f} {r['sparse10_s']:>8.2f}s "
               f"{r['finite']:>6} {r['converged']:>9} {str(r['identical']):>9}")
-    print("before = no parameter cache, drift resolutions one after the other; now = the "
-          "default; sparse 10 = --target -1e-3 --neigs 10 (shift-invert, drift at 2 x 10)")
+    print("before = no parameter cache; now = the default; sparse 10 = --target -1e-3 "
+          "--neigs 10 (shift-invert, drift at 2 x 10); identical = same eigenvalues and flags")
 
 
 _DEDALUS_SCRIPT = textwrap.dedent(
@@ -232,10 +257,13 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.matrix:
         rows = bench_matrix([int(x) for x in args.matrix.split(",")], args.repeat)
+        nm = bench_normal_modes()
         if args.json:
-            print(json.dumps({"matrix": rows}, indent=2))
+            print(json.dumps({"matrix": rows, "normal_modes": nm}, indent=2))
         else:
             print_matrix(rows, args.repeat)
+            print("normal-mode matrix M(k), sympy derivation + lambdify (once per process): "
+                  + ", ".join(f"model {r['model']} {r['derive_s']:.2f} s" for r in nm))
         return 0
     full = bench_full(args.M, args.repeat)
     bio = bench_biomass(args.M_biomass, args.repeat, args.dedalus_python)

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -39,9 +38,6 @@ from linear_stability.base_states import STATES, BaseState, make_base_state
 from linear_stability.eigs import RawSpectrum, dense_spectrum, eigs_near
 from linear_stability.operators import FIELDS, check_resolution
 from symbolic.models import ModelSpec, model_spec
-
-#: threads for the drift resolutions of :func:`compute_spectrum`
-_RES_POOL = ThreadPoolExecutor(max_workers=2)
 
 DEFAULT_NAMES: dict[str, dict[str, str]] = {
     "uniform": {"phi": "phase", "c": "nutrient", "vx": "shear_minus", "tau_xy": "shear_plus",
@@ -433,7 +429,6 @@ def compute_spectrum(
     drift_floor: float = 1e-14,
     nmodes_table: int | None = None,
     regularisation: str = "auto",
-    concurrent: bool = True,
 ) -> Spectrum:
     """The labelled spectrum (see the module docstring).  Raises ``ValueError`` on bad input.
 
@@ -441,9 +436,6 @@ def compute_spectrum(
     REGULARISATION`): by default the model as printed (``phi_v = phi_d = 0``) about states whose
     biomass is far from 0, ``params.phi_v`` and ``phi_d = 1e-3`` where it is not (solvent,
     steady profiles with a dilute phase); the choice is ``info["regularisation"]``.
-
-    ``concurrent``: solve the drift resolutions ``M2, M3`` (eigenvalues only) in threads next to
-    the solve at ``M`` (same numbers as ``False``, which solves one after the other).
     """
     spec = model_spec(model)
     if state not in STATES:
@@ -457,22 +449,15 @@ def compute_spectrum(
     check = DriftCheck(float(drift_rtol), float(drift_floor))
     base = make_base_state(spec, state, params, M, phi0=phi0, c0=c0,
                            regularisation=regularisation)
-
-    def solve_at(Mx: int) -> RawSpectrum:
-        bx = make_base_state(spec, state, params, Mx, phi0=phi0, c0=c0,
-                             guess=_interp(base, Mx) if state == "steady" else None,
-                             regularisation=regularisation)
-        return _solve(bx, target, None if neigs is None else 2 * neigs, vectors=False)
-
-    # the drift resolutions (eigenvalues only) run next to the solve at M: LAPACK releases the
-    # GIL, so with 2 cores the wall time is ~ the largest solve's, not the sum
-    pending = [_RES_POOL.submit(solve_at, Mx) if concurrent else None for Mx in extra]
     raw = _solve(base, target, neigs, vectors=True)
     labels = _labels(raw, base, state)
     names = [e.branch for e in labels]
     results = []
-    for Mx, fut in zip(extra, pending, strict=True):
-        rawx = fut.result() if fut is not None else solve_at(Mx)
+    for Mx in extra:  # the drift resolutions: eigenvalues only
+        bx = make_base_state(spec, state, params, Mx, phi0=phi0, c0=c0,
+                             guess=_interp(base, Mx) if state == "steady" else None,
+                             regularisation=regularisation)
+        rawx = _solve(bx, target, None if neigs is None else 2 * neigs, vectors=False)
         results.append(_drift(raw, rawx, names, check))
     # the worst of the resolutions: a rounding-limited eigenvalue whose error happens to repeat
     # at one resolution does not repeat at two
