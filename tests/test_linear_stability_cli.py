@@ -154,7 +154,7 @@ def test_eigs_names_the_regularisation_and_the_steady_state(capsys: pytest.Captu
                        "--max-rows", "2")
     assert code == 0
     assert "regularisation (auto): phi_v = 0, phi_d = 0" in out and "as printed" in out
-    assert any(line.split()[-2:] == ["drift", "conv"] for line in out.splitlines())
+    assert any(line.split()[-3:] == ["drift", "conv", "mult"] for line in out.splitlines())
     code, out, _ = run(capsys, "eigs", "--model", "3", "--state", "uniform", "--n", "16",
                        "--regularisation", "on", "--json")
     reg = json.loads(out)["regularisation"]
