@@ -225,7 +225,9 @@ def _shear_base(params: Mapping[str, Any], phi0: float, gdot: float) -> dict[str
             "tyy0": t["tau_yy"], "tzz0": t["tau_zz"], "phi_d": 1e-3}
 
 
-_SHEAR_CACHE: dict[tuple, dict[str, NDArray]] = {}
+#: :func:`_shear_branch_values` per wavenumber (every step of it is per wavenumber, so the
+#: cosine and sine families, which share k = n pi, share their 30-digit eigenvalues)
+_SHEAR_CACHE: dict[tuple, dict[str, complex]] = {}
 
 
 def _params_key(params: Mapping[str, Any]) -> tuple:
@@ -236,12 +238,17 @@ def shear_branch_values(
     model: int, params: Mapping[str, Any], k: ArrayLike, phi0: float, gdot: float | None = None,
     steps: int = 60,
 ) -> dict[str, NDArray]:
-    """Cached :func:`_shear_branch_values` (same arguments)."""
+    """Cached :func:`_shear_branch_values` (same arguments and result)."""
     kk = np.atleast_1d(np.asarray(k, dtype=float))
-    key = (model_spec(model), _params_key(params), float(phi0), gdot, steps, kk.tobytes())
-    if key not in _SHEAR_CACHE:
-        _SHEAR_CACHE[key] = _shear_branch_values(model, params, kk, phi0, gdot, steps)
-    return {n: v.copy() for n, v in _SHEAR_CACHE[key].items()}
+    head = (model_spec(model), _params_key(params), float(phi0), gdot, steps)
+    todo = np.unique([x for x in kk.ravel() if (head, float(x)) not in _SHEAR_CACHE])
+    if todo.size:
+        vals = _shear_branch_values(model, params, todo, phi0, gdot, steps)
+        for i, x in enumerate(todo):
+            _SHEAR_CACHE[(head, float(x))] = {n: complex(v[i]) for n, v in vals.items()}
+    out = {n: np.array([_SHEAR_CACHE[(head, float(x))][n] for x in kk.ravel()],
+                       dtype=complex).reshape(kk.shape) for n in SHEAR_NAMES}
+    return {n: (np.real(v) if np.all(np.imag(v) == 0) else v) for n, v in out.items()}
 
 
 def _shear_branch_values(
