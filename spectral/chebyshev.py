@@ -20,24 +20,20 @@ J. A. C. Weideman & S. C. Reddy, ACM TOMS 26 (2000) 465-519, eqs. (2.13)-(2.15).
 from __future__ import annotations
 
 import functools
+import importlib.util
 import warnings
 from collections.abc import Callable
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import numpy.polynomial.chebyshev as npcheb
 import scipy.fft
 from numpy.typing import ArrayLike, NDArray
 
-try:  # pragma: no cover - depends on the installation
-    import pyfftw
-    import pyfftw.interfaces.scipy_fft as _pyfftw_fft
-
-    pyfftw.interfaces.cache.enable()
-    _HAVE_PYFFTW = True
-except ImportError:  # pragma: no cover
-    _pyfftw_fft = None
-    _HAVE_PYFFTW = False
+# pyfftw is imported on the first pyfftw transform, not here: its interfaces import dask.array
+# when dask is installed (~1.5 s of every `biofilm` start, measured with -X importtime)
+_HAVE_PYFFTW = importlib.util.find_spec("pyfftw") is not None
+_pyfftw_fft: Any = None
 
 Array = NDArray[np.float64]
 Backend = Literal["pyfftw", "scipy"]
@@ -61,11 +57,27 @@ def available_dct_backends() -> tuple[Backend, ...]:
     return ("pyfftw", "scipy") if _HAVE_PYFFTW else ("scipy",)
 
 
+def _pyfftw_dct(*args: Any, **kwargs: Any) -> Array:
+    """``pyfftw.interfaces.scipy_fft.dct`` (interfaces cache on), imported on first use;
+    scipy.fft's where the import fails."""
+    global _pyfftw_fft
+    if _pyfftw_fft is None:
+        try:
+            import pyfftw
+            import pyfftw.interfaces.scipy_fft as interfaces
+
+            pyfftw.interfaces.cache.enable()
+            _pyfftw_fft = interfaces
+        except ImportError:  # pragma: no cover - a broken installation
+            _pyfftw_fft = scipy.fft
+    return _pyfftw_fft.dct(*args, **kwargs)
+
+
 def _dct1_function(backend: Backend) -> Callable[..., Array]:
     if backend == "pyfftw":
         if not _HAVE_PYFFTW:
             raise ValueError("dct backend 'pyfftw' requested but pyfftw is not importable")
-        return _pyfftw_fft.dct
+        return _pyfftw_dct
     if backend == "scipy":
         return scipy.fft.dct
     raise ValueError(f"dct backend must be 'pyfftw' or 'scipy', got {backend!r}")
