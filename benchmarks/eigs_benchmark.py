@@ -12,7 +12,8 @@
 
 Run: ``python -m benchmarks.eigs_benchmark [--M 128] [--repeat 3] [--dedalus-python PATH]``;
 ``--matrix 64,128`` prints only the before/now table of ``compute_spectrum`` (models 1-3,
-uniform and sheared states).
+uniform and sheared states); ``--cli-before DIR`` only the cold ``biofilm eigs --json`` table
+(a fresh interpreter per call) of the checkout ``DIR`` against this one.
 Timings are the best of ``--repeat`` runs (the machines are shared and the noise is additive);
 compare ratios within one run.
 """
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import subprocess
 import sys
 import textwrap
@@ -155,6 +157,36 @@ def bench_normal_modes() -> list[dict[str, Any]]:
     return rows
 
 
+CLI_CASES = (("2", "uniform", "64"), ("2", "shear", "64"), ("1", "shear", "64"),
+             ("2", "uniform", "128"), ("2", "shear", "128"))
+
+
+def bench_cli(before: str, repeat: int) -> list[dict[str, Any]]:
+    """``biofilm eigs ... --json`` as a user runs it (a fresh interpreter: imports, sympy
+    derivations and all), from the checkout ``before`` (e.g. ``git archive COMMIT | tar -x -C
+    DIR``) and from this one, alternating, best of ``repeat``."""
+    import os
+    from pathlib import Path
+
+    roots = {"before": before, "now": str(Path(__file__).resolve().parents[1])}
+    best: dict[tuple, float] = {}
+    for _ in range(repeat):
+        for case in CLI_CASES:
+            for name, root in roots.items():
+                env = dict(os.environ, PYTHONPATH=root, OMP_NUM_THREADS="1")
+                argv = ["eigs", "--model", case[0], "--state", case[1], "--n", case[2], "--json"]
+                t0 = time.perf_counter()
+                res = subprocess.run([sys.executable, "-m", "biofilm_cli", *argv], env=env,
+                                     capture_output=True, text=True, timeout=1200)
+                dt = time.perf_counter() - t0
+                if res.returncode != 0:
+                    raise RuntimeError(f"{name}: biofilm {' '.join(argv)}: {res.stderr[-300:]}")
+                best[case, name] = min(dt, best.get((case, name), math.inf))
+    return [{"model": int(c[0]), "state": c[1], "n": int(c[2]), "before_s": best[c, "before"],
+             "now_s": best[c, "now"], "ratio": best[c, "before"] / best[c, "now"]}
+            for c in CLI_CASES]
+
+
 def print_matrix(rows: list[dict[str, Any]], repeat: int) -> None:
     print(f"compute_spectrum, full labelled spectrum with drift check, fig5, phi0 = 0.2 "
           f"(best of {repeat}, one run):")
@@ -254,7 +286,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--matrix", default=None, metavar="N1,N2",
                     help="only the before/now table of compute_spectrum at these n "
                     "(models 1-3, uniform and shear), e.g. 64,128")
+    ap.add_argument("--cli-before", default=None, metavar="DIR",
+                    help="only the cold `biofilm eigs --json` table: the checkout DIR against "
+                    "this one")
     args = ap.parse_args(argv)
+    if args.cli_before:
+        rows = bench_cli(args.cli_before, args.repeat)
+        print(f"biofilm eigs --json, fresh interpreter, best of {args.repeat} (alternating):")
+        print(f"{'model':>5} {'state':>8} {'n':>4} {'before':>8} {'now':>8} {'ratio':>6}")
+        for r in rows:
+            print(f"{r['model']:>5} {r['state']:>8} {r['n']:>4} {r['before_s']:>7.2f}s "
+                  f"{r['now_s']:>7.2f}s {r['ratio']:>6.2f}")
+        return 0
     if args.matrix:
         rows = bench_matrix([int(x) for x in args.matrix.split(",")], args.repeat)
         nm = bench_normal_modes()
