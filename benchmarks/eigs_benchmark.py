@@ -10,7 +10,10 @@
   with dedalus installed; never a project dependency), against our biomass block at the same
   resolution.
 
-Run: ``python -m benchmarks.eigs_benchmark [--M 128] [--repeat 3] [--dedalus-python PATH]``.
+Run: ``python -m benchmarks.eigs_benchmark [--M 128] [--repeat 3] [--dedalus-python PATH]``;
+``--matrix 64,128`` prints only the before/now table of ``compute_spectrum`` (models 1-3,
+uniform and sheared states); ``--cli-before DIR`` only the cold ``biofilm eigs --json`` table
+(a fresh interpreter per call) of the checkout ``DIR`` against this one.
 Timings are the best of ``--repeat`` runs (the machines are shared and the noise is additive);
 compare ratios within one run.
 """
@@ -19,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import subprocess
 import sys
 import textwrap
@@ -67,6 +71,133 @@ def bench_full(M: int, repeat: int) -> list[dict[str, Any]]:
             "converged": sum(e.converged for e in spec.eigenvalues),
         })
     return rows
+
+
+def _cold() -> None:
+    """Forget the per-process caches that a fresh ``biofilm eigs`` does not have (parameter
+    sets, the sheared state's analytic table); the sympy normal-mode matrix stays (derived once
+    per process: reported separately)."""
+    from linear_stability import analytic
+    from symbolic import parameters
+
+    parameters._CACHE.clear()
+    analytic._SHEAR_CACHE.clear()
+
+
+def bench_matrix(Ms: list[int], repeat: int) -> list[dict[str, Any]]:
+    """``compute_spectrum`` (full labelled spectrum with the drift check) for models 1-3 at
+    the uniform and sheared states: the code before (every parameter set evaluated in sympy)
+    against now (parameter sets cached), same run, same numbers (checked); and the sparse path
+    (``--target``).  The one-time sympy derivation of the normal-mode matrix (sheared state) is
+    left out of both (warm-up): :func:`bench_normal_modes` times it."""
+    from linear_stability.spectrum import compute_spectrum
+    from symbolic import parameters
+    from symbolic.parameters import make_parameters
+
+    P = make_parameters("fig5")
+    for m in (1, 2, 3):  # warm-up: imports, the sympy normal-mode matrices
+        compute_spectrum(m, "shear", P, 16, phi0=0.2)
+    rows = []
+    for M in Ms:
+        for state in ("uniform", "shear"):
+            for model in (1, 2, 3):
+                def before(m=model, s=state, M=M):
+                    _cold()
+                    real = parameters._CACHE_SIZE
+                    parameters._CACHE_SIZE = 0  # every call evaluates the sympy formulas
+                    try:
+                        return compute_spectrum(m, s, P, M, phi0=0.2)
+                    finally:
+                        parameters._CACHE_SIZE = real
+
+                def now(m=model, s=state, M=M):
+                    _cold()
+                    return compute_spectrum(m, s, P, M, phi0=0.2)
+
+                def sparse(m=model, s=state, M=M):
+                    _cold()
+                    return compute_spectrum(m, s, P, M, phi0=0.2, target=-1e-3, neigs=10)
+
+                t_b, sb = _median_time(before, repeat)
+                t_n, sn = _median_time(now, repeat)
+                t_s, _ = _median_time(sparse, repeat)
+                same = [(e.value, e.converged) for e in sb.eigenvalues] == [
+                    (e.value, e.converged) for e in sn.eigenvalues]
+                rows.append({"n": M, "state": state, "model": model, "before_s": t_b,
+                             "now_s": t_n, "ratio": t_b / t_n, "sparse10_s": t_s,
+                             "finite": len(sn.eigenvalues),
+                             "converged": sum(e.converged for e in sn.eigenvalues),
+                             "identical": same})
+                print(f"  ... n = {M} {state} model {model}: {t_b:.1f} s -> {t_n:.1f} s",
+                      file=sys.stderr, flush=True)
+    return rows
+
+
+_NORMAL_MODES_SCRIPT = textwrap.dedent(
+    r"""
+    import json, sys, time
+    from linear_stability import fourier
+    from symbolic.models import model_spec
+    t0 = time.perf_counter()
+    fourier._matrix_function(model_spec(int(sys.argv[1])))
+    print(json.dumps({"derive_s": time.perf_counter() - t0}))
+    """
+)
+
+
+def bench_normal_modes() -> list[dict[str, Any]]:
+    """The one-time sympy derivation + lambdify of the normal-mode matrix ``M(k)`` per model
+    (each in a fresh interpreter: ``functools.cache`` keeps it for the process)."""
+    rows = []
+    for m in (1, 2, 3):
+        res = subprocess.run([sys.executable, "-c", _NORMAL_MODES_SCRIPT, str(m)],
+                             capture_output=True, text=True, timeout=600)
+        d = json.loads(res.stdout.strip().splitlines()[-1])
+        rows.append({"model": m, "derive_s": d["derive_s"]})
+    return rows
+
+
+CLI_CASES = (("2", "uniform", "64"), ("2", "shear", "64"), ("1", "shear", "64"),
+             ("2", "uniform", "128"), ("2", "shear", "128"))
+
+
+def bench_cli(before: str, repeat: int) -> list[dict[str, Any]]:
+    """``biofilm eigs ... --json`` as a user runs it (a fresh interpreter: imports, sympy
+    derivations and all), from the checkout ``before`` (e.g. ``git archive COMMIT | tar -x -C
+    DIR``) and from this one, alternating, best of ``repeat``."""
+    import os
+    from pathlib import Path
+
+    roots = {"before": before, "now": str(Path(__file__).resolve().parents[1])}
+    best: dict[tuple, float] = {}
+    for _ in range(repeat):
+        for case in CLI_CASES:
+            for name, root in roots.items():
+                env = dict(os.environ, PYTHONPATH=root, OMP_NUM_THREADS="1")
+                argv = ["eigs", "--model", case[0], "--state", case[1], "--n", case[2], "--json"]
+                t0 = time.perf_counter()
+                res = subprocess.run([sys.executable, "-m", "biofilm_cli", *argv], env=env,
+                                     capture_output=True, text=True, timeout=1200)
+                dt = time.perf_counter() - t0
+                if res.returncode != 0:
+                    raise RuntimeError(f"{name}: biofilm {' '.join(argv)}: {res.stderr[-300:]}")
+                best[case, name] = min(dt, best.get((case, name), math.inf))
+    return [{"model": int(c[0]), "state": c[1], "n": int(c[2]), "before_s": best[c, "before"],
+             "now_s": best[c, "now"], "ratio": best[c, "before"] / best[c, "now"]}
+            for c in CLI_CASES]
+
+
+def print_matrix(rows: list[dict[str, Any]], repeat: int) -> None:
+    print(f"compute_spectrum, full labelled spectrum with drift check, fig5, phi0 = 0.2 "
+          f"(best of {repeat}, one run):")
+    print(f"{'n':>4} {'state':>8} {'model':>5} {'before':>8} {'now':>8} {'ratio':>6} "
+          f"{'sparse 10':>9} {'finite':>6} {'converged':>9} {'identical':>9}")
+    for r in rows:
+        print(f"{r['n']:>4} {r['state']:>8} {r['model']:>5} {r['before_s']:>7.2f}s "
+              f"{r['now_s']:>7.2f}s {r['ratio']:>6.2f} {r['sparse10_s']:>8.2f}s "
+              f"{r['finite']:>6} {r['converged']:>9} {str(r['identical']):>9}")
+    print("before = no parameter cache; now = the default; sparse 10 = --target -1e-3 "
+          "--neigs 10 (shift-invert, drift at 2 x 10); identical = same eigenvalues and flags")
 
 
 _DEDALUS_SCRIPT = textwrap.dedent(
@@ -152,7 +283,31 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--dedalus-python", default=None)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--matrix", default=None, metavar="N1,N2",
+                    help="only the before/now table of compute_spectrum at these n "
+                    "(models 1-3, uniform and shear), e.g. 64,128")
+    ap.add_argument("--cli-before", default=None, metavar="DIR",
+                    help="only the cold `biofilm eigs --json` table: the checkout DIR against "
+                    "this one")
     args = ap.parse_args(argv)
+    if args.cli_before:
+        rows = bench_cli(args.cli_before, args.repeat)
+        print(f"biofilm eigs --json, fresh interpreter, best of {args.repeat} (alternating):")
+        print(f"{'model':>5} {'state':>8} {'n':>4} {'before':>8} {'now':>8} {'ratio':>6}")
+        for r in rows:
+            print(f"{r['model']:>5} {r['state']:>8} {r['n']:>4} {r['before_s']:>7.2f}s "
+                  f"{r['now_s']:>7.2f}s {r['ratio']:>6.2f}")
+        return 0
+    if args.matrix:
+        rows = bench_matrix([int(x) for x in args.matrix.split(",")], args.repeat)
+        nm = bench_normal_modes()
+        if args.json:
+            print(json.dumps({"matrix": rows, "normal_modes": nm}, indent=2))
+        else:
+            print_matrix(rows, args.repeat)
+            print("normal-mode matrix M(k), sympy derivation + lambdify (once per process): "
+                  + ", ".join(f"model {r['model']} {r['derive_s']:.2f} s" for r in nm))
+        return 0
     full = bench_full(args.M, args.repeat)
     bio = bench_biomass(args.M_biomass, args.repeat, args.dedalus_python)
     if args.json:

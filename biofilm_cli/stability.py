@@ -19,6 +19,15 @@ from biofilm_cli.options import (
     parameters,
 )
 
+#: Largest wavenumber of ``biofilm dispersion`` (``--k``, ``--kmax``): the wall modes are
+#: ``k = n pi`` (n = 0, 1, ...); beyond ~1e8 the ``k^4`` terms leave the range in which the
+#: branches are meaningful in double precision (k = 1e300 overflows).
+K_MAX = 1e8
+#: Most wavenumbers of one ``biofilm dispersion`` (``--nk``, the length of ``--k``).
+NK_MAX = 100_000
+#: Most table rows of ``biofilm eigs`` text output (``--max-rows``).
+MAX_ROWS_LIMIT = 100_000
+
 #: ``--preset`` and ``--set`` help of ``eigs`` and ``verify``.
 _PRESET_HELP = "a figure of the paper's section 7 (sets Lambda, chi, Lambda1)"
 _SET_HELP = "override one parameter; repeatable"
@@ -36,19 +45,25 @@ def _add_parameter_options(p: argparse.ArgumentParser) -> None:
 def add_dispersion(sub: Any) -> None:
     """Add the ``dispersion`` sub-command to the ``biofilm`` parser."""
     p = sub.add_parser("dispersion", help="evaluate every branch of the dispersion relation")
-    p.add_argument("--model", type=int, choices=[1, 2, 3], required=True)
-    p.add_argument("--state", choices=["uniform", "solvent"], required=True)
+    p.add_argument("--model", type=int, choices=[1, 2, 3], required=True,
+                   help="the model (required)")
+    p.add_argument("--state", choices=["uniform", "solvent"], required=True,
+                   help="uniform biomass phi0, or pure solvent with nutrient c0 (required)")
     p.add_argument("--phi0", type=float, default=None,
                    help="uniform biomass fraction (state 'uniform'; default 0.2)")
     p.add_argument("--c0", type=float, default=None,
                    help="nutrient level (state 'solvent'; default 1)")
     add_parameter_options(p)
-    p.add_argument("--k", default=None, help="comma-separated wavenumbers")
-    p.add_argument("--kmax", type=float, default=None)
-    p.add_argument("--nk", type=int, default=None)
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--k", default=None, metavar="K1,K2,...",
+                   help="comma-separated wavenumbers in [0, 1e8] (the wall modes: k = n pi); "
+                   "default: --kmax/--nk")
+    p.add_argument("--kmax", type=float, default=None,
+                   help="largest wavenumber of an even sampling from k = 0 (with --nk)")
+    p.add_argument("--nk", type=int, default=None,
+                   help="number of wavenumbers of the sampling, in [1, 100000] (with --kmax)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--plot", default=None, metavar="FILE",
-                   help="draw the branches (PDF/PNG/SVG by extension)")
+                   help="draw the branches (PDF/PNG/SVG by extension; default: none)")
     p.set_defaults(handler=cmd_dispersion)
 
 
@@ -68,13 +83,19 @@ def cmd_dispersion(args: argparse.Namespace) -> int:
         k = np.array(float_list(args.k, "--k"))
         if k.size == 0:
             raise CLIError("--k needs at least one wavenumber")
+        if k.size > NK_MAX:
+            raise CLIError(f"--k has {k.size} wavenumbers, more than the allowed {NK_MAX}")
+        for ki in k:
+            if not 0.0 <= ki <= K_MAX:
+                raise CLIError(f"--k {ki:g} is outside the allowed range [0, {K_MAX:g}] "
+                               "(wavenumber k = n pi of the wall modes; k = 0: the uniform mode)")
     else:
         if args.kmax is None or args.nk is None:
             raise CLIError("give either --k K1,K2,... or both --kmax K and --nk N")
-        if not args.kmax > 0:
-            raise CLIError(f"--kmax must be > 0, got {args.kmax:g}")
-        if args.nk < 1:
-            raise CLIError(f"--nk must be >= 1, got {args.nk}")
+        if not 0.0 < args.kmax <= K_MAX:
+            raise CLIError(f"--kmax {args.kmax:g} is outside the allowed range (0, {K_MAX:g}]")
+        if not 1 <= args.nk <= NK_MAX:
+            raise CLIError(f"--nk {args.nk} is outside the allowed range [1, {NK_MAX}]")
         k = np.linspace(0.0, args.kmax, args.nk)
     out = branch_lists(evaluate_branches(args.model, args.state, params, k, args.phi0,
                                          args.c0), k)
@@ -120,10 +141,17 @@ def cmd_dispersion(args: argparse.Namespace) -> int:
 
 
 def _complex(text: str) -> complex:
+    import cmath
+
+    t = text.replace(" ", "")
     try:
-        return complex(text.replace(" ", "").replace("i", "j"))
+        z = complex(float(t)) if t.lower().lstrip("+-") in ("inf", "infinity", "nan") \
+            else complex(t.replace("i", "j"))
     except ValueError:
         raise CLIError(f"--target must be a real or complex number, got '{text}'") from None
+    if not cmath.isfinite(z):
+        raise CLIError(f"--target {text}: not a finite number")
+    return z
 
 
 def cmd_eigs(args: argparse.Namespace) -> int:
@@ -141,14 +169,24 @@ def cmd_eigs(args: argparse.Namespace) -> int:
     params = parameters(args)
     if args.neigs is not None and args.target is None:
         raise CLIError("--neigs needs --target S (the shift of the sparse solver)")
+    if args.neigs is not None and args.neigs < 1:
+        raise CLIError(f"--neigs {args.neigs} is outside the allowed range [1, inf)")
+    if not 1 <= args.max_rows <= MAX_ROWS_LIMIT:
+        raise CLIError(f"--max-rows {args.max_rows} is outside the allowed range "
+                       f"[1, {MAX_ROWS_LIMIT}]")
     target = None if args.target is None else _complex(args.target)
     neigs = args.neigs if args.neigs is not None else (10 if target is not None else None)
     try:
         spec = compute_spectrum(args.model, args.state, params, args.n, phi0=args.phi0,
                                 c0=args.c0, target=target, neigs=neigs,
                                 regularisation=args.regularisation)
-    except ValueError as exc:
-        raise CLIError(str(exc)) from None
+    except ValueError as exc:  # the library's names -> the flags
+        msg = str(exc)
+        for name, flag in (("neigs = ", "--neigs "), ("phi0 = ", "--phi0 "),
+                           ("c0 = ", "--c0 ")):
+            if msg.startswith(name):
+                msg = flag + msg[len(name):]
+        raise CLIError(msg) from None
     if args.plot:
         from linear_stability.plots import plot_spectrum
 
@@ -171,23 +209,60 @@ def cmd_eigs(args: argparse.Namespace) -> int:
     print(f"converged: relative drift between the resolutions <= {dc['rtol']:g}/{dc['safety']:g}"
           f" (or zero to the branch floor {dc['floor_rtol']:g} x its median |lambda|)")
     print(f"{'re':>16} {'im':>12} {'branch':>12} {'mode':>5} {'k':>10} {'analytic':>16} "
-          f"{'rel.err':>9} {'drift':>8} conv")
-    rows = spec.eigenvalues if target is not None else [e for e in spec.eigenvalues
-                                                         if e.converged][: args.max_rows]
-    for e in rows:
+          f"{'rel.err':>9} {'drift':>8} conv  mult")
+    shown = spec.eigenvalues if target is not None else [e for e in spec.eigenvalues
+                                                          if e.converged]
+    groups = group_degenerate(shown)
+    for g in groups[: args.max_rows]:
+        e = g[0]
         a = "" if e.analytic is None else f"{e.analytic.real:16.9e}"
-        r = "" if e.rel_error is None else f"{e.rel_error:9.1e}"
-        k = "" if e.k is None else f"{e.k:10.5f}"
-        m = "" if e.mode is None else f"{e.mode:5d}"
-        d = f"{e.drift:8.1e}" if np.isfinite(e.drift) else "       -"
+        errs = [x.rel_error for x in g if x.rel_error is not None]
+        r = f"{max(errs):9.1e}" if errs else ""
+        k = "" if e.k is None or len(g) > 1 and len({x.mode for x in g}) > 1 else f"{e.k:10.5f}"
+        m = "" if e.mode is None or len({x.mode for x in g}) > 1 else f"{e.mode:5d}"
+        d = max(x.drift for x in g)
+        d = f"{d:8.1e}" if np.isfinite(d) else "       -"
+        mult = f"  x{len(g)}" if len(g) > 1 else ""
         print(f"{e.value.real:16.9e} {e.value.imag:12.4e} {e.branch:>12} {m:>5} {k:>10} "
-              f"{a:>16} {r:>9} {d} {'yes' if e.converged else 'no'}")
+              f"{a:>16} {r:>9} {d} {'yes' if e.converged else 'no ':3}{mult}")
+    what = "eigenvalues" if target is not None else "converged eigenvalues"
+    if len(groups) > args.max_rows:
+        n_left = sum(len(g) for g in groups[args.max_rows:])
+        print(f"... {len(groups) - args.max_rows} more lines ({n_left} {what}) not shown: "
+              f"the first {args.max_rows} of {len(groups)} lines (--max-rows N, or --json for "
+              "every eigenvalue)")
+    elif target is None and len(shown) < len(spec.eigenvalues):
+        print(f"({len(spec.eigenvalues) - len(shown)} eigenvalues that are not converged are "
+              "not shown; --json lists every eigenvalue)")
     return 0
+
+
+#: eigenvalues closer than this, relative, are one degenerate mode in the text output of eigs
+DEGENERATE_RTOL = 1e-10
+
+
+def group_degenerate(eigs: list[Any], rtol: float = DEGENERATE_RTOL) -> list[list[Any]]:
+    """Eigenvalues of one branch that agree to ``rtol`` relative (e.g. the ``-1/Lambda1``
+    stress modes, one per node), with the same ``converged`` flag and both matched or both
+    unmatched to an analytic value: one list each, in the order of their first member."""
+    groups: list[list[Any]] = []
+    for e in eigs:
+        for g in groups:
+            g0 = g[0]
+            if (e.branch == g0.branch and e.converged == g0.converged
+                    and (e.analytic is None) == (g0.analytic is None)
+                    and abs(e.value - g0.value) <= rtol * max(abs(g0.value), abs(e.value))):
+                g.append(e)
+                break
+        else:
+            groups.append([e])
+    return groups
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
     from linear_stability.verify import format_table, run_verification
 
+    check_eigs_size(args.n)
     params = parameters(args)
     t0 = time.perf_counter()
     checks = run_verification(params, M=args.n)
@@ -206,13 +281,14 @@ def add_eigs(sub: Any) -> None:
     """Add the ``eigs`` sub-command to the ``biofilm`` parser."""
     p = sub.add_parser(
         "eigs", help="Chebyshev eigenvalues of the linearised system, labelled by branch")
-    p.add_argument("--model", required=True, metavar="{1,2,3}")
+    p.add_argument("--model", required=True, metavar="{1,2,3}", help="the model (required)")
     p.add_argument("--state", required=True, metavar="{uniform,solvent,steady,shear}",
                    help="(a) uniform phi0, (b) solvent phi = 0, c = c0, (c) non-uniform steady "
                    "biomass profile of mean phi0, (d) steady Couette shear at v_shear")
     p.add_argument("--phi0", type=float, default=None,
                    help="biomass fraction (mean for 'steady'), in (0, 1); default 0.2")
-    p.add_argument("--c0", type=float, default=None, help="nutrient level (state solvent)")
+    p.add_argument("--c0", type=float, default=None,
+                   help="nutrient level (state solvent), >= 0; default 1")
     _add_parameter_options(p)
     p.add_argument("--n", type=int, default=64, metavar="M",
                    help="Chebyshev intervals (M + 1 nodes), >= 8; default 64")
@@ -220,14 +296,17 @@ def add_eigs(sub: Any) -> None:
                    help="shift for the sparse shift-invert solver (real or complex; "
                    "write a negative one as --target=-1e-3)")
     p.add_argument("--neigs", type=int, default=None, metavar="K",
-                   help="number of eigenvalues nearest the target (default 10)")
+                   help="number of eigenvalues nearest the target, >= 1 (default 10)")
     p.add_argument("--regularisation", choices=["auto", "on", "off"], default="auto",
                    help="phi_v (stress kinematics' 1/phi) and model 3's phi_d: 'auto' (default) "
                    "solves the model as printed where min phi > 10 max(phi_v, phi_d), 'on' "
                    "always uses them, 'off' never (not at the solvent state)")
-    p.add_argument("--max-rows", type=int, default=40, help="table rows (text output)")
-    p.add_argument("--json", action="store_true")
-    p.add_argument("--plot", default=None, metavar="FILE", help="spectrum figure (PDF/PNG)")
+    p.add_argument("--max-rows", type=int, default=40,
+                   help="table rows of the text output, in [1, 100000] (default: 40)")
+    p.add_argument("--json", action="store_true",
+                   help="machine-readable output: every finite eigenvalue")
+    p.add_argument("--plot", default=None, metavar="FILE",
+                   help="spectrum figure (PDF/PNG; default: none)")
     p.set_defaults(handler=cmd_eigs)
 
 
@@ -235,7 +314,8 @@ def add_verify(sub: Any) -> None:
     """Add the ``verify`` sub-command to the ``biofilm`` parser."""
     p = sub.add_parser(
         "verify", help="symbolic -> analytic -> EVP -> transient verification table")
-    _add_parameter_options(p)
-    p.add_argument("--n", type=int, default=64, metavar="M", help="EVP resolution (default 64)")
-    p.add_argument("--json", action="store_true")
+    add_parameter_options(p, preset_help=_PRESET_HELP + " (default: fig5)", set_help=_SET_HELP)
+    p.add_argument("--n", type=int, default=64, metavar="M",
+                   help="EVP resolution, >= 8 (default 64)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(handler=cmd_verify, preset="fig5")

@@ -453,7 +453,7 @@ def compute_spectrum(
     labels = _labels(raw, base, state)
     names = [e.branch for e in labels]
     results = []
-    for Mx in extra:
+    for Mx in extra:  # the drift resolutions: eigenvalues only
         bx = make_base_state(spec, state, params, Mx, phi0=phi0, c0=c0,
                              guess=_interp(base, Mx) if state == "steady" else None,
                              regularisation=regularisation)
