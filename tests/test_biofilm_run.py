@@ -114,9 +114,16 @@ def test_cli_run_warns_about_rk_schemes(tmp_path, capsys):
     assert open_run(tmp_path / "rk.nc").attrs["scheme"] == "ark324"
     rc = main(base + ["--out", str(tmp_path / "sbdf.nc")])
     assert rc == 0 and "warning" not in capsys.readouterr().err
-    assert open_run(tmp_path / "sbdf.nc").attrs["stress_rotation"] == "explicit"
-    rc = main(base + ["--stress-rotation", "implicit", "--out", str(tmp_path / "rot.nc")])
+    # model 2's default stress form is tau_n, whose rotation is implicit
+    attrs = open_run(tmp_path / "sbdf.nc").attrs
+    assert (attrs["stress_form"], attrs["stress_rotation"]) == ("tau_n", "implicit")
+    rc = main(base + ["--stress-form", "tau", "--out", str(tmp_path / "tau.nc")])
+    assert rc == 0 and open_run(tmp_path / "tau.nc").attrs["stress_rotation"] == "explicit"
+    rc = main(base + ["--stress-form", "tau", "--stress-rotation", "implicit", "--out",
+                      str(tmp_path / "rot.nc")])
     assert rc == 0 and open_run(tmp_path / "rot.nc").attrs["stress_rotation"] == "implicit"
+    rc = main(base + ["--stress-rotation", "implicit", "--out", str(tmp_path / "bad.nc")])
+    assert rc == 2 and "apply to --stress-form 'tau' only" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(

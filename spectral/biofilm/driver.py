@@ -38,7 +38,12 @@ from spectral.biofilm.cf import global_attrs
 from spectral.biofilm.front import AdaptationPolicy, Landing, detect_front
 from spectral.biofilm.initial import Profile, initial_state
 from spectral.biofilm.monitors import RunStoppedError, check_state
-from spectral.biofilm.options import RunOptions, default_error_fields, save_schedule
+from spectral.biofilm.options import (
+    RunOptions,
+    default_error_fields,
+    default_stress_form,
+    save_schedule,
+)
 from spectral.biofilm.output import (
     GridHistoryWriter,
     OutputError,
@@ -148,6 +153,9 @@ def run_attributes(model: int, params: Any, problem: BiofilmProblem, opts: RunOp
                  model_name=MODEL_NAMES.get(problem.model, problem.spec.name), M=problem.M,
                  stress_advection=problem.stress_advection, grid=grid)
     attrs.update(opts.to_attrs())
+    attrs["stress_form"] = problem.stress_form
+    if problem.stress_form == "tau_n":
+        attrs["stress_rotation"] = "implicit"
     attrs.update(t_end=t_end, initial_data=initial_data, initial_tail_phi=initial_tail,
                  version=version(), command_line=command_line or " ".join(sys.argv),
                  notes=" | ".join(getattr(params, "notes", ())),
@@ -206,18 +214,19 @@ def run(
     times = save_schedule(t_end, opts.save_times, opts.save_every)
     out = check_writable(out, overwrite) if out is not None else None
     grid, center, grid_desc = _grid(opts, params, profiles)
-    error_fields = opts.error_fields or default_error_fields(model, opts.stress_form)
+    stress_form = opts.stress_form or default_stress_form(model)
+    error_fields = opts.error_fields or default_error_fields(model, stress_form)
 
     def make_problem(g: MappedGrid | None) -> BiofilmProblem:
         return BiofilmProblem(model, params, opts.M, safeguards=safeguards,
                               subsystem=opts.subsystem, grid=g,
                               stress_rotation=opts.stress_rotation, error_fields=error_fields,
-                              stress_form=opts.stress_form,
+                              stress_form=stress_form,
                               stress_weight=opts.stress_weight)
 
     problem = make_problem(grid)
     fields0, init_desc = initial_state(problem.y, params, profiles)
-    if opts.stress_form == "tau_n" and opts.subsystem == "full":  # the slots hold phi tau
+    if stress_form == "tau_n" and opts.subsystem == "full":  # the slots hold phi tau
         for name in STRESS:
             fields0[name] = fields0["phi"] * fields0[name]
     tail0 = problem.grid.tail(fields0["phi"])

@@ -27,8 +27,9 @@ DEFAULT_M = 128
 #: the fewest Chebyshev intervals of a run (:class:`~spectral.biofilm.problem.BiofilmProblem`)
 MIN_M = 16
 DEFAULT_SCHEME = "sbdf2"
-#: the evolved form of the stress (:data:`~spectral.biofilm.problem.STRESS_FORMS`)
-DEFAULT_STRESS_FORM = "tau"
+#: the evolved form of the stress by default (:data:`~spectral.biofilm.problem.STRESS_FORMS`;
+#: :func:`default_stress_form`)
+DEFAULT_STRESS_FORM = "tau_n"
 GRIDS = ("front", "single")
 
 #: the largest default step with the explicit stress rotation (full system).  SBDF2's explicit
@@ -83,18 +84,26 @@ class GradedStep:
 GRADED_DT = GradedStep(0.0025, 2.5e-4, H_MAX)
 
 
+def default_stress_form(model: int | ModelSpec) -> str:
+    """The evolved stress by default: the conservative ``tau_n`` (docs/transient.md,
+    "Conservative stress": behind the front of fig1 its model-2 ``phi tau_yy`` is within ~1 %
+    of a fine run, the ``tau`` form's 28 % off), except for model 1, whose closure is lost
+    earlier with it (fig1: t = 11.6 against 24.4 in the ``tau`` form)."""
+    return "tau" if model_spec(model).closure else DEFAULT_STRESS_FORM
+
+
 def default_error_fields(model: int | ModelSpec, stress_form: str = "tau") -> tuple[str, ...]:
     """The fields that steer adaptive steps by default: ``phi`` and ``c`` for models 2 and 3,
     whose ``phi, c`` equations do not involve the stress, so that the step sequence, the remaps
     and hence ``phi, c`` are the same in both models to the last bit (the identity of
     docs/model.md section 7); model 1 couples ``phi`` to ``tau`` (the closure) and adds the
     stress (:data:`~spectral.biofilm.problem.ERROR_FIELDS`).  The stress of models 2 and 3 is
-    kept stable by the front step limit instead, which depends on ``phi`` only.  With the
-    conservative stress (``stress_form = "tau_n"``) the stress steers the steps of every
-    model (its own tolerance: ``stress_rtol``)."""
-    if stress_form == "tau_n" or model_spec(model).closure:
-        return ERROR_FIELDS
-    return ("phi", "c")
+    kept stable by the front step limit instead, which depends on ``phi`` only.  The same
+    holds for both stress forms (``stress_form``, kept for the signature): with ``tau_n`` in
+    the error norm the stress of fig1 was not more accurate, and without the front step limit
+    it needs the norm to stay stable (docs/transient.md, "Conservative stress")."""
+    del stress_form
+    return ERROR_FIELDS if model_spec(model).closure else ("phi", "c")
 
 
 def _positive(name: str, value: Any, allow_inf: bool = False) -> float:
@@ -141,7 +150,7 @@ class RunOptions:
     front_courant: float | None = None
     dt_max: float | None = None
     stress_rotation: str = "explicit"
-    stress_form: str = DEFAULT_STRESS_FORM
+    stress_form: str | None = None
     stress_rtol: float | None = None
     subsystem: str = "full"
     policy: AdaptationPolicy | None = None
@@ -174,11 +183,12 @@ class RunOptions:
         if self.stress_rotation not in ("explicit", "implicit"):
             raise ValueError(f"stress_rotation must be 'explicit' or 'implicit', got "
                              f"{self.stress_rotation!r}")
-        if self.stress_form not in STRESS_FORMS:
+        if self.stress_form is not None and self.stress_form not in STRESS_FORMS:
             raise ValueError(f"stress_form must be one of {', '.join(STRESS_FORMS)}, got "
                              f"{self.stress_form!r}")
         if self.stress_form == "tau_n" and self.stress_rotation != "explicit":
-            raise ValueError("stress_rotation applies to stress_form 'tau' only (with 'tau_n' "
+            raise ValueError("stress_rotation applies to stress_form 'tau' only (give "
+                             "stress_form='tau'; with 'tau_n', the default of models 2 and 3, "
                              "every stress term is implicit)")
         if self.stress_rtol is not None:
             _positive("stress_rtol", self.stress_rtol)
@@ -207,8 +217,7 @@ class RunOptions:
                 if getattr(self, name) is not None:
                     raise ValueError(f"{name} needs adaptive steps (dt=None), got dt = {dt!r}")
         if self.dt_max is None:  # the stability cap of the explicit stress rotation
-            explicit = (self.subsystem == "full" and self.stress_form == "tau"
-                        and self.stress_rotation == "explicit")
+            explicit = self.subsystem == "full" and self.stress_rotation == "explicit"
             h_cap = H_MAX if adaptive and explicit else np.inf
         else:
             h_cap = _positive("dt_max", self.dt_max, allow_inf=True)
@@ -285,8 +294,7 @@ class RunOptions:
             "dt": (repr(dt) if callable(dt) else dt) if dt is not None else "",
             "rtol": self.resolved_rtol if dt is None else "",
             "atol": self.resolved_atol if dt is None else "",
-            "stress_rotation": self.stress_rotation if self.stress_form == "tau" else "implicit",
-            "stress_form": self.stress_form,
+            "stress_rotation": self.stress_rotation,
             "subsystem": self.subsystem,
         }
         if dt is None:

@@ -182,7 +182,8 @@ class BiofilmProblem(Problem):
         if stress_form == "tau_n" and (stress_advection, stress_rotation) != ("implicit",
                                                                                "explicit"):
             raise ValueError("stress_advection and stress_rotation apply to stress_form 'tau' "
-                             "only (with 'tau_n' every stress term is implicit)")
+                             "only (give stress_form 'tau'; with 'tau_n', the default of "
+                             "models 2 and 3, every stress term is implicit)")
         self.stress_form = stress_form
         if not (np.isfinite(stress_weight) and stress_weight > 0):
             raise ValueError(f"stress_weight = {stress_weight!r} must be > 0")
