@@ -78,15 +78,29 @@ def _label(name: str, ds: xr.Dataset, k: int, at_t: bool) -> str:
     return label
 
 
-#: panels whose field is not grid-converged for runs without stress diffusion (models 1 and
-#: 2: docs/transient.md, "Stress"); the figures mark them instead of drawing them as physics
+#: panels of the network stress: not grid-converged for runs of the per-biomass ``tau`` form
+#: without stress diffusion (models 1 and 2: docs/transient.md, "Stress"), and within
+#: ``FRONT_BAND`` of the front dependent on the regularisation ``phi_v`` in every run
+#: (docs/model.md section 10); the figures mark both instead of drawing them as physics
 STRESS_PANELS: tuple[str, ...] = ("phi_tau_xy", "phi_tau_yy")
+#: the band behind the front where the stress depends on ``phi_v`` (docs/model.md section 10)
+FRONT_BAND = 0.1
 
 
 def stress_unconverged(ds: xr.Dataset) -> bool:
-    """Whether the run's stress is not established as grid-converged (no stress diffusion:
-    models 1 and 2)."""
-    return int(ds.attrs.get("model", 0)) in (1, 2)
+    """Whether the run's stress is not established as grid-converged: the per-biomass
+    ``tau`` form without stress diffusion (models 1 and 2; files without a ``stress_form``
+    attribute are of that form).  The conservative ``tau_n`` form converges behind the front
+    (docs/transient.md, "Conservative stress")."""
+    return (ds.attrs.get("stress_form", "tau") == "tau"
+            and int(ds.attrs.get("model", 0)) in (1, 2))
+
+
+def mark_front_band(ax: Any, y_front: float) -> None:
+    """Shade ``[y_front - FRONT_BAND, 1]``: there the stress depends on ``phi_v``."""
+    ax.axvspan(max(y_front - FRONT_BAND, 0.0), 1.0, color="0.92", lw=0, zorder=0)
+    ax.text(0.98, 0.03, r"shaded: depends on $\phi_v$", transform=ax.transAxes, fontsize=5.5,
+            va="bottom", ha="right")
 
 
 def mark_unconverged(ax: Any, names: Sequence[str]) -> None:
@@ -98,6 +112,15 @@ def mark_unconverged(ax: Any, names: Sequence[str]) -> None:
     ax.text(0.02, 0.97, "not grid-converged (faded): " + ", ".join(names),
             transform=ax.transAxes, fontsize=5.5, va="top", ha="left",
             bbox={"facecolor": "white", "edgecolor": "0.6", "lw": 0.4, "pad": 1.5})
+
+
+def _front_at(ds: xr.Dataset, t: float) -> float | None:
+    """The detected front of the snapshot nearest ``t`` (None without a grid history)."""
+    if "y_front" not in ds:
+        return None
+    k = int(np.argmin(np.abs(ds.t.values - t)))
+    yf = float(ds.y_front.values[k])
+    return yf if np.isfinite(yf) else None
 
 
 def profiles_figure(runs: Mapping[str, xr.Dataset], t: float, file: str | Path) -> list[Path]:
@@ -126,11 +149,15 @@ def profiles_figure(runs: Mapping[str, xr.Dataset], t: float, file: str | Path) 
                     alpha=0.35 if faded else 1.0, label=_label(name, ds, k, at_t))
     unconverged = list(dict.fromkeys(_run_style(n)["label"] for n, ds in runs.items()
                                      if stress_unconverged(ds)))
+    fronts = [_front_at(ds, t) for ds in runs.values()]
+    fronts = [yf for yf in fronts if yf is not None]
     for ax, f in zip(axes.flat, PANELS, strict=True):
         ax.set_ylabel(SYMBOLS[f])
         ax.set_xlim(0.0, 1.0)
         if f in STRESS_PANELS and unconverged:
             mark_unconverged(ax, unconverged)
+        if f in STRESS_PANELS and fronts:
+            mark_front_band(ax, min(fronts))
     for ax in axes[1]:
         ax.set_xlabel(r"height $y$")
     axes[1][0].set_title(r"$v^e_y$ where $\phi > 10^{-3}$ ($t = 0$ not shown)", fontsize=7)

@@ -88,9 +88,14 @@ def test_max_differences_agree_with_resampled_files(compared: Path, summary: dic
         diff = np.abs(ra[f].values[-1] - rb[f].values[-1])
         scale = float(np.max(np.abs(ra[f].values[-1])))  # two interpolation formulas: rounding
         assert at_end[f]["max"] == pytest.approx(float(diff.max()), rel=1e-9, abs=1e-13 * scale)
-    prod = np.abs(ra.phi.values[-1] * ra.tau_xy.values[-1] - rb.phi.values[-1]
-                  * rb.tau_xy.values[-1])
-    scale = float(np.max(np.abs(ra.phi.values[-1] * ra.tau_xy.values[-1])))
+    def network_xy(ds, r):  # the run's own phi tau_xy (tau_n form), else the product
+        if ds.attrs.get("stress_form") == "tau_n":
+            return resample(ds, y, ("phi_tau_xy",)).phi_tau_xy.values[-1]
+        return r.phi.values[-1] * r.tau_xy.values[-1]
+
+    na, nb = network_xy(a, ra), network_xy(b, rb)
+    prod = np.abs(na - nb)
+    scale = float(np.max(np.abs(na)))
     assert at_end["phi_tau_xy"]["max"] == pytest.approx(float(prod.max()), rel=1e-9,
                                                         abs=1e-13 * scale)
     # every common snapshot is reported, in time order
