@@ -339,6 +339,100 @@ class MixedCahnHilliardProblem(CahnHilliardProblem):
 
 
 
+class ConstantMobilityCahnHilliard(CahnHilliardProblem):
+    """Cahn-Hilliard with a *constant* mobility and the Flory-Huggins bulk energy of the
+    biofilm models (issue #18, the peer benchmark against Dedalus):
+
+        u_t = M (Gamma2 h'(u) - Gamma1 u_yy)_yy,   u_y = mu_y = 0 at both walls,
+        h'(u) = (ln u + 1)/N - ln(1 - u) - 1 + chi (1 - 2u)                           (2)
+
+    (:func:`spectral.biofilm.terms.dh`), i.e. (1) with ``m(u) = M``, ``kappa = Gamma1`` and
+    ``f' = Gamma2 h'`` (the flux form, ``D Z M D mu``, with ``u_y = 0`` in ``N2``).
+
+    ``h'`` is not a polynomial, so the implicit bulk of the base class (``f' = q(u) u + f'(0)``)
+    is replaced by its linearisation at the extrapolated state: ``L(X*) = -D Z M D
+    (diag(f''(X*)) - kappa N2)`` and ``F(X) = D Z M D (f'(X) - f''(X) X)``, consistent
+    (``F(X) - L(X) X = G(X)``) and with a non-stiff remainder.  ``bulk="explicit"`` keeps the
+    classical split with a constant ``S`` of either sign (``F = D Z M D (f'(u) - S u)``; e.g.
+    ``S = f''(mean)``, the linearisation about the mean state).
+    The Rosenbrock schemes use :meth:`full_rhs` and the exact :meth:`jacobian` (inherited:
+    ``m' = 0``).  Requires ``0 < u < 1``.
+    """
+
+    def __init__(
+        self,
+        grid: ChebyshevGrid,
+        mobility: float = 5e-8,
+        gamma1: float = 41.8336647,
+        gamma2: float = 16733.46588,
+        N: float = 1000.0,
+        chi: float = 0.65,
+        bulk: str = "implicit",
+        stabilization: float = 0.0,
+        conserve: bool = True,
+    ) -> None:
+        for name, v in (("mobility", mobility), ("gamma2", gamma2), ("N", N)):
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be > 0, got {v!r}")
+        if not (np.isfinite(chi) and np.isfinite(stabilization)):
+            raise ValueError(f"chi and stabilization must be finite, got {chi!r}, "
+                             f"{stabilization!r}")
+        # the base class checks kappa = gamma1; wells unused
+        super().__init__(grid, kappa=gamma1, bulk="explicit", conserve=conserve)
+        # any sign: S = f''(mean) < 0 inside the spinodal is the linearisation about the mean
+        self.S = float(stabilization)
+        if bulk not in ("implicit", "explicit"):
+            raise ValueError(f"bulk must be 'implicit' or 'explicit', got {bulk!r}")
+        if bulk == "implicit" and stabilization:
+            raise ValueError("stabilization applies to bulk='explicit' only")
+        self.bulk = bulk
+        # explicit bulk: L = -D Z M D (S - kappa N2) is constant (one factorisation per dt)
+        self.linear_is_constant = bulk == "explicit"
+        self.M_mob = float(mobility)
+        self.gamma1, self.gamma2 = float(gamma1), float(gamma2)
+        self.N, self.chi = float(N), float(chi)
+        self._mob = np.full(self.n, self.M_mob)
+
+    # ------------------------------------------------------------------ pointwise functions
+    def mobility(self, u: Array) -> Array:
+        return self._mob
+
+    def mobility_derivative(self, u: Array) -> Array:
+        return np.zeros(self.n)
+
+    def f(self, u: Array) -> Array:
+        from spectral.biofilm.terms import mixing_energy
+
+        return self.gamma2 * mixing_energy(u, self.N, self.chi)
+
+    def df(self, u: Array) -> Array:
+        from spectral.biofilm.terms import dh
+
+        return self.gamma2 * dh(u, self.N, self.chi)
+
+    def d2f(self, u: Array) -> Array:
+        from spectral.biofilm.terms import d2h
+
+        return self.gamma2 * d2h(u, self.N, self.chi)
+
+    def bulk_coefficient(self, X_star: Array) -> Array | float:
+        """``f''(X*)`` (implicit bulk, the linearisation) or ``S`` (explicit bulk)."""
+        return self.S if self.bulk == "explicit" else self.d2f(X_star)
+
+    def rhs(self, X: Array, t: float) -> Array:
+        b = self.S if self.bulk == "explicit" else self.d2f(X)
+        F = self.DZ @ (self.M_mob * (self.D @ (self.df(X) - b * X)))
+        s = self.source(t)
+        return F if s is None else F + s
+
+    def initial_condition(self, amplitudes: tuple[float, ...] = (0.01, 0.0, 0.005),
+                          mean: float = 0.2) -> Array:
+        """``u0 = mean + sum_k A_k cos(k pi (y - y0)/(y1 - y0))``; default the issue's
+        ``0.2 + 0.01 cos(pi y) + 0.005 cos(3 pi y)``."""
+        return super().initial_condition(amplitudes) - 0.5 + mean
+
+
+
 def _cosine_exact(grid: ChebyshevGrid) -> ExactSolution:
     s = (grid.y - grid.y0) / grid.length
     c1, c2 = np.cos(np.pi * s), np.cos(2 * np.pi * s)
