@@ -33,9 +33,6 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
-import datetime  # noqa: E402
-import platform  # noqa: E402
-import subprocess  # noqa: E402
 import time  # noqa: E402
 import timeit  # noqa: E402
 from collections.abc import Callable  # noqa: E402
@@ -44,6 +41,7 @@ from dataclasses import dataclass  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
+from benchmarks.provenance import machine_line  # noqa: E402
 from spectral.chebyshev import ChebyshevGrid  # noqa: E402
 from spectral.model_problems import CahnHilliardProblem  # noqa: E402
 from spectral.timestepping import integrate  # noqa: E402
@@ -228,16 +226,8 @@ def main() -> None:
     ap.add_argument("--budget", type=float, default=1.0, help="CPU s of a run above which "
                     "its tighter settings are skipped and it is not repeated")
     args = ap.parse_args()
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                                text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):  # pragma: no cover
-        commit = "unknown"
     print(f"# Work-precision: Rosenbrock vs solve_ivp, degenerate Cahn-Hilliard, T = {T_END}")
-    print(f"{datetime.date.today()}, commit {commit}, {platform.machine()}, {os.cpu_count()} "
-          f"cores, Python {platform.python_version()}, numpy {np.__version__}, "
-          f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}, best of {args.repeat} "
-          f"interleaved repeats")
+    print(machine_line("OPENBLAS_NUM_THREADS", args.repeat, "interleaved repeats"), flush=True)
     for M in args.M:
         p = CahnHilliardProblem(ChebyshevGrid(M), kappa=1e-3)
         u0 = p.initial_condition()

@@ -43,9 +43,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
-import datetime  # noqa: E402
 import json  # noqa: E402
-import platform  # noqa: E402
 import subprocess  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable  # noqa: E402
@@ -55,6 +53,7 @@ from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from benchmarks.provenance import machine_line  # noqa: E402
 from spectral.biofilm.terms import d2h  # noqa: E402
 from spectral.chebyshev import ChebyshevGrid  # noqa: E402
 from spectral.model_problems import ConstantMobilityCahnHilliard  # noqa: E402
@@ -296,16 +295,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="interpreter of a venv with dedalus 3 (never a project dependency)")
     ap.add_argument("--quick", action="store_true", help="a few settings, for a smoke run")
     args = ap.parse_args(argv)
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                                text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):  # pragma: no cover
-        commit = "unknown"
     print(f"# Peers: Dedalus 3 vs ours, constant-mobility Cahn-Hilliard, T = {T_END:g}")
-    print(f"{datetime.date.today()}, commit {commit}, {platform.machine()}, {os.cpu_count()} "
-          f"cores, Python {platform.python_version()}, numpy {np.__version__}, "
-          f"OMP_NUM_THREADS={os.environ['OMP_NUM_THREADS']}, best of {args.repeat} "
-          "interleaved rounds", flush=True)
+    print(machine_line("OMP_NUM_THREADS", args.repeat, "interleaved rounds"), flush=True)
     skip = dedalus_available(args.dedalus_python)
     if skip:
         print(f"Dedalus side skipped: {skip}", flush=True)
