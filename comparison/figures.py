@@ -88,12 +88,11 @@ FRONT_BAND = 0.1
 
 
 def stress_unconverged(ds: xr.Dataset) -> bool:
-    """Whether the run's stress is not established as grid-converged: the per-biomass
-    ``tau`` form without stress diffusion (models 1 and 2; files without a ``stress_form``
-    attribute are of that form).  The conservative ``tau_n`` form converges behind the front
-    (docs/transient.md, "Conservative stress")."""
-    return (ds.attrs.get("stress_form", "tau") == "tau"
-            and int(ds.attrs.get("model", 0)) in (1, 2))
+    """Whether the run's stress is not established as grid-converged: no stress diffusion
+    (models 1 and 2).  Model 2's conservative ``tau_n`` stress is within ~1 % behind the
+    front of fig1 to t = 20, but at t = 200 it oscillates on the grid scale in the front
+    band (docs/transient.md, "Conservative stress"), so it stays marked."""
+    return int(ds.attrs.get("model", 0)) in (1, 2)
 
 
 def mark_front_band(ax: Any, y_front: float) -> None:
@@ -149,7 +148,7 @@ def profiles_figure(runs: Mapping[str, xr.Dataset], t: float, file: str | Path) 
                     alpha=0.35 if faded else 1.0, label=_label(name, ds, k, at_t))
     unconverged = list(dict.fromkeys(_run_style(n)["label"] for n, ds in runs.items()
                                      if stress_unconverged(ds)))
-    fronts = [_front_at(ds, t) for ds in runs.values()]
+    fronts = [_front_at(ds, t) for ds in runs.values() if _snapshot_for(ds, t)[1]]
     fronts = [yf for yf in fronts if yf is not None]
     for ax, f in zip(axes.flat, PANELS, strict=True):
         ax.set_ylabel(SYMBOLS[f])
