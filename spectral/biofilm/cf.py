@@ -32,10 +32,14 @@ LONG_NAMES: dict[str, str] = {
     "vx": "x component of the average velocity",
     "ve": "excess biomass velocity v^e_y = -Lambda d_y mu",
     "ve_c": "stress velocity: ve phi^2/(phi^2 + phi_v^2), the velocity the stress equations see",
-    "tau_xx": "network stress tau_xx (per unit biomass)",
-    "tau_xy": "network stress tau_xy (per unit biomass)",
-    "tau_yy": "network stress tau_yy (per unit biomass)",
-    "tau_zz": "network stress tau_zz (per unit biomass)",
+    "tau_xx": "network stress tau_xx per unit biomass (stress_form tau_n: phi_tau_xx "
+              "phi/(phi^2 + phi_v^2))",
+    "tau_xy": "network stress tau_xy per unit biomass (stress_form tau_n: phi_tau_xy "
+              "phi/(phi^2 + phi_v^2))",
+    "tau_yy": "network stress tau_yy per unit biomass (stress_form tau_n: phi_tau_yy "
+              "phi/(phi^2 + phi_v^2))",
+    "tau_zz": "network stress tau_zz per unit biomass (stress_form tau_n: phi_tau_zz "
+              "phi/(phi^2 + phi_v^2))",
     "phi_tau_xx": "network stress phi tau_xx (per unit mixture volume; tau_n of (3.4))",
     "phi_tau_xy": "network stress phi tau_xy (per unit mixture volume; tau_n of (3.4))",
     "phi_tau_yy": "network stress phi tau_yy (per unit mixture volume; tau_n of (3.4))",
