@@ -54,6 +54,7 @@ from typing import Any  # noqa: E402
 import numpy as np  # noqa: E402
 
 from benchmarks.provenance import machine_line  # noqa: E402
+from benchmarks.work_precision_rosenbrock import half_decades  # noqa: E402
 from spectral.biofilm.terms import d2h  # noqa: E402
 from spectral.chebyshev import ChebyshevGrid  # noqa: E402
 from spectral.model_problems import ConstantMobilityCahnHilliard  # noqa: E402
@@ -98,15 +99,6 @@ def make_problem(M: int, **kw: Any) -> ConstantMobilityCahnHilliard:
     p = parameters()
     return ConstantMobilityCahnHilliard(ChebyshevGrid(M), mobility=p["M"], gamma1=p["Gamma1"],
                                         gamma2=p["Gamma2"], N=p["N"], chi=p["chi"], **kw)
-
-
-def half_decades(lo: int, hi: int) -> list[float]:
-    out = []
-    for k in range(lo, hi + 1):
-        out.append(10.0**-k)
-        if k < hi:
-            out.append(10.0 ** -(k + 0.5))
-    return out
 
 
 def our_cases(M: int, quick: bool) -> list[Case]:
