@@ -265,3 +265,21 @@ def test_a_killed_run_keeps_its_snapshots(tmp_path):
     assert list(ds.t.values) == [0.0, 1.0] and ds.attrs["status"] == "running"
     assert np.array_equal(ds.phi.values[:, 0], [1.0, 2.0])
     assert np.isnan(ds.max_phi.values).all()  # never written: NaN, not garbage
+
+
+def test_single_grid_keeps_the_mass_budget_to_rounding(tmp_path):
+    """The single grid restores ``int phi - Q`` after every step (``conserve_mass``): with
+    growth on, 500 steps keep the budget to 1e-13 relative (it drifted by ~1e-12 per step,
+    6e-10 by t = 5, before).  The correction is a shift of ``phi`` by the drift, nothing
+    when there is none, and off unless asked for (the front grid keeps 4e-12 without it)."""
+    from spectral.biofilm.problem import BiofilmProblem
+
+    p = make_parameters("fig1", {"w": 0.05})
+    ds = run(2, p, M=64, t_end=5.0, dt=0.01, save_every=1.0, quiet=True,
+             out=tmp_path / "a.nc")
+    assert np.max(np.abs(ds.mass_budget_error.values)) < 1e-13
+    assert float(ds.growth_integral.values[-1]) > 1e-6 * float(ds.mass.values[0])
+    pb = BiofilmProblem(2, p, 64, conserve_mass=True)
+    X = np.linspace(0.1, 0.2, pb.size)
+    assert np.array_equal(BiofilmProblem(2, p, 64).enforce_invariants(X, X), X)
+    assert np.allclose(pb.enforce_invariants(X, X), X, rtol=0, atol=1e-15)

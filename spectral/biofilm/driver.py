@@ -221,7 +221,7 @@ def run(
         return BiofilmProblem(model, params, opts.M, safeguards=safeguards,
                               subsystem=opts.subsystem, grid=g,
                               stress_rotation=opts.stress_rotation, error_fields=error_fields,
-                              stress_form=stress_form,
+                              stress_form=stress_form, conserve_mass=opts.grid == "single",
                               stress_weight=opts.stress_weight)
 
     problem = make_problem(grid)

@@ -140,6 +140,7 @@ class BiofilmProblem(Problem):
         error_fields: Sequence[str] = ERROR_FIELDS,
         stress_form: str = "tau",
         stress_weight: float = 1.0,
+        conserve_mass: bool = False,
     ) -> None:
         """``grid`` replaces the default ``ChebyshevGrid(M)`` by any grid with the same
         interface (``y`` ascending, ``n``, ``D(1)``, ``weights``, ``to_coeffs``, ``tail``,
@@ -185,6 +186,8 @@ class BiofilmProblem(Problem):
                              "only (give stress_form 'tau'; with 'tau_n', the default of "
                              "models 2 and 3, every stress term is implicit)")
         self.stress_form = stress_form
+        #: restore the mass budget ``int phi - Q`` after every step (:meth:`enforce_invariants`)
+        self.conserve_mass = bool(conserve_mass)
         if not (np.isfinite(stress_weight) and stress_weight > 0):
             raise ValueError(f"stress_weight = {stress_weight!r} must be > 0")
         self.stress_weight = float(stress_weight)
@@ -652,6 +655,20 @@ class BiofilmProblem(Problem):
         if self.subsystem == "full":
             out.update(self.stress(X))
             out.update({f"phi_{k}": v for k, v in self.network_stress(X).items()})
+        return out
+
+    def enforce_invariants(self, X: Array, X_ref: Array) -> Array:
+        """With ``conserve_mass``: ``X`` with the budget ``int phi dy - Q`` of ``X_ref``
+        restored by a constant shift of ``phi`` (the schemes keep it exactly in exact
+        arithmetic; the LU solve of the stiff biomass block does not: measured on the single
+        grid, fig1 with growth off, M = 96, dt = 0.01, a drift of 7e-10 relative by t = 5).
+        A constant keeps both boundary conditions of ``phi`` and changes no flux."""
+        if not self.conserve_mass:
+            return X
+        sl = self.slices["phi"]
+        drift = (self.weights @ X[sl] - X[self.iQ]) - (self.weights @ X_ref[sl] - X_ref[self.iQ])
+        out = np.array(X, dtype=float)
+        out[sl] -= drift / float(np.sum(self.weights))
         return out
 
     def mass(self, X: Array) -> float:
