@@ -10,6 +10,7 @@ from symbolic import linearisation as ln
 from symbolic import models as md
 from symbolic.notation import FIELDS, STRESS_COMPONENTS, P, S
 from symbolic.parameters import ParameterError
+from tests.symbolic_rows import jet_of
 
 y = sp.Symbol("y")
 
@@ -20,17 +21,6 @@ PARAMS = {
     "G": 2.3, "phi_v": 0.37,
 }
 BASE = {"phi0": 0.27, "c0": 0.8}
-
-
-def _jet_of(name: str):
-    """``'tau_xy_yy' -> ('tau_xy', 2, 0)``; ``None`` for non-field symbols."""
-    for f in sorted(FIELDS, key=len, reverse=True):
-        if name == f:
-            return f, 0, 0
-        if name.startswith(f + "_") and set(name[len(f) + 1:]) <= {"y", "t"}:
-            suffix = name[len(f) + 1:]
-            return f, suffix.count("y"), suffix.count("t")
-    return None
 
 
 def numerical_linearisation(model: int, state: str, n: int, s_val: float, h: float = 1e-5):
@@ -63,7 +53,7 @@ def numerical_linearisation(model: int, state: str, n: int, s_val: float, h: flo
             for sign in (1, -1):
                 args = []
                 for q in syms:
-                    jet = _jet_of(q.name)
+                    jet = jet_of(q.name)
                     if jet is None:
                         args.append(PARAMS[q.name])
                         continue

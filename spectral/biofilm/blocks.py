@@ -104,10 +104,6 @@ class BlockFactorization:
                 done[key] = lu
                 self.parts.append((s, lu))
 
-    def parts_by_start(self) -> list[tuple[int, object]]:
-        """``(first row, factor)`` of every block (a diagonal or LAPACK ``getrf`` factors)."""
-        return [(int(s.start), f) for s, f in self.parts]
-
     def solve(self, R: Array) -> Array:
         R = np.asarray(R, dtype=float)
         X = np.empty_like(R)
@@ -304,20 +300,21 @@ class TriangularFactorization:
     def __init__(self, op: TriangularCoupledOperator, a: float, mass: Array, h: float) -> None:
         self.op, self.h = op, h
         self.base = BlockFactorization(op.base, a, mass, h)
-        self._parts = dict(self.base.parts_by_start())
 
     def solve(self, R: Array) -> Array:
+        """Forward substitution: the blocks in order, each coupled block with ``h C X`` of
+        the earlier blocks (already solved) moved to its right-hand side."""
         R = np.asarray(R, dtype=float)
-        X = self.base.solve(R)
-        by_block: dict[int, list[tuple[slice, slice, Array]]] = {}
+        X = np.empty_like(R)
+        by_start: dict[int, list[tuple[slice, slice, Array]]] = {}
         for r, c, m in self.op.couplings:
-            by_block.setdefault(self.op._block_of(r), []).append((r, c, m))
-        for k in sorted(by_block):  # forward substitution, block by block
-            lo, hi = int(self.op.offsets[k]), int(self.op.offsets[k + 1])
-            rhs = R[lo:hi].copy()
-            for r, c, m in by_block[k]:
-                rhs[r.start - lo:r.stop - lo] -= self.h * (m @ X[c])
-            f = self._parts[lo]
-            X[lo:hi] = rhs / f if isinstance(f, np.ndarray) else dgetrs(f[0], f[1], rhs,
-                                                                        trans=1)[0]
+            by_start.setdefault(int(self.op.offsets[self.op._block_of(r)]), []).append((r, c, m))
+        for s, f in self.base.parts:
+            rhs = R[s]
+            if s.start in by_start:
+                rhs = rhs.copy()
+                for r, c, m in by_start[s.start]:
+                    rhs[r.start - s.start:r.stop - s.start] -= self.h * (m @ X[c])
+            X[s] = rhs / f if isinstance(f, np.ndarray) else dgetrs(f[0], f[1], rhs,
+                                                                    trans=1)[0]
         return X
