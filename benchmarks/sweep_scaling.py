@@ -26,7 +26,6 @@ running: the 1-vs-2-worker ratios are not the machine's, rerun when quiet)::
 from __future__ import annotations
 
 import argparse
-import logging
 import math
 import os
 import tempfile
@@ -81,7 +80,9 @@ def _sweep(spec: dict, client) -> float:
 
 
 def main() -> None:
-    from distributed import Client, LocalCluster
+    from distributed import Client
+
+    from sweep.runner import local_cluster
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--eigs-points", type=int, default=256)
@@ -105,9 +106,7 @@ def main() -> None:
     rows = []
     for workers in (1, 2):  # (the loop is timed again after the clusters: the min is kept)
         t0 = time.perf_counter()
-        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                          dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
-                Client(cluster) as client:
+        with local_cluster(workers) as cluster, Client(cluster) as client:
             for _ in range(workers):  # every worker warm for every command
                 for s in warm.values():
                     client.run(_loop, s)

@@ -9,8 +9,8 @@ Everything a collocation code needs lives here:
   independent construction in coefficient space through :mod:`numpy.polynomial.chebyshev`);
 * Clenshaw-Curtis quadrature weights (Trefethen, *Spectral Methods in MATLAB*, ``clencurt.m``);
 * barycentric interpolation (Berrut & Trefethen, SIAM Review 46, 2004, eq. (5.2));
-* values <-> Chebyshev coefficients by a fast DCT-I (pyfftw when importable, scipy.fft
-  otherwise) or by the explicit transform matrices;
+* values <-> Chebyshev coefficients by a fast DCT-I (cached pyfftw plans when importable,
+  scipy.fft otherwise) or by the explicit transform matrices;
 * a resolution diagnostic: the relative size of the last few Chebyshev coefficients.
 
 References: L. N. Trefethen, *Spectral Methods in MATLAB* (SIAM 2000), ch. 6 and 12;
@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import functools
 import importlib.util
+import threading
 import warnings
 from collections.abc import Callable
 from typing import Any, Literal
@@ -30,10 +31,9 @@ import numpy.polynomial.chebyshev as npcheb
 import scipy.fft
 from numpy.typing import ArrayLike, NDArray
 
-# pyfftw is imported on the first pyfftw transform, not here: its interfaces import dask.array
-# when dask is installed (~1.5 s of every `biofilm` start, measured with -X importtime)
+# pyfftw is imported on the first pyfftw transform, not here (its interfaces import dask.array
+# when dask is installed: ~1.5 s of every `biofilm` start, measured with -X importtime)
 _HAVE_PYFFTW = importlib.util.find_spec("pyfftw") is not None
-_pyfftw_fft: Any = None
 
 Array = NDArray[np.float64]
 Backend = Literal["pyfftw", "scipy"]
@@ -57,20 +57,35 @@ def available_dct_backends() -> tuple[Backend, ...]:
     return ("pyfftw", "scipy") if _HAVE_PYFFTW else ("scipy",)
 
 
-def _pyfftw_dct(*args: Any, **kwargs: Any) -> Array:
-    """``pyfftw.interfaces.scipy_fft.dct`` (interfaces cache on), imported on first use;
-    scipy.fft's where the import fails."""
-    global _pyfftw_fft
-    if _pyfftw_fft is None:
-        try:
-            import pyfftw
-            import pyfftw.interfaces.scipy_fft as interfaces
+@functools.lru_cache(maxsize=64)
+def _fftw_plan(shape: tuple[int, ...], axis: int) -> Any:
+    """A DCT-I plan of pyfftw (``FFTW_REDFT00``) on aligned buffers of ``shape`` along
+    ``axis``, made once per shape (the cache).  ``FFTW_ESTIMATE``, the planner effort of
+    pyfftw's interfaces: the results are bitwise theirs (tests/test_chebyshev.py), and
+    deterministic (``FFTW_MEASURE`` picks an algorithm by timing it, so its rounding may differ
+    from one process to the next).  Why plans: benchmarks/dct_benchmark.py (benchmarks/README.md,
+    "Chebyshev transforms") measures the interfaces at 0.5-1.0x the speed of scipy.fft and a
+    prebuilt plan at 1-15x (the ~20 us of a call's planning and wrapping saved)."""
+    import pyfftw
 
-            pyfftw.interfaces.cache.enable()
-            _pyfftw_fft = interfaces
-        except ImportError:  # pragma: no cover - a broken installation
-            _pyfftw_fft = scipy.fft
-    return _pyfftw_fft.dct(*args, **kwargs)
+    a = pyfftw.empty_aligned(shape, dtype="float64")
+    b = pyfftw.empty_aligned(shape, dtype="float64")
+    return pyfftw.FFTW(a, b, axes=(axis,), direction="FFTW_REDFT00", flags=("FFTW_ESTIMATE",),
+                       threads=1)
+
+
+_FFTW_LOCK = threading.Lock()  # a plan's buffers are shared: one transform at a time
+
+
+def _pyfftw_dct(x: Array, type: int = 1, axis: int = 0) -> Array:
+    """The DCT-I of ``x`` along ``axis`` through a cached pyfftw plan (:func:`_fftw_plan`)."""
+    if type != 1:  # pragma: no cover - only the DCT-I is used
+        raise ValueError(f"only the DCT-I is planned, not type {type}")
+    plan = _fftw_plan(x.shape, axis % x.ndim)
+    with _FFTW_LOCK:
+        plan.input_array[...] = x
+        plan()
+        return plan.output_array.copy()
 
 
 def _dct1_function(backend: Backend) -> Callable[..., Array]:

@@ -40,6 +40,15 @@ from sweep.spec import load_spec
 #: BLAS threads of the worker processes (the matrices are small; threads only contend).
 WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
+#: dask's nanny starts its workers with ``MALLOC_TRIM_THRESHOLD_=65536`` by default
+#: (``distributed.nanny.pre-spawn-environ``), and writes it into this process's environment.
+#: Setting it at all switches off glibc's dynamic mmap threshold, so that every large numpy
+#: temporary is mapped and unmapped again: measured 2026-12-22, a ``run`` point of
+#: benchmarks/sweep_scaling.py took 3.3-4.7 s with it against 2.4-2.7 s without (4 points,
+#: 4 repeats each, one process).  Our own LocalCluster leaves it unset (unless the user's
+#: environment sets it); a cluster of the user's is the user's (README, "Sweeps").
+UNSET_PRE_SPAWN = ("MALLOC_TRIM_THRESHOLD_",)
+
 #: More distinct parameter sets than this are built on the cluster (validation before any
 #: point is submitted; ~0.2 s of sympy each in :func:`symbolic.parameters.make_parameters`).
 PARALLEL_PARAMETER_SETS = 32
@@ -51,7 +60,7 @@ INDEX_INTERVAL = 1.0
 @contextmanager
 def _client(client: Any, scheduler: str | None, workers: int | None,
             threads_per_worker: int) -> Iterator[Any]:
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     if client is not None:
         yield client
@@ -69,10 +78,23 @@ def _client(client: Any, scheduler: str | None, workers: int | None,
     if threads_per_worker < 1:
         raise SweepError(f"threads_per_worker must be >= 1, got {threads_per_worker}")
     n = workers or max(1, os.cpu_count() or 1)
-    with LocalCluster(n_workers=n, threads_per_worker=threads_per_worker, processes=True,
-                      dashboard_address=":0", silence_logs=logging.ERROR,
-                      env=WORKER_ENV) as cluster, Client(cluster) as c:
+    with local_cluster(n, threads_per_worker) as cluster, Client(cluster) as c:
         yield c
+
+
+@contextmanager
+def local_cluster(workers: int, threads_per_worker: int = 1) -> Iterator[Any]:
+    """The :class:`~distributed.LocalCluster` of :func:`sweep` (and of
+    benchmarks/sweep_scaling.py): ``workers`` processes of ``threads_per_worker`` threads,
+    BLAS single-threaded (:data:`WORKER_ENV`), :data:`UNSET_PRE_SPAWN` unset, logs quiet."""
+    import dask
+    from distributed import LocalCluster
+
+    unset = {f"distributed.nanny.pre-spawn-environ.{k}": None for k in UNSET_PRE_SPAWN}
+    with dask.config.set(unset), LocalCluster(
+            n_workers=workers, threads_per_worker=threads_per_worker, processes=True,
+            dashboard_address=":0", silence_logs=logging.ERROR, env=WORKER_ENV) as cluster:
+        yield cluster
 
 
 def _progress(total: int, initial: int, quiet: bool) -> Any:

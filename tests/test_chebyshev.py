@@ -187,6 +187,26 @@ def test_pyfftw_and_scipy_backends_agree(M: int) -> None:
     assert np.abs(a.from_coeffs(c) - b.from_coeffs(c)).max() <= 1e-13
 
 
+@pytest.mark.skipif(
+    "pyfftw" not in chebyshev.available_dct_backends(), reason="pyfftw not installed"
+)
+def test_cached_pyfftw_plans_are_bitwise_the_interfaces() -> None:
+    """The cached plans (chebyshev._fftw_plan) changed no result: bitwise the DCT-I of
+    pyfftw's interfaces used before, for one and several fields, along either axis, for
+    non-contiguous input, and the same again on a second call (the plan's buffers reused)."""
+    import pyfftw.interfaces.scipy_fft as interfaces
+
+    rng = np.random.default_rng(5)
+    for shape, axis in (((65,), 0), ((129, 7), 0), ((3, 97), 1), ((257, 2), 0)):
+        x = rng.standard_normal(shape)
+        for arr in (x, x[::-1] if axis == 0 else x[:, ::-1]):
+            want = interfaces.dct(np.ascontiguousarray(arr), type=1, axis=axis)
+            for _ in range(2):
+                got = chebyshev.dct1(arr, axis=axis, backend="pyfftw")
+                assert np.array_equal(got, want)
+    assert chebyshev.dct1(x, axis=-1, backend="pyfftw").shape == x.shape
+
+
 # --------------------------------------------------------------------- interpolation
 @pytest.mark.parametrize("y0, y1", INTERVALS)
 @pytest.mark.parametrize("M", [4, 17, 40])

@@ -176,16 +176,36 @@ def test_a_full_disk_keeps_every_snapshot_written(tmp_path):
         assert "failed: NetCDF: HDF error (0 kB free" in r.stderr
         ds = open_run(out)
         n = ds.sizes["t"]
-        # every snapshot written before the failure, or, when the rewrite of the file from
-        # memory itself runs out of room, as many as fit and a message that says so (which of
-        # the two depends on where the disk fills: 19 of 20 here since the phi_tau_* variables)
-        m = re.search(r"keeps only the first (\d+) of the (\d+) snapshots written", r.stderr)
-        if m is None:
-            assert n >= 3 and ds.attrs["status"].startswith(f"failed: writing snapshot {n} ")
-            assert f"keeps the {n} snapshots before" in r.stderr
-        else:
-            assert int(m.group(1)) == n >= 3 and int(m.group(2)) > n
+        # every snapshot written before the failure: the writer's disk reserve
+        # (output.DiskReserve) makes room for the rewrite (without it: 19 of 20 kept here)
+        assert "keeps only the first" not in r.stderr
+        assert n >= 3 and ds.attrs["status"].startswith(f"failed: writing snapshot {n} ")
+        assert f"keeps the {n} snapshots before" in r.stderr
         assert np.all(np.isfinite(ds.phi.values)) and list(mnt.iterdir()) == [out]
+    finally:
+        subprocess.run(["umount", str(mnt)], capture_output=True)
+
+
+def test_the_disk_reserve_holds_its_space_until_released(tmp_path):
+    """output.DiskReserve takes its bytes from the filesystem, leaves no file behind, and gives
+    the space back on release (a 2 MB tmpfs: its free space is this process's alone)."""
+    mnt = tmp_path / "reserve"
+    if not _tmpfs(mnt, "2m"):
+        pytest.skip("mounting a tmpfs is not permitted here")
+    try:
+        def free() -> int:
+            st = os.statvfs(mnt)
+            return st.f_bavail * st.f_frsize
+
+        before = free()
+        reserve = output.DiskReserve(mnt, 1 << 20)
+        assert reserve.nbytes == 1 << 20 and before - free() >= 1 << 20
+        assert list(mnt.iterdir()) == []
+        reserve.release()
+        reserve.release()  # idempotent
+        assert free() == before
+        too_big = output.DiskReserve(mnt, 4 << 20)  # more than the disk: no reserve, no error
+        assert too_big.nbytes == 0 and free() == before
     finally:
         subprocess.run(["umount", str(mnt)], capture_output=True)
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import copy
 import json
-import logging
 import os
 import shutil
 import signal
@@ -49,12 +48,27 @@ RUN_SPEC = {
 
 @pytest.fixture(scope="module")
 def client():
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
-            Client(cluster) as c:
+    from sweep.runner import local_cluster
+
+    with local_cluster(2) as cluster, Client(cluster) as c:
         yield c
+
+
+def test_the_workers_keep_glibcs_dynamic_mmap_threshold(client):
+    """sweep's LocalCluster does not start its workers with dask's default
+    MALLOC_TRIM_THRESHOLD_ (sweep.runner.UNSET_PRE_SPAWN: ~40 % slower runs), nor does it
+    write it into this process's environment; BLAS is single-threaded there."""
+    from sweep.runner import UNSET_PRE_SPAWN, WORKER_ENV
+
+    def env() -> dict:
+        return {k: os.environ.get(k) for k in (*UNSET_PRE_SPAWN, *WORKER_ENV)}
+
+    for got in client.run(env).values():
+        assert all(got[k] is None for k in UNSET_PRE_SPAWN)
+        assert all(got[k] == v for k, v in WORKER_ENV.items())
+    assert all(os.environ.get(k) is None for k in UNSET_PRE_SPAWN)
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,11 @@ the end anyway) and then writes the file again, with the snapshots before the fa
 first ``NetCDF: HDF error`` the file on disk no longer opens in another process, closing it
 fails too, and HDF5 keeps its descriptor open, so the space of the broken file is freed only
 once that descriptor is released (:func:`release_descriptors`).  Rewritten in one go, the
-snapshots before the failure took 202.8 kB where the broken file had held 205.1 kB.
+snapshots before the failure took 202.8 kB where the broken file had held 205.1 kB; but the
+rewrite did not always fit (19 of 20 snapshots kept, in the test of
+tests/test_reliability.py), so the writer holds a reserve of disk space (:class:`DiskReserve`,
+:data:`RESERVE_SNAPSHOTS` snapshots plus :data:`RESERVE_BYTES`) from the start of the run, and
+gives it back before the rewrite.
 """
 
 from __future__ import annotations
@@ -47,6 +51,39 @@ MONITORS: tuple[str, ...] = (
     "dt",
     "steps",
 )
+
+
+#: the disk space held back for the rewrite after a write failure: this many snapshots ...
+RESERVE_SNAPSHOTS = 2
+#: ... plus this many bytes (the netCDF/HDF5 header and metadata)
+RESERVE_BYTES = 64 * 1024
+
+
+class DiskReserve:
+    """Disk space held back next to the output file: an anonymous file (unlinked when made,
+    so nothing is left behind even after SIGKILL) with ``nbytes`` allocated.  :meth:`release`
+    frees it, so that the rewrite after a full disk has room.  Where the space cannot be
+    allocated (a full disk already, no ``posix_fallocate``), the reserve holds what it could
+    write (possibly nothing) and the run goes on."""
+
+    def __init__(self, directory: str | Path, nbytes: int) -> None:
+        self.nbytes = 0
+        self._fd: int | None = None
+        try:
+            self._fd = os.open(directory, os.O_TMPFILE | os.O_RDWR, 0o600)
+        except (AttributeError, OSError):  # no O_TMPFILE here (not Linux, or the filesystem)
+            return
+        try:
+            os.posix_fallocate(self._fd, 0, int(nbytes))
+            self.nbytes = int(nbytes)
+        except (AttributeError, OSError):
+            self.release()
+
+    def release(self) -> None:
+        """Give the space back (idempotent)."""
+        fd, self._fd = self._fd, None
+        if fd is not None:
+            os.close(fd)
 
 
 class OutputExistsError(FileExistsError):
@@ -235,6 +272,14 @@ class SnapshotWriter:
         self._remaps: Sequence[tuple[float, float, float]] = ()
         self._file: netCDF4.Dataset | None = None
         self._file = self._guard("creating", self._create, self.path)
+        #: disk space for the rewrite after a failure (given back by :meth:`close`)
+        self.reserve = DiskReserve(self.path.parent, self.reserve_bytes())
+
+    def reserve_bytes(self) -> int:
+        """:data:`RESERVE_SNAPSHOTS` snapshots (every variable along ``t``) plus
+        :data:`RESERVE_BYTES`."""
+        per_snapshot = 8 * (1 + len(self.fields) * self.y.size + len(MONITORS))
+        return RESERVE_SNAPSHOTS * per_snapshot + RESERVE_BYTES
 
     # ------------------------------------------------------------------ layout
     def _variables(self) -> list[tuple[str, tuple[str, ...]]]:
@@ -337,6 +382,7 @@ class SnapshotWriter:
 
     def _close(self, status: str, **attrs: Any) -> None:
         self._closed = True
+        self.reserve.release()
         from spectral.biofilm.monitors import stress_warning
 
         final: dict[str, Any] = {}
