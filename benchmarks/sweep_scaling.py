@@ -11,16 +11,25 @@ and the index/``sweep.nc`` writing, not of the start-up (reported separately).  
 loop is timed before and after the clusters (the faster is kept).  A timing, never a
 pass/fail; the machine is shared, so run it when it is quiet (``uptime``).
 
-Measured 2026-12-18 on the shared 2-core machine under a load average of ~5 (other jobs
-running: the 1-vs-2-worker ratios are not the machine's, rerun when quiet)::
+Measured 2026-12-22 on dbf699b, the 2-core machine quiet (load average < 1.3, nothing else
+running), two runs one after the other::
 
     sweep                            loop  1 worker  2 workers  speed-up
-    eigs, 256 points, n=16          61.96    119.28      56.06     2.13x
-    run, 16 points, t=5             37.51     21.04      26.02     0.81x
-    dispersion, 200 points           1.04      5.68       4.49     1.27x
+    eigs, 256 points, n=16           7.78     13.50       6.50     2.08x
+    run, 16 points, t=5              8.83     10.11       5.43     1.86x
+    dispersion, 200 points           0.15      1.07       1.13     0.95x
+    overhead of the Dask path per point (1 worker, dispersion points of 0.7 ms): 4.6 ms
 
-    overhead of the Dask path per point (1 worker, dispersion points of 5.2 ms): 23.2 ms
-    (9.7 ms in an earlier run at a load of ~8 with 64 eigs points; target < 50 ms)
+    eigs, 256 points, n=16           9.02     12.02       7.24     1.66x
+    run, 16 points, t=5             11.16     14.75       5.67     2.60x
+    dispersion, 200 points           0.14      1.39       1.36     1.02x
+    overhead of the Dask path per point (1 worker, dispersion points of 0.7 ms): 6.2 ms
+
+The ``run`` sweep on 2 workers against the plain loop: 1.63x and 1.97x.  Before dbf699b the
+workers ran with dask's ``MALLOC_TRIM_THRESHOLD_=65536`` (sweep/runner.py,
+``UNSET_PRE_SPAWN``): the same quiet machine gave 1.32x for the ``run`` sweep (loop 8.93 s,
+1 worker 13.88 s, 2 workers 10.49 s).  A single worker is still slower than the loop per
+``eigs`` point (~20 ms more; the dispersion overhead row says 5-6 ms of it is Dask's).
 """
 
 from __future__ import annotations
