@@ -19,7 +19,8 @@ FLAGS = {
     "save time": "--save-times", "dt": "--dt", "rtol": "--rtol", "atol": "--atol",
     "graded": "--graded", "front_courant": "--front-courant", "error_fields": "--error-fields",
     "stress_rotation": "--stress-rotation", "stress_form": "--stress-form",
-    "stress_rtol": "--stress-rtol", "scheme": "--scheme", "grid": "--grid", "M": "--n",
+    "stress_rtol": "--stress-rtol", "stress_coefficients": "--stress-coefficients",
+    "stress_filter": "--stress-filter", "scheme": "--scheme", "grid": "--grid", "M": "--n",
 }
 
 #: dense (M+1) x (M+1) matrices of a run, measured: the peak memory of a single-grid run grew
@@ -124,6 +125,14 @@ def add_run(sub: Any) -> None:
     p.add_argument("--stress-rtol", type=float, default=None, metavar="RTOL",
                    help="tolerance of the stress in adaptive steps, when it is in "
                    "--error-fields (default: --rtol)")
+    p.add_argument("--stress-coefficients", choices=["new", "extrapolated"], default="new",
+                   help="tau_n form: the coefficients of the stress equations (transport, "
+                   "stretching, rotation, sources) from the phi, c, vx of the step itself "
+                   "(new, default) or from the extrapolated state (extrapolated)")
+    p.add_argument("--stress-filter", type=float, default=None, metavar="ORDER",
+                   help="tau_n form: the order of the exponential filter "
+                   "applied to the stress after every step (default 32 on the front grid; 0: off, "
+                   "the default on the single grid)")
     p.add_argument("--grid", choices=["front", "single"], default="front",
                    help="front: Chebyshev grid mapped to follow the biofilm front (default); "
                    "single: one plain Chebyshev grid")
@@ -185,6 +194,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             rtol=args.rtol, atol=args.atol, error_fields=args.error_fields,
             front_courant=args.front_courant, stress_rotation=args.stress_rotation,
             stress_form=args.stress_form, stress_rtol=args.stress_rtol,
+            stress_coefficients=args.stress_coefficients, stress_filter=args.stress_filter,
         )
         ds = run(args.model, params, options, out=args.out, overwrite=args.overwrite,
                  quiet=args.quiet, command_line="biofilm " + " ".join(args.argv))

@@ -414,3 +414,29 @@ def check_resolution(
             stacklevel=2,
         )
     return tail
+
+
+#: the default strength of :func:`exponential_filter`: ``-ln(eps)``, so that the top mode is
+#: damped to machine precision
+FILTER_STRENGTH = float(-np.log(np.finfo(float).eps))
+
+
+@functools.lru_cache(maxsize=16)
+def exponential_filter(M: int, order: float, strength: float = FILTER_STRENGTH) -> Array:
+    """The matrix of the exponential filter on ``M + 1`` CGL values (cached, read-only): the
+    Chebyshev coefficient ``a_k`` is multiplied by ``sigma(k/M) = exp(-strength (k/M)^order)``.
+
+    The filter of Vandeven (J. Sci. Comput. 6, 1991) and Hesthaven & Kirby (Math. Comp. 77,
+    2008), as used for spectral methods with unresolved features (Gottlieb & Hesthaven, J.
+    Comput. Appl. Math. 128, 2001, section 5; Hesthaven, Gottlieb & Gottlieb, *Spectral
+    methods for time-dependent problems*, ch. 10): it changes a function whose coefficients
+    beyond ``k`` are below ``delta`` by at most ``delta`` there and by
+    ``1 - sigma(k/M) ~ strength (k/M)^order`` below (``order = 32``: ``8e-9`` at ``k = M/2``),
+    and it removes the grid-scale modes that an unresolved layer feeds."""
+    g = ChebyshevGrid(check_M(M))
+    if not (np.isfinite(order) and order > 0):
+        raise ValueError(f"filter order = {order!r} must be > 0")
+    sigma = np.exp(-float(strength) * (np.arange(M + 1) / M) ** float(order))
+    F = g.vandermonde() @ (sigma[:, None] * g.coeffs_matrix())
+    F.setflags(write=False)
+    return F

@@ -116,3 +116,38 @@ def test_options_of_the_tau_form_are_refused_with_tau_n():
         BiofilmProblem(2, _params(), 32, stress_form="tau_n", stress_rotation="implicit")
     with pytest.raises(ValueError, match="stress_form must be one of"):
         BiofilmProblem(2, _params(), 32, stress_form="phi_tau")
+
+
+@pytest.mark.parametrize("model", [1, 2, 3])
+def test_new_stress_coefficients_solve_the_step_with_the_new_phi_c_vx(model):
+    """``stress_coefficients = "new"``: one implicit solve ``(a M + h L) X = R`` gives the
+    ``phi, c, vx`` of the ``"extrapolated"`` solve bitwise (their blocks do not change), and
+    its stress satisfies the stress rows of ``L`` assembled at the state whose ``phi, c, vx``
+    are the solved ones (the stress rows of ``X*`` are no longer used); both solves differ
+    in the stress, so the test would see the late blocks go missing."""
+    p = _params(phi_v=1e-3)
+    kw = dict(stress_form="tau_n", safeguards=Safeguards(phi_v=1e-3))
+    old = BiofilmProblem(model, p, 32, stress_coefficients="extrapolated", **kw)
+    new = BiofilmProblem(model, p, 32, **kw)  # the default
+    Xs = _state(old)
+    R = _state(old) * (1 + 0.2 * np.cos(np.arange(old.size)))
+    a, h = 1.5, 0.05
+    mass = np.ones(old.size)
+    X_old = old.linear_operator(Xs).factorize(a, mass, h).solve(R)
+    L_new = new.linear_operator(Xs)
+    fac = L_new.factorize(a, mass, h)
+    X_new = fac.solve(R)
+    stress = np.r_[tuple(old.slices[n] for n in STRESS)]
+    rest = np.r_[tuple(old.slices[n] for n in ("phi", "c", "vx"))]
+    assert np.array_equal(X_new[rest], X_old[rest])
+    assert np.max(np.abs(X_new[stress] - X_old[stress])) > 1e-6 * np.max(np.abs(X_old[stress]))
+    X_mix = np.array(Xs)
+    X_mix[rest] = X_new[rest]
+    L_mix = old.linear_operator(X_mix)  # (the extrapolated coefficients, from X_mix)
+    residual = (a * X_new + h * (L_mix @ X_new) - R)[stress]
+    assert np.max(np.abs(residual)) <= 1e-11 * np.max(np.abs(R[stress]))
+    # the assembled operator now holds those blocks: L @ X and a second solve agree with them
+    assert np.allclose((L_new @ X_new)[stress], (L_mix @ X_new)[stress], rtol=0, atol=1e-11)
+    assert np.array_equal(fac.solve(R), X_new)
+    with pytest.raises(ValueError, match="stress_coefficients must be one of"):
+        BiofilmProblem(model, p, 32, stress_coefficients="old", **kw)

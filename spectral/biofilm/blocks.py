@@ -10,7 +10,7 @@ argument checks of :func:`scipy.linalg.lu_factor`/``lu_solve`` cost more than th
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import scipy.sparse as sps
@@ -18,6 +18,8 @@ from numpy.typing import NDArray
 from scipy.linalg.lapack import dgetrf, dgetrs, zgetrf, zgetrs
 
 Array = NDArray[np.float64]
+#: ``X -> ({block index: matrix}, couplings)`` (:class:`TriangularCoupledOperator`)
+LateBlocks = Callable[[Array], tuple[dict[int, Array], list[tuple[slice, slice, Array]]]]
 
 
 class BlockDiagonalOperator:
@@ -72,43 +74,52 @@ class BlockDiagonalOperator:
         return BlockFactorization(self, a, np.asarray(mass_diagonal, dtype=float), h)
 
 
-class BlockFactorization:
-    """LU factors of ``a M + h L`` for a :class:`BlockDiagonalOperator` and a diagonal ``M``."""
+def _factor_block(b: Array, m: Array, h: float) -> object:
+    """The factors of ``diag(m) + h b``: a divided diagonal, or LAPACK's LU."""
+    if b.ndim == 1:
+        d = m + h * b
+        if np.any(d == 0) or not np.all(np.isfinite(d)):
+            raise np.linalg.LinAlgError("singular diagonal block in the implicit system")
+        return d
+    A = h * b
+    A.flat[:: A.shape[0] + 1] += m
+    if not np.isfinite(A).all():
+        raise np.linalg.LinAlgError("non-finite block in the implicit system")
+    # A.T is Fortran-contiguous: LAPACK factorises it in place (no copy), and getrs with
+    # trans = 1 then solves with A itself
+    lu, piv, info = dgetrf(A.T, overwrite_a=1)
+    if info != 0:  # info > 0: an exactly zero pivot
+        raise np.linalg.LinAlgError("singular block in the implicit system")
+    return (lu, piv)
 
-    def __init__(self, op: BlockDiagonalOperator, a: float, mass: Array, h: float) -> None:
+
+def _solve_block(f: object, rhs: Array) -> Array:
+    return rhs / f if isinstance(f, np.ndarray) else dgetrs(f[0], f[1], rhs, trans=1)[0]
+
+
+class BlockFactorization:
+    """LU factors of ``a M + h L`` for a :class:`BlockDiagonalOperator` and a diagonal ``M``;
+    the blocks of ``skip`` are left unfactorised (``None`` in :attr:`parts`)."""
+
+    def __init__(self, op: BlockDiagonalOperator, a: float, mass: Array, h: float,
+                 skip: Sequence[int] = ()) -> None:
         self.parts: list[tuple[slice, object]] = []
         done: dict[tuple[int, bytes], object] = {}  # identical blocks (e.g. the 4 stresses)
-        for b, s in op._slices():
+        for k, (b, s) in enumerate(op._slices()):
+            if k in skip:
+                self.parts.append((s, None))
+                continue
             m = a * mass[s]
             key = (id(b), m.tobytes())
-            if key in done:
-                self.parts.append((s, done[key]))
-                continue
-            if b.ndim == 1:
-                d = m + h * b
-                if np.any(d == 0) or not np.all(np.isfinite(d)):
-                    raise np.linalg.LinAlgError("singular diagonal block in the implicit system")
-                done[key] = d
-                self.parts.append((s, d))
-            else:
-                A = h * b
-                A.flat[:: A.shape[0] + 1] += m
-                if not np.isfinite(A).all():
-                    raise np.linalg.LinAlgError("non-finite block in the implicit system")
-                # A.T is Fortran-contiguous: LAPACK factorises it in place (no copy), and
-                # getrs with trans = 1 then solves with A itself
-                lu, piv, info = dgetrf(A.T, overwrite_a=1)
-                if info != 0:  # info > 0: an exactly zero pivot
-                    raise np.linalg.LinAlgError("singular block in the implicit system")
-                lu = (lu, piv)
-                done[key] = lu
-                self.parts.append((s, lu))
+            if key not in done:
+                done[key] = _factor_block(b, m, h)
+            self.parts.append((s, done[key]))
 
     def solve(self, R: Array) -> Array:
         R = np.asarray(R, dtype=float)
         X = np.empty_like(R)
         for s, f in self.parts:
-            X[s] = R[s] / f if isinstance(f, np.ndarray) else dgetrs(f[0], f[1], R[s], trans=1)[0]
+            X[s] = _solve_block(f, R[s])
         return X
 
 
@@ -249,17 +260,43 @@ class TriangularCoupledOperator:
     (:mod:`spectral.biofilm.conservative`)."""
 
     def __init__(self, base: BlockDiagonalOperator,
-                 couplings: Sequence[tuple[slice, slice, Array]]) -> None:
+                 couplings: Sequence[tuple[slice, slice, Array]],
+                 late: LateBlocks | None = None, late_blocks: Sequence[int] = ()) -> None:
         self.base = base
         self.blocks, self.offsets, self.shape = base.blocks, base.offsets, base.shape
         self.couplings = [(r, c, np.asarray(m, dtype=float)) for r, c, m in couplings]
-        for r, c, m in self.couplings:
+        #: ``late(X) -> (blocks, couplings)``: the blocks of ``late_blocks`` (index -> matrix)
+        #: and the couplings into them, built from the earlier blocks of the solution ``X``
+        #: when the first solve reaches them; they then replace those given here, for good
+        #: (``None``: nothing late)
+        self.late = late
+        self.late_blocks = tuple(late_blocks) if late is not None else ()
+        self._check(self.couplings)
+
+    def _check(self, couplings: Sequence[tuple[slice, slice, Array]]) -> None:
+        for r, c, m in couplings:
             k = self._block_of(r)
             lo = int(self.offsets[k])
             if not (r.stop <= int(self.offsets[k + 1]) and c.stop <= lo):
                 raise ValueError("couplings must act from earlier blocks on a later one")
             if m.shape != (r.stop - r.start, c.stop - c.start):
                 raise ValueError(f"coupling of shape {m.shape} does not fit its slices")
+
+    def install_late(self, X: Array) -> None:
+        """Build the late blocks and their couplings from ``X`` (its blocks before the first
+        late one solved) and put them in place of the given ones."""
+        if self.late is None:
+            return
+        blocks, couplings = self.late(X)
+        if set(blocks) != set(self.late_blocks):
+            raise ValueError("late() must return exactly the late blocks")
+        couplings = [(r, c, np.asarray(m, dtype=float)) for r, c, m in couplings]
+        self._check(couplings)
+        for k, b in blocks.items():
+            self.base.blocks[k] = np.asarray(b, dtype=float)
+        self.couplings = [cp for cp in self.couplings
+                          if self._block_of(cp[0]) not in blocks] + couplings
+        self.late = None
 
     def _block_of(self, rows: slice) -> int:
         return int(np.searchsorted(self.offsets, rows.start, side="right") - 1)
@@ -295,26 +332,35 @@ class TriangularCoupledOperator:
 
 
 class TriangularFactorization:
-    """LU factors of ``a M + h L`` for a :class:`TriangularCoupledOperator` (its docstring)."""
+    """LU factors of ``a M + h L`` for a :class:`TriangularCoupledOperator` (its docstring);
+    the late blocks are factorised when the first solve has the blocks they are built from."""
 
     def __init__(self, op: TriangularCoupledOperator, a: float, mass: Array, h: float) -> None:
-        self.op, self.h = op, h
-        self.base = BlockFactorization(op.base, a, mass, h)
+        self.op, self.a, self.mass, self.h = op, a, mass, h
+        self.base = BlockFactorization(op.base, a, mass, h, skip=op.late_blocks)
 
     def solve(self, R: Array) -> Array:
         """Forward substitution: the blocks in order, each coupled block with ``h C X`` of
         the earlier blocks (already solved) moved to its right-hand side."""
         R = np.asarray(R, dtype=float)
         X = np.empty_like(R)
-        by_start: dict[int, list[tuple[slice, slice, Array]]] = {}
-        for r, c, m in self.op.couplings:
-            by_start.setdefault(int(self.op.offsets[self.op._block_of(r)]), []).append((r, c, m))
-        for s, f in self.base.parts:
+        for k in range(len(self.base.parts)):
+            s, f = self.base.parts[k]
+            if f is None:
+                self._factor_late(X)
+                s, f = self.base.parts[k]
             rhs = R[s]
-            if s.start in by_start:
+            into = [cp for cp in self.op.couplings if s.start <= cp[0].start < s.stop]
+            if into:
                 rhs = rhs.copy()
-                for r, c, m in by_start[s.start]:
+                for r, c, m in into:
                     rhs[r.start - s.start:r.stop - s.start] -= self.h * (m @ X[c])
-            X[s] = rhs / f if isinstance(f, np.ndarray) else dgetrs(f[0], f[1], rhs,
-                                                                    trans=1)[0]
+            X[s] = _solve_block(f, rhs)
         return X
+
+    def _factor_late(self, X: Array) -> None:
+        self.op.install_late(X)
+        for k, (s, f) in enumerate(self.base.parts):
+            if f is None:
+                self.base.parts[k] = (s, _factor_block(self.op.base.blocks[k],
+                                                       self.a * self.mass[s], self.h))

@@ -23,6 +23,7 @@ and safeguard as attributes.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import importlib.metadata
 import sys
 import tempfile
@@ -156,6 +157,8 @@ def run_attributes(model: int, params: Any, problem: BiofilmProblem, opts: RunOp
     attrs["stress_form"] = problem.stress_form
     if problem.stress_form == "tau_n":
         attrs["stress_rotation"] = "implicit"
+        attrs["stress_coefficients"] = problem.stress_coefficients
+        attrs["stress_filtered"] = int(problem.filters_stress)
     attrs.update(t_end=t_end, initial_data=initial_data, initial_tail_phi=initial_tail,
                  version=version(), command_line=command_line or " ".join(sys.argv),
                  notes=" | ".join(getattr(params, "notes", ())),
@@ -217,12 +220,19 @@ def run(
     stress_form = opts.stress_form or default_stress_form(model)
     error_fields = opts.error_fields or default_error_fields(model, stress_form)
 
+    if safeguards is None:  # (given ones keep their filter unless stress_filter is given)
+        safeguards = Safeguards(phi_v=float(params["phi_v"]),
+                                stress_filter_order=opts.resolved_stress_filter)
+    elif opts.stress_filter is not None:
+        safeguards = dataclasses.replace(safeguards, stress_filter_order=opts.stress_filter)
+
     def make_problem(g: MappedGrid | None) -> BiofilmProblem:
         return BiofilmProblem(model, params, opts.M, safeguards=safeguards,
                               subsystem=opts.subsystem, grid=g,
                               stress_rotation=opts.stress_rotation, error_fields=error_fields,
                               stress_form=stress_form, conserve_mass=opts.grid == "single",
-                              stress_weight=opts.stress_weight)
+                              stress_weight=opts.stress_weight,
+                              stress_coefficients=opts.stress_coefficients)
 
     problem = make_problem(grid)
     fields0, init_desc = initial_state(problem.y, params, profiles)

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from spectral.biofilm.front import AdaptationPolicy
-from spectral.biofilm.problem import ERROR_FIELDS, FIELDS, STRESS_FORMS
+from spectral.biofilm.problem import ERROR_FIELDS, FIELDS, STRESS_COEFFICIENTS, STRESS_FORMS
 from spectral.mapped_grid import Map
 from symbolic.models import ModelSpec, model_spec
 
@@ -37,6 +37,13 @@ GRIDS = ("front", "single")
 #: 1.6`` in the solvent on fig1) at large steps: with ``h = 0.01 t`` uncapped, the stress of fig1
 #: model 2 overflowed at t = 154 (h = 1.5); capped at 0.5 the run completes.
 H_MAX = 0.5
+
+#: the order of the stress filter (:class:`~spectral.biofilm.problem.Safeguards`'s
+#: ``stress_filter_order``) by grid: on the front grid it made the ``tau_n`` stress of fig1
+#: converge in M (docs/transient.md, "Conservative stress"); on the single grid, which does not
+#: resolve the front, it did harm (fig1, M = 48, dt = 0.02, t = 0.5: ``phi tau_xy``
+#: oscillated on the grid scale with it, ~6x its smooth unfiltered size), so it is off there
+DEFAULT_STRESS_FILTER = {"front": 32.0, "single": 0.0}
 
 #: adaptive steps: the default ``rtol`` (``atol = 1e-3 rtol``), error per step
 DEFAULT_RTOL = 3e-3
@@ -152,6 +159,8 @@ class RunOptions:
     stress_rotation: str = "explicit"
     stress_form: str | None = None
     stress_rtol: float | None = None
+    stress_coefficients: str = "new"
+    stress_filter: float | None = None
     subsystem: str = "full"
     policy: AdaptationPolicy | None = None
     transfer_history: bool = True
@@ -192,6 +201,14 @@ class RunOptions:
                              "every stress term is implicit)")
         if self.stress_rtol is not None:
             _positive("stress_rtol", self.stress_rtol)
+        if self.stress_coefficients not in STRESS_COEFFICIENTS:
+            raise ValueError(f"stress_coefficients = {self.stress_coefficients!r} must be one "
+                             f"of {', '.join(STRESS_COEFFICIENTS)}")
+        if self.stress_filter is not None:
+            f = float(self.stress_filter)
+            if not (np.isfinite(f) and (f == 0 or f >= 2)):
+                raise ValueError(f"stress_filter = {self.stress_filter!r} must be 0 (off) or "
+                                 f">= 2 (the order of the exponential filter)")
         if self.error_control not in ("step", "unit-step"):
             raise ValueError(f"error_control must be 'step' or 'unit-step', got "
                              f"{self.error_control!r}")
@@ -284,6 +301,13 @@ class RunOptions:
         if t_end is None:
             raise ValueError("t_end is required (no preset end time)")
         return float(t_end)
+
+    @property
+    def resolved_stress_filter(self) -> float:
+        """``stress_filter``, or its default for the grid (:data:`DEFAULT_STRESS_FILTER`)."""
+        if self.stress_filter is not None:
+            return float(self.stress_filter)
+        return DEFAULT_STRESS_FILTER[self.grid]
 
     def to_attrs(self) -> dict[str, Any]:
         """The step options as netCDF attributes."""

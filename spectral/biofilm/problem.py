@@ -49,7 +49,7 @@ from spectral.biofilm.blocks import (
     pointwise_coupling,
 )
 from spectral.biofilm.closure import check_closure
-from spectral.chebyshev import ChebyshevGrid
+from spectral.chebyshev import ChebyshevGrid, exponential_filter
 from spectral.timestepping.problem import Problem
 from symbolic.models import ModelSpec, check_parameters, model_spec
 
@@ -73,6 +73,8 @@ ERROR_FIELDS: tuple[str, ...] = ("phi", "c") + STRESS
 #: the evolved form of the network stress: ``tau_n`` (``phi tau``, conservation form (3.4),
 #: (2.62); :mod:`spectral.biofilm.conservative`) or ``tau`` (per unit biomass, (4.3)/(4.6))
 STRESS_FORMS: tuple[str, ...] = ("tau_n", "tau")
+#: where the ``tau_n`` stress blocks take their coefficients (:class:`BiofilmProblem`)
+STRESS_COEFFICIENTS: tuple[str, ...] = ("extrapolated", "new")
 
 
 @dataclass(frozen=True)
@@ -92,6 +94,16 @@ class Safeguards:
       a ``warning`` attribute instead.  On the fig1 ... fig9 runs of ``biofilm figures`` the
       largest tails were 1.5e-5 (phi), 3e-8 (c), 5e-4 (vx) and 0.03 ... 1 (tau): the default
       1e-2 stops none of them.
+    * ``stress_filter_order``: the conservative stress (``stress_form = "tau_n"``) is filtered after every step by the exponential filter
+      of order ``stress_filter_order`` (:func:`~spectral.chebyshev.exponential_filter`; 0:
+      off, the default here; the driver's default is 32 on the front grid,
+      :data:`~spectral.biofilm.options.DEFAULT_STRESS_FILTER`), in the computational
+      coordinate.  Its transport and sources are not damped on
+      the grid scale, and the unresolved contact line (docs/model.md section 10) fed
+      grid-scale modes into it that did not converge in M (docs/transient.md, "Conservative
+      stress").  At order 32 it changes the modes below ``M/2`` by less than ``1e-8`` per
+      step; ``phi``, ``c`` and ``vx`` of models 2 and 3 do not depend on it (the steps are
+      those of ``phi, c``).
     """
 
     mobility_floor: float = 0.0
@@ -100,6 +112,7 @@ class Safeguards:
     solvent_floor: float = 1e-6
     phi_tol: float = 1e-3
     tail_limit: float = 1e-2
+    stress_filter_order: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("mobility_floor", "phi_v", "phi_d"):
@@ -112,6 +125,10 @@ class Safeguards:
             raise ValueError(f"safeguard 'phi_tol' = {self.phi_tol:g} not in (0, 0.5)")
         if not (0 < self.tail_limit <= 1):
             raise ValueError(f"safeguard 'tail_limit' = {self.tail_limit:g} not in (0, 1]")
+        order = self.stress_filter_order
+        if not (np.isfinite(order) and (order == 0 or order >= 2)):
+            raise ValueError(f"safeguard 'stress_filter_order' = {order:g} must be 0 (off) or "
+                             f">= 2")
 
     def to_attrs(self) -> dict[str, float]:
         return {f"safeguard_{k}": float(v) for k, v in self.__dict__.items()}
@@ -141,6 +158,7 @@ class BiofilmProblem(Problem):
         stress_form: str = "tau",
         stress_weight: float = 1.0,
         conserve_mass: bool = False,
+        stress_coefficients: str = "new",
     ) -> None:
         """``grid`` replaces the default ``ChebyshevGrid(M)`` by any grid with the same
         interface (``y`` ascending, ``n``, ``D(1)``, ``weights``, ``to_coeffs``, ``tail``,
@@ -174,7 +192,15 @@ class BiofilmProblem(Problem):
         linear in it implicit (:mod:`spectral.biofilm.conservative`; ``stress_advection``
         and ``stress_rotation`` then must keep their defaults, they do not apply); the
         per-biomass stress is reconstructed as ``tau = tau_n phi/(phi^2 + phi_v^2)``
-        (:meth:`stress`), also in model 1's closure."""
+        (:meth:`stress`), also in model 1's closure.
+
+        ``stress_coefficients`` (``tau_n`` only, :data:`STRESS_COEFFICIENTS`): where the
+        coefficients of the stress blocks of ``L`` (transport ``ve_c``, stretching ``e``,
+        rotation ``gdot``, growth, model 3's diffusion) and of the source couplings come from:
+        ``"extrapolated"``, the extrapolated state ``X*`` like every other block; ``"new"``,
+        the ``phi, c, vx`` of the step itself, solved before the stress by the forward
+        substitution (the stress blocks are then assembled and factorised inside the solve,
+        :class:`~spectral.biofilm.blocks.TriangularCoupledOperator`'s ``late`` blocks)."""
         spec = model_spec(model)
         _check_options(spec, params, M, subsystem, stress_advection, stress_rotation,
                        error_fields)
@@ -186,6 +212,10 @@ class BiofilmProblem(Problem):
                              "only (give stress_form 'tau'; with 'tau_n', the default of "
                              "models 2 and 3, every stress term is implicit)")
         self.stress_form = stress_form
+        if stress_coefficients not in STRESS_COEFFICIENTS:
+            raise ValueError(f"stress_coefficients must be one of {STRESS_COEFFICIENTS}, got "
+                             f"{stress_coefficients!r}")
+        self.stress_coefficients = stress_coefficients
         #: restore the mass budget ``int phi - Q`` after every step (:meth:`enforce_invariants`)
         self.conserve_mass = bool(conserve_mass)
         if not (np.isfinite(stress_weight) and stress_weight > 0):
@@ -402,15 +432,19 @@ class BiofilmProblem(Problem):
 
         if self.subsystem == "full" and self.stress_form == "tau_n":
             blocks["vx"] = self.momentum_operator(coef)
-            ve_c, rate, diffusion, P = self._conservative_parts(X_star, kin)
-            B = conservative.component_block(self.D, self.DZ, ve_c, kin["e"], rate, diffusion)
+            stress_blocks, couplings = self._stress_operator(X_star, kin)
             # (tau_xx, tau_xy, tau_yy) share one coupled block, tau_zz has B alone
-            ordered = [blocks["phi"], blocks["c"], blocks["vx"],
-                       conservative.coupled_block(B, P), B, np.zeros(1)]
-            S_xy, S_yy = self._source_operators(coef)
-            sl = self.slices
-            return TriangularCoupledOperator(BlockDiagonalOperator(ordered), [
-                (sl["tau_xy"], sl["vx"], -S_xy), (sl["tau_yy"], sl["phi"], -S_yy)])
+            ordered = [blocks["phi"], blocks["c"], blocks["vx"], *stress_blocks.values(),
+                       np.zeros(1)]
+            late = None
+            if self.stress_coefficients == "new":
+                def late(X_new: Array) -> tuple[dict[int, Array], list]:
+                    X = np.array(X_star, dtype=float)
+                    for name in ("phi", "c", "vx"):
+                        X[self.slices[name]] = X_new[self.slices[name]]
+                    return self._stress_operator(X, self.kinematics(X))
+            return TriangularCoupledOperator(BlockDiagonalOperator(ordered), couplings,
+                                             late=late, late_blocks=tuple(stress_blocks))
         if self.subsystem == "full":
             blocks["vx"] = self.momentum_operator(coef)
             # stress: relaxation (+ model 3's diffusion) implicit
@@ -439,6 +473,18 @@ class BiofilmProblem(Problem):
             return RotationCoupledOperator(op, [self.slices[n] for n in ROTATED], gdot,
                                            terms.rotation_matrix(p["a"]))
         return op
+
+    def _stress_operator(self, X_star: Array, kin: dict[str, Array]
+                         ) -> tuple[dict[int, Array], list[tuple[slice, slice, Array]]]:
+        """The ``tau_n`` blocks of ``L`` (block index -> matrix: the coupled
+        ``(tau_xx, tau_xy, tau_yy)`` block and ``tau_zz``'s) and the source couplings into
+        them, every coefficient from ``X_star``."""
+        ve_c, rate, diffusion, P = self._conservative_parts(X_star, kin)
+        B = conservative.component_block(self.D, self.DZ, ve_c, kin["e"], rate, diffusion)
+        S_xy, S_yy = self._source_operators(kin["coef"])
+        sl = self.slices
+        return ({3: conservative.coupled_block(B, P), 4: B},
+                [(sl["tau_xy"], sl["vx"], -S_xy), (sl["tau_yy"], sl["phi"], -S_yy)])
 
     def _conservative_parts(self, X_star: Array, kin: dict[str, Array]
                             ) -> tuple[Array, Array, tuple[float, Array] | None, Array]:
@@ -658,18 +704,38 @@ class BiofilmProblem(Problem):
         return out
 
     def enforce_invariants(self, X: Array, X_ref: Array) -> Array:
-        """With ``conserve_mass``: ``X`` with the budget ``int phi dy - Q`` of ``X_ref``
-        restored by a constant shift of ``phi`` (the schemes keep it exactly in exact
-        arithmetic; the LU solve of the stiff biomass block does not: measured on the single
-        grid, fig1 with growth off, M = 96, dt = 0.01, a drift of 7e-10 relative by t = 5).
-        A constant keeps both boundary conditions of ``phi`` and changes no flux."""
-        if not self.conserve_mass:
+        """After every step: the stress filter, then, with ``conserve_mass``, the mass budget.
+
+        * The ``tau_n`` stress is filtered (:attr:`Safeguards.stress_filter_order`,
+          :meth:`filters_stress`).
+        * With ``conserve_mass``: ``X`` with the budget ``int phi dy - Q`` of ``X_ref``
+          restored by a constant shift of ``phi`` (the schemes keep it exactly in exact
+          arithmetic; the LU solve of the stiff biomass block does not: measured on the single
+          grid, fig1 with growth off, M = 96, dt = 0.01, a drift of 7e-10 relative by t = 5).
+          A constant keeps both boundary conditions of ``phi`` and changes no flux."""
+        if not (self.conserve_mass or self.filters_stress):
             return X
-        sl = self.slices["phi"]
-        drift = (self.weights @ X[sl] - X[self.iQ]) - (self.weights @ X_ref[sl] - X_ref[self.iQ])
         out = np.array(X, dtype=float)
-        out[sl] -= drift / float(np.sum(self.weights))
+        if self.filters_stress:
+            F = exponential_filter(self.M, self.safeguards.stress_filter_order)
+            for name in STRESS:
+                sl = self.slices[name]
+                out[sl] = F @ out[sl]
+        if self.conserve_mass:
+            sl = self.slices["phi"]
+            drift = ((self.weights @ out[sl] - out[self.iQ])
+                     - (self.weights @ X_ref[sl] - X_ref[self.iQ]))
+            out[sl] -= drift / float(np.sum(self.weights))
         return out
+
+    @property
+    def filters_stress(self) -> bool:
+        """Whether :meth:`enforce_invariants` filters the stress: the ``tau_n`` form of the full
+        system and ``stress_filter_order > 0`` (model 3 included: its stress diffusion,
+        ``Lambda3/Lambda1``, is too weak on fig1 to damp the grid scale; measured in
+        docs/transient.md)."""
+        return (self.stress_form == "tau_n" and self.subsystem == "full"
+                and self.safeguards.stress_filter_order > 0)
 
     def mass(self, X: Array) -> float:
         """Total biomass ``int phi dy`` (Clenshaw-Curtis)."""
