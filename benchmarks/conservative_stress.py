@@ -2,14 +2,16 @@
 ``phi_v`` dependence on fig1, model 2, t = 1, 5, 20 (docs/transient.md, "Conservative
 stress").
 
-Runs (front grid, SBDF2):
+Runs (front grid, SBDF2, M = 128; the grid and step study of the default is
+benchmarks/stress_convergence.py):
 
-* the default (``tau_n``, steps from ``phi, c`` and the front step limit), M = 96, 128, 192,
-  256;
-* the reference for the step error: ``tau_n`` at ``rtol = 1e-4`` without the front step
-  limit (its steps then need the stress in the error norm);
-* the old default ``--stress-form tau``;
-* ``phi_v = 1e-2`` and ``1e-4`` at M = 128.
+* the default (``tau_n``, coefficients from the new ``phi, c, vx``, the stress filter,
+  steps from ``phi, c`` and the front step limit);
+* the reference for the step error: the same at ``rtol = 1e-4`` without the front step
+  limit, the stress in the error norm;
+* the default of 2026-12-18 (``--stress-coefficients extrapolated --stress-filter 0``) and
+  the ``tau`` form (``--stress-form tau``, the default before);
+* ``phi_v = 1e-2`` and ``1e-4``.
 
 Quantities, against a reference run: ``max |a - b|`` behind the front (``y < y_front - 0.1``)
 relative to ``max |b|`` there, the L1 difference over the cell relative to ``||b||_1``, and
@@ -44,18 +46,15 @@ TIMES = (1.0, 5.0, 20.0)
 STRESS = ("phi_tau_yy", "phi_tau_xy")
 RUNS: dict[str, tuple[dict, dict]] = {
     "default": ({}, {}),
-    "M96": ({"M": 96}, {}),
-    "M192": ({"M": 192}, {}),
-    "M256": ({"M": 256}, {}),
     "reference": ({"rtol": 1e-4, "front_courant": float("inf"),
                    "error_fields": ("phi", "c", "tau_xx", "tau_xy", "tau_yy", "tau_zz")}, {}),
+    "old_default": ({"stress_coefficients": "extrapolated", "stress_filter": 0}, {}),
     "tau": ({"stress_form": "tau"}, {}),
     "phi_v=1e-2": ({}, {"phi_v": 1e-2}),
     "phi_v=1e-4": ({}, {"phi_v": 1e-4}),
 }
-PAIRS = (("default", "reference"), ("tau", "reference"), ("M96", "M192"), ("default", "M192"),
-         ("default", "M256"), ("M192", "M256"), ("phi_v=1e-2", "default"),
-         ("phi_v=1e-4", "default"))
+PAIRS = (("default", "reference"), ("old_default", "reference"), ("tau", "reference"),
+         ("phi_v=1e-2", "default"), ("phi_v=1e-4", "default"))
 
 
 def one_run(name: str, cache: Path) -> Path:

@@ -1,171 +1,160 @@
-"""Convergence of the stress, and model 1's closure on fig1 (issue 7).
+"""Convergence of the conservative stress ``tau_n = phi tau`` (issue 14): grid and step
+studies of the default run, fig1 and fig6, models 2 and 3, t = 20, 60, 200.
 
-Full system, front-following grid (the default of ``biofilm run``), fig1.
+Runs (front grid, the defaults of ``biofilm run``: ``tau_n``, coefficients from the new
+``phi, c, vx``, stress filter of order 32, steps from ``phi, c``):
 
-1. Models 2 and 3 at ``M = 96, 128, 192, 256`` (default steps, ``h = 0.0025 t``) and at
-   ``M = 128`` with the step rate halved: ``max_y |phi tau_xy|``, ``max_y |phi tau_yy|`` and the
-   differences between successive resolutions at t = 20, 60, 200, on 4001 uniform points
-   (spectral interpolation of the product ``phi tau`` on each run's own grid), with where the
-   largest difference sits relative to the front.
-2. Model 1 with the paper's closure modulus ``Gamma2/N``: when and where ``tau + G I`` loses
-   positive definiteness, at ``M = 96, 128, 192`` (and with the step rate halved); and model 1
-   with the consistent modulus to t = 200.
+* ``M = 96, 128, 192, 256``;
+* "half step" at M = 128 and M = 256: every step limit halved (``rtol / 4`` for SBDF2's
+  second order, ``front_courant / 2``, ``dt_max / 2``);
+* fig1, model 2, M = 128 and 256, the 2026-12-18 default (``--stress-coefficients
+  extrapolated --stress-filter 0``), for comparison.
+
+Quantities, each pair ``a`` against ``b``, behind the front (``y < y_front - 0.1`` of ``b``) on
+4001 uniform heights (each run's spectral interpolant): ``max |a - b|`` relative to
+``max |b|`` of the same component ("own") and to the largest ``max |b|`` of the three
+components ``xx, xy, yy`` ("tensor", the size of ``phi tau``); ``int (a - b) dy`` over the
+cell relative to ``|int b dy|``.
 
 Usage::
 
-    OPENBLAS_NUM_THREADS=1 python -m benchmarks.stress_convergence [--cache DIR] [--quick]
+    OPENBLAS_NUM_THREADS=1 python -m benchmarks.stress_convergence --cache DIR [--only NAMES]
 
-``--cache DIR`` stores every run (npz) and reuses it; ``--quick``: t = 20, M <= 128.
+(~40 min CPU for every run; ``--only a,b`` computes those runs only, so that two shells can
+share the work; the tables need all of them in the cache.)
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import tempfile
 import time
 from pathlib import Path
-
-import numpy as np
+from typing import Any
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from spectral.biofilm.adaptive_run import (  # noqa: E402
-    H_MAX,
-    GradedStep,
-    resample,
-    run_front_resolved,
-)
-from spectral.biofilm.monitors import RunStoppedError  # noqa: E402
+import numpy as np  # noqa: E402
+
+from benchmarks.provenance import machine_line  # noqa: E402
+from spectral.biofilm.driver import run  # noqa: E402
+from spectral.biofilm.front import resample  # noqa: E402
+from spectral.biofilm.options import DEFAULT_RTOL, FRONT_COURANT, H_MAX  # noqa: E402
+from spectral.biofilm.output import open_run  # noqa: E402
 from symbolic.parameters import make_parameters  # noqa: E402
 
 Y = np.linspace(0.0, 1.0, 4001)
-TIMES = (20.0, 60.0, 200.0)
-PRODUCTS = ("phi_tau_xy", "phi_tau_yy")
-DEFAULT_RATE = 0.0025
+TIMES = (1.0, 5.0, 20.0, 60.0, 200.0)
+COMPONENTS = ("phi_tau_xx", "phi_tau_xy", "phi_tau_yy")
+HALF = {"rtol": DEFAULT_RTOL / 4, "front_courant": FRONT_COURANT / 2, "dt_max": H_MAX / 2}
+OLD = {"stress_coefficients": "extrapolated", "stress_filter": 0}
 
 
-def step(rate: float) -> GradedStep:
-    """The default step sequence ``h = rate t`` in ``[rate/10, H_MAX]``."""
-    return GradedStep(rate, 0.1 * rate, H_MAX)
-
-
-def run(model: int, M: int, rate: float, t_end: float, cache: Path | None,
-        overrides: dict | None = None, tag: str = "") -> dict:
-    """One run: ``phi``, ``phi tau_xy``, ``phi tau_yy`` at the save times on ``Y`` (or the
-    stop of a failed run: ``stop_t``, ``stop_y`` and the last snapshot's front)."""
-    name = f"m{model}_M{M}_r{rate:g}_T{t_end:g}{tag}"
-    path = cache / f"{name}.npz" if cache is not None else None
-    if path is not None and path.exists():
-        d = np.load(path)
-        return {k: d[k] for k in d.files}
-    saves = sorted({t for t in TIMES if t <= t_end} | set(np.arange(1.0, t_end + 0.5, 1.0)))
-    params = make_parameters("fig1", overrides or {})
-    tmp = Path(os.environ.get("TMPDIR", "/tmp")) / f"stress_conv_{name}_{os.getpid()}.nc"
-    w0, c0 = time.perf_counter(), time.process_time()
-    out: dict = {"stop_t": np.nan, "stop_y": np.nan}
-    try:
-        ds = run_front_resolved(model, params, M=M, t_end=t_end, dt=step(rate),
-                                save_times=saves, out=tmp, overwrite=True)
-    except RunStoppedError as exc:
-        from spectral.biofilm.output import open_run
-
-        ds = open_run(tmp)
-        out["stop_t"], out["stop_y"] = exc.t, np.nan if exc.y is None else exc.y
-    out["cpu"] = time.process_time() - c0
-    out["wall"] = time.perf_counter() - w0
-    tmp.unlink(missing_ok=True)
-    keep = np.isin(ds.t.values, TIMES)
-    ds = ds.assign(phi_tau_xy=ds.phi * ds.tau_xy, phi_tau_yy=ds.phi * ds.tau_yy)
-    r = resample(ds.isel(t=np.flatnonzero(keep)), Y, fields=("phi",) + PRODUCTS)
-    out.update({"t": r.t.values, "y_front": ds.y_front.values[keep],
-                "last_t": float(ds.t.values[-1]), "last_front": float(ds.y_front.values[-1])})
-    for f in ("phi",) + PRODUCTS:
-        out[f] = r[f].values
-    if path is not None:
-        np.savez(path, **out)
+def runs() -> dict[str, tuple[str, int, int, dict[str, Any]]]:
+    """name -> (preset, model, M, options)."""
+    out: dict[str, tuple[str, int, int, dict[str, Any]]] = {}
+    for preset in ("fig1", "fig6"):
+        for model in (2, 3):
+            for M in (96, 128, 192, 256):
+                out[f"{preset}_m{model}_M{M}"] = (preset, model, M, {})
+            for M in (128, 256):
+                out[f"{preset}_m{model}_M{M}_half"] = (preset, model, M, HALF)
+    for M in (128, 256):
+        out[f"fig1_m2_M{M}_old"] = ("fig1", 2, M, OLD)
     return out
 
 
-def at(run_: dict, field: str, t: float) -> np.ndarray | None:
-    i = np.flatnonzero(run_["t"] == t)
-    return run_[field][i[0]] if i.size else None
+def pairs() -> list[tuple[str, str, str]]:
+    """(label, a, b)."""
+    out = []
+    for preset in ("fig1", "fig6"):
+        for model in (2, 3):
+            k = f"{preset}_m{model}"
+            out += [("M 96 vs 128", f"{k}_M96", f"{k}_M128"),
+                    ("M 128 vs 192", f"{k}_M128", f"{k}_M192"),
+                    ("M 192 vs 256", f"{k}_M192", f"{k}_M256"),
+                    ("default vs M 256 half", f"{k}_M128", f"{k}_M256_half"),
+                    ("M 128: step halved", f"{k}_M128", f"{k}_M128_half"),
+                    ("M 256: step halved", f"{k}_M256", f"{k}_M256_half")]
+    out += [("old default vs M 256 half", "fig1_m2_M128_old", "fig1_m2_M256_half"),
+            ("old, M 128 vs 256", "fig1_m2_M128_old", "fig1_m2_M256_old")]
+    return out
 
 
-def stress_table(model: int, runs: list[tuple[str, dict]]) -> list[str]:
-    lines = [f"### Model {model}", "",
-             "| quantity | t | " + " | ".join(lbl for lbl, _ in runs) + " |",
-             "|---|---|" + "---|" * len(runs)]
-    for f in PRODUCTS:
-        sym = r"phi tau_xy" if f.endswith("xy") else r"phi tau_yy"
-        for t in TIMES:
-            vals = [at(r, f, t) for _, r in runs]
-            if all(v is None for v in vals):
+def one_run(name: str, cache: Path) -> Path:
+    path = cache / f"{name}.nc"
+    if not path.exists():
+        preset, model, M, options = runs()[name]
+        t0 = time.process_time()
+        try:
+            run(model, make_parameters(preset), M=M, t_end=TIMES[-1], save_times=TIMES,
+                out=path, quiet=True, **options)
+        except Exception as exc:  # a stop is a result: the file keeps what it wrote
+            print(f"{name}: {exc}")
+        print(f"{name}: {time.process_time() - t0:.1f} s CPU", flush=True)
+    return path
+
+
+def compare(a_path: Path, b_path: Path) -> dict[float, dict[str, tuple[float, float, float]]]:
+    """t -> component -> (own, tensor, integral) (NaN where a run did not reach t)."""
+    a, b = open_run(a_path), open_run(b_path)
+    ra, rb = resample(a, Y, fields=COMPONENTS), resample(b, Y, fields=COMPONENTS)
+    out: dict[float, dict[str, tuple[float, float, float]]] = {}
+    for t in TIMES:
+        ka = np.flatnonzero(np.isclose(a.t.values, t))
+        kb = np.flatnonzero(np.isclose(b.t.values, t))
+        if not (ka.size and kb.size):
+            out[t] = {c: (np.nan,) * 3 for c in COMPONENTS}
+            continue
+        ka, kb = int(ka[0]), int(kb[0])
+        behind = Y < float(b.y_front.values[kb]) - 0.1
+        B = {c: rb[c].values[kb] for c in COMPONENTS}
+        tensor = max(float(np.max(np.abs(B[c][behind]))) for c in COMPONENTS)
+        row = {}
+        for c in COMPONENTS:
+            A = ra[c].values[ka]
+            d = float(np.max(np.abs(A - B[c])[behind]))
+            ib = float(np.trapezoid(B[c], Y))
+            row[c] = (d / float(np.max(np.abs(B[c][behind]))), d / tensor,
+                      abs(float(np.trapezoid(A, Y)) - ib) / abs(ib))
+        out[t] = row
+    return out
+
+
+def table(cache: Path) -> list[str]:
+    lines = ["| case | pair | t | `phi tau_xy` own / tensor / integral | `phi tau_yy` own / "
+             "tensor / integral | `phi tau_xx` own / tensor / integral |",
+             "|---|---|---|---|---|---|"]
+    for label, a, b in pairs():
+        case = "_".join(b.split("_")[:2])
+        for t, row in compare(cache / f"{a}.nc", cache / f"{b}.nc").items():
+            if t < 20:
                 continue
-            cells = [f"{np.max(np.abs(v)):.4g}" if v is not None else "-" for v in vals]
-            lines.append(f"| max \\|{sym}\\| | {t:g} | " + " | ".join(cells) + " |")
-        for t in TIMES:
-            cells = ["-"]
-            for (_, a), (_, b) in zip(runs[:-1], runs[1:], strict=True):
-                va, vb = at(a, f, t), at(b, f, t)
-                if va is None or vb is None:
-                    cells.append("-")
-                    continue
-                d = np.abs(vb - va)
-                j = int(np.argmax(d))
-                yf = float(b["y_front"][np.flatnonzero(b["t"] == t)[0]])
-                cells.append(f"{d[j]:.1e} (y-y_f={Y[j] - yf:+.3f})")
-            lines.append(f"| diff to previous, {sym} | {t:g} | " + " | ".join(cells) + " |")
-    lines.append("")
+            cells = [" / ".join("-" if np.isnan(v) else f"{v:.2g}" for v in row[c])
+                     for c in ("phi_tau_xy", "phi_tau_yy", "phi_tau_xx")]
+            lines.append(f"| {case} | {label} | {t:g} | " + " | ".join(cells) + " |")
     return lines
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--cache", type=Path, default=None)
-    ap.add_argument("--quick", action="store_true", help="t = 20, M <= 128")
-    a = ap.parse_args()
-    if a.cache is not None:
-        a.cache.mkdir(parents=True, exist_ok=True)
-    t_end = 20.0 if a.quick else 200.0
-    Ms = (96, 128) if a.quick else (96, 128, 192, 256)
-    out = ["## Stress convergence (fig1, full system, front grid)", ""]
-    for model in (2, 3):
-        runs = [(f"M={M}", run(model, M, DEFAULT_RATE, t_end, a.cache)) for M in Ms]
-        runs.insert(Ms.index(128) + 1, ("M=128, h/2", run(model, 128, DEFAULT_RATE / 2,
-                                                            t_end, a.cache)))
-        # successive resolutions: the h/2 column is compared with M = 128 (time error alone)
-        by_space = [r for r in runs if "h/2" not in r[0]]
-        out += stress_table(model, by_space)
-        h2 = dict(runs)["M=128, h/2"]
-        m128 = dict(runs)["M=128"]
-        cells = []
-        for f in PRODUCTS:
-            for t in TIMES:
-                va, vb = at(m128, f, t), at(h2, f, t)
-                if va is not None and vb is not None:
-                    cells.append(f"{f} t={t:g}: {np.max(np.abs(va - vb)):.1e}")
-        out += [f"Time-step error (M = 128, rate {DEFAULT_RATE} vs {DEFAULT_RATE / 2}): "
-                + "; ".join(cells), ""]
-        out += ["CPU s: " + ", ".join(f"{lbl} {r['cpu']:.0f}" for lbl, r in runs), ""]
-
-    out += ["## Model 1, closure modulus Gamma2/N (the paper's (4.5))", "",
-            "| M | rate | stops at t | at y | front y_f (last snapshot) | last snapshot t |",
-            "|---|---|---|---|---|---|"]
-    m1 = [(M, DEFAULT_RATE) for M in (Ms if a.quick else (96, 128, 192))]
-    m1.append((128, DEFAULT_RATE / 2))
-    for M, rate in m1:
-        r = run(1, M, rate, t_end, a.cache)
-        out.append(f"| {M} | {rate:g} | {r['stop_t']:.4g} | {r['stop_y']:.4g} | "
-                   f"{float(r['last_front']):.4g} | {float(r['last_t']):g} |")
-    cons = run(1, 128, DEFAULT_RATE, t_end, a.cache, {"closure_modulus": "consistent"},
-               tag="_consistent")
-    m2 = run(2, 128, DEFAULT_RATE, t_end, a.cache)
-    out += ["", "Model 1 with closure_modulus = consistent, M = 128: "
-            + ("completed" if np.isnan(cons["stop_t"]) else f"stopped at t = {cons['stop_t']:.4g}")
-            + f" ({cons['cpu']:.0f} s CPU); max |phi_1 - phi_2| at t = "
-            + ", ".join(f"{t:g}: {np.max(np.abs(at(cons, 'phi', t) - at(m2, 'phi', t))):.2e}"
-                        for t in TIMES if at(cons, "phi", t) is not None), ""]
-    print("\n".join(out))
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cache", type=Path, default=None, help="keep (and reuse) the runs here")
+    ap.add_argument("--only", default=None, help="comma-separated run names: compute these")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        cache = args.cache or Path(tmp)
+        cache.mkdir(parents=True, exist_ok=True)
+        names = args.only.split(",") if args.only else list(runs())
+        for name in names:
+            one_run(name, cache)
+        if args.only:
+            return
+        print("# The conservative stress: grid and step convergence behind the front")
+        print(machine_line("OPENBLAS_NUM_THREADS", 1, "(one run each)"))
+        print()
+        for line in table(cache):
+            print(line)
 
 
 if __name__ == "__main__":

@@ -78,21 +78,31 @@ def _label(name: str, ds: xr.Dataset, k: int, at_t: bool) -> str:
     return label
 
 
-#: panels of the network stress: not grid-converged for runs of the per-biomass ``tau`` form
-#: without stress diffusion (models 1 and 2: docs/transient.md, "Stress"), and within
-#: ``FRONT_BAND`` of the front dependent on the regularisation ``phi_v`` in every run
-#: (docs/model.md section 10); the figures mark both instead of drawing them as physics
+#: panels of the network stress: not grid-converged for some runs (:func:`stress_unconverged`),
+#: and within ``FRONT_BAND`` of the front dependent on the regularisation ``phi_v`` in every
+#: run (docs/model.md section 10); the figures mark both instead of drawing them as physics
 STRESS_PANELS: tuple[str, ...] = ("phi_tau_xy", "phi_tau_yy")
 #: the band behind the front where the stress depends on ``phi_v`` (docs/model.md section 10)
 FRONT_BAND = 0.1
 
 
 def stress_unconverged(ds: xr.Dataset) -> bool:
-    """Whether the run's stress is not established as grid-converged: no stress diffusion
-    (models 1 and 2).  Model 2's conservative ``tau_n`` stress is within ~1 % behind the
-    front of fig1 to t = 20, but at t = 200 it oscillates on the grid scale in the front
-    band (docs/transient.md, "Conservative stress"), so it stays marked."""
-    return int(ds.attrs.get("model", 0)) in (1, 2)
+    """Whether the run's stress is not established as grid-converged behind the front.
+
+    Established (benchmarks/README.md, "Stress convergence"; docs/transient.md,
+    "Conservative stress"): the ``tau_n`` default of models 2 and 3 (coefficients from the new
+    ``phi, c, vx``, the stress filter), and model 3's ``tau`` form (its stress diffusion).
+    Not established: model 1 (its closure is lost on fig1 before t = 200), the ``tau`` form
+    of model 2, and a ``tau_n`` run with ``--stress-coefficients extrapolated`` or without
+    the filter."""
+    a = ds.attrs
+    model = int(a.get("model", 0))
+    if model == 1:
+        return True
+    if a.get("stress_form") == "tau_n":
+        return not (a.get("stress_coefficients") == "new"
+                    and int(a.get("stress_filtered", 0)) == 1)
+    return model == 2
 
 
 def mark_front_band(ax: Any, y_front: float) -> None:

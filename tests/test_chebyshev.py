@@ -250,3 +250,26 @@ def test_resolution_warning_only_above_threshold() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert g.check_resolution(np.cos(g.y), threshold=1e-10) < 1e-10
+
+
+def test_exponential_filter_keeps_resolved_functions_and_removes_the_grid_scale() -> None:
+    """``exponential_filter(M, p)`` multiplies ``a_k`` by ``exp(-36.04 (k/M)^p)``: a function
+    resolved to rounding is kept to 1e-14 (order 32), a polynomial of degree M/2 is damped
+    by at most ``36.04 2^-32``, and the top mode ``T_M`` is removed to rounding."""
+    M = 64
+    g = ChebyshevGrid(M)
+    F = chebyshev.exponential_filter(M, 32)
+    f = np.cos(3 * g.y) * np.exp(g.y)
+    assert np.abs(F @ f - f).max() < 1e-14
+    c = np.zeros(M + 1)
+    c[M // 2] = 1.0
+    half = g.from_coeffs(c)
+    assert np.abs(F @ half - half).max() <= chebyshev.FILTER_STRENGTH * 2.0**-32 * 1.01
+    top = (-1.0) ** np.arange(M + 1)  # T_M at the CGL nodes
+    assert np.abs(F @ top).max() < 1e-14
+    sigma = np.exp(-chebyshev.FILTER_STRENGTH * (np.arange(M + 1) / M) ** 8)
+    v = np.random.default_rng(2).standard_normal(M + 1)
+    np.testing.assert_allclose(g.to_coeffs(chebyshev.exponential_filter(M, 8) @ v),
+                               sigma * g.to_coeffs(v), atol=1e-13)
+    with pytest.raises(ValueError, match="filter order"):
+        chebyshev.exponential_filter(M, 0)

@@ -241,3 +241,55 @@ def test_phi_d_effect_is_linear():
 def test_default_safeguards_are_the_documented_ones():
     sg = Safeguards()
     assert (sg.mobility_floor, sg.phi_v, sg.phi_d, sg.solvent_floor) == (0.0, 1e-3, 1e-3, 1e-6)
+
+
+def test_stress_filter_is_harmless_on_resolved_data_and_changes_only_the_stress():
+    """``stress_filter_order`` (the ``tau_n`` form) on smooth data (no contact line; the data
+    of tests/test_biofilm_time_order.py), 200 SBDF2 steps to t = 1 with and without the
+    filter of order 32: the stress moves by no more than twice its own resolution (the
+    largest of its top M/4 Chebyshev coefficients, relative), and that change vanishes
+    spectrally in M (measured 2.0e-6, 4.0e-8, 6.1e-9 at M = 24, 32, 48); ``vx``, which feels
+    the stress force, by as little; ``phi`` and ``c`` of model 2 stay bitwise those of the
+    unfiltered run (they do not depend on the stress)."""
+    from spectral.biofilm.problem import BiofilmProblem
+    from spectral.timestepping import integrate
+    from symbolic.parameters import make_parameters
+    from tests.test_biofilm_problem import smooth_state
+
+    p = make_parameters("fig1")
+    changes = []
+    for M in (24, 32):
+        out = {}
+        for order in (0.0, 32.0):
+            pb = BiofilmProblem(2, p, M, stress_form="tau_n",
+                                safeguards=Safeguards(phi_v=1e-3, stress_filter_order=order))
+            assert pb.filters_stress == (order > 0)
+            X0 = smooth_state(pb)
+            for name in STRESS:
+                X0[pb.slices[name]] *= X0[pb.slices["phi"]]
+            out[order] = integrate(pb, X0, (0, 1.0), "sbdf2", dt=1.0 / 200).X_final
+        a, b = out[0.0], out[32.0]
+        stress = np.r_[tuple(pb.slices[n] for n in STRESS)]
+        for name in ("phi", "c"):
+            assert np.array_equal(a[pb.slices[name]], b[pb.slices[name]])
+        change = np.max(np.abs(a[stress] - b[stress])) / np.max(np.abs(a[stress]))
+        tail = max(np.abs(pb.grid.to_coeffs(a[pb.slices[n]]))[-(M // 4):].max()
+                   / np.abs(a[pb.slices[n]]).max() for n in STRESS)
+        assert 0 < change <= 2 * tail, (M, change, tail)
+        vx = pb.slices["vx"]
+        assert np.max(np.abs(a[vx] - b[vx])) <= change * np.max(np.abs(a[vx]))
+        changes.append(change)
+    assert changes[1] < changes[0] / 10, changes
+
+
+def test_stress_filter_validation_and_defaults():
+    from spectral.biofilm.options import DEFAULT_STRESS_FILTER, RunOptions
+
+    assert Safeguards().stress_filter_order == 0.0  # off unless the driver sets it
+    assert DEFAULT_STRESS_FILTER == {"front": 32.0, "single": 0.0}
+    assert RunOptions().resolved_stress_filter == 32.0
+    assert RunOptions(grid="single").resolved_stress_filter == 0.0
+    with pytest.raises(ValueError, match="stress_filter_order"):
+        Safeguards(stress_filter_order=1.0)
+    with pytest.raises(ValueError, match="stress_filter = 1"):
+        RunOptions(stress_filter=1)

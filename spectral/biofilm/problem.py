@@ -94,16 +94,17 @@ class Safeguards:
       a ``warning`` attribute instead.  On the fig1 ... fig9 runs of ``biofilm figures`` the
       largest tails were 1.5e-5 (phi), 3e-8 (c), 5e-4 (vx) and 0.03 ... 1 (tau): the default
       1e-2 stops none of them.
-    * ``stress_filter_order``: the conservative stress (``stress_form = "tau_n"``) is filtered after every step by the exponential filter
-      of order ``stress_filter_order`` (:func:`~spectral.chebyshev.exponential_filter`; 0:
-      off, the default here; the driver's default is 32 on the front grid,
+    * ``stress_filter_order``: the conservative stress (``stress_form = "tau_n"``) is
+      filtered after every step by the exponential filter of order ``stress_filter_order``
+      (:func:`~spectral.chebyshev.exponential_filter`; 0: off, the default here; the
+      driver's default is 32 on the front grid,
       :data:`~spectral.biofilm.options.DEFAULT_STRESS_FILTER`), in the computational
-      coordinate.  Its transport and sources are not damped on
-      the grid scale, and the unresolved contact line (docs/model.md section 10) fed
-      grid-scale modes into it that did not converge in M (docs/transient.md, "Conservative
-      stress").  At order 32 it changes the modes below ``M/2`` by less than ``1e-8`` per
-      step; ``phi``, ``c`` and ``vx`` of models 2 and 3 do not depend on it (the steps are
-      those of ``phi, c``).
+      coordinate.  Its transport and sources are not damped on the grid scale, and the
+      unresolved contact line (docs/model.md section 10) fed grid-scale modes into it that
+      did not converge in M (docs/transient.md, "Conservative stress").  At order 32 it
+      changes the modes below ``M/2`` by less than ``1e-8`` per step; ``phi`` and ``c`` of
+      models 2 and 3 do not depend on it (the steps are those of ``phi, c``), ``vx`` only
+      through the stress force.
     """
 
     mobility_floor: float = 0.0
