@@ -49,13 +49,16 @@ TIMES = (1.0, 5.0, 20.0, 60.0, 200.0)
 COMPONENTS = ("phi_tau_xx", "phi_tau_xy", "phi_tau_yy")
 HALF = {"rtol": DEFAULT_RTOL / 4, "front_courant": FRONT_COURANT / 2, "dt_max": H_MAX / 2}
 OLD = {"stress_coefficients": "extrapolated", "stress_filter": 0}
+#: the models studied per preset: model 1 (the paper's closure modulus) only on fig1, where it
+#: runs to t = 200; on fig6 (``Lambda1 = 50``) it stops before t = 1 with either modulus
+MODELS = {"fig1": (1, 2, 3), "fig6": (2, 3)}
 
 
 def runs() -> dict[str, tuple[str, int, int, dict[str, Any]]]:
     """name -> (preset, model, M, options)."""
     out: dict[str, tuple[str, int, int, dict[str, Any]]] = {}
-    for preset in ("fig1", "fig6"):
-        for model in (2, 3):
+    for preset, models in MODELS.items():
+        for model in models:
             for M in (96, 128, 192, 256):
                 out[f"{preset}_m{model}_M{M}"] = (preset, model, M, {})
             for M in (128, 256):
@@ -68,8 +71,8 @@ def runs() -> dict[str, tuple[str, int, int, dict[str, Any]]]:
 def pairs() -> list[tuple[str, str, str]]:
     """(label, a, b)."""
     out = []
-    for preset in ("fig1", "fig6"):
-        for model in (2, 3):
+    for preset, models in MODELS.items():
+        for model in models:
             k = f"{preset}_m{model}"
             out += [("M 96 vs 128", f"{k}_M96", f"{k}_M128"),
                     ("M 128 vs 192", f"{k}_M128", f"{k}_M192"),

@@ -120,8 +120,7 @@ def add_run(sub: Any) -> None:
     p.add_argument("--stress-form", choices=["tau", "tau_n"], default=None,
                    help="the evolved stress: tau_n = phi tau in conservation form "
                    "(3.4)/(2.62), every stress term implicit, or tau, per unit biomass "
-                   "(4.3)/(4.6) (default: tau_n for models 2 and 3, tau for model 1; "
-                   "docs/transient.md, 'Conservative stress')")
+                   "(4.3)/(4.6) (default: tau_n; docs/transient.md, 'Conservative stress')")
     p.add_argument("--stress-rtol", type=float, default=None, metavar="RTOL",
                    help="tolerance of the stress in adaptive steps, when it is in "
                    "--error-fields (default: --rtol)")

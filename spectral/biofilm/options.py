@@ -92,11 +92,14 @@ GRADED_DT = GradedStep(0.0025, 2.5e-4, H_MAX)
 
 
 def default_stress_form(model: int | ModelSpec) -> str:
-    """The evolved stress by default: the conservative ``tau_n`` (docs/transient.md,
-    "Conservative stress": behind the front of fig1 its model-2 ``phi tau_yy`` is within ~1 %
-    of a fine run, the ``tau`` form's 28 % off), except for model 1, whose closure is lost
-    earlier with it (fig1: t = 11.6 against 24.4 in the ``tau`` form)."""
-    return "tau" if model_spec(model).closure else DEFAULT_STRESS_FORM
+    """The evolved stress by default: the conservative ``tau_n`` for every model
+    (docs/transient.md, "Conservative stress": behind the front it converges in M and in the
+    step, the ``tau`` form is 28 % off on fig1).  Model 1 too since 2026-12-22: with the
+    coefficients from the new state and the stress filter its closure holds to t = 200 on
+    fig1, fig3, fig5 and fig9, where the ``tau`` form lost it at t = 25, 31, 31 and 16
+    (fig6, ``Lambda1 = 50``: both forms stop, at 0.72 and 0.15)."""
+    model_spec(model)  # validates the model
+    return DEFAULT_STRESS_FORM
 
 
 def default_error_fields(model: int | ModelSpec, stress_form: str = "tau") -> tuple[str, ...]:
