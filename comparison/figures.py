@@ -90,19 +90,16 @@ def stress_unconverged(ds: xr.Dataset) -> bool:
     """Whether the run's stress is not established as grid-converged behind the front.
 
     Established (benchmarks/README.md, "Stress convergence"; docs/transient.md,
-    "Conservative stress"): the ``tau_n`` default of models 2 and 3 (coefficients from the new
-    ``phi, c, vx``, the stress filter), and model 3's ``tau`` form (its stress diffusion).
-    Not established: model 1 (its closure is lost on fig1 before t = 200), the ``tau`` form
-    of model 2, and a ``tau_n`` run with ``--stress-coefficients extrapolated`` or without
-    the filter."""
+    "Conservative stress"): the ``tau_n`` default of every model (coefficients from the new
+    ``phi, c, vx``, the stress filter; measured on fig1 for models 1-3 and fig6 for models 2
+    and 3), and model 3's ``tau`` form (its stress diffusion).  Not established: the ``tau``
+    form of models 1 and 2, and a ``tau_n`` run with ``--stress-coefficients extrapolated``
+    or without the filter."""
     a = ds.attrs
-    model = int(a.get("model", 0))
-    if model == 1:
-        return True
     if a.get("stress_form") == "tau_n":
         return not (a.get("stress_coefficients") == "new"
                     and int(a.get("stress_filtered", 0)) == 1)
-    return model == 2
+    return int(a.get("model", 0)) in (1, 2)
 
 
 def mark_front_band(ax: Any, y_front: float) -> None:

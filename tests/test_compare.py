@@ -223,9 +223,9 @@ def test_figures_only_stability_writes_the_stability_figures(tmp_path: Path) -> 
 
 
 def test_which_stress_the_figures_mark_as_not_grid_converged():
-    """comparison.figures.stress_unconverged: model 1 always; model 2 unless it is the
-    ``tau_n`` default (new coefficients, filtered); model 3 only as a ``tau_n`` run without
-    those."""
+    """comparison.figures.stress_unconverged: the ``tau_n`` default (new coefficients,
+    filtered) of every model is converged, a ``tau_n`` run without those is not; in the
+    ``tau`` form only model 3's (stress diffusion)."""
     import xarray as xr
 
     from comparison.figures import stress_unconverged
@@ -235,12 +235,12 @@ def test_which_stress_the_figures_mark_as_not_grid_converged():
 
     default = {"stress_form": "tau_n", "stress_coefficients": "new", "stress_filtered": 1}
     assert stress_unconverged(ds(model=1, stress_form="tau"))
-    assert stress_unconverged(ds(model=1, **default))
+    assert not stress_unconverged(ds(model=1, **default))
     assert not stress_unconverged(ds(model=2, **default))
     assert not stress_unconverged(ds(model=3, **default))
     assert stress_unconverged(ds(model=2, stress_form="tau"))
     assert not stress_unconverged(ds(model=3, stress_form="tau"))
-    for model in (2, 3):
+    for model in (1, 2, 3):
         assert stress_unconverged(ds(model=model, **{**default, "stress_filtered": 0}))
         assert stress_unconverged(ds(model=model,
                                      **{**default, "stress_coefficients": "extrapolated"}))
