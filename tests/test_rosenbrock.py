@@ -77,7 +77,9 @@ def test_order_conditions(name: str) -> None:
     alpha, beta, G = cl["alpha"], cl["beta"], cl["Gamma"]
     np.testing.assert_allclose(np.diag(G), S.gamma, atol=1e-14)
     np.testing.assert_allclose(alpha.sum(axis=1), S.c, atol=1e-13)  # stage times
-    np.testing.assert_allclose(G.sum(axis=1), S.d, atol=1e-13)  # f_t weights
+    # f_t weights: the classical Gamma comes from inverting the W-form's; its rounding
+    # reached 1.05e-13 for RODAS5 (entries up to ~20) with this machine's OpenBLAS
+    np.testing.assert_allclose(G.sum(axis=1), S.d, atol=1e-12)
     res = order_condition_residuals(alpha, beta, cl["b"], S.order)
     assert max(abs(r) for _, r in res) < 1e-13
     assert max(abs(r) for _, r in order_condition_residuals(alpha, beta, cl["b"],
