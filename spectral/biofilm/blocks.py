@@ -261,7 +261,8 @@ class TriangularCoupledOperator:
 
     def __init__(self, base: BlockDiagonalOperator,
                  couplings: Sequence[tuple[slice, slice, Array]],
-                 late: LateBlocks | None = None, late_blocks: Sequence[int] = ()) -> None:
+                 late: LateBlocks | None = None, late_blocks: Sequence[int] = (),
+                 initial: Callable[[], tuple[dict[int, Array], list]] | None = None) -> None:
         self.base = base
         self.blocks, self.offsets, self.shape = base.blocks, base.offsets, base.shape
         self.couplings = [(r, c, np.asarray(m, dtype=float)) for r, c, m in couplings]
@@ -271,7 +272,17 @@ class TriangularCoupledOperator:
         #: (``None``: nothing late)
         self.late = late
         self.late_blocks = tuple(late_blocks) if late is not None else ()
+        #: ``initial() -> (blocks, couplings)``: the late blocks as they are before any solve,
+        #: built only if a product or a row is asked for first (until then ``base`` holds
+        #: placeholders of their shape; the solves never read them).  Saves assembling the
+        #: blocks twice per step: ~10 % of a fig1 step (the profile of 2026-12-22).
+        self._initial = initial
         self._check(self.couplings)
+
+    def _materialize(self) -> None:
+        if self._initial is not None:
+            initial, self._initial = self._initial, None
+            self._install(*initial())
 
     def _check(self, couplings: Sequence[tuple[slice, slice, Array]]) -> None:
         for r, c, m in couplings:
@@ -287,21 +298,24 @@ class TriangularCoupledOperator:
         late one solved) and put them in place of the given ones."""
         if self.late is None:
             return
-        blocks, couplings = self.late(X)
+        self._install(*self.late(X))
+        self.late, self._initial = None, None
+
+    def _install(self, blocks: dict[int, Array], couplings: list) -> None:
         if set(blocks) != set(self.late_blocks):
-            raise ValueError("late() must return exactly the late blocks")
+            raise ValueError("the late blocks must be replaced all at once")
         couplings = [(r, c, np.asarray(m, dtype=float)) for r, c, m in couplings]
         self._check(couplings)
         for k, b in blocks.items():
             self.base.blocks[k] = np.asarray(b, dtype=float)
         self.couplings = [cp for cp in self.couplings
                           if self._block_of(cp[0]) not in blocks] + couplings
-        self.late = None
 
     def _block_of(self, rows: slice) -> int:
         return int(np.searchsorted(self.offsets, rows.start, side="right") - 1)
 
     def __matmul__(self, X: Array) -> Array:
+        self._materialize()
         X = np.asarray(X, dtype=float)
         out = self.base @ X
         for r, c, m in self.couplings:
@@ -309,6 +323,7 @@ class TriangularCoupledOperator:
         return out
 
     def __getitem__(self, rows) -> Array:
+        self._materialize()
         rows = np.atleast_1d(np.asarray(rows, dtype=int))
         out = self.base[rows]
         for i, row in enumerate(rows):
@@ -318,6 +333,7 @@ class TriangularCoupledOperator:
         return out
 
     def tocsc(self) -> sps.csc_matrix:
+        self._materialize()
         n = self.shape[0]
         C = sps.lil_matrix((n, n))
         for r, c, m in self.couplings:

@@ -433,19 +433,28 @@ class BiofilmProblem(Problem):
 
         if self.subsystem == "full" and self.stress_form == "tau_n":
             blocks["vx"] = self.momentum_operator(coef)
-            stress_blocks, couplings = self._stress_operator(X_star, kin)
-            # (tau_xx, tau_xy, tau_yy) share one coupled block, tau_zz has B alone
-            ordered = [blocks["phi"], blocks["c"], blocks["vx"], *stress_blocks.values(),
-                       np.zeros(1)]
-            late = None
+            n3 = 3 * self.n
             if self.stress_coefficients == "new":
+                # the stress blocks are built inside the solve from its phi, c, vx (late), or
+                # from X* if a product is asked for first (initial); placeholders until then
                 def late(X_new: Array) -> tuple[dict[int, Array], list]:
                     X = np.array(X_star, dtype=float)
                     for name in ("phi", "c", "vx"):
                         X[self.slices[name]] = X_new[self.slices[name]]
                     return self._stress_operator(X, self.kinematics(X))
-            return TriangularCoupledOperator(BlockDiagonalOperator(ordered), couplings,
-                                             late=late, late_blocks=tuple(stress_blocks))
+
+                stress_blocks = {3: np.broadcast_to(0.0, (n3, n3)),
+                                 4: np.broadcast_to(0.0, (self.n, self.n))}
+                ordered = [blocks["phi"], blocks["c"], blocks["vx"], *stress_blocks.values(),
+                           np.zeros(1)]
+                return TriangularCoupledOperator(
+                    BlockDiagonalOperator(ordered), [], late=late, late_blocks=(3, 4),
+                    initial=lambda: self._stress_operator(X_star, kin))
+            stress_blocks, couplings = self._stress_operator(X_star, kin)
+            # (tau_xx, tau_xy, tau_yy) share one coupled block, tau_zz has B alone
+            ordered = [blocks["phi"], blocks["c"], blocks["vx"], *stress_blocks.values(),
+                       np.zeros(1)]
+            return TriangularCoupledOperator(BlockDiagonalOperator(ordered), couplings)
         if self.subsystem == "full":
             blocks["vx"] = self.momentum_operator(coef)
             # stress: relaxation (+ model 3's diffusion) implicit
