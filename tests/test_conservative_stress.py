@@ -151,3 +151,26 @@ def test_new_stress_coefficients_solve_the_step_with_the_new_phi_c_vx(model):
     assert np.array_equal(fac.solve(R), X_new)
     with pytest.raises(ValueError, match="stress_coefficients must be one of"):
         BiofilmProblem(model, p, 32, stress_coefficients="old", **kw)
+
+
+def test_coupled_factorization_is_the_dense_solve():
+    """:class:`conservative.CoupledFactorization` (block elimination of the block-tridiagonal
+    ``diag(m) + h (I_3 (x) B - P)``) solves as the LU of the assembled ``3n x 3n`` matrix,
+    for one and several right-hand sides, at the coupling of the fig1 runs (``a = 0.92``) and
+    with ``h |P|`` of order one; a coupling with ``xx <-> yy`` corners is refused."""
+    rng = np.random.default_rng(3)
+    n = 33
+    D = np.asarray(BiofilmProblem(2, _params(), n - 1).D)
+    B = rng.uniform(0.5, 2.0, n)[:, None] * D + np.diag(rng.uniform(0.1, 1.0, n))
+    for h, scale in ((0.01, 1.0), (0.5, 3.0)):
+        P = conservative.coupling(scale * rng.standard_normal(n), rng.standard_normal(n), 0.92)
+        m = np.full(3 * n, 1.5)
+        A = np.diag(m) + h * conservative.coupled_block(B, P)
+        f = conservative.CoupledFactorization(B, P, m, h)
+        R = rng.standard_normal((3 * n, 3))
+        want = np.linalg.solve(A, R)
+        for got in (f.solve(R), np.stack([f.solve(R[:, j]) for j in range(3)], axis=1)):
+            assert np.max(np.abs(got - want)) <= 1e-11 * np.max(np.abs(want))
+    P[0, 2] = 1.0
+    with pytest.raises(ValueError, match="block tridiagonal"):
+        conservative.CoupledFactorization(B, P, m, 0.1)

@@ -11,6 +11,7 @@ argument checks of :func:`scipy.linalg.lu_factor`/``lu_solve`` cost more than th
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sps
@@ -94,7 +95,11 @@ def _factor_block(b: Array, m: Array, h: float) -> object:
 
 
 def _solve_block(f: object, rhs: Array) -> Array:
-    return rhs / f if isinstance(f, np.ndarray) else dgetrs(f[0], f[1], rhs, trans=1)[0]
+    if isinstance(f, np.ndarray):
+        return rhs / f
+    if isinstance(f, tuple):
+        return dgetrs(f[0], f[1], rhs, trans=1)[0]
+    return f.solve(rhs)  # a structured factorisation (TriangularCoupledOperator's factorizers)
 
 
 class BlockFactorization:
@@ -272,6 +277,9 @@ class TriangularCoupledOperator:
         #: (``None``: nothing late)
         self.late = late
         self.late_blocks = tuple(late_blocks) if late is not None else ()
+        #: block index -> ``(m, h) -> factorisation`` (an object with ``solve``) for late blocks
+        #: with a structure of their own, as ``late`` returns them (its optional third item)
+        self.factorizers: dict[int, Callable[[Array, float], Any]] = {}
         #: ``initial() -> (blocks, couplings)``: the late blocks as they are before any solve,
         #: built only if a product or a row is asked for first (until then ``base`` holds
         #: placeholders of their shape; the solves never read them).  Saves assembling the
@@ -301,7 +309,9 @@ class TriangularCoupledOperator:
         self._install(*self.late(X))
         self.late, self._initial = None, None
 
-    def _install(self, blocks: dict[int, Array], couplings: list) -> None:
+    def _install(self, blocks: dict[int, Array], couplings: list,
+                 factorizers: dict[int, Callable[[Array, float], Any]] | None = None) -> None:
+        self.factorizers = dict(factorizers or {})
         if set(blocks) != set(self.late_blocks):
             raise ValueError("the late blocks must be replaced all at once")
         couplings = [(r, c, np.asarray(m, dtype=float)) for r, c, m in couplings]
@@ -378,5 +388,7 @@ class TriangularFactorization:
         self.op.install_late(X)
         for k, (s, f) in enumerate(self.base.parts):
             if f is None:
-                self.base.parts[k] = (s, _factor_block(self.op.base.blocks[k],
-                                                       self.a * self.mass[s], self.h))
+                m = self.a * self.mass[s]
+                make = self.op.factorizers.get(k)
+                self.base.parts[k] = (s, make(m, self.h) if make is not None
+                                      else _factor_block(self.op.base.blocks[k], m, self.h))

@@ -91,6 +91,63 @@ def coupled_block(B: Array, P: Array) -> Array:
     return L3
 
 
+class CoupledFactorization:
+    """``diag(m) + h (I_3 (x) B - P)`` on ``(tau_xx, tau_xy, tau_yy)`` factorised by block
+    elimination (:func:`coupled_block`'s matrix, never assembled for it).
+
+    ``P`` couples ``xx <-> xy <-> yy`` only (``G0`` of
+    :func:`~spectral.biofilm.terms.rotation_matrix` has zero corners; stretching is
+    diagonal), so the matrix is block tridiagonal with diagonal
+    off-diagonal blocks: three ``n x n`` LUs of Schur complements and two solves with ``n``
+    right-hand sides (~6 n^3 flops against 18 n^3 for the LU of the ``3n x 3n`` block; the
+    measurement is in benchmarks/README.md, "fig1: three models").  Partial pivoting within each
+    block; the eliminated couplings ``h^2 gdot^2 (1 - a^2)/2`` (the rotation) add to the
+    diagonal blocks' positive part, so no pivoting across blocks is needed."""
+
+    def __init__(self, B: Array, P: Array, m: Array, h: float) -> None:
+        from scipy.linalg.lapack import dgetrf, dgetrs
+
+        n = B.shape[0]
+        self.n, self._getrs = n, dgetrs
+        if np.any(P[0, 2]) or np.any(P[2, 0]):
+            raise ValueError("the coupling must be block tridiagonal (P[0, 2] = P[2, 0] = 0)")
+        self.lower = [None, -h * P[1, 0], -h * P[2, 1]]
+        self.upper = [-h * P[0, 1], -h * P[1, 2], None]
+        self.factors: list[tuple[Array, Array]] = []
+        self.X: list[Array] = []  # S_k^{-1} U_k
+        prev_X = None
+        for k in range(3):
+            S = h * B
+            S.flat[:: n + 1] += m[k * n:(k + 1) * n] - h * P[k, k]
+            if prev_X is not None:
+                S -= self.lower[k][:, None] * prev_X
+            if not np.isfinite(S).all():
+                raise np.linalg.LinAlgError("non-finite block in the implicit system")
+            lu, piv, info = dgetrf(S.T, overwrite_a=1)
+            if info != 0:
+                raise np.linalg.LinAlgError("singular block in the implicit system")
+            self.factors.append((lu, piv))
+            if k < 2:
+                prev_X = dgetrs(lu, piv, np.diag(self.upper[k]), trans=1)[0]
+                self.X.append(prev_X)
+
+    def solve(self, R: Array) -> Array:
+        n = self.n
+        R = np.asarray(R, dtype=float)
+        y: list[Array] = []
+        for k in range(3):
+            r = R[k * n:(k + 1) * n]
+            if k:
+                r = r - (self.lower[k][:, None] * y[-1] if r.ndim == 2
+                         else self.lower[k] * y[-1])
+            lu, piv = self.factors[k]
+            y.append(self._getrs(lu, piv, r, trans=1)[0])
+        x2 = y[2]
+        x1 = y[1] - self.X[1] @ x2
+        x0 = y[0] - self.X[0] @ x1
+        return np.concatenate([x0, x1, x2], axis=0)
+
+
 def apply_component(D: Array, DZ: Array, ve_c: Array, e: Array, rate: Array,
                     diffusion: tuple[float, Array] | None, tau: Array) -> Array:
     """``B tau`` without assembling ``B`` (:func:`component_block`)."""

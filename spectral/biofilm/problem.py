@@ -437,11 +437,11 @@ class BiofilmProblem(Problem):
             if self.stress_coefficients == "new":
                 # the stress blocks are built inside the solve from its phi, c, vx (late), or
                 # from X* if a product is asked for first (initial); placeholders until then
-                def late(X_new: Array) -> tuple[dict[int, Array], list]:
+                def late(X_new: Array) -> tuple[dict[int, Array], list, dict]:
                     X = np.array(X_star, dtype=float)
                     for name in ("phi", "c", "vx"):
                         X[self.slices[name]] = X_new[self.slices[name]]
-                    return self._stress_operator(X, self.kinematics(X))
+                    return self._stress_operator(X, self.kinematics(X), structured=True)
 
                 stress_blocks = {3: np.broadcast_to(0.0, (n3, n3)),
                                  4: np.broadcast_to(0.0, (self.n, self.n))}
@@ -484,17 +484,22 @@ class BiofilmProblem(Problem):
                                            terms.rotation_matrix(p["a"]))
         return op
 
-    def _stress_operator(self, X_star: Array, kin: dict[str, Array]
-                         ) -> tuple[dict[int, Array], list[tuple[slice, slice, Array]]]:
+    def _stress_operator(self, X_star: Array, kin: dict[str, Array], structured: bool = False
+                         ) -> tuple:
         """The ``tau_n`` blocks of ``L`` (block index -> matrix: the coupled
         ``(tau_xx, tau_xy, tau_yy)`` block and ``tau_zz``'s) and the source couplings into
-        them, every coefficient from ``X_star``."""
+        them, every coefficient from ``X_star``; with ``structured``, also the factorisation
+        of the coupled block by block elimination
+        (:class:`~spectral.biofilm.conservative.CoupledFactorization`)."""
         ve_c, rate, diffusion, P = self._conservative_parts(X_star, kin)
         B = conservative.component_block(self.D, self.DZ, ve_c, kin["e"], rate, diffusion)
         S_xy, S_yy = self._source_operators(kin["coef"])
         sl = self.slices
-        return ({3: conservative.coupled_block(B, P), 4: B},
-                [(sl["tau_xy"], sl["vx"], -S_xy), (sl["tau_yy"], sl["phi"], -S_yy)])
+        out = ({3: conservative.coupled_block(B, P), 4: B},
+               [(sl["tau_xy"], sl["vx"], -S_xy), (sl["tau_yy"], sl["phi"], -S_yy)])
+        if not structured:
+            return out
+        return (*out, {3: lambda m, h: conservative.CoupledFactorization(B, P, m, h)})
 
     def _conservative_parts(self, X_star: Array, kin: dict[str, Array]
                             ) -> tuple[Array, Array, tuple[float, Array] | None, Array]:
