@@ -16,9 +16,11 @@ tau_yy)``
 (rotation and stretching: :func:`~spectral.biofilm.terms.rotation_matrix`,
 :func:`~spectral.biofilm.terms.stress_source`).  Every term linear in the stress is implicit:
 ``L`` holds the block ``B = diag(ve_c) D + diag(e + 1/Lambda1 - gt) [- (Lambda3/Lambda1) D Z (D -
-diag(phi_y r))]`` for each component and ``-P`` between the three coupled ones, coefficients at
-``X*``; they share one dense ``3n x 3n`` block (one LU per step: 6.5 ms at M = 128 against
-0.5 ms for an ``n x n`` block; the step it buys: benchmarks/stress_convergence.py).
+diag(phi_y r))]`` for each component and ``-P`` between the three coupled ones, coefficients
+from the step's new ``phi, c, vx`` by default (``stress_coefficients``); they share one
+``3n x 3n`` block, block tridiagonal (``P`` has zero corners), factorised by block
+elimination (:class:`CoupledFactorization`; its timing against the dense LU:
+benchmarks/README.md, "fig1: three models").
 At the walls ``ve_c = 0`` and ``Z`` zeroes model 3's diffusive flux (``tau_y = 0``, (4.16)).
 
 Transport: ``d_y(ve_c tau_n)`` is collocated as ``ve_c d_y tau_n + e tau_n`` (``e = D ve_c``),
