@@ -1,6 +1,6 @@
 """The paper's own discretisation (section 6) of the three 1-D biofilm models, as a reference.
 
-Equation numbers are the paper's (`the paper (Wang & Zhang 2012, docs/model.md)`); the
+Equation numbers are the paper's (Wang & Zhang 2012; docs/model.md); the
 equations themselves are docs/model.md section 3 (``docs/model.md``).
 
 Grid and operators
