@@ -19,8 +19,9 @@ from numpy.typing import NDArray
 from scipy.linalg.lapack import dgetrf, dgetrs, zgetrf, zgetrs
 
 Array = NDArray[np.float64]
-#: ``X -> ({block index: matrix}, couplings)`` (:class:`TriangularCoupledOperator`)
-LateBlocks = Callable[[Array], tuple[dict[int, Array], list[tuple[slice, slice, Array]]]]
+#: ``X -> ({block index: matrix}, couplings[, {block index: (m, h) -> factorisation}])``
+#: (:class:`TriangularCoupledOperator`)
+LateBlocks = Callable[[Array], tuple]
 
 
 class BlockDiagonalOperator:
@@ -267,7 +268,7 @@ class TriangularCoupledOperator:
     def __init__(self, base: BlockDiagonalOperator,
                  couplings: Sequence[tuple[slice, slice, Array]],
                  late: LateBlocks | None = None, late_blocks: Sequence[int] = (),
-                 initial: Callable[[], tuple[dict[int, Array], list]] | None = None) -> None:
+                 initial: Callable[[], tuple] | None = None) -> None:
         self.base = base
         self.blocks, self.offsets, self.shape = base.blocks, base.offsets, base.shape
         self.couplings = [(r, c, np.asarray(m, dtype=float)) for r, c, m in couplings]

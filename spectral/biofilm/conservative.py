@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg.lapack import dgetrf, dgetrs
 
 from spectral.biofilm.terms import rotation_matrix
 
@@ -107,10 +108,8 @@ class CoupledFactorization:
     diagonal blocks' positive part, so no pivoting across blocks is needed."""
 
     def __init__(self, B: Array, P: Array, m: Array, h: float) -> None:
-        from scipy.linalg.lapack import dgetrf, dgetrs
-
         n = B.shape[0]
-        self.n, self._getrs = n, dgetrs
+        self.n = n
         if np.any(P[0, 2]) or np.any(P[2, 0]):
             raise ValueError("the coupling must be block tridiagonal (P[0, 2] = P[2, 0] = 0)")
         self.lower = [None, -h * P[1, 0], -h * P[2, 1]]
@@ -143,7 +142,7 @@ class CoupledFactorization:
                 r = r - (self.lower[k][:, None] * y[-1] if r.ndim == 2
                          else self.lower[k] * y[-1])
             lu, piv = self.factors[k]
-            y.append(self._getrs(lu, piv, r, trans=1)[0])
+            y.append(dgetrs(lu, piv, r, trans=1)[0])
         x2 = y[2]
         x1 = y[1] - self.X[1] @ x2
         x0 = y[0] - self.X[0] @ x1

@@ -75,6 +75,9 @@ ERROR_FIELDS: tuple[str, ...] = ("phi", "c") + STRESS
 STRESS_FORMS: tuple[str, ...] = ("tau_n", "tau")
 #: where the ``tau_n`` stress blocks take their coefficients (:class:`BiofilmProblem`)
 STRESS_COEFFICIENTS: tuple[str, ...] = ("extrapolated", "new")
+#: the block indices of the ``tau_n`` operator's stress: the coupled ``(tau_xx, tau_xy,
+#: tau_yy)`` block and ``tau_zz``'s (after ``phi``, ``c``, ``vx``)
+STRESS_BLOCKS: tuple[int, int] = (3, 4)
 
 
 @dataclass(frozen=True)
@@ -441,16 +444,15 @@ class BiofilmProblem(Problem):
                     X = np.array(X_star, dtype=float)
                     for name in ("phi", "c", "vx"):
                         X[self.slices[name]] = X_new[self.slices[name]]
-                    return self._stress_operator(X, self.kinematics(X), structured=True)
+                    return self._stress_operator(X, self.kinematics(X))
 
-                stress_blocks = {3: np.broadcast_to(0.0, (n3, n3)),
-                                 4: np.broadcast_to(0.0, (self.n, self.n))}
-                ordered = [blocks["phi"], blocks["c"], blocks["vx"], *stress_blocks.values(),
-                           np.zeros(1)]
+                placeholders = [np.broadcast_to(0.0, (n3, n3)),
+                                np.broadcast_to(0.0, (self.n, self.n))]
+                ordered = [blocks["phi"], blocks["c"], blocks["vx"], *placeholders, np.zeros(1)]
                 return TriangularCoupledOperator(
-                    BlockDiagonalOperator(ordered), [], late=late, late_blocks=(3, 4),
+                    BlockDiagonalOperator(ordered), [], late=late, late_blocks=STRESS_BLOCKS,
                     initial=lambda: self._stress_operator(X_star, kin))
-            stress_blocks, couplings = self._stress_operator(X_star, kin)
+            stress_blocks, couplings, _ = self._stress_operator(X_star, kin)
             # (tau_xx, tau_xy, tau_yy) share one coupled block, tau_zz has B alone
             ordered = [blocks["phi"], blocks["c"], blocks["vx"], *stress_blocks.values(),
                        np.zeros(1)]
@@ -484,22 +486,21 @@ class BiofilmProblem(Problem):
                                            terms.rotation_matrix(p["a"]))
         return op
 
-    def _stress_operator(self, X_star: Array, kin: dict[str, Array], structured: bool = False
-                         ) -> tuple:
-        """The ``tau_n`` blocks of ``L`` (block index -> matrix: the coupled
-        ``(tau_xx, tau_xy, tau_yy)`` block and ``tau_zz``'s) and the source couplings into
-        them, every coefficient from ``X_star``; with ``structured``, also the factorisation
-        of the coupled block by block elimination
-        (:class:`~spectral.biofilm.conservative.CoupledFactorization`)."""
+    def _stress_operator(self, X_star: Array, kin: dict[str, Array]) -> tuple[
+            dict[int, Array], list[tuple[slice, slice, Array]], dict[int, Any]]:
+        """The ``tau_n`` blocks of ``L`` (block index of :data:`STRESS_BLOCKS` -> matrix: the
+        coupled ``(tau_xx, tau_xy, tau_yy)`` block and ``tau_zz``'s), the source couplings
+        into them, every coefficient from ``X_star``, and the factorisation of the coupled
+        block by block elimination (:class:`~spectral.biofilm.conservative.CoupledFactorization`,
+        used by the late blocks; the ``extrapolated`` path keeps the dense LU)."""
         ve_c, rate, diffusion, P = self._conservative_parts(X_star, kin)
         B = conservative.component_block(self.D, self.DZ, ve_c, kin["e"], rate, diffusion)
         S_xy, S_yy = self._source_operators(kin["coef"])
         sl = self.slices
-        out = ({3: conservative.coupled_block(B, P), 4: B},
-               [(sl["tau_xy"], sl["vx"], -S_xy), (sl["tau_yy"], sl["phi"], -S_yy)])
-        if not structured:
-            return out
-        return (*out, {3: lambda m, h: conservative.CoupledFactorization(B, P, m, h)})
+        coupled, zz = STRESS_BLOCKS
+        return ({coupled: conservative.coupled_block(B, P), zz: B},
+                [(sl["tau_xy"], sl["vx"], -S_xy), (sl["tau_yy"], sl["phi"], -S_yy)],
+                {coupled: lambda m, h: conservative.CoupledFactorization(B, P, m, h)})
 
     def _conservative_parts(self, X_star: Array, kin: dict[str, Array]
                             ) -> tuple[Array, Array, tuple[float, Array] | None, Array]:
