@@ -243,16 +243,32 @@ def stress_from_conformation() -> dict[str, sp.Expr]:
     }
 
 
+def regularised_inverse(phi: sp.Expr, phi_v: sp.Expr | None = None) -> sp.Expr:
+    """The regularised ``1/phi``: ``phi/(phi^2 + phi_v^2)`` (``1/phi`` for ``phi_v = None``).
+
+    The one definition of the repository's regularisation of the stress equations' ``1/phi``
+    (docs/model.md section 9, parameter ``phi_v``; our choice, not the paper's): the stress
+    velocity ``ve phi^2/(phi^2 + phi_v^2) = (phi ve) phi/(phi^2 + phi_v^2)``, the
+    reconstruction ``tau = tau_n phi/(phi^2 + phi_v^2)`` of the conservative stress and model
+    3's drift ``(phi_y/phi) d_y tau`` (:func:`stress_diffusion`).  It is bounded
+    (``|.| <= 1/(2 phi_v)``, 0 at ``phi = 0``) and equals ``1/phi`` to relative
+    ``(phi_v/phi)^2`` where ``phi >> phi_v``:
+    ``phi/(phi^2 + phi_v^2) = (1/phi)/(1 + (phi_v/phi)^2)``.  Numerically:
+    :func:`symbolic.pointwise.regularised_inverse` (lambdified) and the solvers'
+    :func:`spectral.biofilm.terms.regularised_inverse` (tested equal).
+    """
+    return 1 / phi if phi_v is None else phi / (phi**2 + phi_v**2)
+
+
 def stress_diffusion(tau_ij: sp.Expr, phi: sp.Expr, phi_v: sp.Expr | None = None) -> sp.Expr:
     """``(1/phi) d_y(phi d_y tau_ij)`` of (4.6), in the 1-D cell.
 
     Written as ``d_yy tau + (phi_y/phi) d_y tau``. With ``phi_v`` the drift's ``1/phi`` is
-    regularised to ``phi/(phi^2 + phi_v^2)`` (our choice, converging to (4.6) as
-    ``phi_v -> 0`` wherever ``phi > 0``).
+    regularised to :func:`regularised_inverse` ``phi/(phi^2 + phi_v^2)`` (our choice,
+    converging to (4.6) as ``phi_v -> 0`` wherever ``phi > 0``).
     """
     phi_y = sp.diff(phi, y)
-    inv = 1 / phi if phi_v is None else phi / (phi**2 + phi_v**2)
-    return sp.diff(tau_ij, y, 2) + phi_y * inv * sp.diff(tau_ij, y)
+    return sp.diff(tau_ij, y, 2) + phi_y * regularised_inverse(phi, phi_v) * sp.diff(tau_ij, y)
 
 
 def constitutive_residual(

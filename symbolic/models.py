@@ -314,7 +314,7 @@ def _model(spec: ModelSpec, closure_modulus: str | None, regularised: bool) -> M
 
     # stress: d_t tau + v d_y tau = F(tau; d_y vx, d_y v) (+ model 3's diffusion (4.6))
     if regularised:
-        v_stress = biomass_flux * phi / (phi**2 + P.phi_v**2)
+        v_stress = biomass_flux * km.regularised_inverse(phi, P.phi_v)
     else:
         v_stress = ve
     src = _stress_source_functions(F, sp.diff(vx, y), sp.diff(v_stress, y))
@@ -404,6 +404,7 @@ def _pointwise_terms(spec: ModelSpec, G: sp.Expr) -> dict[str, sp.Expr]:
         "consumption": consumption(S.phi, S.c),
         "mixture_viscosity": mixture_viscosity(S.phi),
         "stress_velocity_cutoff": S.phi**2 / (S.phi**2 + P.phi_v**2),
+        "regularised_inverse": km.regularised_inverse(S.phi, P.phi_v),
     }
     for cmp, expr in km.stress_source().items():
         out[f"F_{cmp[4:]}"] = expr

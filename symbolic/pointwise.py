@@ -21,6 +21,7 @@ function                           expression
 ``growth, consumption``            ``g_n``, ``g_c``
 ``mixture_viscosity``              ``phi/Re_ps + (1-phi)/Re_s``
 ``stress_velocity_cutoff``         ``phi^2/(phi^2 + phi_v^2)`` (docs/model.md section 9)
+``regularised_inverse``            ``phi/(phi^2 + phi_v^2)``, the regularised ``1/phi`` (s. 9)
 =================================  ===========================================================
 """
 
@@ -52,6 +53,7 @@ __all__ = [
     "h",
     "mixture_viscosity",
     "phi_d2h",
+    "regularised_inverse",
     "signature",
     "stress_source",
     "stress_velocity_cutoff",
@@ -86,6 +88,7 @@ def _register() -> None:
         "consumption": ((S.phi, S.c, P.A, P.K_0), md.consumption(S.phi, S.c)),
         "mixture_viscosity": ((S.phi, P.Re_ps, P.Re_s), md.mixture_viscosity(S.phi)),
         "stress_velocity_cutoff": ((S.phi, P.phi_v), S.phi**2 / (S.phi**2 + P.phi_v**2)),
+        "regularised_inverse": ((S.phi, P.phi_v), km.regularised_inverse(S.phi, P.phi_v)),
     })
     src = km.stress_source()
     EXPRESSIONS["stress_source"] = (
@@ -215,3 +218,9 @@ def mixture_viscosity(phi, Re_ps, Re_s):
 def stress_velocity_cutoff(phi, phi_v):
     """``phi^2/(phi^2 + phi_v^2)``: multiplies ``ve`` in the stress eq. (docs/model.md s. 9)."""
     return _call("stress_velocity_cutoff", phi, phi_v)
+
+
+def regularised_inverse(phi, phi_v):
+    """``phi/(phi^2 + phi_v^2)``: the regularised ``1/phi`` of the stress equations
+    (:func:`symbolic.kinematics.regularised_inverse`, docs/model.md s. 9)."""
+    return _call("regularised_inverse", phi, phi_v)

@@ -64,7 +64,7 @@ def _conservative(spec: ModelSpec, closure_modulus: str | None,
     base = model(spec, closure_modulus=closure_modulus, regularised=False)
     phi, vx, c = base.fields["phi"], base.fields["vx"], base.fields["c"]
     tn = {cmp: sp.Function(CONSERVATIVE_NAMES[cmp])(y, t) for cmp in STRESS_COMPONENTS}
-    inv_phi = phi / (phi**2 + P.phi_v**2) if regularised else 1 / phi
+    inv_phi = km.regularised_inverse(phi, P.phi_v if regularised else None)
     tau = {cmp: tn[cmp] * inv_phi for cmp in STRESS_COMPONENTS}
     # model 1's closure sees the reconstructed stress: the biomass flux with it
     flux_phi = base.fluxes["phi"].xreplace(

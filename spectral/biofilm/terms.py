@@ -45,6 +45,25 @@ def phi_d2h(phi: Array, N: float, chi: float) -> Array:
     return 1.0 / N + phi / (1.0 - phi) - 2.0 * chi * phi
 
 
+def regularised_inverse(phi: NDArray, phi_v: float) -> NDArray:
+    """The regularised ``1/phi`` of the stress equations, ``phi/(phi^2 + phi_v^2)``
+    (:func:`symbolic.kinematics.regularised_inverse`, the one definition; docs/model.md s. 9).
+
+    For ``phi_v = 0``: ``1/phi`` where ``Re phi > 0`` and 0 elsewhere (the model as printed
+    where it is defined).  Real or complex ``phi`` (the complex step of
+    :mod:`linear_stability.operators`); where ``phi >> phi_v`` it is ``1/phi`` to relative
+    ``(phi_v/phi)^2``.
+    """
+    phi = np.asarray(phi)
+    if not np.iscomplexobj(phi):
+        phi = phi.astype(float, copy=False)
+    if phi_v > 0:
+        return phi / (phi**2 + phi_v**2)
+    pos = np.real(phi) > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(pos, 1.0 / np.where(pos, phi, 1.0), 0.0)
+
+
 def growth(phi: Array, c: Array, mu_r: float, K_c: float) -> Array:
     """Biomass production ``g_n = mu_r phi c / (K_c + c)`` (4.3)."""
     return mu_r * phi * c / (K_c + c)
