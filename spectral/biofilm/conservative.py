@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg.lapack import dgetrf, dgetrs
 
-from spectral.biofilm.terms import rotation_matrix
+from spectral.biofilm.terms import regularised_inverse, rotation_matrix
 
 Array = NDArray[np.float64]
 
@@ -50,12 +50,9 @@ STRETCHING = np.array([0.0, 1.0, 2.0])
 def reconstruction(phi: Array, phi_v: float) -> Array:
     """``r`` with ``tau = r tau_n``: ``phi/(phi^2 + phi_v^2)`` (``1/phi`` for ``phi_v = 0``,
     where ``phi > 0``; 0 elsewhere).  The named regularisation ``phi_v`` (docs/model.md
-    section 9): where ``phi >> phi_v`` it is ``1/phi`` to relative ``(phi_v/phi)^2``."""
-    phi = np.asarray(phi, dtype=float)
-    if phi_v > 0:
-        return phi / (phi**2 + phi_v**2)
-    with np.errstate(divide="ignore"):
-        return np.where(phi > 0, 1.0 / np.where(phi > 0, phi, 1.0), 0.0)
+    section 9): where ``phi >> phi_v`` it is ``1/phi`` to relative ``(phi_v/phi)^2``.  The
+    one numeric definition, :func:`~spectral.biofilm.terms.regularised_inverse`."""
+    return regularised_inverse(np.asarray(phi, dtype=float), phi_v)
 
 
 def coupling(gdot: Array, e: Array, a: float) -> Array:

@@ -25,9 +25,10 @@ kept: ``L(X*) X - L(X) X = O(dt^k)`` for SBDF-k):
   stretching and the sources ``gdot/(Lambda1 Re_n)``, ``2 e/(Lambda1 Re_n)`` explicit.
   ``ve_c = ve phi^2/(phi^2 + phi_v^2)`` is the stress-kinematics cutoff of docs/model.md section 9.
   Model 3's diffusion
-  ``(Lambda3/Lambda1) (1/p) d_y(p tau_y)`` uses ``p = max(phi, 0) + phi_d`` (``phi_d`` the
-  named regularisation, converging to (4.6) as ``phi_d -> 0``), expanded as
-  ``tau_yy + (p_y/p) tau_y`` with ``tau_y = 0`` at the walls (4.16).
+  ``(Lambda3/Lambda1) (1/phi) d_y(phi tau_y)`` is expanded as ``tau_yy + phi_y r tau_y`` with
+  the same regularised ``1/phi``, ``r = phi/(phi^2 + phi_v^2)``
+  (:func:`~spectral.biofilm.terms.regularised_inverse`, converging to (4.6) as ``phi_v -> 0``
+  where ``phi > 0``), and ``tau_y = 0`` at the walls (4.16).
 """
 
 from __future__ import annotations
@@ -86,8 +87,10 @@ class Safeguards:
 
     * ``mobility_floor``: the mobility is ``max(phi*, mobility_floor)`` (docs/model.md section 8:
       an extrapolated negative mobility turns the fourth-order operator anti-diffusive).
-    * ``phi_v``: stress-kinematics cutoff, the stress sees ``ve phi^2/(phi^2 + phi_v^2)``.
-    * ``phi_d``: model 3's stress-diffusion regularisation ``p = max(phi, 0) + phi_d``.
+    * ``phi_v``: the regularised ``1/phi`` of the stress equations, ``phi/(phi^2 + phi_v^2)``
+      (:func:`~spectral.biofilm.terms.regularised_inverse`): the stress sees
+      ``ve phi^2/(phi^2 + phi_v^2)``, and model 3's drift is ``phi_y phi/(phi^2 + phi_v^2)
+      tau_y`` (both stress forms; the former ``phi_d``, ``1/(max(phi, 0) + phi_d)``, is gone).
     * ``solvent_floor``: ``1 - phi`` is at least this in the nutrient coefficients.
     * ``phi_tol``: the run stops if ``phi < -phi_tol`` or ``phi > 1 - phi_tol``.
     * ``tail_limit``: resolution.  The run stops if the Chebyshev tail (relative size of the
@@ -112,14 +115,13 @@ class Safeguards:
 
     mobility_floor: float = 0.0
     phi_v: float = 1e-3
-    phi_d: float = 1e-3
     solvent_floor: float = 1e-6
     phi_tol: float = 1e-3
     tail_limit: float = 1e-2
     stress_filter_order: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("mobility_floor", "phi_v", "phi_d"):
+        for name in ("mobility_floor", "phi_v"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"safeguard '{name}' = {v:g} must be >= 0")
@@ -371,9 +373,11 @@ class BiofilmProblem(Problem):
         return p["A"] * coef["phi_c"] / ((p["K_0"] + coef["c_pos"]) * coef["s"])
 
     def _stress_diffusion_weight(self, X_star: Array) -> Array:
-        """Model 3's ``(q_y/q) Z`` of ``(1/q) d_y(q tau_y)``, ``q = max(phi, 0) + phi_d``."""
-        q = np.maximum(X_star[self.slices["phi"]], 0.0) + self.safeguards.phi_d
-        return (self.D @ q) / q * self.Z
+        """Model 3's drift weight ``phi_y r Z`` of ``(1/phi) d_y(phi tau_y) = tau_yy + phi_y r
+        tau_y``, ``r = phi/(phi^2 + phi_v^2)`` (the regularised ``1/phi`` of
+        :func:`~spectral.biofilm.terms.regularised_inverse`, as in the ``tau_n`` form)."""
+        phi = X_star[self.slices["phi"]]
+        return (self.D @ phi) * terms.regularised_inverse(phi, self.safeguards.phi_v) * self.Z
 
     def kinematics(self, X: Array) -> dict[str, Array]:
         """``J``, ``ve``, the cut-off ``ve_c``, ``gdot``, ``e`` and model 1's closure ``C``."""
