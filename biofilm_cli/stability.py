@@ -200,9 +200,9 @@ def cmd_eigs(args: argparse.Namespace) -> int:
           f"{len(spec.eigenvalues)} finite eigenvalues, "
           f"{sum(e.converged for e in spec.eigenvalues)} converged")
     reg = spec.info.get("regularisation") or {}
-    terms = f"phi_v = {reg.get('phi_v', 0):g}" + (
-        f", phi_d = {reg['phi_d']:g}" if reg.get("phi_d") is not None else "")
-    print(f"regularisation ({reg.get('mode')}): {terms} -- {reg.get('reason')}")
+    where = "; ".join(reg.get("applies_to", []))
+    print(f"regularisation ({reg.get('mode')}): 1/phi -> {reg.get('inverse')}, "
+          f"phi_v = {reg.get('phi_v', 0):g} (in: {where}) -- {reg.get('reason')}")
     note = spec.info.get("base", {}).get("note")
     if note:
         print(f"base state: {note}")
@@ -298,9 +298,10 @@ def add_eigs(sub: Any) -> None:
     p.add_argument("--neigs", type=int, default=None, metavar="K",
                    help="number of eigenvalues nearest the target, >= 1 (default 10)")
     p.add_argument("--regularisation", choices=["auto", "on", "off"], default="auto",
-                   help="phi_v (stress kinematics' 1/phi) and model 3's phi_d: 'auto' (default) "
-                   "solves the model as printed where min phi > 10 max(phi_v, phi_d), 'on' "
-                   "always uses them, 'off' never (not at the solvent state)")
+                   help="the regularised 1/phi -> phi/(phi^2 + phi_v^2) of the stress "
+                   "equations (stress velocity, model 3's stress diffusion): 'auto' (default) "
+                   "solves the model as printed where min phi > 10 phi_v, 'on' always uses "
+                   "it, 'off' never (not at the solvent state)")
     p.add_argument("--max-rows", type=int, default=40,
                    help="table rows of the text output, in [1, 100000] (default: 40)")
     p.add_argument("--json", action="store_true",

@@ -222,7 +222,7 @@ SHEAR_NAMES: tuple[str, ...] = (
 def _shear_base(params: Mapping[str, Any], phi0: float, gdot: float) -> dict[str, float]:
     t = steady_shear_stress(params, gdot)
     return {"phi0": phi0, "c0": 0.0, "gdot0": gdot, "txx0": t["tau_xx"], "txy0": t["tau_xy"],
-            "tyy0": t["tau_yy"], "tzz0": t["tau_zz"], "phi_d": 1e-3}
+            "tyy0": t["tau_yy"], "tzz0": t["tau_zz"]}
 
 
 #: :func:`_shear_branch_values` per wavenumber (every step of it is per wavenumber, so the

@@ -32,12 +32,22 @@ Array = NDArray[np.float64]
 
 STATES: tuple[str, ...] = ("uniform", "solvent", "steady", "shear")
 
-#: ``regularisation`` of :func:`make_base_state`: ``on`` uses ``params.phi_v`` (the stress
-#: kinematics' cutoff ``phi/(phi^2 + phi_v^2)`` for ``1/phi``) and model 3's ``phi_d``
-#: (``q = phi + phi_d`` in the stress diffusion); ``off`` solves the model as printed
-#: (``phi_v = phi_d = 0``); ``auto`` is ``off`` where the base state's biomass is far from 0
-#: (``min phi > 10 max(phi_v, phi_d)``: uniform and sheared states), ``on`` elsewhere.
+#: ``regularisation`` of :func:`make_base_state`: ``on`` uses ``params.phi_v``, i.e. the
+#: regularised ``1/phi -> phi/(phi^2 + phi_v^2)`` of the stress equations
+#: (:func:`symbolic.kinematics.regularised_inverse`: the stress velocity and model 3's stress
+#: diffusion, as in the transient solver); ``off`` solves the model as printed
+#: (``phi_v = 0``); ``auto`` is ``off`` where the base state's biomass is far from 0
+#: (``min phi > 10 phi_v``: uniform and sheared states), ``on`` elsewhere.
 REGULARISATION: tuple[str, ...] = ("auto", "on", "off")
+#: the formula of the regularised ``1/phi`` (named in the output, ``regularisation.inverse``)
+REGULARISED_INVERSE = "phi/(phi^2 + phi_v^2)"
+#: where it applies (``regularisation.applies_to``)
+REGULARISED_TERMS: tuple[str, ...] = ("stress velocity ve phi^2/(phi^2 + phi_v^2)",)
+REGULARISED_TERMS_3: tuple[str, ...] = REGULARISED_TERMS + (
+    "model 3's stress diffusion tau_yy + phi_y phi/(phi^2 + phi_v^2) tau_y",)
+#: why ``regularisation.phi_d`` is ``None`` (the key is kept for compatibility)
+PHI_D_NOTE = ("phi_d is retired (issue 17): model 3's stress diffusion uses the same "
+              "regularised 1/phi, phi/(phi^2 + phi_v^2), as the stress velocity")
 
 
 def spinodal(N: float, chi: float) -> tuple[float, float] | None:
@@ -132,23 +142,23 @@ def phase_diagram_note(N: float, chi: float, phi0: float, phi: Array) -> dict[st
 
 
 def regularisation_choice(
-    state: str, params: Any, phi_min: float, phi_d: float, mode: str, stress_diffusion: bool
+    state: str, params: Any, phi_min: float, mode: str, stress_diffusion: bool
 ) -> dict[str, Any]:
-    """The regularisation actually used: ``{"mode", "phi_v", "phi_d", "reason"}``
-    (``phi_d`` is ``None`` for models without stress diffusion)."""
+    """The regularisation actually used: ``{"mode", "phi_v", "phi_d", "reason", "inverse",
+    "applies_to", "phi_d_note"}``: ``phi_v`` (0: the model as printed) in the regularised
+    ``1/phi`` ``inverse`` (:data:`REGULARISED_INVERSE`) of the terms ``applies_to``;
+    ``phi_d`` is always ``None`` (retired, :data:`PHI_D_NOTE`)."""
     if mode not in REGULARISATION:
         raise ValueError(f"regularisation = {mode!r} is not one of {', '.join(REGULARISATION)}")
     phi_v = float(params["phi_v"])
-    pd = float(phi_d) if stress_diffusion else 0.0
-    scale = max(phi_v, pd)
     if mode == "auto":
-        if scale == 0.0:
-            use, why = False, "phi_v = 0 (and phi_d = 0) given"
-        elif phi_min > 10.0 * scale:
-            use, why = False, (f"min phi = {phi_min:g} > 10 max(phi_v, phi_d) = {10 * scale:g}: "
+        if phi_v == 0.0:
+            use, why = False, "phi_v = 0 given"
+        elif phi_min > 10.0 * phi_v:
+            use, why = False, (f"min phi = {phi_min:g} > 10 phi_v = {10 * phi_v:g}: "
                                "the model as printed (no regularisation)")
         else:
-            use, why = True, (f"min phi = {phi_min:.3g} <= 10 max(phi_v, phi_d) = {10 * scale:g}:"
+            use, why = True, (f"min phi = {phi_min:.3g} <= 10 phi_v = {10 * phi_v:g}:"
                               " the base state needs the regularisation of 1/phi")
     else:
         use = mode == "on"
@@ -156,8 +166,10 @@ def regularisation_choice(
     if not use and phi_min <= 0.0:
         raise ValueError(f"regularisation = 'off' is not possible at state {state!r}: phi = 0 "
                          "there and the stress kinematics divide by phi (use 'on' or 'auto')")
-    return {"mode": mode, "phi_v": phi_v if use else 0.0,
-            "phi_d": (pd if use else 0.0) if stress_diffusion else None, "reason": why}
+    return {"mode": mode, "phi_v": phi_v if use else 0.0, "phi_d": None, "reason": why,
+            "inverse": REGULARISED_INVERSE if use else "1/phi",
+            "applies_to": list(REGULARISED_TERMS_3 if stress_diffusion else REGULARISED_TERMS),
+            "phi_d_note": PHI_D_NOTE}
 
 
 @dataclass
@@ -203,13 +215,12 @@ def make_base_state(
     M: int,
     phi0: float | None = None,
     c0: float | None = None,
-    phi_d: float = 1e-3,
     guess: Any = None,
     regularisation: str = "on",
 ) -> BaseState:
     """Build base state ``state`` of model ``model`` on ``M + 1`` nodes (see module docstring).
 
-    ``regularisation`` (:data:`REGULARISATION`) decides whether ``phi_v`` and ``phi_d`` enter;
+    ``regularisation`` (:data:`REGULARISATION`) decides whether ``phi_v`` enters;
     the choice is in ``info["regularisation"]``.
     """
     if state not in STATES:
@@ -221,44 +232,43 @@ def make_base_state(
 
     sd = model_spec(model).stress_diffusion
     if state == "solvent":
-        reg = regularisation_choice(state, params, 0.0, phi_d, regularisation, sd)
+        reg = regularisation_choice(state, params, 0.0, regularisation, sd)
     elif state in ("uniform", "shear"):
         reg = regularisation_choice(state, params, check_phi0(0.2 if phi0 is None else phi0),
-                                    phi_d, regularisation, sd)
+                                    regularisation, sd)
     else:  # steady: decided below from the profile's minimum (the regularisation enters only
         # the stress equations, which do not feed the steady biomass profile)
         reg = None
     if reg is not None:
         params = _with(params, phi_v=reg["phi_v"])
-        phi_d = reg["phi_d"] if reg["phi_d"] is not None else phi_d
-    out = _make_base_state(model, state, params, M, phi0, c0, phi_d, guess, regularisation, sd)
+    out = _make_base_state(model, state, params, M, phi0, c0, guess, regularisation, sd)
     if reg is not None:
         out.info["regularisation"] = reg
     return out
 
 
 def _make_base_state(model: Any, state: str, params: Any, M: int, phi0: float | None,
-                     c0: float | None, phi_d: float, guess: Any, regularisation: str,
+                     c0: float | None, guess: Any, regularisation: str,
                      sd: bool) -> BaseState:
     if state == "solvent":
         c0 = 1.0 if c0 is None else float(c0)
         if not (np.isfinite(c0) and c0 >= 0):
             raise ValueError(f"c0 = {c0:g} is outside the allowed range [0, inf)")
         p = _with(params, c_star=c0, v_shear=0.0)
-        disc = Discretisation(model, p, M, phi_d=phi_d)
+        disc = Discretisation(model, p, M)
         f = _zero_fields(disc.n)
         f["c"][:] = c0
         return BaseState(state, disc, disc.join(f), {"c0": c0})
     phi0 = check_phi0(0.2 if phi0 is None else phi0)
     if state == "uniform":
         p = _with(params, c_star=0.0, v_shear=0.0)
-        disc = Discretisation(model, p, M, phi_d=phi_d)
+        disc = Discretisation(model, p, M)
         f = _zero_fields(disc.n)
         f["phi"][:] = phi0
         return BaseState(state, disc, disc.join(f), {"phi0": phi0})
     if state == "shear":
         p = _with(params, c_star=0.0)
-        disc = Discretisation(model, p, M, phi_d=phi_d)
+        disc = Discretisation(model, p, M)
         gdot = float(p["v_shear"])
         f = _zero_fields(disc.n)
         f["phi"][:] = phi0
@@ -277,7 +287,7 @@ def _make_base_state(model: Any, state: str, params: Any, M: int, phi0: float | 
         return BaseState(state, disc, disc.join(f), {"phi0": phi0, "gdot": gdot, **tau})
     # steady (c)
     p = _with(params, c_star=0.0, v_shear=0.0)
-    disc = Discretisation(model, p, M, phi_d=phi_d)
+    disc = Discretisation(model, p, M)
     phi, mu0, info = steady_profile(disc, phi0, guess=guess)
     if not info["converged"]:
         raise ValueError(
@@ -287,10 +297,10 @@ def _make_base_state(model: Any, state: str, params: Any, M: int, phi0: float | 
             "N = 1000 the dilute phase is ~exp(-N) and the profile has an unresolvable "
             "contact-line layer: try a smaller N (e.g. --set N=200) or a larger n"
         )
-    reg = regularisation_choice(state, p, float(phi.min()), phi_d, regularisation, sd)
-    if reg["phi_v"] != float(p["phi_v"]) or (sd and reg["phi_d"] != phi_d):
+    reg = regularisation_choice(state, p, float(phi.min()), regularisation, sd)
+    if reg["phi_v"] != float(p["phi_v"]):
         p = _with(p, phi_v=reg["phi_v"])
-        disc = Discretisation(model, p, M, phi_d=reg["phi_d"] if sd else phi_d)
+        disc = Discretisation(model, p, M)
     info["regularisation"] = reg
     f = _zero_fields(disc.n)
     f["phi"] = phi

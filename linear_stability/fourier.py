@@ -5,7 +5,8 @@ An independent route to the dispersion relations, used to check the closed forms
 printed (the sheared state (d)).  The 1-D equations of docs/model.md section 3 are written
 symbolically (the biomass flux in its regular form ``J = Lambda [phi (-Gamma1 phi_yyy + C_y) +
 Gamma2 (phi h'') phi_y]``, the stress kinematics with the cutoff ``phi^2/(phi^2 + phi_v^2)``,
-model 3's diffusion ``(Lambda3/Lambda1)(1/q) d_y(q tau_y)``, ``q = phi + phi_d``); every field is
+model 3's diffusion ``(Lambda3/Lambda1)(tau_yy + phi_y r tau_y)`` with the regularised ``1/phi``
+``r = phi/(phi^2 + phi_v^2)`` of :func:`symbolic.kinematics.regularised_inverse`); every field is
 set to ``X0 + eps Xhat exp(i k y)`` about a base with uniform ``phi0, c0, tau0`` and constant
 shear rate ``gdot0`` (``vx0 = gdot0 y``); ``d/d eps`` at ``eps = 0`` gives
 ``lambda Xhat = M(k) Xhat``.
@@ -25,6 +26,7 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
+from symbolic import kinematics as km
 from symbolic.models import ModelSpec, model_spec
 
 #: Order of the amplitudes in ``M(k)``.
@@ -34,7 +36,7 @@ PARAMETER_NAMES: tuple[str, ...] = (
     "Gamma1", "Gamma2", "N", "chi", "Lambda", "Lambda1", "a", "Re_s", "Re_ps", "Re_n",
     "Lambda3", "rho", "D_s", "K_c", "K_0", "A", "mu_r", "phi_v",
 )
-BASE_NAMES: tuple[str, ...] = ("phi0", "c0", "gdot0", "txx0", "txy0", "tyy0", "tzz0", "G", "phi_d")
+BASE_NAMES: tuple[str, ...] = ("phi0", "c0", "gdot0", "txx0", "txy0", "tyy0", "tzz0", "G")
 
 
 @functools.cache
@@ -89,12 +91,12 @@ def _matrix_expr(spec: ModelSpec) -> tuple[sp.Matrix, tuple[sp.Symbol, ...]]:
         (a - 1) * gdot * txy + 2 * a * e * tyy - tyy / L1 + 2 * e / (L1 * Ren),
         -tzz / L1,
     ]
-    q = phi + B["phi_d"]
+    r = km.regularised_inverse(phi, P["phi_v"])  # the regularised 1/phi
     R_tau = []
     for tau, Ft in zip((txx, txy, tyy, tzz), F, strict=True):
         R = Ft - ve * dy(tau)
-        if spec.stress_diffusion:  # model 3 (4.6)
-            R = R + (P["Lambda3"] / L1) * dy(q * dy(tau)) / q
+        if spec.stress_diffusion:  # model 3 (4.6): (1/phi) d_y(phi tau_y), 1/phi -> r
+            R = R + (P["Lambda3"] / L1) * (dy(tau, 2) + dy(phi) * r * dy(tau))
         R_tau.append(R)
     rows = [R_phi, R_c, R_v, *R_tau]
     Mx = sp.zeros(7, 7)
@@ -123,13 +125,12 @@ def dispersion_matrix(
     """``M(k)`` of shape ``k.shape + (7, 7)`` (complex), fields ordered as ``FOURIER_FIELDS``.
 
     ``base``: ``phi0, c0, gdot0, txx0, txy0, tyy0, tzz0`` (missing entries are 0), ``G`` (the
-    closure modulus, default ``params.G``) and ``phi_d`` (default 1e-3).
+    closure modulus, default ``params.G``); other entries are ignored.
     """
     k = np.asarray(k, dtype=float)
     f = _matrix_function(model_spec(model))
     b = {n: 0.0 for n in BASE_NAMES}
     b["G"] = float(params.G) if hasattr(params, "G") else float(params["Gamma2"] / params["N"])
-    b["phi_d"] = 1e-3
     b.update({n: float(v) for n, v in base.items() if n in b})
     pv = [float(params[n]) for n in PARAMETER_NAMES]
     bv = [b[n] for n in BASE_NAMES]

@@ -36,9 +36,11 @@ Equations (rows ``0`` and ``n-1`` are the walls ``y = 0`` and ``y = 1``):
 * stress: ``tau_t + ve_c tau_y = F(tau; gdot = vx_y, e = d_y ve_c)`` with the stress-kinematics
   cutoff ``ve_c = ve phi^2/(phi^2 + phi_v^2) = -J phi/(phi^2 + phi_v^2)`` (docs/model.md section 9;
   ``phi_v = 0`` gives the equations as printed).  Model 3 adds
-  ``(Lambda3/Lambda1) (1/q) d_y(q tau_y)``, ``q = phi + phi_d`` (the regularisation of the
-  singular ``1/phi`` that the transient solver uses), walls ``tau_y = 0`` (4.16); models 1, 2
-  have no stress boundary condition.
+  ``(Lambda3/Lambda1) (1/phi) d_y(phi tau_y) = (Lambda3/Lambda1) (tau_yy + phi_y r tau_y)``
+  with the same regularised ``1/phi``, ``r = phi/(phi^2 + phi_v^2)``
+  (:func:`spectral.biofilm.terms.regularised_inverse`, the one definition of
+  :func:`symbolic.kinematics.regularised_inverse`, as in both stress forms of the transient
+  solver), walls ``tau_y = 0`` (4.16); models 1, 2 have no stress boundary condition.
 
 The pointwise terms (``phi h''``, ``F(tau)``, the closure ``C``, growth, viscosity) are those of
 :mod:`spectral.biofilm.terms`, which its tests check against the symbolic layer.  They are
@@ -97,14 +99,13 @@ class Discretisation:
 
     ``model``: 1, 2, 3 or a :class:`~symbolic.models.ModelSpec`; afterwards ``model`` is the
     number and ``spec`` the switches.  ``params`` is a :class:`symbolic.parameters.Parameters`
-    (or any mapping with the same keys); ``phi_d`` is model 3's stress-diffusion
-    regularisation (as in the transient solver).
+    (or any mapping with the same keys); its ``phi_v`` is the regularisation of the stress
+    equations' ``1/phi`` (0: the model as printed).
     """
 
     model: int | ModelSpec
     params: Mapping[str, Any]
     M: int
-    phi_d: float = 1e-3
     grid: Any = field(init=False, repr=False)
     spec: ModelSpec = field(init=False, repr=False)
 
@@ -239,12 +240,14 @@ class Discretisation:
         e = d("ve", ve)
         F = terms.stress_source(txx, txy, tyy, tzz, Dvx, e, p["a"], p["Lambda1"], p["Re_n"])
         R_tau = []
-        q = phi + self.phi_d
+        # model 3's drift weight phi_y r, r the regularised 1/phi (r = 1/phi for phi_v = 0)
+        drift = Dphi * terms.regularised_inverse(phi, phi_v) if self.spec.stress_diffusion \
+            else None
         for name, tau, Ft in zip(STRESS, (txx, txy, tyy, tzz), F, strict=True):
             Dt = d(name, tau)
             R = Ft - ve * Dt
-            if self.spec.stress_diffusion:
-                R = R + (p["Lambda3"] / p["Lambda1"]) * d(name + "_flux", q * Dt) / q
+            if drift is not None:
+                R = R + (p["Lambda3"] / p["Lambda1"]) * (d(name + "_2", tau, D2) + drift * Dt)
                 R[0], R[-1] = Dt[0], Dt[-1]
             R_tau.append(R)
         return np.concatenate([R_phi, R_c, R_v, *R_tau, R_w], axis=0)

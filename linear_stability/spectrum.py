@@ -433,9 +433,10 @@ def compute_spectrum(
     """The labelled spectrum (see the module docstring).  Raises ``ValueError`` on bad input.
 
     ``regularisation`` (``auto``, ``on``, ``off``; :data:`~linear_stability.base_states.
-    REGULARISATION`): by default the model as printed (``phi_v = phi_d = 0``) about states whose
-    biomass is far from 0, ``params.phi_v`` and ``phi_d = 1e-3`` where it is not (solvent,
-    steady profiles with a dilute phase); the choice is ``info["regularisation"]``.
+    REGULARISATION`): by default the model as printed (``phi_v = 0``) about states whose
+    biomass is far from 0, ``params.phi_v`` (the regularised ``1/phi -> phi/(phi^2 + phi_v^2)``
+    of the stress velocity and model 3's stress diffusion) where it is not (solvent, steady
+    profiles with a dilute phase); the choice is ``info["regularisation"]``.
     """
     spec = model_spec(model)
     if state not in STATES:
