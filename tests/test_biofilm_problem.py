@@ -121,8 +121,9 @@ def test_stress_equations_match_pointwise_source(stress_advection):
 
 
 def test_model3_stress_diffusion_converges_to_the_exact_operator():
-    """The discrete (1/q) d_y(q tau_y) (expanded form) converges spectrally to the exact
-    operator for analytic q = phi + phi_d and tau with tau_y = 0 at the walls."""
+    """The discrete regularised (1/phi) d_y(phi tau_y) (expanded form, tau_yy + phi_y r tau_y,
+    r = phi/(phi^2 + phi_v^2)) converges spectrally to the exact operator for analytic phi
+    and tau with tau_y = 0 at the walls."""
     p = make_parameters("fig1", {"Lambda3": 1.0})
     errs = []
     for M in (16, 24, 32):
@@ -135,12 +136,12 @@ def test_model3_stress_diffusion_converges_to_the_exact_operator():
         diffusion = -(L[sl, sl] - np.eye(pb.n) / p["Lambda1"] - transport) * p["Lambda1"] / p[
             "Lambda3"]
         phi = X[pb.slices["phi"]]
-        q = phi + pb.safeguards.phi_d
-        dq = -0.05 * np.pi * np.sin(np.pi * y) - 0.06 * np.pi * np.sin(3 * np.pi * y)
+        r = phi / (phi**2 + pb.safeguards.phi_v**2)
+        dphi = -0.05 * np.pi * np.sin(np.pi * y) - 0.06 * np.pi * np.sin(3 * np.pi * y)
         tau = np.cos(2 * np.pi * y)
         tau_y = -2 * np.pi * np.sin(2 * np.pi * y)
         tau_yy = -4 * np.pi**2 * np.cos(2 * np.pi * y)
-        exact = tau_yy + dq / q * tau_y
+        exact = tau_yy + dphi * r * tau_y
         errs.append(np.max(np.abs(diffusion @ tau - exact)) / np.max(np.abs(exact)))
     assert errs[-1] < 1e-10
     assert errs[-1] < 1e-3 * errs[0]
@@ -306,29 +307,30 @@ def test_model1_loss_of_positive_definiteness_is_a_clear_stop():
     assert "not resolved" in str(exc.value)
 
 
-def test_model3_regularisation_phi_d_converges_as_it_is_removed():
-    """docs/model.md s. 3: model 3's ``(1/phi) d_y(phi tau_y)`` is regularised with
-    ``q = max(phi, 0) + phi_d``.  Where the limit exists (biomass everywhere), the solution
-    converges to the unregularised one at first order in ``phi_d``; ``phi`` and ``c`` do not
-    see it at all (they do not involve the stress)."""
+def test_model3_regularisation_phi_v_converges_as_it_is_removed():
+    """docs/model.md s. 9: model 3's stress equations regularise ``1/phi`` as ``phi/(phi^2 +
+    phi_v^2)`` (stress velocity and the drift of ``(1/phi) d_y(phi tau_y)``).  Where the limit
+    exists (biomass everywhere), the solution converges to the unregularised one at second
+    order in ``phi_v`` (relative ``(phi_v/phi)^2``); ``phi`` and ``c`` do not see it at all
+    (they do not involve the stress)."""
     from spectral.timestepping import integrate
 
     p = make_parameters("fig1", {"Lambda3": 1.0})  # a stress diffusion that matters at M = 24
     runs = {}
-    for phi_d in (0.0, 1e-4, 1e-3, 1e-2):
-        pb = BiofilmProblem(3, p, 24, safeguards=Safeguards(phi_d=phi_d))
-        runs[phi_d] = (pb, integrate(pb, smooth_state(pb), (0, 0.5), "sbdf2", dt=5e-3).X_final)
+    for phi_v in (0.0, 1e-3, 3e-3, 1e-2):
+        pb = BiofilmProblem(3, p, 24, safeguards=Safeguards(phi_v=phi_v))
+        runs[phi_v] = (pb, integrate(pb, smooth_state(pb), (0, 0.5), "sbdf2", dt=5e-3).X_final)
     pb0, X0 = runs[0.0]
     stress = np.concatenate([np.arange(pb0.size)[pb0.slices[n]] for n in FIELDS[3:]])
     diffs = []
-    for phi_d in (1e-4, 1e-3, 1e-2):
-        X = runs[phi_d][1]
+    for phi_v in (1e-3, 3e-3, 1e-2):
+        X = runs[phi_v][1]
         for name in ("phi", "c"):
             s = pb0.slices[name]
             assert np.abs(X[s] - X0[s]).max() <= 1e-13 * np.abs(X0[s]).max(), name
         diffs.append(float(np.abs(X[stress] - X0[stress]).max()))
-    slope = float(np.polyfit(np.log([1e-4, 1e-3, 1e-2]), np.log(diffs), 1)[0])
-    assert abs(slope - 1.0) < 0.1, (slope, diffs)
+    slope = float(np.polyfit(np.log([1e-3, 3e-3, 1e-2]), np.log(diffs), 1)[0])
+    assert abs(slope - 2.0) < 0.1, (slope, diffs)
     assert diffs[0] < 1e-4 * np.abs(X0[stress]).max()
 
 

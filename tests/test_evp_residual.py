@@ -14,7 +14,7 @@ forms, which is what the rows impose); on the ``w`` rows ``w + Gamma1 phi_yy`` (
 The base state is not one of ``base_states.STATES`` (none of them has a stress gradient at the
 walls, so model 1's closure never reached the wall rows): it is built here, analytic, with
 ``tau_y != 0`` at both walls, non-uniform ``phi, c, vx``, and ``Discretisation`` takes any
-profile.  ``phi_v = 0`` and ``phi_d = 0``: the unregularised equations.  A base that is not
+profile.  ``phi_v = 0``: the unregularised equations.  A base that is not
 steady is fine for this check: ``A`` is the Jacobian at any ``X*``.
 
 The stress velocity is zeroed at the walls (``ve = -Z Lambda d_y mu``): this is the zero-flux
@@ -103,7 +103,7 @@ def perturbation(model, base, consistent=True):
 
 def discretisation(model):
     params = make_parameters(None, {**sr.PARAMS, "phi_v": 0.0})
-    return Discretisation(model, params, M, phi_d=0.0)
+    return Discretisation(model, params, M)
 
 
 def nodal(disc, state):

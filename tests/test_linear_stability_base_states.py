@@ -67,15 +67,18 @@ def test_steady_state_says_when_it_is_uniform_and_why() -> None:
 def test_regularisation_default_and_disclosure() -> None:
     u = compute_spectrum(3, "uniform", PARAMS, 16, phi0=0.2, M3=0)
     reg = u.info["regularisation"]
-    assert reg["mode"] == "auto" and reg["phi_v"] == 0.0 and reg["phi_d"] == 0.0
-    assert "as printed" in reg["reason"]
-    assert u.params["phi_v"] == 0.0 and u.base.disc.phi_d == 0.0
+    assert reg["mode"] == "auto" and reg["phi_v"] == 0.0 and reg["phi_d"] is None
+    assert "as printed" in reg["reason"] and reg["inverse"] == "1/phi"
+    assert u.params["phi_v"] == 0.0
     s = compute_spectrum(3, "solvent", PARAMS, 16, M3=0)
     reg = s.info["regularisation"]
-    assert reg["phi_v"] == PARAMS["phi_v"] and reg["phi_d"] == 1e-3 and s.params["phi_v"] > 0
+    assert reg["phi_v"] == PARAMS["phi_v"] and reg["phi_d"] is None and s.params["phi_v"] > 0
+    assert any("stress diffusion" in t for t in reg["applies_to"])
     on = compute_spectrum(1, "uniform", PARAMS, 16, phi0=0.2, M3=0, regularisation="on")
     assert on.info["regularisation"]["phi_v"] == PARAMS["phi_v"]
-    assert on.info["regularisation"]["phi_d"] is None  # model 1 has no stress diffusion
+    assert on.info["regularisation"]["phi_d"] is None  # retired (issue 17)
+    # model 1 has no stress diffusion
+    assert not any("stress diffusion" in t for t in on.info["regularisation"]["applies_to"])
     d = json.loads(json.dumps(u.to_json(), allow_nan=False))
     assert d["regularisation"] == u.info["regularisation"]
     assert d["base_state"]["phi0"] == 0.2

@@ -153,12 +153,14 @@ def test_eigs_names_the_regularisation_and_the_steady_state(capsys: pytest.Captu
     code, out, _ = run(capsys, "eigs", "--model", "3", "--state", "uniform", "--n", "16",
                        "--max-rows", "2")
     assert code == 0
-    assert "regularisation (auto): phi_v = 0, phi_d = 0" in out and "as printed" in out
+    assert "regularisation (auto): 1/phi -> 1/phi, phi_v = 0" in out and "as printed" in out
     assert any(line.split()[-3:] == ["drift", "conv", "mult"] for line in out.splitlines())
     code, out, _ = run(capsys, "eigs", "--model", "3", "--state", "uniform", "--n", "16",
                        "--regularisation", "on", "--json")
     reg = json.loads(out)["regularisation"]
-    assert reg == {"mode": "on", "phi_v": 1e-3, "phi_d": 1e-3, "reason": "requested"}
+    assert {k: reg[k] for k in ("mode", "phi_v", "phi_d", "reason", "inverse")} == {
+        "mode": "on", "phi_v": 1e-3, "phi_d": None, "reason": "requested",
+        "inverse": "phi/(phi^2 + phi_v^2)"}
     code, out, _ = run(capsys, "eigs", "--model", "2", "--state", "steady", "--n", "16",
                        "--max-rows", "1")
     assert code == 0

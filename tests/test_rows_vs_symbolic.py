@@ -13,7 +13,7 @@ The state (all fields non-trivial, every term visible at the O(1) parameters of
 so the zero-flux conditions built into the biomass operator hold), ``c`` with ``c_y(0) = 0``,
 ``c(1) = c_star``, ``vx`` with ``vx(0) = 0``, ``vx(1) = v_shear``, stresses of ``cos(k pi y)``
 shapes (``tau_y = 0`` at the walls, so model 1's ``d_y mu = 0`` there and model 3's (4.16)
-hold) with ``tau + G I`` positive definite.  Safeguards off: ``phi_v = phi_d = 0``,
+hold) with ``tau + G I`` positive definite.  Safeguards off: ``phi_v = 0``,
 ``mobility_floor = 0`` (inactive: ``phi > 0``); ``solvent_floor`` (1e-6) and the clip
 ``max(c, 0)`` are inactive at this state (``phi <= 0.4``, ``c >= 0.5``).
 
@@ -69,7 +69,7 @@ def analytic_state() -> dict[str, sp.Expr]:
 
 
 def problem(model, form="tau", M=M, **safeguards):
-    sg = Safeguards(**{"phi_v": 0.0, "phi_d": 0.0, **safeguards})
+    sg = Safeguards(**{"phi_v": 0.0, **safeguards})
     kw = {} if form == "tau" else {"stress_form": form}
     return BiofilmProblem(model, parameters(), M, safeguards=sg, **kw)
 
@@ -218,10 +218,11 @@ def test_kinematics_equal_the_symbolic_velocities(model, state):
         assert np.ptp(C) > 1e-2
 
 
-@pytest.mark.parametrize("model", [1, 2])
+@pytest.mark.parametrize("model", [1, 2, 3])
 def test_regularised_stress_velocity_equals_the_symbolic_cutoff(model, state):
     """With ``phi_v > 0`` the stress sees the regularised model of :mod:`symbolic.models`
-    (``ve_c = biomass_flux phi/(phi^2 + phi_v^2)``): ``ve_c``, ``e`` and the stress rows."""
+    (``ve_c = biomass_flux phi/(phi^2 + phi_v^2)``; model 3's drift ``phi_y phi/(phi^2 +
+    phi_v^2) tau_y``): ``ve_c``, ``e`` and the stress rows."""
     phi_v = 0.2
     pb = problem(model, phi_v=phi_v)
     X = pb.join(nodal(state, pb))

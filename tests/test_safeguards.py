@@ -13,11 +13,12 @@ rows is shown to vanish at the expected rate as its parameter goes to its limit:
   diffusion, consumption, viscosity, ``phi h''``): pointwise coefficients against the symbolic
   ones at ``min(phi, 1 - floor)``; no effect while ``1 - phi > floor``; linear in the excess
   of the floor over ``1 - max phi``.
-* ``phi_v``: the stress velocity ``ve phi^2/(phi^2 + phi_v^2)`` (the regularised symbolic
-  model, also in ``tests/test_rows_vs_symbolic.py``); ``phi``, ``c``, ``vx`` rows unchanged;
-  the stress rows change like ``phi_v^2`` (``phi >= 0.2`` here).
-* ``phi_d``: model 3's ``(1/q) d_y(q tau_y)``, ``q = phi + phi_d`` (``phi > 0``), against
-  :func:`symbolic.kinematics.stress_diffusion` with ``q``; linear in ``phi_d``.
+* ``phi_v``: the regularised ``1/phi -> phi/(phi^2 + phi_v^2)`` of the stress equations: the
+  stress velocity ``ve phi^2/(phi^2 + phi_v^2)`` (the regularised symbolic model, also in
+  ``tests/test_rows_vs_symbolic.py``) and model 3's drift ``phi_y phi/(phi^2 + phi_v^2)
+  tau_y`` (against :func:`symbolic.kinematics.stress_diffusion` with ``phi_v``); ``phi``,
+  ``c``, ``vx`` rows unchanged; the stress rows change like ``phi_v^2`` (``phi >= 0.2``
+  here), for models 2 and 3.  (The former ``phi_d`` of model 3 is retired, issue 17.)
 """
 
 from __future__ import annotations
@@ -180,11 +181,12 @@ def test_solvent_floor_effect_vanishes_linearly():
     assert abs(slope(excess, diffs) - 1.0) < 0.05, diffs
 
 
-def test_phi_v_changes_only_the_stress_rows_quadratically():
+@pytest.mark.parametrize("model", [2, 3])
+def test_phi_v_changes_only_the_stress_rows_quadratically(model):
     s = analytic_state()
     out = {}
     for phi_v in (0.0, 0.04, 0.02, 0.01):
-        pb = problem(2, phi_v=phi_v)
+        pb = problem(model, phi_v=phi_v)
         X = pb.join(nodal(s, pb))
         out[phi_v] = solver_time_derivative(pb, X)
     for name in ("phi", "c", "vx"):
@@ -196,51 +198,34 @@ def test_phi_v_changes_only_the_stress_rows_quadratically():
     assert abs(slope(pv, diffs) - 2.0) < 0.05, diffs
 
 
-def model3_rows_with_phi_d():
-    """Model 3's stress equations with ``(1/q) d_y(q tau_y)``, ``q = phi + phi_d``: the
-    unregularised symbolic equations with the diffusion's ``phi`` replaced by ``q``."""
+def test_model3_drift_is_regularised_like_the_stress_velocity():
+    """Model 3's drift of ``(1/phi) d_y(phi tau_y)`` is ``phi_y r tau_y`` with the same
+    regularised ``1/phi``, ``r = phi/(phi^2 + phi_v^2)``, as the stress velocity (issue 17): the
+    model-3 stress rows minus model 2's (at the same state and ``phi_v``) are
+    ``(Lambda3/Lambda1) (tau_yy + phi_y r tau_y)`` of :func:`symbolic.kinematics.
+    stress_diffusion` with ``phi_v``, and differ from the unregularised drift."""
+    s = analytic_state()
+    phi_v = 0.1
     F = md.field_functions()
-    phi_d = sp.Symbol("phi_d")
-    dt = sr.time_derivatives(3)
-    out = {}
+    params = {**sr.PARAMS, "phi_v": phi_v}
+    pb3, pb = problem(3, phi_v=phi_v), problem(2, phi_v=phi_v)
+    d3 = solver_time_derivative(pb3, pb3.join(nodal(s, pb3)))
+    d2 = solver_time_derivative(pb, pb.join(nodal(s, pb)))
     for name in STRESS:
-        exact = km.stress_diffusion(F[name], F["phi"])
-        reg = km.stress_diffusion(F[name], F["phi"] + phi_d)
-        out[name] = dt[name] + sr.pointwise(P.Lambda3 / P.Lambda1 * (reg - exact))
-    return out
-
-
-def test_phi_d_is_the_stress_diffusion_of_q():
-    s = analytic_state()
-    phi_d = 0.05
-    pb = problem(3, phi_d=phi_d)
-    X = pb.join(nodal(s, pb))
-    dX = solver_time_derivative(pb, X)
-    params = {**sr.PARAMS, "phi_d": phi_d}
-    for name, expr in model3_rows_with_phi_d().items():
-        expected = sr.evaluate(expr, s, pb.y, params)
-        unregularised = sr.evaluate(sr.time_derivatives(3)[name], s, pb.y)
-        assert relative_error(dX[pb.slices[name]], expected) < row_tolerance(3, name), name
-        assert relative_error(unregularised, expected) > 1e-4  # phi_d acts
-
-
-def test_phi_d_effect_is_linear():
-    s = analytic_state()
-    out = {}
-    for phi_d in (0.0, 4e-3, 2e-3, 1e-3):
-        pb = problem(3, phi_d=phi_d)
-        X = pb.join(nodal(s, pb))
-        out[phi_d] = solver_time_derivative(pb, X)
-    pd = (4e-3, 2e-3, 1e-3)
-    diffs = [np.max(np.abs(out[v] - out[0.0])) for v in pd]
-    assert abs(slope(pd, diffs) - 1.0) < 0.05, diffs
-    for name in ("phi", "c", "vx"):
-        assert np.array_equal(out[4e-3][pb.slices[name]], out[0.0][pb.slices[name]])
+        sl = pb.slices[name]
+        inner = slice(sl.start + 1, sl.stop - 1)  # model 3's walls are tau_y = 0 rows
+        reg = sr.pointwise(P.Lambda3 / P.Lambda1 * km.stress_diffusion(F[name], F["phi"], P.phi_v))
+        exact = sr.pointwise(P.Lambda3 / P.Lambda1 * km.stress_diffusion(F[name], F["phi"]))
+        expected = sr.evaluate(reg, s, pb.y, params)[1:-1]
+        got = (d3 - d2)[inner]
+        assert relative_error(got, expected) < row_tolerance(3, name), name
+        assert relative_error(sr.evaluate(exact, s, pb.y, params)[1:-1], expected) > 1e-3
 
 
 def test_default_safeguards_are_the_documented_ones():
     sg = Safeguards()
-    assert (sg.mobility_floor, sg.phi_v, sg.phi_d, sg.solvent_floor) == (0.0, 1e-3, 1e-3, 1e-6)
+    assert (sg.mobility_floor, sg.phi_v, sg.solvent_floor) == (0.0, 1e-3, 1e-6)
+    assert not hasattr(sg, "phi_d")  # retired (issue 17): model 3's drift uses phi_v
 
 
 def test_stress_filter_is_harmless_on_resolved_data_and_changes_only_the_stress():
