@@ -200,9 +200,12 @@ def cmd_eigs(args: argparse.Namespace) -> int:
           f"{len(spec.eigenvalues)} finite eigenvalues, "
           f"{sum(e.converged for e in spec.eigenvalues)} converged")
     reg = spec.info.get("regularisation") or {}
-    where = "; ".join(reg.get("applies_to", []))
-    print(f"regularisation ({reg.get('mode')}): 1/phi -> {reg.get('inverse')}, "
-          f"phi_v = {reg.get('phi_v', 0):g} (in: {where}) -- {reg.get('reason')}")
+    if reg.get("phi_v"):
+        terms = (f"1/phi -> {reg.get('inverse')}, phi_v = {reg['phi_v']:g}, in: "
+                 + "; ".join(reg.get("applies_to", [])))
+    else:
+        terms = "none (phi_v = 0: 1/phi as printed)"
+    print(f"regularisation ({reg.get('mode')}): {terms} -- {reg.get('reason')}")
     note = spec.info.get("base", {}).get("note")
     if note:
         print(f"base state: {note}")

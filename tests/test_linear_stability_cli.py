@@ -153,7 +153,7 @@ def test_eigs_names_the_regularisation_and_the_steady_state(capsys: pytest.Captu
     code, out, _ = run(capsys, "eigs", "--model", "3", "--state", "uniform", "--n", "16",
                        "--max-rows", "2")
     assert code == 0
-    assert "regularisation (auto): 1/phi -> 1/phi, phi_v = 0" in out and "as printed" in out
+    assert "regularisation (auto): none (phi_v = 0: 1/phi as printed)" in out
     assert any(line.split()[-3:] == ["drift", "conv", "mult"] for line in out.splitlines())
     code, out, _ = run(capsys, "eigs", "--model", "3", "--state", "uniform", "--n", "16",
                        "--regularisation", "on", "--json")
