@@ -38,6 +38,7 @@ eigenvalues of the normal-mode matrix, named by continuation in the shear rate f
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -255,49 +256,221 @@ def _shear_branch_values(
     model: int, params: Mapping[str, Any], k: ArrayLike, phi0: float, gdot: float | None = None,
     steps: int = 60,
 ) -> dict[str, NDArray]:
-    """Eigenvalues of the normal-mode matrix at state (d), named by continuation in ``gdot``.
+    """The seven branches of the sheared state (d) at wavenumbers ``k``.
+
+    ``M(k)`` (:func:`symbolic.shear.sheared_matrix`) is block triangular.  The branches of
+    :func:`symbolic.shear.closed_form_rates` (``nutrient``, ``stress_zz``; models 2, 3 also
+    ``phase``, ``stress_xx``) are evaluated from their closed forms.  The others are the
+    eigenvalues of the block holding ``vx``, in 30-digit arithmetic (``mpmath``; the viscous
+    rate ``nu0 k^2/rho`` is ~1e12 times the stress rates), named by continuation in the shear
+    rate from the uniform state's branches (``gdot = 0``, where they are the closed forms of
+    :func:`uniform_branches`): ``gdot`` is raised geometrically in ``steps`` steps, each
+    eigenvalue following its nearest successor (linear assignment in relative distance; the
+    eigenvalues tracked in double precision with ``vx`` eliminated, :func:`_slow_fast`).  Two
+    names with the same value at ``gdot = 0`` (model 1's ``stress_xx``, ``stress_yy``) are
+    told apart at the first step: the nearer keeps the name earlier in ``SHEAR_NAMES``; of a
+    complex-conjugate pair, the name later in ``SHEAR_NAMES`` carries ``Im > 0`` (as the
+    uniform state's ``shear_plus``).
 
     At ``k = 0`` the velocity has no wall-admissible mode (``sin(0 y) = 0``): its row and column
-    are dropped and ``shear_minus`` (``n_min = 1``) is NaN there.  At ``gdot = 0`` the seven
-    eigenvalues are the state-(a) branches (``stress`` split into its three components); the
-    shear rate is raised geometrically to ``gdot`` in ``steps`` steps, each eigenvalue following
-    its nearest successor (linear assignment in relative distance).
+    are dropped and ``shear_minus`` (``n_min = 1``) is NaN there.
     """
     from scipy.optimize import linear_sum_assignment
 
     phi0 = check_phi0(phi0)
     gdot = float(params["v_shear"]) if gdot is None else float(gdot)
     k = np.atleast_1d(np.asarray(k, dtype=float))
-    # gdot = 0: assign the analytic names
-    ev0 = _admissible_eigenvalues(model, params, k, _shear_base(params, phi0, 0.0))
-    ref = uniform_branches(model, params, phi0)
-    refv = {b.name: b(k) for b in ref}
-    target = np.stack(
-        [refv["phase"], _nutrient_at_k(params, phi0, k),
-         np.where(k == 0, np.nan, refv["shear_minus"]), refv["shear_plus"],
-         refv["stress"], refv["stress"], refv["stress"]], axis=-1
-    ).astype(complex)
-    cur = np.empty_like(ev0)
-    for i in range(k.size):
-        cost = _rel_cost(target[i], ev0[i])
-        _, cols = linear_sum_assignment(cost)
-        cur[i] = ev0[i][cols]
-    if gdot != 0.0:
-        ladder = np.geomspace(abs(gdot) * 1e-6, abs(gdot), steps) * np.sign(gdot)
-        for g in ladder:
-            ev = _admissible_eigenvalues(model, params, k, _shear_base(params, phi0, g))
-            for i in range(k.size):
-                _, cols = linear_sum_assignment(_rel_cost(cur[i], ev[i]))
-                cur[i] = ev[i][cols]
-    # double precision tracked the names; the values are recomputed in 30 digits (the small
-    # biomass eigenvalues sit next to viscous ones 1e15 times larger)
-    exact = _admissible_eigenvalues(model, params, k, _shear_base(params, phi0, gdot),
-                                   precise=True)
+    spec = model_spec(model)
+    closed = closed_form_values(spec, params, k, phi0)
+    rest = [n for n in SHEAR_NAMES if n not in closed]
+    cur = _continue_names(spec, params, k, phi0, gdot, rest, closed, steps)
+    exact = _block_eigenvalues(spec, params, k, _shear_base(params, phi0, gdot), closed,
+                               precise=True)
     for i in range(k.size):
         _, cols = linear_sum_assignment(_rel_cost(cur[i], exact[i]))
         cur[i] = exact[i][cols]
-    out = {name: cur[:, j] for j, name in enumerate(SHEAR_NAMES)}
+    out = {**closed, **{n: cur[:, j] for j, n in enumerate(rest)}}
+    out = _order_conjugates({n: np.asarray(out[n], dtype=complex) for n in SHEAR_NAMES})
     return {n: (np.real(v) if np.all(np.imag(v) == 0) else v) for n, v in out.items()}
+
+
+def closed_form_values(model: int | ModelSpec, params: Mapping[str, Any], k: ArrayLike,
+                       phi0: float) -> dict[str, NDArray]:
+    """:func:`symbolic.shear.closed_form_rates` at wavenumbers ``k`` (real arrays)."""
+    k = np.atleast_1d(np.asarray(k, dtype=float))
+    values = {**{n: params[n] for n in params if isinstance(params[n], (int, float))},
+              "phi0": phi0}
+    out = {}
+    for name, (fn, names) in _closed_form_functions(model_spec(model)).items():
+        args = [k if n == "k" else float(values[n]) for n in names]
+        out[name] = np.broadcast_to(np.asarray(fn(*args), dtype=float), k.shape).copy()
+    return out
+
+
+@functools.cache
+def _closed_form_functions(spec: ModelSpec) -> dict[str, tuple[Callable[..., Any], list[str]]]:
+    import sympy as sp
+
+    from symbolic.shear import closed_form_rates
+
+    out = {}
+    for name, expr in closed_form_rates(spec).items():
+        syms = sorted(expr.free_symbols, key=lambda s: s.name)
+        out[name] = (sp.lambdify(syms, expr, modules="numpy"), [s.name for s in syms])
+    return out
+
+
+def _continue_names(spec: ModelSpec, params: Mapping[str, Any], k: Array, phi0: float,
+                    gdot: float, rest: list[str], closed: Mapping[str, NDArray],
+                    steps: int) -> CArray:
+    """The eigenvalues of the ``vx`` block (closed forms removed) at ``gdot``, shape
+    ``(k.size, len(rest))``, column ``j`` continued from the uniform state's ``rest[j]``."""
+    from scipy.optimize import linear_sum_assignment
+
+    refv = {b.name: np.asarray(b(k), dtype=complex) for b in uniform_branches(spec, params, phi0)}
+    refv["shear_minus"] = np.where(k == 0, np.nan, refv["shear_minus"])
+    refv["stress_xx"] = refv["stress_yy"] = refv["stress"]
+    target = np.stack([refv[n] for n in rest], axis=-1)
+    if gdot == 0.0:
+        ladder = np.zeros(1)
+    else:
+        ladder = np.geomspace(abs(gdot) * 1e-6, abs(gdot), steps) * np.sign(gdot)
+    cur = target.copy()
+    for step, g in enumerate(ladder):
+        # (the closed forms do not depend on gdot)
+        ev = _block_eigenvalues(spec, params, k, _shear_base(params, phi0, g), closed)
+        for i in range(k.size):
+            _, cols = linear_sum_assignment(_rel_cost(cur[i], ev[i]))
+            cur[i] = ev[i][cols]
+            if step == 0:
+                cur[i] = _split_ties(rest, target[i], cur[i])
+    return cur
+
+
+#: Which of several names with the same ``gdot = 0`` value takes the value nearest to it:
+#: ``stress_xx`` first (in models 2, 3 it is the exact eigenvector at the stress rate, the
+#: eigenvalue that the shear leaves where it is).
+_TIE_ORDER: tuple[str, ...] = ("stress_xx", "stress_yy", "shear_plus", "phase", "shear_minus")
+
+
+def _split_ties(names: list[str], target: CArray, values: CArray) -> CArray:
+    """Names with the same ``gdot = 0`` value: the values in increasing distance from it go to
+    the names in the order of :data:`_TIE_ORDER`."""
+    out = values.copy()
+    for t in np.unique(target[np.isfinite(target)]):
+        idx = np.flatnonzero(target == t)
+        if idx.size > 1:
+            by_name = sorted(idx, key=lambda j: _TIE_ORDER.index(names[j]))
+            out[by_name] = values[idx][np.argsort(np.abs(values[idx] - t), kind="stable")]
+    return out
+
+
+def _order_conjugates(values: dict[str, CArray]) -> dict[str, CArray]:
+    """Tiny imaginary parts (30-digit rounding, ``|Im| <= 1e-20 |lambda|``) set to 0; of a
+    complex-conjugate pair, the name later in ``SHEAR_NAMES`` takes the ``Im > 0`` member."""
+    out = {}
+    for n, v in values.items():
+        v = v.copy()
+        tiny = np.abs(np.imag(v)) <= 1e-20 * np.abs(v)
+        v[tiny] = np.real(v[tiny])
+        out[n] = v + 0.0  # no -0
+    for i, a in enumerate(SHEAR_NAMES):
+        for b in SHEAR_NAMES[i + 1:]:
+            va, vb = out[a], out[b]
+            with np.errstate(invalid="ignore"):
+                pair = (np.imag(va) != 0) & (np.abs(va - np.conj(vb)) <= 1e-12 * np.abs(va))
+            swap = pair & (np.imag(vb) < 0)
+            va[swap], vb[swap] = vb[swap], va[swap].copy()
+    return out
+
+
+def conjugate_pairs(values: Mapping[str, ArrayLike]) -> list[tuple[str, str, NDArray]]:
+    """``(name, name, mask)`` for every two branches that are complex conjugates at some ``k``
+    (``mask`` where they are)."""
+    out = []
+    names = list(values)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            va, vb = np.asarray(values[a]), np.asarray(values[b])
+            with np.errstate(invalid="ignore"):
+                m = (np.imag(va) != 0) & (np.abs(va - np.conj(vb)) <= 1e-12 * np.abs(va))
+            if np.any(m):
+                out.append((a, b, m))
+    return out
+
+
+#: The field whose row of ``M(k)`` carries each closed-form branch.
+_CLOSED_FORM_FIELD = {"phase": "phi", "nutrient": "c", "stress_xx": "tau_xx",
+                      "stress_zz": "tau_zz"}
+
+
+@functools.cache
+def _vx_block(spec: ModelSpec) -> tuple[int, ...]:
+    """Indices (in ``FOURIER_FIELDS``) of the diagonal block of ``M(k)`` that holds ``vx``."""
+    from linear_stability.fourier import FOURIER_FIELDS
+    from symbolic.shear import sheared_blocks
+
+    block = next(b for b in sheared_blocks(spec) if "vx" in b)
+    return tuple(FOURIER_FIELDS.index(f) for f in block)
+
+
+def _block_eigenvalues(spec: ModelSpec, params: Mapping[str, Any], k: Array,
+                       base: Mapping[str, float], closed: Mapping[str, NDArray],
+                       precise: bool = False) -> CArray:
+    """Eigenvalues of the ``vx`` block, the closed-form ones in it removed (nearest), NaN for
+    ``vx`` at ``k = 0``: shape ``(k.size, 7 - len(closed))``.  ``precise``: 30 digits (mpmath);
+    else double precision with ``vx`` eliminated (:func:`_slow_fast`)."""
+    from linear_stability.fourier import FOURIER_FIELDS, dispersion_matrix
+
+    idx = _vx_block(spec)
+    iv = idx.index(FOURIER_FIELDS.index("vx"))
+    Mk = dispersion_matrix(spec, params, k, base)[:, idx][:, :, idx]
+    inside = [n for n in closed if FOURIER_FIELDS.index(_CLOSED_FORM_FIELD[n]) in idx]
+    out = np.empty((k.size, len(idx) - len(inside)), dtype=complex)
+    for i in range(k.size):
+        B = Mk[i]
+        if k[i] == 0:
+            keep = [j for j in range(len(idx)) if j != iv]
+            ev = np.r_[_eigenvalues(B[np.ix_(keep, keep)], precise), np.nan]
+        elif precise:
+            ev = _eigenvalues(B, True)
+        else:
+            ev = _slow_fast(B, iv)
+        for n in inside:  # the closed-form eigenvalue of this block
+            ev = np.delete(ev, int(np.nanargmin(np.abs(ev - closed[n][i]))))
+        out[i] = ev
+    return out
+
+
+def _eigenvalues(B: CArray, precise: bool) -> CArray:
+    if not precise:
+        return np.linalg.eigvals(B)
+    import mpmath as mp
+
+    with mp.workdps(30):
+        A = mp.matrix([[mp.mpc(complex(x)) for x in row] for row in B])
+        return np.array([complex(e) for e in mp.eig(A, left=False, right=False)])
+
+
+def _slow_fast(B: CArray, iv: int, iterations: int = 3) -> CArray:
+    """Eigenvalues of ``B`` in double precision, accurate where ``B[iv, iv]`` (the viscous
+    rate) dwarfs the rest: the slow ones are those of the Schur complement
+    ``S(lambda) = B_ss - B_sv B_vs / (B_vv - lambda)`` (fixed point in ``lambda``), the fast one
+    ``trace B - sum(slow)``.  ``eig(B)`` itself loses the slow ones (absolute error
+    ``eps |B_vv|``).  Where ``B_vv`` does not dominate, ``eig(B)`` (then accurate)."""
+    s = [j for j in range(B.shape[0]) if j != iv]
+    Bss, bsv, bvs, bvv = B[np.ix_(s, s)], B[s, iv], B[iv, s], B[iv, iv]
+    slow = np.linalg.eigvals(Bss - np.outer(bsv, bvs) / bvv)
+    if not abs(bvv) > 1e3 * np.max(np.abs(slow), initial=0.0):
+        return np.linalg.eigvals(B)
+    for _ in range(iterations):
+        slow = np.array([_nearest(np.linalg.eigvals(Bss - np.outer(bsv, bvs) / (bvv - lam)),
+                                  lam) for lam in slow])
+    return np.r_[slow, np.trace(B) - np.sum(slow)]
+
+
+def _nearest(values: CArray, x: complex) -> complex:
+    return complex(values[int(np.argmin(np.abs(values - x)))])
 
 
 def _admissible_eigenvalues(model: int, params: Mapping[str, Any], k: Array,
