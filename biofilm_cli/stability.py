@@ -25,6 +25,9 @@ from biofilm_cli.options import (
 K_MAX = 1e8
 #: Most wavenumbers of one ``biofilm dispersion`` (``--nk``, the length of ``--k``).
 NK_MAX = 100_000
+#: The same for ``--state shear``: each wavenumber is a 30-digit eigenvalue problem and a
+#: continuation in the shear rate (~0.1 s).
+SHEAR_NK_MAX = 2_000
 #: Most table rows of ``biofilm eigs`` text output (``--max-rows``).
 MAX_ROWS_LIMIT = 100_000
 
@@ -47,12 +50,16 @@ def add_dispersion(sub: Any) -> None:
     p = sub.add_parser("dispersion", help="evaluate every branch of the dispersion relation")
     p.add_argument("--model", type=int, choices=[1, 2, 3], required=True,
                    help="the model (required)")
-    p.add_argument("--state", choices=["uniform", "solvent"], required=True,
-                   help="uniform biomass phi0, or pure solvent with nutrient c0 (required)")
+    p.add_argument("--state", choices=["uniform", "solvent", "shear"], required=True,
+                   help="uniform biomass phi0, pure solvent with nutrient c0, or uniform "
+                   "biomass phi0 in steady Couette shear at the rate --gdot (required)")
     p.add_argument("--phi0", type=float, default=None,
-                   help="uniform biomass fraction (state 'uniform'; default 0.2)")
+                   help="uniform biomass fraction (states 'uniform', 'shear'; default 0.2)")
     p.add_argument("--c0", type=float, default=None,
                    help="nutrient level (state 'solvent'; default 1)")
+    p.add_argument("--gdot", type=float, default=None,
+                   help="shear rate of state 'shear', any finite number (the same as --set "
+                   "v_shear=X; default: v_shear, 1)")
     add_parameter_options(p)
     p.add_argument("--k", default=None, metavar="K1,K2,...",
                    help="comma-separated wavenumbers in [0, 1e8] (the wall modes: k = n pi); "
@@ -60,16 +67,55 @@ def add_dispersion(sub: Any) -> None:
     p.add_argument("--kmax", type=float, default=None,
                    help="largest wavenumber of an even sampling from k = 0 (with --nk)")
     p.add_argument("--nk", type=int, default=None,
-                   help="number of wavenumbers of the sampling, in [1, 100000] (with --kmax)")
+                   help="number of wavenumbers of the sampling, in [1, 100000] (state 'shear': "
+                   f"[1, {SHEAR_NK_MAX}]) (with --kmax)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--plot", default=None, metavar="FILE",
                    help="draw the branches (PDF/PNG/SVG by extension; default: none)")
     p.set_defaults(handler=cmd_dispersion)
 
 
-def cmd_dispersion(args: argparse.Namespace) -> int:
+def _wavenumbers(args: argparse.Namespace) -> Any:
+    """``--k`` or ``--kmax``/``--nk`` as an array, range-checked."""
     import numpy as np
 
+    nk_max = SHEAR_NK_MAX if args.state == "shear" else NK_MAX
+    per_state = " for --state shear (each wavenumber is a 30-digit eigenvalue problem)" \
+        if args.state == "shear" else ""
+    if args.k is not None:
+        k = np.array(float_list(args.k, "--k"))
+        if k.size == 0:
+            raise CLIError("--k needs at least one wavenumber")
+        if k.size > nk_max:
+            raise CLIError(f"--k has {k.size} wavenumbers, more than the allowed {nk_max}"
+                           + per_state)
+        for ki in k:
+            if not 0.0 <= ki <= K_MAX:
+                raise CLIError(f"--k {ki:g} is outside the allowed range [0, {K_MAX:g}] "
+                               "(wavenumber k = n pi of the wall modes; k = 0: the uniform mode)")
+        return k
+    if args.kmax is None or args.nk is None:
+        raise CLIError("give either --k K1,K2,... or both --kmax K and --nk N")
+    if not 0.0 < args.kmax <= K_MAX:
+        raise CLIError(f"--kmax {args.kmax:g} is outside the allowed range (0, {K_MAX:g}]")
+    if not 1 <= args.nk <= nk_max:
+        raise CLIError(f"--nk {args.nk} is outside the allowed range [1, {nk_max}]" + per_state)
+    return np.linspace(0.0, args.kmax, args.nk)
+
+
+def _shear_parameters(args: argparse.Namespace) -> Any:
+    """The parameters, ``--gdot`` as ``v_shear`` (state 'shear' only)."""
+    if args.gdot is not None:
+        if args.state != "shear":
+            raise CLIError(f"--gdot is the shear rate of --state shear, not of --state "
+                           f"{args.state}")
+        if any(a.split("=", 1)[0].strip() == "v_shear" for a in args.assignments):
+            raise CLIError("--gdot and --set v_shear both give the shear rate; give one")
+        args.assignments = [*args.assignments, f"v_shear={args.gdot!r}"]
+    return parameters(args)
+
+
+def cmd_dispersion(args: argparse.Namespace) -> int:
     from symbolic.dispersion import (
         ALIASES,
         DEFAULT_C0,
@@ -78,25 +124,10 @@ def cmd_dispersion(args: argparse.Namespace) -> int:
         evaluate_branches,
     )
 
-    params = parameters(args)
-    if args.k is not None:
-        k = np.array(float_list(args.k, "--k"))
-        if k.size == 0:
-            raise CLIError("--k needs at least one wavenumber")
-        if k.size > NK_MAX:
-            raise CLIError(f"--k has {k.size} wavenumbers, more than the allowed {NK_MAX}")
-        for ki in k:
-            if not 0.0 <= ki <= K_MAX:
-                raise CLIError(f"--k {ki:g} is outside the allowed range [0, {K_MAX:g}] "
-                               "(wavenumber k = n pi of the wall modes; k = 0: the uniform mode)")
-    else:
-        if args.kmax is None or args.nk is None:
-            raise CLIError("give either --k K1,K2,... or both --kmax K and --nk N")
-        if not 0.0 < args.kmax <= K_MAX:
-            raise CLIError(f"--kmax {args.kmax:g} is outside the allowed range (0, {K_MAX:g}]")
-        if not 1 <= args.nk <= NK_MAX:
-            raise CLIError(f"--nk {args.nk} is outside the allowed range [1, {NK_MAX}]")
-        k = np.linspace(0.0, args.kmax, args.nk)
+    params = _shear_parameters(args)
+    k = _wavenumbers(args)
+    if args.state == "shear":
+        return _shear_dispersion(args, params, k)
     out = branch_lists(evaluate_branches(args.model, args.state, params, k, args.phi0,
                                          args.c0), k)
     if args.plot:
@@ -110,28 +141,91 @@ def cmd_dispersion(args: argparse.Namespace) -> int:
             out[old] = out[new]
             if f"{new}_imag" in out:
                 out[f"{old}_imag"] = out[f"{new}_imag"]
-        print(
-            json.dumps(
-                {
-                    "model": args.model,
-                    "state": args.state,
-                    "phi0": (args.phi0 if args.phi0 is not None else DEFAULT_PHI0)
-                    if args.state == "uniform" else 0.0,
-                    "c0": (args.c0 if args.c0 is not None else DEFAULT_C0)
-                    if args.state == "solvent" else 0.0,
-                    "parameters": params.to_attrs(),
-                    "k": k.tolist(),
-                    "branches": out,
-                },
-                indent=2,
-            )
-        )
+        print(json.dumps(_dispersion_json(args, params, k, out, DEFAULT_PHI0, DEFAULT_C0),
+                         indent=2))
         return 0
+    _print_dispersion_table(args, k, out)
+    return 0
+
+
+def _dispersion_json(args: argparse.Namespace, params: Any, k: Any, out: dict[str, list],
+                     default_phi0: float, default_c0: float) -> dict[str, Any]:
+    return {
+        "model": args.model,
+        "state": args.state,
+        "phi0": (args.phi0 if args.phi0 is not None else default_phi0)
+        if args.state in ("uniform", "shear") else 0.0,
+        "c0": (args.c0 if args.c0 is not None else default_c0)
+        if args.state == "solvent" else 0.0,
+        "parameters": params.to_attrs(),
+        "k": k.tolist(),
+        "branches": out,
+    }
+
+
+def _print_dispersion_table(args: argparse.Namespace, k: Any, out: dict[str, list],
+                            notes: list[str] = ()) -> None:
     names = list(out)
     print(f"model {args.model}, state {args.state}")
     print(f"{'k':>12} " + " ".join(f"{n:>16}" for n in names))
     for i, ki in enumerate(k):
-        print(f"{ki:12.6g} " + " ".join(f"{out[n][i]:16.8g}" for n in names))
+        print(f"{ki:12.6g} " + " ".join(f"{_cell(out[n][i]):>16}" for n in names))
+    for line in notes:
+        print(line)
+
+
+def _cell(x: float | None) -> str:
+    """A table entry; ``None`` (no such mode) prints as ``nan``."""
+    return "nan" if x is None else f"{x:16.8g}"
+
+
+def _shear_dispersion(args: argparse.Namespace, params: Any, k: Any) -> int:
+    """``biofilm dispersion --state shear``: the branches of ``SHEAR_NAMES``."""
+    from linear_stability.analytic import (
+        conjugate_pairs,
+        shear_closed_forms,
+        shear_dispersion,
+    )
+    from symbolic.dispersion import DEFAULT_PHI0, branch_lists
+
+    try:
+        values = shear_dispersion(args.model, params, k, phi0=args.phi0)
+    except ValueError as exc:  # the library's names -> the flags
+        msg = str(exc)
+        for name, flag in (("phi0 = ", "--phi0 "), ("gdot = ", "--gdot ")):
+            if msg.startswith(name):
+                msg = flag + msg[len(name):]
+        raise CLIError(msg) from None
+    out = {n: [None if x != x else x for x in v] for n, v in branch_lists(values, k).items()}
+    if args.plot:
+        from linear_stability.plots import plot_dispersion
+
+        plot_dispersion(args.model, "shear", params, k=k, phi0=args.phi0, file=args.plot)
+    pairs = [(a, b, k[m].tolist()) for a, b, m in conjugate_pairs(values)]
+    closed = shear_closed_forms(args.model)
+    absent = {n: k[[x is None for x in v]].tolist() for n, v in out.items()
+              if any(x is None for x in v)}
+    method = ("eigenvalues of the 7x7 constant-coefficient normal-mode system M(k) about the "
+              "sheared state at k = n pi (nutrient: k = (n + 1/2) pi), 30-digit (mpmath); "
+              "closed forms: " + ", ".join(closed))
+    gdot = float(params["v_shear"])
+    if args.json:
+        d = _dispersion_json(args, params, k, out, DEFAULT_PHI0, 0.0)
+        d.update(gdot=gdot, method=method, closed_forms=list(closed),
+                 complex_pairs=[{"branches": [a, b], "k": kk} for a, b, kk in pairs],
+                 absent=absent)
+        print(json.dumps(d, indent=2))
+        return 0
+    phi0 = args.phi0 if args.phi0 is not None else DEFAULT_PHI0
+    notes = [f"phi0 = {phi0:g}, gdot = {gdot:g}: {method}"]
+    for a, b, kk in pairs:
+        where = "every k" if len(kk) == k.size else f"{len(kk)} of the {k.size} k"
+        notes.append(f"complex pair: {a} = conj({b}) at {where} (the table gives the real "
+                     f"parts; {b}_imag > 0)")
+    for n, kk in absent.items():
+        notes.append(f"{n} is nan at k = {', '.join(f'{x:g}' for x in kk)}: no such mode "
+                     "(vx ~ sin(k y) vanishes at k = 0)")
+    _print_dispersion_table(args, k, out, notes)
     return 0
 
 

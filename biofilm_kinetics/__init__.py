@@ -9,6 +9,7 @@ matrices are small, and extra threads only contend), as ``biofilm`` does for its
 >>> ds.phi.isel(t=-1).plot(x="y")                               # doctest: +SKIP
 >>> sp = bk.spectrum(3, "uniform", phi0=0.2, n=48)              # doctest: +SKIP
 >>> bk.dispersion(2, "uniform", [1.0, 3.14])["phase"]           # doctest: +SKIP
+>>> bk.dispersion(2, "shear", [0.0, 3.14], gdot=0.5)["stress_yy"]  # doctest: +SKIP
 
 ``overrides`` is ``--set`` as a mapping (``{"chi": 0.6, "si.t0": 40}``); the options of
 :func:`run` are the fields of :class:`spectral.biofilm.options.RunOptions` (``M`` is
@@ -80,15 +81,28 @@ def spectrum(model: int, state: str, *, preset: str | None = None,
 
 def dispersion(model: int, state: str, k: Sequence[float] | np.ndarray, *,
                preset: str | None = None, overrides: Mapping[str, Any] | None = None,
-               phi0: float | None = None, c0: float | None = None) -> dict[str, np.ndarray]:
+               phi0: float | None = None, c0: float | None = None,
+               gdot: float | None = None) -> dict[str, np.ndarray]:
     """Every branch of the dispersion relation at the wavenumbers ``k`` (``biofilm
-    dispersion``)."""
-    from symbolic.dispersion import evaluate_branches
-
+    dispersion``): states ``uniform``, ``solvent`` (closed forms, :mod:`symbolic.dispersion`)
+    and ``shear`` (uniform ``phi0`` in Couette flow at the shear rate ``gdot``, default
+    ``v_shear``: the branches ``SHEAR_NAMES`` of :func:`linear_stability.analytic.
+    shear_dispersion`, eigenvalues of the 7x7 normal-mode system in 30 digits, complex arrays
+    where a branch is complex, ``shear_minus`` NaN at ``k = 0``)."""
     k = np.asarray(k, dtype=float)
     if k.ndim != 1 or not np.all(np.isfinite(k)) or np.any(k < 0):
         raise ValueError("k must be a list of finite wavenumbers >= 0")
-    return evaluate_branches(model, state, parameters(preset, overrides), k, phi0, c0)
+    params = parameters(preset, overrides)
+    if state == "shear":
+        from linear_stability.analytic import shear_dispersion
+
+        with threadpool_limits(limits=1):
+            return shear_dispersion(model, params, k, phi0=phi0, gdot=gdot)
+    if gdot is not None:
+        raise ValueError(f"gdot is the shear rate of state 'shear', not of state {state!r}")
+    from symbolic.dispersion import evaluate_branches
+
+    return evaluate_branches(model, state, params, k, phi0, c0)
 
 
 def sweep(spec: Any, out_dir: str | Path, **options: Any):
