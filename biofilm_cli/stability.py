@@ -181,14 +181,12 @@ def _cell(x: float | None) -> str:
 
 def _shear_dispersion(args: argparse.Namespace, params: Any, k: Any) -> int:
     """``biofilm dispersion --state shear``: the branches of ``SHEAR_NAMES``."""
-    from linear_stability.analytic import (
-        conjugate_pairs,
-        shear_closed_forms,
-        shear_dispersion,
-    )
+    from linear_stability.analytic import conjugate_pairs, shear_closed_forms
+    from linear_stability.shear import shear_dispersion, shear_parameters
     from symbolic.dispersion import DEFAULT_PHI0, branch_lists
 
     try:
+        used, _, gdot, reg = shear_parameters(args.model, params, args.phi0)
         values = shear_dispersion(args.model, params, k, phi0=args.phi0)
     except ValueError as exc:  # the library's names -> the flags
         msg = str(exc)
@@ -200,7 +198,7 @@ def _shear_dispersion(args: argparse.Namespace, params: Any, k: Any) -> int:
     if args.plot:
         from linear_stability.plots import plot_dispersion
 
-        plot_dispersion(args.model, "shear", params, k=k, phi0=args.phi0, file=args.plot)
+        plot_dispersion(args.model, "shear", used, k=k, phi0=args.phi0, file=args.plot)
     pairs = [(a, b, k[m].tolist()) for a, b, m in conjugate_pairs(values)]
     closed = shear_closed_forms(args.model)
     absent = {n: k[[x is None for x in v]].tolist() for n, v in out.items()
@@ -208,16 +206,17 @@ def _shear_dispersion(args: argparse.Namespace, params: Any, k: Any) -> int:
     method = ("eigenvalues of the 7x7 constant-coefficient normal-mode system M(k) about the "
               "sheared state at k = n pi (nutrient: k = (n + 1/2) pi), 30-digit (mpmath); "
               "closed forms: " + ", ".join(closed))
-    gdot = float(params["v_shear"])
     if args.json:
         d = _dispersion_json(args, params, k, out, DEFAULT_PHI0, 0.0)
         d.update(gdot=gdot, method=method, closed_forms=list(closed),
                  complex_pairs=[{"branches": [a, b], "k": kk} for a, b, kk in pairs],
-                 absent=absent)
+                 absent=absent, regularisation=reg)
         print(json.dumps(d, indent=2))
         return 0
     phi0 = args.phi0 if args.phi0 is not None else DEFAULT_PHI0
-    notes = [f"phi0 = {phi0:g}, gdot = {gdot:g}: {method}"]
+    notes = [f"phi0 = {phi0:g}, gdot = {gdot:g}: {method}",
+             f"regularisation ({reg['mode']}): phi_v = {reg['phi_v']:g} -- {reg['reason']} "
+             "(as biofilm eigs)"]
     for a, b, kk in pairs:
         where = "every k" if len(kk) == k.size else f"{len(kk)} of the {k.size} k"
         notes.append(f"complex pair: {a} = conj({b}) at {where} (the table gives the real "

@@ -86,7 +86,7 @@ def dispersion(model: int, state: str, k: Sequence[float] | np.ndarray, *,
     """Every branch of the dispersion relation at the wavenumbers ``k`` (``biofilm
     dispersion``): states ``uniform``, ``solvent`` (closed forms, :mod:`symbolic.dispersion`)
     and ``shear`` (uniform ``phi0`` in Couette flow at the shear rate ``gdot``, default
-    ``v_shear``: the branches ``SHEAR_NAMES`` of :func:`linear_stability.analytic.
+    ``v_shear``: the branches ``SHEAR_NAMES`` of :func:`linear_stability.shear.
     shear_dispersion`, eigenvalues of the 7x7 normal-mode system in 30 digits, complex arrays
     where a branch is complex, ``shear_minus`` NaN at ``k = 0``)."""
     k = np.asarray(k, dtype=float)
@@ -94,7 +94,7 @@ def dispersion(model: int, state: str, k: Sequence[float] | np.ndarray, *,
         raise ValueError("k must be a list of finite wavenumbers >= 0")
     params = parameters(preset, overrides)
     if state == "shear":
-        from linear_stability.analytic import shear_dispersion
+        from linear_stability.shear import shear_dispersion
 
         with threadpool_limits(limits=1):
             return shear_dispersion(model, params, k, phi0=phi0, gdot=gdot)

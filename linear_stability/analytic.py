@@ -518,39 +518,6 @@ def shear_closed_forms(model: int | ModelSpec) -> tuple[str, ...]:
     return tuple(n for n in SHEAR_NAMES if n in names)
 
 
-def check_sheared_state(model: int | ModelSpec, params: Mapping[str, Any], gdot: float) -> float:
-    """``gdot`` as a float, or ``ValueError``: not finite, or (model 1) the steady stress makes
-    ``tau + G I`` indefinite (the closure term ``ln det(tau + G I)`` of (4.5) undefined)."""
-    try:
-        g = float(gdot)
-    except (TypeError, ValueError):
-        raise ValueError(f"gdot must be a number, got {gdot!r}") from None
-    if not np.isfinite(g):
-        raise ValueError(f"gdot = {g:g} is not a finite number")
-    if model_spec(model).closure:
-        G = float(params.G) if hasattr(params, "G") else _p(params, "Gamma2") / _p(params, "N")
-        t = steady_shear_stress(params, g)
-        d1 = t["tau_xx"] + G
-        if not (d1 > 0 and d1 * (t["tau_yy"] + G) - t["tau_xy"] ** 2 > 0):
-            raise ValueError(f"gdot = {g:g}: the steady shear stress makes tau + G I indefinite "
-                             f"(model 1's closure term ln det(tau + G I) undefined, G = {G:g})")
-    return g
-
-
-def shear_dispersion(model: int | ModelSpec, params: Mapping[str, Any], k: ArrayLike,
-                     phi0: float | None = None, gdot: float | None = None) -> dict[str, NDArray]:
-    """Every branch of :data:`SHEAR_NAMES` at wavenumbers ``k`` about the sheared state (d)
-    (``phi0`` default 0.2, shear rate ``gdot`` default ``params.v_shear``), checked input:
-    :func:`shear_branch_values` (complex arrays where a branch is complex somewhere;
-    ``shear_minus`` NaN at ``k = 0``)."""
-    phi0 = check_phi0(0.2 if phi0 is None else phi0)
-    g = check_sheared_state(model, params, params["v_shear"] if gdot is None else gdot)
-    k = np.asarray(k, dtype=float)
-    if k.ndim != 1 or not np.all(np.isfinite(k)) or np.any(k < 0):
-        raise ValueError("k must be a list of finite wavenumbers >= 0")
-    return shear_branch_values(model, params, k, phi0, g)
-
-
 def shear_branches(
     model: int, params: Mapping[str, Any], phi0: float, gdot: float | None = None
 ) -> list[Branch]:
