@@ -241,6 +241,7 @@ def shear_branch_values(
 ) -> dict[str, NDArray]:
     """Cached :func:`_shear_branch_values` (same arguments and result)."""
     kk = np.atleast_1d(np.asarray(k, dtype=float))
+    gdot = float(params["v_shear"]) if gdot is None else float(gdot)
     head = (model_spec(model), _params_key(params), float(phi0), gdot, steps)
     todo = np.unique([x for x in kk.ravel() if (head, float(x)) not in _SHEAR_CACHE])
     if todo.size:
@@ -424,27 +425,28 @@ def _block_eigenvalues(spec: ModelSpec, params: Mapping[str, Any], k: Array,
 
     idx = _vx_block(spec)
     iv = idx.index(FOURIER_FIELDS.index("vx"))
+    keep = [j for j in range(len(idx)) if j != iv]
     Mk = dispersion_matrix(spec, params, k, base)[:, idx][:, :, idx]
-    inside = [n for n in closed if FOURIER_FIELDS.index(_CLOSED_FORM_FIELD[n]) in idx]
-    out = np.empty((k.size, len(idx) - len(inside)), dtype=complex)
-    for i in range(k.size):
-        B = Mk[i]
-        if k[i] == 0:
-            keep = [j for j in range(len(idx)) if j != iv]
-            ev = np.r_[_eigenvalues(B[np.ix_(keep, keep)], precise), np.nan]
-        elif precise:
-            ev = _eigenvalues(B, True)
-        else:
-            ev = _slow_fast(B, iv)
-        for n in inside:  # the closed-form eigenvalue of this block
-            ev = np.delete(ev, int(np.nanargmin(np.abs(ev - closed[n][i]))))
-        out[i] = ev
-    return out
+    zero = k == 0
+    ev = np.full((k.size, len(idx)), np.nan, dtype=complex)
+    if precise:
+        for i in range(k.size):
+            ev[i, : len(idx) - zero[i]] = _eigenvalues(
+                Mk[i][np.ix_(keep, keep)] if zero[i] else Mk[i])
+    else:
+        if np.any(~zero):
+            ev[~zero] = _slow_fast(Mk[~zero], iv)
+        if np.any(zero):
+            ev[zero, :-1] = np.linalg.eigvals(Mk[zero][:, keep][:, :, keep])
+    for n in closed:  # the closed-form eigenvalues of this block
+        if FOURIER_FIELDS.index(_CLOSED_FORM_FIELD[n]) in idx:
+            j = np.nanargmin(np.abs(ev - closed[n][:, None]), axis=1)
+            ev = ev[np.arange(ev.shape[1])[None, :] != j[:, None]].reshape(k.size, -1)
+    return ev
 
 
-def _eigenvalues(B: CArray, precise: bool) -> CArray:
-    if not precise:
-        return np.linalg.eigvals(B)
+def _eigenvalues(B: CArray) -> CArray:
+    """Eigenvalues of ``B`` in 30-digit arithmetic (``mpmath``)."""
     import mpmath as mp
 
     with mp.workdps(30):
@@ -453,24 +455,26 @@ def _eigenvalues(B: CArray, precise: bool) -> CArray:
 
 
 def _slow_fast(B: CArray, iv: int, iterations: int = 3) -> CArray:
-    """Eigenvalues of ``B`` in double precision, accurate where ``B[iv, iv]`` (the viscous
-    rate) dwarfs the rest: the slow ones are those of the Schur complement
-    ``S(lambda) = B_ss - B_sv B_vs / (B_vv - lambda)`` (fixed point in ``lambda``), the fast one
-    ``trace B - sum(slow)``.  ``eig(B)`` itself loses the slow ones (absolute error
-    ``eps |B_vv|``).  Where ``B_vv`` does not dominate, ``eig(B)`` (then accurate)."""
-    s = [j for j in range(B.shape[0]) if j != iv]
-    Bss, bsv, bvs, bvv = B[np.ix_(s, s)], B[s, iv], B[iv, s], B[iv, iv]
-    slow = np.linalg.eigvals(Bss - np.outer(bsv, bvs) / bvv)
-    if not abs(bvv) > 1e3 * np.max(np.abs(slow), initial=0.0):
-        return np.linalg.eigvals(B)
+    """Eigenvalues of a stack of matrices ``B`` in double precision, accurate where
+    ``B[iv, iv]`` (the viscous rate) dwarfs the rest: the slow ones are those of the Schur
+    complement ``S(lambda) = B_ss - B_sv B_vs / (B_vv - lambda)`` (fixed point in ``lambda``),
+    the fast one ``trace B - sum(slow)``.  ``eig(B)`` itself loses the slow ones (absolute
+    error ``eps |B_vv|``).  Where ``B_vv`` does not dominate, ``eig(B)`` (then accurate)."""
+    s = [j for j in range(B.shape[-1]) if j != iv]
+    Bss, bvv = B[:, s][:, :, s], B[:, iv, iv]
+    outer = B[:, s, iv][:, :, None] * B[:, iv, s][:, None, :]
+    slow = np.linalg.eigvals(Bss - outer / bvv[:, None, None])
+    stiff = np.abs(bvv) > 1e3 * np.max(np.abs(slow), axis=1)
     for _ in range(iterations):
-        slow = np.array([_nearest(np.linalg.eigvals(Bss - np.outer(bsv, bvs) / (bvv - lam)),
-                                  lam) for lam in slow])
-    return np.r_[slow, np.trace(B) - np.sum(slow)]
-
-
-def _nearest(values: CArray, x: complex) -> complex:
-    return complex(values[int(np.argmin(np.abs(values - x)))])
+        S = Bss[:, None] - outer[:, None] / (bvv[:, None, None, None] - slow[:, :, None, None])
+        e = np.linalg.eigvals(S)  # (k, slow eigenvalue, its candidates)
+        j = np.argmin(np.abs(e - slow[:, :, None]), axis=2)
+        slow = np.take_along_axis(e, j[..., None], axis=2)[..., 0]
+    out = np.concatenate([slow, (np.trace(B, axis1=1, axis2=2) - slow.sum(axis=1))[:, None]],
+                         axis=1)
+    if np.any(~stiff):
+        out[~stiff] = np.linalg.eigvals(B[~stiff])
+    return out
 
 
 def _admissible_eigenvalues(model: int, params: Mapping[str, Any], k: Array,

@@ -48,13 +48,14 @@ def shear_parameters(model: int | ModelSpec, params: Mapping[str, Any], phi0: fl
                      gdot: float | None = None, regularisation: str = "auto",
                      ) -> tuple[Any, float, float, dict[str, Any]]:
     """``(params, phi0, gdot, regularisation)`` of the sheared state: the parameters with the
-    shear rate as ``v_shear`` and ``phi_v`` as :func:`~linear_stability.base_states.
+    shear rate as ``v_shear``, ``c_star = 0`` and ``phi_v`` as :func:`~linear_stability.base_states.
     regularisation_choice` decides (the dict it returns); ``ValueError`` on bad input."""
     phi0 = check_phi0(0.2 if phi0 is None else phi0)
     g = check_sheared_state(model, params, params["v_shear"] if gdot is None else gdot)
     reg = regularisation_choice("shear", params, phi0, 1e-3, regularisation,
                                 model_spec(model).stress_diffusion)
-    return _with(params, phi_v=reg["phi_v"], v_shear=g), phi0, g, reg
+    # c_star = 0: the sheared state has no nutrient (as make_base_state's)
+    return _with(params, phi_v=reg["phi_v"], v_shear=g, c_star=0.0), phi0, g, reg
 
 
 def shear_dispersion(model: int | ModelSpec, params: Mapping[str, Any], k: ArrayLike,

@@ -16,7 +16,12 @@ the relative error and the tolerance it must meet:
 4. *drift filter*: every eigenvalue the drift test of :class:`~linear_stability.spectrum.
    DriftCheck` calls ``converged`` against the nearest exact value of *all* modes
    (:func:`drift_audit`; models 1, 2, 3, states uniform, solvent and shear; tolerance 1e-8):
-   a spurious eigenvalue let through shows as a large error.
+   a spurious eigenvalue let through shows as a large error;
+5. *sheared closed forms*: ``biofilm dispersion --state shear`` against the EVP at the sheared
+   state (first 10 modes of every branch, the EVP eigenvalues that are converged; tolerance
+   1e-8) and the closed-form branches of :func:`symbolic.shear.closed_form_rates` against the
+   30-digit eigenvalues of ``M(k)`` (tolerance 1e-12), one row each per model
+   (:func:`shear_dispersion_checks`).
 """
 
 from __future__ import annotations
@@ -260,6 +265,56 @@ def drift_checks(params: Mapping[str, Any], M: int = 64, phi0: float = 0.2,
     return out
 
 
+def shear_dispersion_checks(params: Mapping[str, Any], spectra: Mapping[tuple, Any],
+                            phi0: float = 0.2, nmodes: int = 10, tol: float = 1e-8
+                            ) -> list[Check]:
+    """The sheared state (d): ``biofilm dispersion --state shear`` against the EVP, one row per
+    model; and its closed forms against the 30-digit eigenvalues of ``M(k)``.
+
+    EVP row: for the first ``nmodes`` wall modes of every branch, the nearest eigenvalue of
+    the sheared spectrum in ``spectra`` (relative distance); the worst of those the drift
+    filter calls converged (an EVP eigenvalue that is not converged makes no claim to be
+    accurate: model 1's viscous modes at M = 64).  Closed-form row: every branch of
+    :func:`symbolic.shear.closed_form_rates` at ``k = n pi``, ``n = 0 ... nmodes``, against
+    the nearest 30-digit eigenvalue of ``M(k)`` (the drift audit's, cached: no extra cost).
+    """
+    from linear_stability.shear import shear_dispersion, shear_parameters
+
+    out = []
+    for model in MODELS:
+        spec = spectra[model, "shear"]
+        lam = np.array([e.value for e in spec.eigenvalues])
+        conv = np.array([e.converged for e in spec.eigenvalues])
+        worst, used, total = (0.0, 0.0, 0.0), 0, 0
+        for b in spec.info["branches"]:
+            k = analytic.wavenumber(b.family, np.arange(b.n_min, b.n_min + nmodes))
+            for v in np.asarray(shear_dispersion(model, params, k, phi0=phi0)[b.name]):
+                total += 1
+                err = np.abs(lam - v) / (abs(v) if v != 0 else 1.0)
+                j = int(np.argmin(err))
+                if conv[j]:
+                    used += 1
+                    worst = max(worst, (float(err[j]), float(np.real(v)),
+                                        float(np.real(lam[j]))), key=lambda t: t[0])
+        out.append(Check(f"dispersion --state shear vs EVP M={spec.M}, model {model}: worst of "
+                         f"{used}/{total} first modes (those converged in the EVP)",
+                         worst[1], worst[2], worst[0], tol))
+        p, _, _, _ = shear_parameters(model, params, phi0)
+        n = np.arange(spec.M + 3)
+        ref = np.asarray(_shear_reference(model, spec.params, np.pi * n, phi0))
+        closed = analytic.closed_form_values(model, p, np.pi * n[: nmodes + 1], phi0)
+        worst = (0.0, 0.0, 0.0)
+        for v in closed.values():
+            for i, vi in enumerate(v):
+                err = np.abs(ref[i] - vi) / (abs(vi) if vi != 0 else 1.0)
+                j = int(np.nanargmin(err))
+                worst = max(worst, (float(err[j]), float(vi), float(np.real(ref[i][j]))),
+                            key=lambda t: t[0])
+        out.append(Check(f"sheared closed forms ({', '.join(closed)}) = 30-digit eigenvalues of "
+                         f"M(k), model {model}", worst[1], worst[2], worst[0], 1e-12))
+    return out
+
+
 def run_verification(params: Mapping[str, Any] | None = None, M: int = 64) -> list[Check]:
     """All checks with ``params`` (default: preset ``fig5``, chi = 0.65)."""
     if params is None:
@@ -269,7 +324,10 @@ def run_verification(params: Mapping[str, Any] | None = None, M: int = 64) -> li
     checks = symbolic_checks(params)
     evp, spectra = evp_checks(params, M)
     checks += evp
+    for model in MODELS:
+        spectra[model, "shear"] = compute_spectrum(model, "shear", params, M, phi0=0.2)
     checks += drift_checks(params, M, spectra=spectra)
+    checks += shear_dispersion_checks(params, spectra)
     checks += transient_checks(params)
     return checks
 

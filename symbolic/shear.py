@@ -185,16 +185,24 @@ def _sheared_base() -> dict[sp.Symbol, sp.Expr]:
             sp.Symbol("tyy0"): t["tau_yy"], sp.Symbol("tzz0"): t["tau_zz"]}
 
 
-def _zero_or_together(expr: sp.Expr) -> sp.Expr:
-    """``0`` if ``expr`` vanishes identically (its numerator over a common denominator expands
-    to 0: exact), else ``expr`` over a common denominator (cheaper than ``cancel``)."""
-    e = sp.together(expr)
-    return sp.S.Zero if sp.expand(sp.numer(e)) == 0 else e
+def _is_zero(expr: sp.Expr) -> bool:
+    """Whether ``expr`` vanishes identically (exact).  A nonzero value at one rational point
+    (30 digits) proves it does not; otherwise its numerator over a common denominator must
+    expand to 0."""
+    if expr == 0:
+        return True
+    syms = sorted(expr.free_symbols, key=lambda s: s.name)
+    point = {s: sp.Rational(2 * i + 3, 2 * i + 11) for i, s in enumerate(syms)}
+    value = sp.N(expr.subs(point), 30)
+    if value.is_finite and abs(value) > sp.Float("1e-20"):
+        return False
+    return sp.expand(sp.numer(sp.together(expr))) == 0
 
 
 @cache
 def _sheared_matrix(spec: ModelSpec) -> sp.Matrix:
-    return _normal_mode_matrix(spec).subs(_sheared_base()).applyfunc(_zero_or_together)
+    M = _normal_mode_matrix(spec).subs(_sheared_base())
+    return M.applyfunc(lambda e: sp.S.Zero if _is_zero(e) else e)
 
 
 def sheared_matrix(model: int | ModelSpec) -> sp.Matrix:
@@ -268,7 +276,7 @@ def _closed_form_rates(spec: ModelSpec) -> tuple[tuple[str, sp.Expr], ...]:
     for f, x in stress_relaxation_eigenvector().items():
         v[FIELDS.index(f)] = x
     rate = M[FIELDS.index("tau_xx"), FIELDS.index("tau_xx")]
-    if all(_zero_or_together(e) == 0 for e in (M * v - rate * v)):
+    if all(_is_zero(e) for e in (M * v - rate * v)):
         out["stress_xx"] = sp.factor(rate)
     return tuple(out.items())
 
