@@ -23,6 +23,7 @@ from . import free_energy as fe
 from . import kinematics as km
 from . import linearisation as ln
 from . import models as md
+from . import shear as sh
 from .notation import FIELD_LATEX, FIELDS, STRESS_COMPONENTS, P, S, field_functions, y
 from .parameters import DIMENSIONLESS, ParameterError
 
@@ -581,6 +582,51 @@ def _sec_linear(models: tuple[md.ModelSpec, ...]) -> list:
     return blocks
 
 
+def _sec_shear(models: tuple[md.ModelSpec, ...]) -> list:
+    """The sheared state (d): its base state and the structure of its 7x7 system."""
+    gdot = sh.GDOT
+    blocks = [
+        _Heading(2, "5b. The sheared state (d): normal modes at k = n pi"),
+        _Para("Couette flow under the moving lid: $\\phi = \\phi_0$, $c = 0$ ($c^* = 0$), "
+              "$v_x = \\dot\\gamma_0 y$ ($\\dot\\gamma_0 = v_{shear}$) and the homogeneous "
+              "steady stress, the solution of $F(\\tau; \\dot\\gamma_0, e = 0) = 0$ (the "
+              "stress equations of (4.3); symbolic.shear.steady_shear_stress):"),
+    ]
+    F = km.stress_source()
+    steady = sh.steady_shear_stress()
+    for comp, expr in steady.items():
+        blocks.append(_Eq(sp.Symbol(f"{comp}0"), expr, ""))
+    sub = {getattr(S, c): v for c, v in steady.items()}
+    sub[S.gdot], sub[S.e] = gdot, 0
+    ok = all(sp.cancel(F[c].subs(sub)) == 0 for c in F)
+    blocks.append(_Para("Substituted into $F_{xx}, F_{xy}, F_{yy}, F_{zz}$ (the stress equations "
+                        "derived from the constitutive law): "
+                        + ("0 each (verified)." if ok else "NOT zero.")))
+    blocks.append(_Para(
+        "About it every field is $X_0 + \\epsilon\\hat X e^{iky}$; the linearised equations "
+        "have constant coefficients, $\\lambda\\hat X = M(k)\\hat X$ "
+        "(symbolic.shear.sheared_matrix; the walls allow $k = n\\pi$: $\\cos ky$ for $\\phi$ "
+        "and the stress, $\\sin ky$ for $v_x$, and $k = (n + 1/2)\\pi$ for $c$). At $k = 0$ "
+        "there is no velocity mode ($\\sin 0 = 0$): its row and column are dropped. "
+        "$M$ is block triangular; its eigenvalues are those of the diagonal blocks. "
+        "Closed forms where a block is 1x1, and for $(1 + a) e_{xx} + (1 - a) e_{yy}$, an "
+        "exact eigenvector wherever nothing else couples to $\\tau_{xx}, \\tau_{yy}$; the "
+        "others (shear_minus, shear_plus, stress_yy; model 1 also phase and stress_xx) are "
+        "the 30-digit eigenvalues of the block holding $v_x$, named by continuation in "
+        "$\\dot\\gamma_0$ from the uniform state (biofilm dispersion --state shear)."))
+    for spec in models:
+        blocks.append(_Heading(3, f"Model {spec.number}, state 'shear': structure of M(k)"))
+        rows = [[f, ", ".join(g)] for f, g in sh.coupling_pattern(spec).items()]
+        blocks.append(_Table(["row field", "driven by (nonzero entries of M)"], rows))
+        blocks.append(_Para("Diagonal blocks: " + "; ".join(
+            "(" + ", ".join(b) + ")" for b in sh.sheared_blocks(spec)) + "."))
+        blocks.append(_Para("Eigenvalues in closed form:"))
+        for name, expr in sh.closed_form_rates(spec).items():
+            blocks.append(_Eq(sp.Symbol(f"s_{name}"), expr, "k = n pi"
+                              if name != "nutrient" else "k = (n + 1/2) pi"))
+    return blocks
+
+
 def _fmt_models(ms) -> str:
     return ", ".join(str(m) for m in ms)
 
@@ -632,6 +678,7 @@ def _blocks(model: md.ModelSpec | None) -> tuple:
             f"({'verified' if same else 'NOT verified'}) and contain neither $\\tau$ nor $v_x$."
         ))
     blocks += _sec_linear(specs)
+    blocks += _sec_shear(specs)
     blocks += _sec_comparison(models)
     return tuple(blocks)
 

@@ -34,6 +34,7 @@ from functools import cache
 
 import sympy as sp
 
+from .dispersion import _phase_form, _tidy
 from .models import ModelSpec, model_spec
 from .notation import FIELDS, P, S
 
@@ -271,7 +272,9 @@ def _closed_form_rates(spec: ModelSpec) -> tuple[tuple[str, sp.Expr], ...]:
     for block in _sheared_blocks(spec):
         if len(block) == 1 and block[0] in _ONE_FIELD_BRANCH:
             i = FIELDS.index(block[0])
-            out[_ONE_FIELD_BRANCH[block[0]]] = sp.factor(M[i, i])
+            name = _ONE_FIELD_BRANCH[block[0]]
+            forms = {"phase": lambda e: _phase_form(e, S.phi0), "nutrient": _tidy}
+            out[name] = forms.get(name, sp.factor)(M[i, i])
     v = sp.zeros(7, 1)
     for f, x in stress_relaxation_eigenvector().items():
         v[FIELDS.index(f)] = x
