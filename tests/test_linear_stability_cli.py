@@ -138,10 +138,11 @@ def test_dispersion_json_has_the_documented_keys(capsys: pytest.CaptureFixture, 
     assert header[0] == "k" and set(header[1:]) == keys - set(ALIASES[state])
 
 
-def test_dispersion_documented_keys_cover_both_states() -> None:
+def test_dispersion_documented_keys_cover_every_state() -> None:
+    from linear_stability.analytic import SHEAR_NAMES
     from symbolic.dispersion import ALIASES, branch_info
 
-    names = set()
+    names = set(SHEAR_NAMES)
     for state in ("uniform", "solvent"):
         for model in (1, 2, 3):
             names |= set(branch_info(model, state)) | set(ALIASES[state])
