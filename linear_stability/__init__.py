@@ -9,13 +9,14 @@ Public API:
   ``symbolic.dispersion``;
 * :mod:`linear_stability.base_states`, :mod:`linear_stability.operators` (residual and exact
   Jacobian), :mod:`linear_stability.eigs` (solvers), :mod:`linear_stability.fourier` (normal
-  modes of the continuous system);
+  modes of the continuous system), :func:`linear_stability.shear.shear_dispersion` (the
+  sheared state's branches, ``biofilm dispersion --state shear``);
 * :func:`linear_stability.transient.measure_rate` -- growth rate from the nonlinear system;
 * :func:`linear_stability.verify.run_verification` -- the verification chain;
 * :func:`linear_stability.plots.plot_dispersion`, :func:`~linear_stability.plots.plot_spectrum`,
   :func:`linear_stability.figures.make_stability_figures`.
 
-The ``eigs`` and ``verify`` sub-commands: :mod:`biofilm_cli.stability`.
+The ``dispersion``, ``eigs`` and ``verify`` sub-commands: :mod:`biofilm_cli.stability`.
 """
 
 __all__ = ["compute_spectrum"]

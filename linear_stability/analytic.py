@@ -31,9 +31,11 @@ State (b) ``phi = 0, c = c0, tau = 0, v = 0``:
 When ``symbolic.dispersion`` is importable, :func:`symbolic_branches` evaluates its expressions
 instead, and the tests compare the two.
 
-State (d) (lid moving, steady shear stress) has no printed closed form: its branches are the
-eigenvalues of the normal-mode matrix, named by continuation in the shear rate from state (a)
-(:func:`shear_branches`).
+State (d) (lid moving, steady shear stress; :mod:`symbolic.shear`): the normal-mode matrix is
+block triangular; ``nutrient``, ``stress_zz`` and, in models 2 and 3, ``phase`` and
+``stress_xx`` are closed forms (:func:`closed_form_values`), the others the 30-digit
+eigenvalues of the block holding ``vx``, named by continuation in the shear rate from state (a)
+(:func:`shear_branch_values`, :func:`shear_branches`).
 """
 
 from __future__ import annotations
@@ -541,7 +543,8 @@ def shear_branches(
 
         out.append(Branch(name, fields[name], families.get(name, "cos"),
                           1 if name == "shear_minus" else 0, f,
-                          description="normal-mode eigenvalue at steady shear (numerical)"))
+                          description="normal-mode eigenvalue at steady shear (closed form "
+                          "or 30 digits)"))
     return out
 
 
