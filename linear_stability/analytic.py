@@ -433,8 +433,8 @@ def _block_eigenvalues(spec: ModelSpec, params: Mapping[str, Any], k: Array,
     ev = np.full((k.size, len(idx)), np.nan, dtype=complex)
     if precise:
         for i in range(k.size):
-            ev[i, : len(idx) - zero[i]] = _eigenvalues(
-                Mk[i][np.ix_(keep, keep)] if zero[i] else Mk[i])
+            B = Mk[i][np.ix_(keep, keep)] if zero[i] else Mk[i]
+            ev[i, : len(idx) - zero[i]] = _eigenvalues(B, _digits(B, zero[i], iv))
     else:
         if np.any(~zero):
             ev[~zero] = _slow_fast(Mk[~zero], iv)
@@ -447,11 +447,23 @@ def _block_eigenvalues(spec: ModelSpec, params: Mapping[str, Any], k: Array,
     return ev
 
 
-def _eigenvalues(B: CArray) -> CArray:
-    """Eigenvalues of ``B`` in 30-digit arithmetic (``mpmath``)."""
+def _digits(B: CArray, no_vx: bool, iv: int) -> int:
+    """Working digits for the eigenvalues of ``B``: 30 significant digits of the smallest
+    nonzero one, whose absolute error is ~10^-dps times the largest entry (estimated with
+    :func:`_slow_fast`; the viscous and, for model 1, biomass rates grow like k^2, k^4)."""
+    est = np.linalg.eigvals(B) if no_vx else _slow_fast(B[None], iv)[0]
+    est = np.abs(est[np.isfinite(est) & (est != 0)])
+    big = float(np.max(np.abs(B)))
+    if est.size == 0 or big == 0:
+        return 30
+    return int(min(30 + max(0.0, np.ceil(np.log10(big / est.min()))), 300))
+
+
+def _eigenvalues(B: CArray, dps: int = 30) -> CArray:
+    """Eigenvalues of ``B`` in ``dps``-digit arithmetic (``mpmath``)."""
     import mpmath as mp
 
-    with mp.workdps(30):
+    with mp.workdps(dps):
         A = mp.matrix([[mp.mpc(complex(x)) for x in row] for row in B])
         return np.array([complex(e) for e in mp.eig(A, left=False, right=False)])
 
