@@ -174,3 +174,64 @@ def test_coupled_factorization_is_the_dense_solve():
     P[0, 2] = 1.0
     with pytest.raises(ValueError, match="block tridiagonal"):
         conservative.CoupledFactorization(B, P, m, 0.1)
+
+
+@pytest.mark.parametrize("model", [1, 2, 3])
+def test_stress_blocks_applied_without_assembly_equal_their_matrices(model):
+    """The coupled ``3n`` block and the source couplings of the ``tau_n`` form are
+    :class:`~spectral.biofilm.blocks.LazyMatrix` objects: their products (what a step uses)
+    equal their assembled matrices (what rows, sparse copies and the dense LU use), on
+    vectors and on blocks of columns, at the coefficients of ``X*`` and after a solve
+    installed those of the new state."""
+    from spectral.biofilm.blocks import LazyMatrix
+
+    pb = BiofilmProblem(model, _params(phi_v=1e-3), 32, stress_form="tau_n",
+                        safeguards=Safeguards(phi_v=1e-3))
+    Xs = _state(pb)
+    rng = np.random.default_rng(5)
+    L = pb.linear_operator(Xs)
+    for stage in ("initial", "late"):
+        if stage == "late":
+            L.factorize(1.5, np.ones(pb.size), 0.05).solve(_state(pb) * 1.1)
+        else:
+            L @ Xs  # materialises the blocks of X*
+        lazy = [b for b in L.base.blocks if isinstance(b, LazyMatrix)]
+        lazy += [m for _, _, m in L.couplings if isinstance(m, LazyMatrix)]
+        assert len(lazy) == 3  # the coupled block, -S_xy, -S_yy
+        for m in lazy:
+            A = m.toarray()
+            for x in (rng.standard_normal(m.shape[1]), rng.standard_normal((m.shape[1], 3))):
+                want = A @ x
+                assert np.max(np.abs(m @ x - want)) <= 1e-12 * np.max(np.abs(A)) * np.max(
+                    np.abs(x)) * m.shape[1]
+    # and the whole operator: its sparse copy against its product
+    X = _state(pb) * (1 + 0.1 * np.sin(np.arange(pb.size)))
+    a = L @ X
+    assert np.max(np.abs(L.toarray() @ X - a)) <= 1e-10 * np.max(np.abs(a))
+
+
+def test_deferred_factor_solves_zero_without_factorising():
+    """:class:`~spectral.biofilm.blocks.DeferredFactor`: a zero right-hand side gives 0 and
+    no LU; a nonzero one gives the dense solve.  In a step of the ``tau_n`` form ``tau_zz``
+    (no term drives it: 0 stays 0) never costs its LU."""
+    from spectral.biofilm.blocks import DeferredFactor
+
+    rng = np.random.default_rng(7)
+    b = rng.standard_normal((9, 9))
+    m = np.full(9, 4.0)
+    f = DeferredFactor(b, m, 0.1)
+    assert np.array_equal(f.solve(np.zeros(9)), np.zeros(9)) and f.factors is None
+    r = rng.standard_normal(9)
+    assert np.allclose(f.solve(r), np.linalg.solve(np.diag(m) + 0.1 * b, r), rtol=1e-13)
+    assert f.factors is not None
+
+    pb = BiofilmProblem(2, _params(phi_v=1e-3), 32, stress_form="tau_n",
+                        safeguards=Safeguards(phi_v=1e-3))
+    Xs = _state(pb)
+    Xs[pb.slices["tau_zz"]] = 0.0
+    R = Xs * 1.1
+    fac = pb.linear_operator(Xs).factorize(1.5, np.ones(pb.size), 0.05)
+    X = fac.solve(R)
+    assert np.array_equal(X[pb.slices["tau_zz"]], np.zeros(pb.n))
+    zz = [f for s, f in fac.base.parts if s == pb.slices["tau_zz"]]
+    assert len(zz) == 1 and isinstance(zz[0], DeferredFactor) and zz[0].factors is None

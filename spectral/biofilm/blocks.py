@@ -24,11 +24,47 @@ Array = NDArray[np.float64]
 LateBlocks = Callable[[Array], tuple]
 
 
+class LazyMatrix:
+    """A square or rectangular matrix applied by a function and assembled only if asked for
+    (its rows, a sparse copy, an LU): the stress blocks of the conservative form are needed as
+    products once per step and as matrices only off the default path (benchmark: the
+    profile of ``benchmarks/fig1_three_models.py`` in benchmarks/README.md, "fig1: three
+    models")."""
+
+    ndim = 2
+
+    def __init__(self, shape: tuple[int, int], apply: Callable[[Array], Array],
+                 assemble: Callable[[], Array]) -> None:
+        self.shape = shape
+        self._apply, self._assemble = apply, assemble
+        self._dense: Array | None = None
+
+    def __matmul__(self, x: Array) -> Array:
+        return self._apply(np.asarray(x, dtype=float))
+
+    def toarray(self) -> Array:
+        if self._dense is None:
+            self._dense = np.asarray(self._assemble(), dtype=float)
+        return self._dense
+
+    def __getitem__(self, index: Any) -> Array:
+        return self.toarray()[index]
+
+
+def as_block(b: Any) -> Array | LazyMatrix:
+    """A block as the operators store it: a :class:`LazyMatrix` as it is, else a float array."""
+    return b if isinstance(b, LazyMatrix) else np.asarray(b, dtype=float)
+
+
+def dense(b: Array | LazyMatrix) -> Array:
+    return b.toarray() if isinstance(b, LazyMatrix) else b
+
+
 class BlockDiagonalOperator:
     """``L = diag(L_1, ..., L_k)``; each block a dense matrix or a 1-D array (a diagonal)."""
 
     def __init__(self, blocks: Sequence[Array]) -> None:
-        self.blocks = [np.asarray(b, dtype=float) for b in blocks]
+        self.blocks = [as_block(b) for b in blocks]
         sizes = [b.shape[0] for b in self.blocks]
         for b in self.blocks:
             if b.ndim == 2 and b.shape[0] != b.shape[1]:
@@ -64,7 +100,7 @@ class BlockDiagonalOperator:
 
     def tocsc(self) -> sps.csc_matrix:
         return sps.block_diag(
-            [sps.csc_matrix(b) if b.ndim == 2 else sps.diags(b) for b in self.blocks],
+            [sps.csc_matrix(dense(b)) if b.ndim == 2 else sps.diags(b) for b in self.blocks],
             format="csc",
         )
 
@@ -83,7 +119,7 @@ def _factor_block(b: Array, m: Array, h: float) -> object:
         if np.any(d == 0) or not np.all(np.isfinite(d)):
             raise np.linalg.LinAlgError("singular diagonal block in the implicit system")
         return d
-    A = h * b
+    A = h * dense(b)
     A.flat[:: A.shape[0] + 1] += m
     if not np.isfinite(A).all():
         raise np.linalg.LinAlgError("non-finite block in the implicit system")
@@ -103,9 +139,28 @@ def _solve_block(f: object, rhs: Array) -> Array:
     return f.solve(rhs)  # a structured factorisation (TriangularCoupledOperator's factorizers)
 
 
+class DeferredFactor:
+    """The factors of ``diag(m) + h b`` (:func:`_factor_block`), computed at the first solve
+    with a nonzero right-hand side; a zero right-hand side has the solution 0 (the
+    conservative ``tau_zz``, which no term drives, never costs its LU: ~8 % of a fig1 step,
+    the profile in benchmarks/README.md, "fig1: three models")."""
+
+    def __init__(self, b: Array, m: Array, h: float) -> None:
+        self.b, self.m, self.h = b, m, h
+        self.factors: object | None = None
+
+    def solve(self, rhs: Array) -> Array:
+        if self.factors is None:
+            if not rhs.any():
+                return np.zeros_like(rhs)
+            self.factors = _factor_block(self.b, self.m, self.h)
+        return _solve_block(self.factors, rhs)
+
+
 class BlockFactorization:
-    """LU factors of ``a M + h L`` for a :class:`BlockDiagonalOperator` and a diagonal ``M``;
-    the blocks of ``skip`` are left unfactorised (``None`` in :attr:`parts`)."""
+    """LU factors of ``a M + h L`` for a :class:`BlockDiagonalOperator` and a diagonal ``M``
+    (each block's :class:`DeferredFactor`); the blocks of ``skip`` are left unfactorised
+    (``None`` in :attr:`parts`)."""
 
     def __init__(self, op: BlockDiagonalOperator, a: float, mass: Array, h: float,
                  skip: Sequence[int] = ()) -> None:
@@ -118,7 +173,8 @@ class BlockFactorization:
             m = a * mass[s]
             key = (id(b), m.tobytes())
             if key not in done:
-                done[key] = _factor_block(b, m, h)
+                done[key] = (_factor_block(b, m, h) if b.ndim == 1
+                             else DeferredFactor(b, m, h))
             self.parts.append((s, done[key]))
 
     def solve(self, R: Array) -> Array:
@@ -246,7 +302,7 @@ class RotationFactorization:
         rho = op.V_inv @ r
         f = self._real
         rho0 = np.ascontiguousarray(rho[0].real)
-        sigma0 = rho0 / f if isinstance(f, np.ndarray) else dgetrs(f[0], f[1], rho0, trans=1)[0]
+        sigma0 = _solve_block(f, rho0)
         sigma_p = zgetrs(self._complex[0], self._complex[1], rho[1], trans=1)[0]
         T = np.outer(op.V[:, 0].real, sigma0) + 2.0 * (np.outer(op.V[:, 1], sigma_p)).real
         for c, s in enumerate(op.coupled):
@@ -271,7 +327,7 @@ class TriangularCoupledOperator:
                  initial: Callable[[], tuple] | None = None) -> None:
         self.base = base
         self.blocks, self.offsets, self.shape = base.blocks, base.offsets, base.shape
-        self.couplings = [(r, c, np.asarray(m, dtype=float)) for r, c, m in couplings]
+        self.couplings = [(r, c, as_block(m)) for r, c, m in couplings]
         #: ``late(X) -> (blocks, couplings)``: the blocks of ``late_blocks`` (index -> matrix)
         #: and the couplings into them, built from the earlier blocks of the solution ``X``
         #: when the first solve reaches them; they then replace those given here, for good
@@ -315,10 +371,10 @@ class TriangularCoupledOperator:
         self.factorizers = dict(factorizers or {})
         if set(blocks) != set(self.late_blocks):
             raise ValueError("the late blocks must be replaced all at once")
-        couplings = [(r, c, np.asarray(m, dtype=float)) for r, c, m in couplings]
+        couplings = [(r, c, as_block(m)) for r, c, m in couplings]
         self._check(couplings)
         for k, b in blocks.items():
-            self.base.blocks[k] = np.asarray(b, dtype=float)
+            self.base.blocks[k] = as_block(b)
         self.couplings = [cp for cp in self.couplings
                           if self._block_of(cp[0]) not in blocks] + couplings
 
@@ -348,7 +404,7 @@ class TriangularCoupledOperator:
         n = self.shape[0]
         C = sps.lil_matrix((n, n))
         for r, c, m in self.couplings:
-            C[r, c] = m
+            C[r, c] = dense(m)
         return (self.base.tocsc() + C.tocsc()).tocsc()
 
     def toarray(self) -> Array:
@@ -392,4 +448,4 @@ class TriangularFactorization:
                 m = self.a * self.mass[s]
                 make = self.op.factorizers.get(k)
                 self.base.parts[k] = (s, make(m, self.h) if make is not None
-                                      else _factor_block(self.op.base.blocks[k], m, self.h))
+                                      else DeferredFactor(self.op.base.blocks[k], m, self.h))

@@ -91,6 +91,20 @@ def coupled_block(B: Array, P: Array) -> Array:
     return L3
 
 
+def apply_coupled(B: Array, P: Array, x: Array) -> Array:
+    """``(I_3 (x) B - P) x`` (:func:`coupled_block`'s matrix, not assembled), for ``x`` of
+    ``3n`` rows (a vector or a matrix of columns)."""
+    n = B.shape[0]
+    parts = [x[c * n:(c + 1) * n] for c in range(3)]
+    out = [B @ xc for xc in parts]
+    for c in range(3):
+        for d in range(3):
+            if np.any(P[c, d]):
+                w = P[c, d] if x.ndim == 1 else P[c, d][:, None]
+                out[c] = out[c] - w * parts[d]
+    return np.concatenate(out, axis=0)
+
+
 class CoupledFactorization:
     """``diag(m) + h (I_3 (x) B - P)`` on ``(tau_xx, tau_xy, tau_yy)`` factorised by block
     elimination (:func:`coupled_block`'s matrix, never assembled for it).

@@ -45,6 +45,7 @@ from numpy.typing import NDArray
 from spectral.biofilm import conservative, terms
 from spectral.biofilm.blocks import (
     BlockDiagonalOperator,
+    LazyMatrix,
     RotationCoupledOperator,
     TriangularCoupledOperator,
     pointwise_coupling,
@@ -502,8 +503,11 @@ class BiofilmProblem(Problem):
         S_xy, S_yy = self._source_operators(kin["coef"])
         sl = self.slices
         coupled, zz = STRESS_BLOCKS
-        return ({coupled: conservative.coupled_block(B, P), zz: B},
-                [(sl["tau_xy"], sl["vx"], -S_xy), (sl["tau_yy"], sl["phi"], -S_yy)],
+        n3 = 3 * self.n
+        L3 = LazyMatrix((n3, n3), lambda x: conservative.apply_coupled(B, P, x),
+                        lambda: conservative.coupled_block(B, P))
+        return ({coupled: L3, zz: B},
+                [(sl["tau_xy"], sl["vx"], S_xy), (sl["tau_yy"], sl["phi"], S_yy)],
                 {coupled: lambda m, h: conservative.CoupledFactorization(B, P, m, h)})
 
     def _conservative_parts(self, X_star: Array, kin: dict[str, Array]
@@ -536,8 +540,9 @@ class BiofilmProblem(Problem):
         return (p["Lambda"] * p["Gamma1"] * m * inv, -p["Lambda"] * p["Gamma2"] * b * inv,
                 -p["Lambda"] * m * inv)
 
-    def _source_operators(self, coef: dict[str, Array]) -> tuple[Array, Array]:
-        """The stress sources of the ``tau_n`` form as operators, coefficients from ``coef``:
+    def _source_operators(self, coef: dict[str, Array]) -> tuple[LazyMatrix, LazyMatrix]:
+        """The stress sources of the ``tau_n`` form as the couplings ``-S_xy``, ``-S_yy`` of
+        ``L`` (products; matrices only if asked for), coefficients from ``coef``:
         ``phi gdot/(Lambda1 Re_n) = S_xy vx`` and ``2 phi e/(Lambda1 Re_n) = S_yy phi``
         (+ model 1's closure part, explicit), with ``e = D ve_c`` and ``ve_c`` linear in
         ``phi`` (:meth:`_velocity_coefficients`).  In ``L`` they take the sources from the
@@ -549,8 +554,16 @@ class BiofilmProblem(Problem):
         p = self.params
         k = coef["phi_c"] / (p["Lambda1"] * p["Re_n"])
         alpha, beta, _ = self._velocity_coefficients(coef)
-        S_xy = k[:, None] * self.D
-        S_yy = (2.0 * k)[:, None] * (self.D @ (alpha[:, None] * self.DK + beta[:, None] * self.D))
+        D, DK, n = self.D, self.DK, self.n
+
+        def rows(w: Array, y: Array) -> Array:  # diag(w) y, for vectors and matrices y
+            return w[:, None] * y if y.ndim == 2 else w * y
+
+        # as couplings of L they enter with a minus sign; applied as products (LazyMatrix)
+        S_xy = LazyMatrix((n, n), lambda x: rows(-k, D @ x), lambda: -k[:, None] * D)
+        S_yy = LazyMatrix(
+            (n, n), lambda x: rows(-2.0 * k, D @ (rows(alpha, DK @ x) + rows(beta, D @ x))),
+            lambda: (-2.0 * k)[:, None] * (D @ (alpha[:, None] * DK + beta[:, None] * D)))
         return S_xy, S_yy
 
     def apply_linear(self, X_star: Array, X: Array, t: float = 0.0) -> Array:

@@ -1,0 +1,112 @@
+"""Accuracy of ``phi`` and ``c`` on the presets without a contact line (issue 14): fig3, fig5.
+
+Issue 14 asks for ``phi`` and ``c`` within 1e-6 of a converged reference at t = 20, 60, 200
+on fig1, fig3 and fig5.  fig1 is measured by ``benchmarks/front_resolution.py`` and
+``tests/test_accuracy_target.py``; this script does fig3 and fig5 (``Lambda`` 100x smaller
+than fig1: the front moves by growth, no contact line forms) and separates the error of the
+default run into its time-step and grid parts.
+
+Every run is model 2 (``phi, c`` are those of model 3, and of the ``phi_c`` subsystem, to
+the last bit with the same steps).  The reference is that of ``front_resolution.REFERENCE``
+(M = 256, SBDF3, prescribed steps ``h = 0.000625 t``), and the same at M = 192 shows its own
+error.  Errors: ``max_y |u - u_ref|`` on 4001 uniform points (spectral interpolation of each
+run's own grid), the place of the largest error and the value of ``phi`` there.
+
+Usage::
+
+    OPENBLAS_NUM_THREADS=1 python -m benchmarks.preset_accuracy [--presets fig3,fig5]
+        [--cache DIR]
+
+``--cache DIR`` stores every run (npz) and reuses it (the two references take ~1 min of CPU
+each, the runs 3-15 s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from benchmarks.front_resolution import REFERENCE, Y, step  # noqa: E402
+from benchmarks.provenance import machine_line  # noqa: E402
+from spectral.biofilm.adaptive_run import resample, run_front_resolved  # noqa: E402
+from symbolic.parameters import make_parameters  # noqa: E402
+
+TIMES = (20.0, 60.0, 200.0)
+
+#: (label, keywords of ``run_front_resolved``); "default" is ``biofilm run``'s full system
+RUNS: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("default (full system, M = 128, SBDF2, rtol 3e-3, front step limit)", {}),
+    ("phi_c: M = 128, SBDF2, rtol 3e-3 (no front step limit)", {"subsystem": "phi_c"}),
+    ("phi_c: M = 128, SBDF2, rtol 3e-5", {"subsystem": "phi_c", "rtol": 3e-5}),
+    ("phi_c: M = 128, SBDF4, rtol 3e-4", {"subsystem": "phi_c", "scheme": "sbdf4",
+                                          "rtol": 3e-4}),
+    ("phi_c: M = 192, SBDF2, rtol 3e-3", {"subsystem": "phi_c", "M": 192}),
+    ("phi_c: M = 160, SBDF4, rtol 3e-4", {"subsystem": "phi_c", "scheme": "sbdf4",
+                                          "rtol": 3e-4, "M": 160}),
+    ("full system: M = 160, SBDF4, rtol 3e-4", {"scheme": "sbdf4", "rtol": 3e-4, "M": 160}),
+)
+
+
+def _reference(preset: str, M: int, cache: Path | None) -> dict[str, np.ndarray]:
+    kw = {"M": M, "width": REFERENCE["width"], "scheme": REFERENCE["scheme"],
+          "dt": step(REFERENCE["rate"]), "subsystem": "phi_c"}
+    return _run(preset, f"reference_M{M}", kw, cache)
+
+
+def _run(preset: str, key: str, kw: dict[str, Any], cache: Path | None) -> dict[str, Any]:
+    path = cache / f"{preset}_{key}.npz" if cache is not None else None
+    if path is not None and path.exists():
+        d = np.load(path)
+        return {k: d[k] for k in d.files}
+    c0 = time.process_time()
+    ds = run_front_resolved(2, make_parameters(preset), t_end=TIMES[-1], save_times=TIMES,
+                            **kw)
+    r = resample(ds, Y)
+    keep = [list(r.t.values).index(t) for t in TIMES]
+    out = {"phi": r.phi.values[keep], "c": r.c.values[keep],
+           "steps": ds.attrs["stats_steps"], "remaps": ds.attrs["stats_remaps"],
+           "cpu": time.process_time() - c0}
+    if path is not None:
+        np.savez(path, **out)
+    return out
+
+
+def _cell(run: dict[str, Any], ref: dict[str, Any], field: str, i: int) -> str:
+    e = np.abs(run[field][i] - ref[field][i])
+    j = int(e.argmax())
+    return f"{e[j]:.1e} (y {Y[j]:.3f}, phi {ref['phi'][i][j]:.0e})"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--presets", default="fig3,fig5")
+    ap.add_argument("--cache", type=Path, default=None)
+    a = ap.parse_args()
+    if a.cache is not None:
+        a.cache.mkdir(parents=True, exist_ok=True)
+    print(machine_line("OPENBLAS_NUM_THREADS", 1, "(one run each; CPU of the whole run)"))
+    for preset in a.presets.split(","):
+        ref = _reference(preset, REFERENCE["M"], a.cache)
+        runs = [("reference at M = 192 (its own error)", _reference(preset, 192, a.cache))]
+        for i, (label, kw) in enumerate(RUNS):
+            runs.append((label, _run(preset, f"run{i}_" + "_".join(
+                f"{k}{v}" for k, v in sorted(kw.items())), kw, a.cache)))
+        print(f"\n{preset}, model 2; error max_y |u - u_ref| (where: y, phi_ref there)\n")
+        print("| run | steps | CPU s | " + " | ".join(
+            f"`{f}` t = {t:g}" for f in ("phi", "c") for t in TIMES) + " |")
+        print("|---|---|---|" + "---|" * (2 * len(TIMES)))
+        for label, r in runs:
+            cells = [_cell(r, ref, f, i) for f in ("phi", "c") for i in range(len(TIMES))]
+            print(f"| {label} | {int(r['steps'])} | {float(r['cpu']):.1f} | "
+                  + " | ".join(cells) + " |")
+
+
+if __name__ == "__main__":
+    main()
