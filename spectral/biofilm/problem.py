@@ -470,7 +470,7 @@ class BiofilmProblem(Problem):
                 dq = self._stress_diffusion_weight(X_star)
                 # (1/q) d_y(q tau_y) = tau_yy + (q_y/q) tau_y, tau_y = 0 at the walls. The
                 # expanded form is used on purpose: the conservative (1/q) D Z (q D) differentiates
-                # q tau_y, which spans 3 decades, and its aliasing error, divided by q ~ phi_d in
+                # q tau_y, which spans 3 decades, and its aliasing error, divided by a small q in
                 # the solvent, grew grid-scale oscillations there (measured: fig1, M = 128).
                 diffusion = self.K + dq[:, None] * self.D
                 Ltau = -(p["Lambda3"] / L1) * diffusion
