@@ -1,10 +1,10 @@
-"""Accuracy of ``phi`` and ``c`` on the presets without a contact line (issue 14): fig3, fig5.
+"""Accuracy of ``phi`` and ``c`` on fig1, fig3 and fig5 (issue 14), the default and variants.
 
 Issue 14 asks for ``phi`` and ``c`` within 1e-6 of a converged reference at t = 20, 60, 200
-on fig1, fig3 and fig5.  fig1 is measured by ``benchmarks/front_resolution.py`` and
-``tests/test_accuracy_target.py``; this script does fig3 and fig5 (``Lambda`` 100x smaller
-than fig1: the front moves by growth, no contact line forms) and separates the error of the
-default run into its time-step and grid parts.
+on fig1, fig3 and fig5.  fig1 has a contact line; on fig3 and fig5 (``Lambda`` 100x smaller)
+the front moves by growth and none forms.  The variants separate the error of the default run
+into its time-step and grid parts, and try the settings that meet the target (fig1's own
+study: ``benchmarks/front_resolution.py``; its test: ``tests/test_accuracy_target.py``).
 
 Every run is model 2 (``phi, c`` are those of model 3, and of the ``phi_c`` subsystem, to
 the last bit with the same steps).  The reference is that of ``front_resolution.REFERENCE``
@@ -14,11 +14,11 @@ run's own grid), the place of the largest error and the value of ``phi`` there.
 
 Usage::
 
-    OPENBLAS_NUM_THREADS=1 python -m benchmarks.preset_accuracy [--presets fig3,fig5]
-        [--cache DIR]
+    OPENBLAS_NUM_THREADS=1 python -m benchmarks.preset_accuracy
+        [--presets fig1,fig3,fig5] [--cache DIR]
 
-``--cache DIR`` stores every run (npz) and reuses it (the two references take ~1 min of CPU
-each, the runs 3-15 s).
+``--cache DIR`` stores every run (npz) and reuses it (each reference takes ~1 min of CPU,
+fig1's 3 min; the runs 1-15 s, fig1's SBDF4 runs ~40 s).
 """
 
 from __future__ import annotations
@@ -51,6 +51,8 @@ RUNS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("phi_c: M = 160, SBDF4, rtol 3e-4", {"subsystem": "phi_c", "scheme": "sbdf4",
                                           "rtol": 3e-4, "M": 160}),
     ("full system: M = 160, SBDF4, rtol 3e-4", {"scheme": "sbdf4", "rtol": 3e-4, "M": 160}),
+    ("full system: M = 160, SBDF2, rtol 1e-3, front_courant 0.5",
+     {"rtol": 1e-3, "front_courant": 0.5, "M": 160}),
 )
 
 
@@ -86,7 +88,7 @@ def _cell(run: dict[str, Any], ref: dict[str, Any], field: str, i: int) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--presets", default="fig3,fig5")
+    ap.add_argument("--presets", default="fig1,fig3,fig5")
     ap.add_argument("--cache", type=Path, default=None)
     a = ap.parse_args()
     if a.cache is not None:

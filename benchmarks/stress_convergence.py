@@ -7,6 +7,7 @@ Runs (front grid, the defaults of ``biofilm run``: ``tau_n``, coefficients from 
 * ``M = 96, 128, 192, 256``;
 * "half step" at M = 128 and M = 256: every step limit halved (``rtol / 4`` for SBDF2's
   second order, ``front_courant / 2``, ``dt_max / 2``);
+* a candidate default, M = 160, ``rtol = 1e-3``, ``front_courant = 0.5`` (``CANDIDATE``);
 * fig1, model 2, M = 128 and 256, the 2026-12-18 default (``--stress-coefficients
   extrapolated --stress-filter 0``), for comparison.
 
@@ -49,6 +50,10 @@ TIMES = (1.0, 5.0, 20.0, 60.0, 200.0)
 COMPONENTS = ("phi_tau_xx", "phi_tau_xy", "phi_tau_yy")
 HALF = {"rtol": DEFAULT_RTOL / 4, "front_courant": FRONT_COURANT / 2, "dt_max": H_MAX / 2}
 OLD = {"stress_coefficients": "extrapolated", "stress_filter": 0}
+#: a candidate default (issue 14): M = 160, rtol 1e-3, front step limit 0.5 node spacings;
+#: ``phi, c`` of fig1 within 1e-6 (benchmarks/preset_accuracy.py)
+CANDIDATE_M = 160
+CANDIDATE = {"rtol": 1e-3, "front_courant": 0.5}
 #: the models studied per preset: model 1 (the paper's closure modulus) only on fig1, where it
 #: runs to t = 200; on fig6 (``Lambda1 = 50``) it stops before t = 1 with either modulus
 MODELS = {"fig1": (1, 2, 3), "fig6": (2, 3)}
@@ -63,6 +68,7 @@ def runs() -> dict[str, tuple[str, int, int, dict[str, Any]]]:
                 out[f"{preset}_m{model}_M{M}"] = (preset, model, M, {})
             for M in (128, 256):
                 out[f"{preset}_m{model}_M{M}_half"] = (preset, model, M, HALF)
+            out[f"{preset}_m{model}_candidate"] = (preset, model, CANDIDATE_M, CANDIDATE)
     for M in (128, 256):
         out[f"fig1_m2_M{M}_old"] = ("fig1", 2, M, OLD)
     return out
@@ -79,7 +85,9 @@ def pairs() -> list[tuple[str, str, str]]:
                     ("M 192 vs 256", f"{k}_M192", f"{k}_M256"),
                     ("default vs M 256 half", f"{k}_M128", f"{k}_M256_half"),
                     ("M 128: step halved", f"{k}_M128", f"{k}_M128_half"),
-                    ("M 256: step halved", f"{k}_M256", f"{k}_M256_half")]
+                    ("M 256: step halved", f"{k}_M256", f"{k}_M256_half"),
+                    ("candidate (M 160, rtol 1e-3, front_courant 0.5) vs M 256 half",
+                     f"{k}_candidate", f"{k}_M256_half")]
     out += [("old default vs M 256 half", "fig1_m2_M128_old", "fig1_m2_M256_half"),
             ("old, M 128 vs 256", "fig1_m2_M128_old", "fig1_m2_M256_old")]
     return out
