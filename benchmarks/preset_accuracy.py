@@ -53,6 +53,8 @@ RUNS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("full system: M = 160, SBDF4, rtol 3e-4", {"scheme": "sbdf4", "rtol": 3e-4, "M": 160}),
     ("full system: M = 160, SBDF2, rtol 1e-3, front_courant 0.5",
      {"rtol": 1e-3, "front_courant": 0.5, "M": 160}),
+    ("full system: M = 160, SBDF2, rtol 3e-3 per unit step, front_courant 0.5",
+     {"rtol": 3e-3, "front_courant": 0.5, "M": 160, "error_control": "unit-step"}),
 )
 
 

@@ -6,7 +6,7 @@ Not a test: prints Markdown tables.  Problem and error measure as in
 (mobility u(1-u), kappa = 1e-3, wells 0.15/0.85, u-form), u0 = 0.5 + 0.1 cos(pi y) +
 0.01 cos(3 pi y) + 0.005 cos(4 pi y), T = 4, M = 64 and 128; max-norm error of u(T).
 
-* ours: ros3p, rodas4, rodasp, rodas5 (adaptive, rtol = atol swept in half decades, error per
+* ours: ros3p, rodas4, rodasp, rodas5, rodas5p (adaptive, rtol = atol swept in half decades, error per
   step and per unit step), on the u-form with the exact Jacobian ``CahnHilliardProblem.jacobian``;
 * scipy.integrate.solve_ivp BDF and Radau on ``G = full_rhs`` with the *same* analytic
   Jacobian, rtol = atol swept in half decades.
@@ -49,7 +49,7 @@ from spectral.timestepping.linalg import Factorization  # noqa: E402
 
 TARGETS = (1e-6, 1e-9)
 T_END = 4.0
-OURS = ("rodas5", "rodasp", "rodas4", "ros3p")
+OURS = ("rodas5p", "rodas5", "rodasp", "rodas4", "ros3p")
 RunFn = Callable[[], tuple[np.ndarray, dict]]
 
 

@@ -23,14 +23,15 @@ from spectral.timestepping.rosenbrock import (
     stability_at_infinity,
 )
 
-SCHEMES = ("ros3p", "rodas4", "rodasp", "rodas5")
+SCHEMES = ("ros3p", "rodas4", "rodasp", "rodas5", "rodas5p")
 NS = (4, 8, 16, 32)
 
 #: fitted slopes on the stiff problems (N = 4..32 steps), where they differ from the nominal
 #: order: RODAS4 and RODAS5 suffer the order reduction of Rosenbrock methods on stiff
-#: parabolic problems (h |lambda| >> 1; RODASP and ROS3P were built to avoid it: Steinebach
-#: 1995, Lang & Verwer 2001).  On the manufactured problem RODAS4/RODAS5 are above their
-#: order in this range (the h^(p+1) term still dominates).  Measured, not wished for.
+#: parabolic problems (h |lambda| >> 1; RODASP, ROS3P and Rodas5P were built to avoid it:
+#: Steinebach 1995, Lang & Verwer 2001, Steinebach 2023).  On the manufactured problem
+#: RODAS4/RODAS5 are above their order in this range (the h^(p+1) term still dominates).
+#: Measured, not wished for.
 MEASURED = {
     ("ch", "rodas4", "fixed"): 3.85,
     ("ch", "rodas5", "fixed"): 3.35,
@@ -40,6 +41,10 @@ MEASURED = {
     ("manufactured", "rodas4", "variable"): 4.85,
     ("manufactured", "rodas5", "fixed"): 4.6,
     ("manufactured", "rodas5", "variable"): 4.65,
+    # Rodas5P keeps order 5 on the stiff problem (4.9) where RODAS5 drops to 3.35; on the
+    # manufactured one (its f_t terms) it is slightly below, 4.7
+    ("manufactured", "rodas5p", "fixed"): 4.7,
+    ("manufactured", "rodas5p", "variable"): 4.7,
 }
 
 
@@ -229,7 +234,7 @@ def test_embedded_estimate_tracks_the_local_error(name: str) -> None:
     assert all(0.8 < r < 1.25 for r in ratios), ratios
 
 
-@pytest.mark.parametrize("name", ["ros3p", "rodasp", "rodas5"])
+@pytest.mark.parametrize("name", ["ros3p", "rodasp", "rodas5", "rodas5p"])
 def test_adaptive_runs_follow_the_tolerance(cahn_hilliard: dict, name: str) -> None:
     p, u0, T, ref = (cahn_hilliard[k] for k in ("problem", "u0", "T", "ref"))
     errors = []

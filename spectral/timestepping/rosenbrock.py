@@ -375,6 +375,51 @@ class RODAS5(Rosenbrock):
     del _t
 
 
-__all__ = ["ROS3P", "RODAS4", "RODAS5", "RODASP", "Rosenbrock", "classical",
+@register_scheme("rodas5p")
+class RODAS5P(Rosenbrock):
+    """Rodas5P: Steinebach, "Construction of Rosenbrock-Wanner method Rodas5P and numerical
+    benchmarks within the Julia Differential Equations package", BIT Numer. Math. 63, 27
+    (2023).  RODAS5's structure (8 stages, order 5, embedded 4, L-stable, stiffly accurate,
+    ``gamma = 0.2119...``) with the additional conditions (Scholz / Prothero-Robinson) that
+    avoid the order reduction on stiff and parabolic problems which RODAS5 shows (its
+    measured order here ~3.4).  Coefficients: the published 16-17 digits (as in
+    OrdinaryDiffEq.jl's ``Rodas5P``)."""
+
+    order = 5
+    embedded_order = 4
+    reference = "Steinebach, BIT Numer. Math. 63, 27 (2023)"
+    _t = _rodas_form(
+        0.21193756319429014,
+        a_rows=[
+            [3.0],
+            [2.849394379747939, 0.45842242204463923],
+            [-6.954028509809101, 2.489845061869568, -10.358996098473584],
+            [2.8029986275628964, 0.5072464736228206, -0.3988312541770524,
+             -0.04721187230404641],
+            [-7.502846399306121, 2.561846144803919, -11.627539656261098,
+             -0.18268767659942256, 0.030198172008377946],
+        ],
+        C_rows=[
+            [-14.155112264123755],
+            [-17.97296035885952, -2.859693295451294],
+            [147.12150275711716, -1.41221402718213, 71.68940251302358],
+            [165.43517024871676, -0.4592823456491126, 42.90938336958603, -5.961986721573306],
+            [24.854864614690072, -3.0009227002832186, 47.4931110020768, 5.5814197821558125,
+             -0.6610691825249471],
+            [30.91273214028599, -3.1208243349937974, 77.79954646070892, 34.28646028294783,
+             -19.097331116725623, -28.087943162872662],
+            [37.80277123390563, -3.2571969029072276, 112.26918849496327, 66.9347231244047,
+             -40.06618937091002, -54.66780262877968, -9.48861652309627],
+        ],
+        c=[0.0, 0.6358126895828704, 0.4095798393397535, 0.9769306725060716,
+           0.4288403609558664],
+        d=[0.21193756319429014, -0.42387512638858027, -0.3384627126235924, 1.8046452872882734,
+           2.325825639765069],
+    )
+    gamma, a, C, m, mh, c, d = _FIELDS(_t)
+    del _t
+
+
+__all__ = ["ROS3P", "RODAS4", "RODAS5", "RODAS5P", "RODASP", "Rosenbrock", "classical",
            "dae_condition_residual", "order_condition_residuals", "stability_at_infinity",
            "transformed"]
