@@ -651,6 +651,14 @@ class BiofilmProblem(Problem):
                                                  self.momentum_force(f["tau_xy"], coef))
         return out
 
+    def jacobian(self, X: Array, t: float = 0.0) -> Array:
+        """The exact ``df/dX`` of ``f = F(X) - L(X) X`` (the time-stepper hook, dense):
+        :func:`spectral.biofilm.jacobian.jacobian`, where the derivation, the non-smooth points
+        and the block structure are documented (issue 18)."""
+        from spectral.biofilm.jacobian import jacobian
+
+        return jacobian(self, X, t)
+
     def algebraic_rhs(self, X: Array, t: float = 0.0) -> Array:
         """``F`` on :meth:`algebraic_rows` (the boundary values (4.6)-(4.8): ``c_y(0) = 0``,
         ``c(1) = c_star``, ``vx(0) = 0``, ``vx(1) = v_shear``), as in :meth:`rhs`."""
