@@ -66,7 +66,7 @@ at most ~2x and a sparse LU fills in on ~7 (M + 1) unknowns, against LAPACK's de
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sps
@@ -74,10 +74,10 @@ from numpy.typing import NDArray
 
 from spectral.biofilm import conservative, terms
 
-if TYPE_CHECKING:
-    from spectral.biofilm.problem import BiofilmProblem
-
 Array = NDArray[np.float64]
+#: a :class:`~spectral.biofilm.problem.BiofilmProblem` (not imported: its ``jacobian`` method
+#: delegates here, and the import graph has no cycles)
+BiofilmProblem = Any
 
 STRESS: tuple[str, ...] = ("tau_xx", "tau_xy", "tau_yy", "tau_zz")
 ROTATED: tuple[str, ...] = ("tau_xx", "tau_xy", "tau_yy")
