@@ -149,9 +149,10 @@ class _State:
     g_c: Array
     C_phi: Array | None            # model 1: dC/dphi (pointwise; tau_n form only nonzero)
     C_slot: dict[str, Array]       # model 1: dC/d(slot), pointwise
-    J_phi: Array = None  # type: ignore[assignment]
+    # set by :func:`_velocity_derivatives`: dJ/dphi, dJ/d(slot), d ve_c/dphi, d ve_c/d(slot)
+    J_phi: Array = field(default_factory=lambda: np.zeros((0, 0)))
     J_slot: dict[str, Array] = field(default_factory=dict)
-    v_phi: Array = None  # type: ignore[assignment]
+    v_phi: Array = field(default_factory=lambda: np.zeros((0, 0)))
     v_slot: dict[str, Array] = field(default_factory=dict)
 
 
