@@ -130,12 +130,15 @@ def make_problem(params: Any, grid: Any) -> BiofilmProblem:
                                                 stress_filter_order=32.0))
 
 
-def ours(params: Any, t_end: float) -> tuple[Any, dict[str, Any]]:
-    ds = run(MODEL, params, M=M, grid="front", t_end=t_end, save_times=[0.0, t_end])
+def ours(params: Any, t_end: float, scheme: str | None = None) -> tuple[Any, dict[str, Any]]:
+    """``biofilm run``'s defaults (``scheme``: another scheme, its other options default)."""
+    kw = {"scheme": scheme} if scheme else {}
+    ds = run(MODEL, params, M=M, grid="front", t_end=t_end, save_times=[0.0, t_end], **kw)
     a = ds.attrs
     r = resample(ds, Y)
     return ds, {"cpu": float(a["stats_cpu_time"]), "steps": int(a["stats_steps"]),
                 "lu": int(a.get("stats_factorizations", -1)),
+                "jac": int(a.get("stats_jacobian_evaluations", 0)),
                 "rhs": int(a.get("stats_rhs_evaluations", -1)),
                 "remaps": int(a["stats_remaps"]), "phi": r.phi.values[-1],
                 "scheme": a.get("scheme", "?"), "rtol": a.get("rtol", "?")}
@@ -247,7 +250,10 @@ def main() -> None:
                     help="atol = factor * rtol (phi, c, stress, Q)")
     ap.add_argument("--atol-vx", type=float, default=1e10,
                     help="atol of vx (default: left out of the error norm, as in ours)")
-    ap.add_argument("--methods", default="BDF")
+    ap.add_argument("--methods", default="BDF", help="solve_ivp methods ('' for none)")
+    ap.add_argument("--schemes", default="",
+                    help="our driver with these schemes too (e.g. rodasp,rodas5: Rosenbrock "
+                         "with the exact Jacobian), each at its default rtol")
     ap.add_argument("--budget", type=float, default=1200.0, help="CPU seconds per solve_ivp run")
     ap.add_argument("--cache", type=Path, default=None, help="for the reference run")
     a = ap.parse_args()
@@ -268,7 +274,13 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|")
     print(f"| ours: biofilm run default (SBDF2 adaptive) | rtol {o['rtol']} | {err_ours:.1e} | "
           f"{o['steps']} | {o['rhs']} | 0 | {o['lu']} | {o['cpu']:.1f} | 1 |")
-    for method in a.methods.split(","):
+    for scheme in filter(None, a.schemes.split(",")):
+        _, q = ours(params, a.t_end, scheme)
+        e = float(np.abs(q["phi"] - phi_ref).max())
+        print(f"| ours: biofilm run --scheme {scheme} (adaptive) | rtol {q['rtol']} | {e:.1e} "
+              f"| {q['steps']} | {q['rhs']} | {q['jac']} | {q['lu']} | {q['cpu']:.1f} | "
+              f"{q['cpu'] / o['cpu']:.1f} |", flush=True)
+    for method in filter(None, a.methods.split(",")):
         for rtol in (float(r) for r in a.rtols.split(",")):
             r, phi = solve_ivp_run(ds, params, a.t_end, method, rtol, a.atol_factor * rtol,
                                    a.atol_vx, a.budget)
