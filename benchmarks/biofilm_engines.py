@@ -55,10 +55,11 @@ from scipy.integrate import solve_ivp  # noqa: E402
 
 from benchmarks.front_resolution import REFERENCE, Y  # noqa: E402
 from benchmarks.front_resolution import run as reference_run  # noqa: E402
-from spectral.biofilm.driver import run  # noqa: E402
+from spectral.biofilm.driver import RunStoppedError, run  # noqa: E402
 from spectral.biofilm.front import grid_at, remap, resample  # noqa: E402
 from spectral.biofilm.options import RunOptions  # noqa: E402
 from spectral.biofilm.problem import STRESS, BiofilmProblem, Safeguards  # noqa: E402
+from spectral.timestepping.exceptions import IntegrationError  # noqa: E402
 from symbolic.parameters import make_parameters  # noqa: E402
 
 M = 128
@@ -275,7 +276,12 @@ def main() -> None:
     print(f"| ours: biofilm run default (SBDF2 adaptive) | rtol {o['rtol']} | {err_ours:.1e} | "
           f"{o['steps']} | {o['rhs']} | 0 | {o['lu']} | {o['cpu']:.1f} | 1 |")
     for scheme in filter(None, a.schemes.split(",")):
-        _, q = ours(params, a.t_end, scheme)
+        try:
+            _, q = ours(params, a.t_end, scheme)
+        except (RunStoppedError, IntegrationError) as exc:  # reported as a row
+            print(f"| ours: biofilm run --scheme {scheme} (adaptive) | default | - (stopped: "
+                  f"{str(exc).splitlines()[0][:160]}) | | | | | | |", flush=True)
+            continue
         e = float(np.abs(q["phi"] - phi_ref).max())
         print(f"| ours: biofilm run --scheme {scheme} (adaptive) | rtol {q['rtol']} | {e:.1e} "
               f"| {q['steps']} | {q['rhs']} | {q['jac']} | {q['lu']} | {q['cpu']:.1f} | "

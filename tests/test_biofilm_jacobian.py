@@ -25,7 +25,7 @@ import pytest
 from spectral.biofilm.driver import run
 from spectral.biofilm.front import AdaptationPolicy, grid_at, interpolate_fields
 from spectral.biofilm.jacobian import assemble, jacobian_blocks
-from spectral.biofilm.problem import STRESS, BiofilmProblem
+from spectral.biofilm.problem import STRESS, BiofilmProblem, Safeguards
 from spectral.mapped_grid import MappedGrid
 from symbolic.parameters import make_parameters
 
@@ -181,3 +181,25 @@ def test_phi_c_subsystem(fig1_state):
         for b in ("phi", "c"):
             np.testing.assert_array_equal(J[pb.slices[a], pb.slices[b]],
                                           J_full[full.slices[a], full.slices[b]])
+
+
+@pytest.mark.parametrize("safeguards", [Safeguards(phi_v=0.0),
+                                        Safeguards(phi_v=1e-3, mobility_floor=1e-3),
+                                        Safeguards(phi_v=0.05, phi_d=0.01)],
+                         ids=["phi_v=0", "mobility_floor", "phi_v,phi_d"])
+@pytest.mark.parametrize("model, form", [(1, "tau_n"), (1, "tau"), (3, "tau_n"), (3, "tau")])
+def test_other_safeguards_on_a_smooth_state(safeguards, model, form):
+    """The branches the fig1 state does not reach (``phi_v = 0``: ``ve_c = -J/m``, ``r =
+    1/phi``; a mobility floor), on a smooth state with ``0 < phi < 1`` (the single grid)."""
+    pb = BiofilmProblem(model, make_parameters("fig1"), 24, safeguards=safeguards,
+                        stress_form=form)
+    y = pb.y
+    X = pb.join({"phi": 0.2 + 0.05 * np.cos(np.pi * y), "c": 1.0 - 0.3 * np.cos(0.5 * np.pi * y),
+                 "vx": y**2, "tau_xx": 0.3 * np.cos(np.pi * y),
+                 "tau_xy": 0.2 + 0.1 * np.cos(2 * np.pi * y), "tau_yy": -0.1 * np.cos(np.pi * y),
+                 "tau_zz": 0.05 * np.cos(np.pi * y)})
+    J = pb.jacobian(X, 0.0)
+    h = steps(pb, X)
+    diff = np.abs(J - central_jacobian(pb, X, h))
+    tol = RTOL * np.abs(J) + 10 * EPS * (np.abs(J) @ np.abs(X))[:, None] / h[None, :]
+    assert np.all(diff <= tol)
