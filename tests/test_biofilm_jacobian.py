@@ -7,7 +7,11 @@ Tolerance (entry by entry).  Central differences with the increment ``h_k = 1e-6
 per field ``k`` have a truncation error ``h^2 |f'''|/6`` and a rounding error ``~eps
 sum_j |J_ij X_j| / h`` (``f_i`` is evaluated as a sum of terms of that size: the fourth-order
 collocation operator and the momentum rows' ``1/rho`` make them up to ~1e13 times ``f_i``).
-So entry ``(i, j)`` must agree within ``1e-5 |J_ij| + 10 eps sum_l |J_il X_l| / h_k``.  The
+So entry ``(i, j)`` must agree within ``1e-5 |J_ij| + 10 eps sum_l |J_il X_l| / h_k``
+(entry by entry, not relative to a block's norm: measured, a 1 % error in ``d(phi h'')/dphi``
+or 0.1 % in ``dC/dtau`` stays below 1e-5 of the block norms, dominated by the fourth-order
+operator, but fails this test; so do 0.1 % errors in ``dm``, ``d phi_c`` and 0.01 % in
+``d ve_c/dphi``).  The
 truncation part needs the coefficients to be smooth on the scale ``h``: near the contact line
 the stress velocity varies like ``phi^2/phi_v^2``, i.e. on the scale ``|phi|`` itself, so the
 nodes with ``|phi| < 300 h`` (the solvent, ``|phi| ~ 1e-10 ... 1e-6``) are moved to ``+-300 h``
