@@ -9,9 +9,10 @@ sum_j |J_ij X_j| / h`` (``f_i`` is evaluated as a sum of terms of that size: the
 collocation operator and the momentum rows' ``1/rho`` make them up to ~1e13 times ``f_i``).
 So entry ``(i, j)`` must agree within ``1e-5 |J_ij| + 10 eps sum_l |J_il X_l| / h_k``
 (entry by entry, not relative to a block's norm: measured, a 1 % error in ``d(phi h'')/dphi``
-or 0.1 % in ``dC/dtau`` stays below 1e-5 of the block norms, dominated by the fourth-order
-operator, but fails this test; so do 0.1 % errors in ``dm``, ``d phi_c`` and 0.01 % in
-``d ve_c/dphi``).  The
+or, form ``tau``, 0.1 % in ``dC/dtau`` stays below 1e-5 of the block norms, which the
+fourth-order operator dominates, but fails this test; so do 0.1 % errors in ``dg_n/dc``,
+``dm/dphi``, ``d phi_c/dphi`` and 0.01 % in ``d ve_c/dphi``.  Not resolved: 0.1 % in the
+derivative of ``max(c, 0)``, which enters only beside the nutrient diffusion).  The
 truncation part needs the coefficients to be smooth on the scale ``h``: near the contact line
 the stress velocity varies like ``phi^2/phi_v^2``, i.e. on the scale ``|phi|`` itself, so the
 nodes with ``|phi| < 300 h`` (the solvent, ``|phi| ~ 1e-10 ... 1e-6``) are moved to ``+-300 h``
