@@ -12,7 +12,8 @@ So entry ``(i, j)`` must agree within ``1e-5 |J_ij| + 10 eps sum_l |J_il X_l| / 
 or, form ``tau``, 0.1 % in ``dC/dtau`` stays below 1e-5 of the block norms, which the
 fourth-order operator dominates, but fails this test; so do 0.1 % errors in ``dg_n/dc``,
 ``dm/dphi``, ``d phi_c/dphi`` and 0.01 % in ``d ve_c/dphi``.  Not resolved: 0.1 % in the
-derivative of ``max(c, 0)``, which enters only beside the nutrient diffusion).  The
+derivative of ``max(c, 0)``, which enters beside the nutrient diffusion and in the small
+growth term of the ``tau_n`` stress).  The
 truncation part needs the coefficients to be smooth on the scale ``h``: near the contact line
 the stress velocity varies like ``phi^2/phi_v^2``, i.e. on the scale ``|phi|`` itself, so the
 nodes with ``|phi| < 300 h`` (the solvent, ``|phi| ~ 1e-10 ... 1e-6``) are moved to ``+-300 h``
