@@ -4,22 +4,23 @@ at a realistic state: fig1, model 2 on the front grid (M = 96) at t = 1, interpo
 M = 48 front grid with the same map (the Jacobian is tested at a state, not along a run).
 
 Tolerance (entry by entry). Central differences with the increment ``h_k = 1e-6 max |X_k|`` per
-field ``k`` have a truncation error ``h^2 |f'''|/6`` and a rounding error ``~eps sum_j |J_ij
-X_j| / h`` (``f_i`` is evaluated as a sum of terms of that size: the fourth-order collocation
-operator and the momentum rows' ``1/rho`` make them up to ~1e13 times ``f_i``). So entry ``(i,
-j)`` must agree within ``1e-5 |J_ij| + 10 eps sum_l |J_il X_l| / h_k`` (entry by entry, not
-relative to a block's norm: measured, a 1 % error in ``d(phi h'')/dphi`` or, form ``tau``, 0.1
-% in ``dC/dtau`` stays below 1e-5 of the block norms, which the fourth-order operator
-dominates, but fails this test; so do 0.1 % errors in ``dg_n/dc``, ``dm/dphi``, ``d
-phi_c/dphi`` and 0.01 % in ``d ve_c/dphi``. Not resolved: 0.1 % in the derivative of ``max(c,
-0)``, which enters beside the nutrient diffusion and in the small growth term of the ``tau_n``
-stress). The truncation part needs the coefficients to be smooth on the scale ``h``: near the
-contact line the stress velocity varies like ``phi^2/phi_v^2``, i.e. on the scale ``|phi|``
-itself, so the nodes with ``|phi| < 300 h`` (the solvent, ``|phi| ~ 1e-10 ... 1e-6``) are moved
-to ``+-300 h`` (sign kept: both branches of the kinks at ``phi = 0`` stay tested); there
-``(h/phi)^2 ~ 1e-5`` (measured: at ``10 h`` the truncation error of the worst entry was 8e-4
-relative, falling as ``h^2``). This also keeps every stencil off the kinks (``clip``,
-``max(phi, 0)``), where central differences return the mean of the one-sided slopes.
+field ``k`` have a truncation error ``h^2 |f'''|/6`` and a rounding error
+``~eps sum_j |J_ij X_j| / h`` (``f_i`` is evaluated as a sum of terms of that size: the
+fourth-order collocation operator and the momentum rows' ``1/rho`` make them up to ~1e13 times
+``f_i``). So entry ``(i, j)`` must agree within ``1e-5 |J_ij| + 10 eps sum_l |J_il X_l| / h_k``
+(entry by entry, not relative to a block's norm: measured, a 1 % error in ``d(phi h'')/dphi``
+or, form ``tau``, 0.1 % in ``dC/dtau`` stays below 1e-5 of the block norms, which the
+fourth-order operator dominates, but fails this test; so do 0.1 % errors in ``dg_n/dc``,
+``dm/dphi``, ``d phi_c/dphi`` and 0.01 % in ``d ve_c/dphi``. Not resolved: 0.1 % in the
+derivative of ``max(c, 0)``, which enters beside the nutrient diffusion and in the small growth
+term of the ``tau_n`` stress). The truncation part needs the coefficients to be smooth on the
+scale ``h``: near the contact line the stress velocity varies like ``phi^2/phi_v^2``, i.e. on
+the scale ``|phi|`` itself, so the nodes with ``|phi| < 300 h`` (the solvent,
+``|phi| ~ 1e-10 ... 1e-6``) are moved to ``+-300 h`` (sign kept: both branches of the kinks at
+``phi = 0`` stay tested); there ``(h/phi)^2 ~ 1e-5`` (measured: at ``10 h`` the truncation
+error of the worst entry was 8e-4 relative, falling as ``h^2``). This also keeps every stencil
+off the kinks (``clip``, ``max(phi, 0)``), where central differences return the mean of the
+one-sided slopes.
 """
 
 from __future__ import annotations
