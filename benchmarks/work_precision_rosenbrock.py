@@ -7,7 +7,8 @@ Not a test: prints Markdown tables.  Problem and error measure as in
 0.01 cos(3 pi y) + 0.005 cos(4 pi y), T = 4, M = 64 and 128; max-norm error of u(T).
 
 * ours: ros3p, rodas4, rodasp, rodas5, rodas5p (adaptive, rtol = atol swept in half decades,
-  error per step and per unit step), on the u-form with the exact Jacobian ``CahnHilliardProblem.jacobian``;
+  error per step and per unit step), on the u-form with the exact Jacobian
+  ``CahnHilliardProblem.jacobian``;
 * scipy.integrate.solve_ivp BDF and Radau on ``G = full_rhs`` with the *same* analytic
   Jacobian, rtol = atol swept in half decades.
 
