@@ -191,8 +191,8 @@ def test_phi_c_subsystem(fig1_state):
 
 @pytest.mark.parametrize("safeguards", [Safeguards(phi_v=0.0),
                                         Safeguards(phi_v=1e-3, mobility_floor=1e-3),
-                                        Safeguards(phi_v=0.05, phi_d=0.01)],
-                         ids=["phi_v=0", "mobility_floor", "phi_v,phi_d"])
+                                        Safeguards(phi_v=0.05)],
+                         ids=["phi_v=0", "mobility_floor", "phi_v=0.05"])
 @pytest.mark.parametrize("model, form", [(1, "tau_n"), (1, "tau"), (3, "tau_n"), (3, "tau")])
 def test_other_safeguards_on_a_smooth_state(safeguards, model, form):
     """The branches the fig1 state does not reach (``phi_v = 0``: ``ve_c = -J/m``, ``r =

@@ -23,7 +23,8 @@ operators of the problem:
   ``k_c = A phi/((K_0 + c)(1 - phi))``;
 * momentum (4.3), (6.8), interior rows: ``f_v = (1/rho) D(nu D vx) + (a/rho) D(phi tau_xy)``;
 * stress, form ``tau`` (4.3)/(4.6): ``f_tau = F(tau; gdot, e) - ve_c D tau [+ (Lambda3/Lambda1)
-  (K tau + (q_y/q) Z D tau)]`` (:func:`~spectral.biofilm.terms.stress_source`);
+  (K tau + phi_y r Z D tau)]`` (:func:`~spectral.biofilm.terms.stress_source`; ``r`` the
+  regularised ``1/phi``, :func:`~spectral.biofilm.terms.regularised_inverse`);
 * stress, form ``tau_n`` (:mod:`spectral.biofilm.conservative`): ``f_i = -ve_c D tau_n,i - (e +
   1/Lambda1 - gt) tau_n,i + (P tau_n)_i + k (0, gdot, 2 e, 0)_i [+ kappa D Z (D tau_n,i -
   phi_y r tau_n,i)]``, ``k = phi/(Lambda1 Re_n)``, ``P = gdot G0 + e diag(0, a, 2 a)``;
@@ -44,7 +45,7 @@ is on, with the kink itself counted on the clipped (constant) side:
 * ``m = max(phi, mobility_floor)``: derivative 1 for ``phi > mobility_floor``, else 0 (with the
   default floor 0 this is the kink at ``phi = 0``, where the solvent of a run sits: ``phi`` of
   order ``+-1e-9 ... 1e-6`` there);
-* ``c_pos = max(c, 0)`` and model 3's ``q = max(phi, 0) + phi_d``: likewise at 0;
+* ``c_pos = max(c, 0)``: likewise at 0;
 * ``phi_v = 0`` only: ``ve_c = -J/max(m, 1e-300)``, ``r = 1/phi`` for ``phi > 0`` (singular
   at the contact line; with the default ``phi_v > 0`` ``ve_c`` and ``r`` are smooth).
 
@@ -348,13 +349,14 @@ def _stress_rows(pb: BiofilmProblem, st: _State, out: JacobianBlocks) -> None:
     diffusion = dq = dq_phi = None
     if pb.spec.stress_diffusion:
         kappa = p["Lambda3"] / L1
-        phi = f["phi"]
-        qp = (phi > 0.0).astype(float)
-        q = np.maximum(phi, 0.0) + pb.safeguards.phi_d
-        Dq = D @ q
-        dq = Dq / q * pb.Z
-        dq_phi = _rows(pb.Z / q, _cols(D, qp))
-        dq_phi[np.diag_indices_from(dq_phi)] -= pb.Z * Dq / q**2 * qp
+        # the tau form's drift weight phi_y r Z (:meth:`BiofilmProblem._stress_diffusion_weight`)
+        phi, phi_v = f["phi"], pb.safeguards.phi_v
+        r = terms.regularised_inverse(phi, phi_v)
+        Dphi = D @ phi
+        dq = Dphi * r * pb.Z
+        dq_phi = _rows(pb.Z * r, D)
+        dq_phi[np.diag_indices_from(dq_phi)] += pb.Z * Dphi * _reconstruction_derivative(phi,
+                                                                                         phi_v)
         diffusion = kappa * (pb.K + _rows(dq, D))
     for i, name in enumerate(STRESS):
         t = f[name]
