@@ -299,9 +299,14 @@ def cmd_eigs(args: argparse.Namespace) -> int:
     else:
         terms = "none (phi_v = 0: 1/phi as printed)"
     print(f"regularisation ({reg.get('mode')}): {terms} -- {reg.get('reason')}")
-    note = spec.info.get("base", {}).get("note")
+    base = spec.info.get("base", {})
+    note = base.get("note")
     if note:
         print(f"base state: {note}")
+    if "free_energy" in base:
+        print(f"free energy (4.4): {base['free_energy']:.12g} (uniform phi0: "
+              f"{base['free_energy_uniform']:.12g}; difference "
+              f"{base['free_energy'] - base['free_energy_uniform']:.3g})")
     print(f"converged: relative drift between the resolutions <= {dc['rtol']:g}/{dc['safety']:g}"
           f" (or zero to the branch floor {dc['floor_rtol']:g} x its median |lambda|)")
     print(f"{'re':>16} {'im':>12} {'branch':>12} {'mode':>5} {'k':>10} {'analytic':>16} "

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from linear_stability.analytic import check_phi0, steady_shear_stress
 from linear_stability.operators import Discretisation
+from spectral.biofilm.terms import mixing_energy
 from symbolic.models import ModelSpec
 
 Array = NDArray[np.float64]
@@ -306,10 +307,24 @@ def _make_base_state(model: Any, state: str, params: Any, M: int, phi0: float | 
     f["phi"] = phi
     f["w"] = -float(p["Gamma1"]) * (disc.D2 @ phi)
     X = polish_steady(disc, disc.join(f), phi0)
+    F_uniform = float(p["Gamma2"]) * float(mixing_energy(np.array([phi0]), float(p["N"]),
+                                                            float(p["chi"]))[0])
     info.update({"phi0": phi0, "mu0": mu0,
-                 "residual_after_polish": float(np.max(np.abs(_phi_w_residual(disc, X))))})
+                 "residual_after_polish": float(np.max(np.abs(_phi_w_residual(disc, X)))),
+                 "free_energy": free_energy(disc, X[disc.slices["phi"]]),
+                 "free_energy_uniform": F_uniform})
     info.update(phase_diagram_note(float(p["N"]), float(p["chi"]), phi0, phi))
     return BaseState(state, disc, X, info)
+
+
+def free_energy(disc: Discretisation, phi: Array) -> float:
+    """``int_0^1 (Gamma1/2 phi_y^2 + Gamma2 h(phi)) dy`` of (4.4) on the grid of ``disc``
+    (Clenshaw-Curtis; :func:`symbolic.free_energy.free_energy_density`, tested against it)."""
+    p = disc.params
+    phi = np.asarray(phi, dtype=float)
+    density = (0.5 * float(p["Gamma1"]) * (disc.D @ phi) ** 2
+               + float(p["Gamma2"]) * mixing_energy(phi, float(p["N"]), float(p["chi"])))
+    return float(np.asarray(disc.grid.weights) @ density)
 
 
 def _phi_w_residual(disc: Discretisation, X: Array) -> Array:

@@ -8,7 +8,10 @@
    shaded by the fastest growth rate, with the paper's chi values and phi_b = 0.2;
 4. ``spectrum_overlay``: the numerical spectrum (M = 64, every field) on the analytic branches;
 5. ``shear_growth``: phase-branch rates at the sheared state (d) for the three models (EVP and
-   30-digit normal modes) and model 1's relative difference.
+   30-digit normal modes) and model 1's relative difference;
+6. ``steady_profile``: non-uniform steady profiles (state (c)) inside the spinodal (fig1,
+   model 2), their free energy (4.4) against the uniform state's, and the leading phase-branch
+   eigenvalues about both.
 """
 
 from __future__ import annotations
@@ -142,6 +145,47 @@ def _fig_shear(out: Path, params_fn) -> list[Path]:
     return save(fig, out / "shear_growth", both=True)
 
 
+def _fig_steady(out: Path, params_fn) -> list[Path]:
+    """Non-uniform steady profiles (state (c)) inside the spinodal and the spectrum about them
+    against the uniform state of the same mass (model 2, preset fig1: chi = 0.55, N = 1000)."""
+    from linear_stability.base_states import spinodal
+    from linear_stability.spectrum import compute_spectrum
+
+    p = params_fn("fig1", None)
+    lo, hi = spinodal(float(p["N"]), float(p["chi"]))
+    fig, axes = new_figure(height=2.6, ncols=2, width=6.8)
+    for i, phi0 in enumerate((0.03, 0.05)):
+        col = PALETTE[i]
+        steady = compute_spectrum(2, "steady", p, 64, phi0=phi0)
+        uniform = compute_spectrum(2, "uniform", p, 64, phi0=phi0)
+        info = steady.info["base"]
+        disc, X = steady.base.disc, steady.base.X
+        yy = np.linspace(0.0, 1.0, 401)
+        phi = disc.grid.interpolate(X[disc.slices["phi"]], yy)
+        dF = info["free_energy"] - info["free_energy_uniform"]
+        axes[0].plot(yy, phi, color=col,
+                     label=rf"$\phi_0 = {phi0:g}$: $F - F_{{uniform}} = {dF:.2g}$")
+        axes[0].axhline(phi0, color=col, lw=0.6, ls="--")
+        for spec, marker, fill, what in ((uniform, MARKERS[1], "none", "uniform"),
+                                         (steady, MARKERS[0], col, "steady")):
+            vals = sorted((e.value.real for e in spec.branch("phase") if e.converged),
+                          reverse=True)[:8]
+            axes[1].plot(np.arange(1, len(vals) + 1), vals, ls="none", marker=marker,
+                         color=col, mfc=fill, label=rf"$\phi_0 = {phi0:g}$, {what}")
+    axes[0].set_xlabel(r"$y$")
+    axes[0].set_ylabel(r"steady $\phi(y)$ (dashed: uniform $\phi_0$)")
+    axes[0].set_title(rf"state (c), model 2, $\chi = {float(p['chi']):g}$, "
+                      rf"$N = {float(p['N']):g}$; spinodal [{lo:.3g}, {hi:.3g}]")
+    axes[0].legend(loc="best", title=r"$F$: free energy (4.4)", fontsize="small")
+    axes[1].set_yscale("symlog", linthresh=1e-7)
+    axes[1].axhline(0.0, color="0.4", lw=0.6)
+    axes[1].set_xlabel("rank of the eigenvalue (largest first)")
+    axes[1].set_ylabel(r"Re $\sigma$ (phase branch, $M = 64$)")
+    axes[1].set_title("uniform state grows; the steady profile does not")
+    axes[1].legend(loc="center right", fontsize="small")
+    return save(fig, out / "steady_profile", both=True)
+
+
 def make_stability_figures(out_dir: str | Path = "figures/stability") -> list[Path]:
     """Write every stability figure to ``out_dir`` (PDF and PNG); returns the paths."""
     from symbolic.parameters import make_parameters
@@ -149,7 +193,8 @@ def make_stability_figures(out_dir: str | Path = "figures/stability") -> list[Pa
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths: list[Path] = []
-    for fn in (_fig_dispersion, _fig_stress, _fig_spinodal, _fig_spectrum, _fig_shear):
+    for fn in (_fig_dispersion, _fig_stress, _fig_spinodal, _fig_spectrum, _fig_shear,
+               _fig_steady):
         paths += fn(out, make_parameters)
     return paths
 

@@ -111,3 +111,49 @@ def test_sheared_spectrum_is_that_of_the_model_it_names() -> None:
         found[reg] = np.sort_complex(ev[np.isfinite(ev)])
     shift = np.max(np.abs(found["on"] - found["off"]) / np.maximum(np.abs(found["off"]), 1e-300))
     assert shift > 1e-7
+
+
+def test_free_energy_is_the_symbolic_functional() -> None:
+    """:func:`base_states.free_energy` against ``int`` of
+    :func:`symbolic.free_energy.free_energy_density` (lambdified, adaptive quadrature) for a
+    smooth profile: spectral accuracy on the grid."""
+    import sympy as sp
+    from scipy.integrate import quad
+
+    from linear_stability.base_states import free_energy
+    from linear_stability.operators import Discretisation
+    from symbolic.free_energy import free_energy_density
+    from symbolic.notation import P
+
+    p = make_parameters("fig1")
+    yy = sp.Symbol("y")
+    u = sp.Rational(1, 20) + sp.Rational(1, 50) * sp.cos(sp.pi * yy) \
+        + sp.Rational(1, 200) * sp.cos(3 * sp.pi * yy)
+    dens = free_energy_density(u, yy).subs({P.Gamma1: p["Gamma1"], P.Gamma2: p["Gamma2"],
+                                            P.N: p["N"], P.chi: p["chi"]})
+    want = quad(sp.lambdify(yy, dens), 0.0, 1.0, epsabs=0, epsrel=1e-13, limit=200)[0]
+    disc = Discretisation(2, p, 48)
+    got = free_energy(disc, sp.lambdify(yy, u)(disc.y))
+    assert abs(got - want) <= 1e-12 * abs(want)
+
+
+def test_steady_profile_inside_the_spinodal_has_lower_energy_and_is_stable() -> None:
+    """Inside the spinodal (fig1: chi = 0.55, N = 1000, phi0 = 0.05) the uniform state is
+    linearly unstable (its phase branch has a positive eigenvalue) and the steady profile is
+    non-uniform, of lower free energy (4.4), with no growing mode (the largest is the neutral
+    one of the mass, ~0); its energy is converged in the resolution."""
+    p = make_parameters("fig1")
+    lo, hi = spinodal(float(p["N"]), float(p["chi"]))
+    assert lo < 0.05 < hi
+    steady = compute_spectrum(2, "steady", p, 48, phi0=0.05)
+    uniform = compute_spectrum(2, "uniform", p, 48, phi0=0.05)
+    info = steady.info["base"]
+    assert not info["uniform"] and info["phi_max"] - info["phi_min"] > 0.05
+    assert info["free_energy"] < info["free_energy_uniform"] - 1e-3
+    top = {name: max(e.value.real for e in s.branch("phase") if e.converged)
+           for name, s in (("steady", steady), ("uniform", uniform))}
+    growth = analytic.phase_rate(p, np.pi, 0.05)
+    assert top["uniform"] == pytest.approx(float(growth), rel=1e-8) and growth > 0
+    assert top["steady"] < 1e-9 * float(growth)  # the neutral mass mode, ~1e-15
+    finer = make_base_state(2, "steady", p, 64, phi0=0.05)
+    assert finer.info["free_energy"] == pytest.approx(info["free_energy"], rel=1e-12)
