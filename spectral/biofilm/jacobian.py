@@ -185,6 +185,18 @@ def _reconstruction_derivative(phi: Array, phi_v: float) -> Array:
         return np.where(phi > 0, -1.0 / np.where(phi > 0, phi, 1.0) ** 2, 0.0)
 
 
+def _drift_weight(pb: BiofilmProblem, phi: Array) -> tuple[Array, Array]:
+    """Model 3's drift weight ``w = phi_y r`` (``r`` the regularised ``1/phi`` of
+    :func:`~spectral.biofilm.conservative.reconstruction`, both stress forms) and ``dw/dphi``
+    (a matrix: ``diag(r) D + diag(phi_y dr/dphi)``)."""
+    phi_v = pb.safeguards.phi_v
+    r = conservative.reconstruction(phi, phi_v)
+    Dphi = pb.D @ phi
+    w_phi = _rows(r, pb.D)
+    w_phi[np.diag_indices_from(w_phi)] += Dphi * _reconstruction_derivative(phi, phi_v)
+    return Dphi * r, w_phi
+
+
 def _closure_derivatives(pb: BiofilmProblem, f: dict[str, Array]
                          ) -> tuple[Array, dict[str, Array]]:
     """Model 1's closure ``C = 1/2 [tr tau - G ln det(tau + G I)]`` (3.3), (4.5)
@@ -335,28 +347,31 @@ def _momentum_rows(pb: BiofilmProblem, st: _State, out: JacobianBlocks) -> None:
         out.add("vx", col, B)
 
 
+def _stress_common(pb: BiofilmProblem, st: _State) -> tuple[Array, Array, Array, Array,
+                                                            Array, dict[str, Array]]:
+    """What both stress forms' rows share: ``ve_c``, ``e``, ``gdot``, the rotation ``G0`` and
+    the derivatives of ``e = D ve_c`` (``D v_phi``, ``D v_slot``)."""
+    kin = st.kin
+    e_phi = pb.D @ st.v_phi
+    e_slot = {name: pb.D @ v for name, v in st.v_slot.items()}
+    return (kin["ve_c"], kin["e"], kin["gdot"], terms.rotation_matrix(pb.params["a"]), e_phi,
+            e_slot)
+
+
 def _stress_rows(pb: BiofilmProblem, st: _State, out: JacobianBlocks) -> None:
     """Form ``tau``: ``f_tau = F(tau; gdot, e) - ve_c D tau [+ (Lambda3/Lambda1)(K tau + dq D
     tau)]`` ((4.3), (4.6); :func:`~spectral.biofilm.terms.stress_source`)."""
     p, D = pb.params, pb.D
     a, L1 = p["a"], p["Lambda1"]
-    kin, f = st.kin, st.f
-    ve_c, e, gdot = kin["ve_c"], kin["e"], kin["gdot"]
-    G0 = terms.rotation_matrix(a)
+    f = st.f
+    ve_c, e, gdot, G0, e_phi, e_slot = _stress_common(pb, st)
     src = 1.0 / (L1 * p["Re_n"])
-    e_phi = D @ st.v_phi
-    e_slot = {k: D @ v for k, v in st.v_slot.items()}
     diffusion = dq = dq_phi = None
     if pb.spec.stress_diffusion:
         kappa = p["Lambda3"] / L1
         # the tau form's drift weight phi_y r Z (:meth:`BiofilmProblem._stress_diffusion_weight`)
-        phi, phi_v = f["phi"], pb.safeguards.phi_v
-        r = terms.regularised_inverse(phi, phi_v)
-        Dphi = D @ phi
-        dq = Dphi * r * pb.Z
-        dq_phi = _rows(pb.Z * r, D)
-        dq_phi[np.diag_indices_from(dq_phi)] += pb.Z * Dphi * _reconstruction_derivative(phi,
-                                                                                         phi_v)
+        w, w_phi = _drift_weight(pb, f["phi"])
+        dq, dq_phi = w * pb.Z, _rows(pb.Z, w_phi)
         diffusion = kappa * (pb.K + _rows(dq, D))
     for i, name in enumerate(STRESS):
         t = f[name]
@@ -393,25 +408,17 @@ def _conservative_stress_rows(pb: BiofilmProblem, st: _State, out: JacobianBlock
     tau_n,i]``."""
     p, D = pb.params, pb.D
     a, L1 = p["a"], p["Lambda1"]
-    kin, f = st.kin, st.f
-    ve_c, e, gdot = kin["ve_c"], kin["e"], kin["gdot"]
+    f = st.f
+    ve_c, e, gdot, G0, e_phi, e_slot = _stress_common(pb, st)
     cp = st.coef["c_pos"]
-    G0 = terms.rotation_matrix(a)
     k = st.coef["phi_c"] / (L1 * p["Re_n"])
     dk = st.dphi_c / (L1 * p["Re_n"])
     rate = 1.0 / L1 - p["mu_r"] * cp / (p["K_c"] + cp)
     rate_c = -p["mu_r"] * p["K_c"] / (p["K_c"] + cp) ** 2 * st.dcp
-    e_phi = D @ st.v_phi
-    e_slot = {kk: D @ v for kk, v in st.v_slot.items()}
     diffusion = wd = wd_phi = None
     if pb.spec.stress_diffusion:
         kappa = p["Lambda3"] / L1
-        phi, phi_v = f["phi"], pb.safeguards.phi_v
-        r = conservative.reconstruction(phi, phi_v)
-        Dphi = D @ phi
-        wd = Dphi * r
-        wd_phi = _rows(r, D)
-        wd_phi[np.diag_indices_from(wd_phi)] += Dphi * _reconstruction_derivative(phi, phi_v)
+        wd, wd_phi = _drift_weight(pb, f["phi"])
         diffusion = kappa * (pb.DZ @ _add_diag(D, -wd))
     for i, name in enumerate(STRESS):
         S = f[name]
