@@ -436,6 +436,41 @@ def test_a_numpy_floating_point_error_is_the_stop_not_a_warning(tmp_path, recwar
     assert ds.attrs["status"].startswith("failed: t = 0.21") and ds.sizes["t"] == 3
 
 
+@pytest.mark.parametrize("rejected", [True, False])
+def test_a_floating_point_error_in_a_rejected_attempt_is_step_control(tmp_path, monkeypatch,
+                                                                       rejected):
+    """An overflow inside an attempt whose solution is not finite (the adaptive control
+    rejects it and retries with a smaller step) does not stop the run: it completes and
+    counts it (``stats_fp_recovered``).  The same overflow in an attempt that is accepted
+    (finite solution) stops the run as before."""
+    from spectral.biofilm.monitors import RunStoppedError
+    from spectral.timestepping.multistep import SBDF
+
+    real = SBDF.attempt
+    calls = {"n": 0}
+
+    def attempt(self, t, X, h, estimate):
+        result = real(self, t, X, h, estimate)
+        calls["n"] += 1
+        if calls["n"] == 40:
+            np.float64(1e308) * np.float64(10.0)  # overflow inside this attempt
+            if rejected:
+                result.X_new = np.full_like(result.X_new, np.inf)
+        return result
+
+    monkeypatch.setattr(SBDF, "attempt", attempt)
+    out = tmp_path / "fpr.nc"
+    kw = dict(M=M, grid="single", t_end=1.0, rtol=1e-3, out=out)
+    if rejected:
+        ds = run(2, make_parameters("fig1", FAST), **kw)
+        assert ds.attrs["status"] == "completed" and ds.attrs["stats_fp_recovered"] == 1
+        assert ds.attrs["stats_rejected_steps"] >= 1
+        assert np.all(np.isfinite(ds.phi.values))
+    else:
+        with pytest.raises(RunStoppedError, match="floating-point error: numpy overflow"):
+            run(2, make_parameters("fig1", FAST), **kw)
+
+
 def test_a_step_size_underflow_names_the_field_and_the_place(tmp_path, monkeypatch):
     from spectral.timestepping import controller
     from spectral.timestepping.exceptions import StepSizeError

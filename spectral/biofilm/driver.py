@@ -332,6 +332,7 @@ def _integrate(problem: BiofilmProblem, X0: np.ndarray, t_end: float, times: np.
     finally:
         stats = {f"stats_{k}": v for k, v in solver_stats.items()}
         stats.update(stats_remaps=state.n_remaps, stats_restarts=state.restarts,
+                     stats_fp_recovered=state.fp_recovered,
                      stats_wall_time=time.perf_counter() - w0 - state.output_wall,
                      stats_cpu_time=time.process_time() - c0 - state.output_cpu)
         writer.close(status, remaps=state.remaps, **stats) \

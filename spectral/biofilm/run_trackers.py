@@ -47,10 +47,19 @@ class RunState:
     #: by zero), with the time of the last accepted step before it; ``None``: none
     fp_error: str | None = None
     fp_count: int = 0
+    #: ``() -> index of the step attempt under way`` (accepted + rejected attempts so far;
+    #: set by :class:`StateChecks`), and the index of the latest attempt with an error
+    attempt: Callable[[], int] | None = None
+    fp_attempt: int | None = None
+    #: floating-point errors in attempts the step control rejected (the run went on)
+    fp_recovered: int = 0
 
     def record_fp_error(self, kind: str, flag: int) -> None:
-        """The ``np.seterrcall`` callback: remember the first error, count them."""
+        """The ``np.seterrcall`` callback: remember the first error, count them, and note the
+        attempt it happened in."""
         self.fp_count += 1
+        if self.attempt is not None:
+            self.fp_attempt = self.attempt()
         if self.fp_error is None:
             self.fp_error = f"numpy {kind} in the step after t = {self.t:.6g}"
     #: wall and CPU time spent in output (left out of the run's step timings)
@@ -61,7 +70,15 @@ class RunState:
 class StateChecks(Tracker):
     """Stop the run when the state leaves the model's domain (:func:`check_state`); the
     resolution check (three Chebyshev transforms, ~12 % of a step) every
-    :attr:`RESOLUTION_EVERY` steps, the other checks every step."""
+    :attr:`RESOLUTION_EVERY` steps, the other checks every step.
+
+    A numpy floating-point error stops the run when it happened in the attempt that was
+    accepted (or outside any attempt).  One in an attempt that the adaptive step control
+    rejected (its solution was not finite, or its error too large) is part of that control:
+    the run goes on, and the count is kept (``fp_recovered``; output ``stats_fp_recovered``).
+    Measured: RODASP on fig1 overflowed in a rejected stage at t = 4.6 and stopped the run
+    there; with the rejected attempt discarded it runs on (benchmarks/README.md, "Full system:
+    our default against solve_ivp")."""
 
     RESOLUTION_EVERY = 20
 
@@ -69,15 +86,27 @@ class StateChecks(Tracker):
         self.state = state
         self._n = 0
 
+    def start(self, info: StepInfo) -> None:
+        solver = info.solver
+        if solver is not None:
+            self.state.attempt = lambda: solver.n_steps + solver.n_rejected
+        return None
+
     def handle(self, info: StepInfo) -> None:
         self._n += 1
         st = self.state
         fp_error = st.fp_error
         check_state(st.problem, info.X, info.t,
                     resolution=self._n % self.RESOLUTION_EVERY == 0)
-        if fp_error is not None:  # a floating-point error is the stop, not a warning
-            raise RunStoppedError(fp_stop_message(st.problem, info.X, fp_error, st.fp_count),
-                                  info.t, largest_value(st.problem, info.X)[2])
+        if fp_error is not None:
+            accepted = info.step - 1 + info.rejected  # the index of the accepted attempt
+            if st.fp_attempt is not None and st.fp_attempt < accepted:
+                st.fp_recovered += st.fp_count  # only in rejected attempts: go on
+                st.fp_error, st.fp_count, st.fp_attempt = None, 0, None
+            else:  # a floating-point error of the accepted step is the stop, not a warning
+                raise RunStoppedError(fp_stop_message(st.problem, info.X, fp_error,
+                                                      st.fp_count),
+                                      info.t, largest_value(st.problem, info.X)[2])
         st.t, st.steps = info.t, info.step
         return None
 
