@@ -49,9 +49,12 @@ DEFAULT_STRESS_FILTER = {"front": 32.0, "single": 0.0}
 DEFAULT_RTOL = 3e-3
 
 #: the largest front displacement per adaptive step, in node spacings at the front
-#: (:func:`spectral.biofilm.front.front_step_limit`; full system only).  The stability limit
-#: of the explicit stress terms at the contact line, measured (docs/transient.md, "Adaptive
-#: steps"): 0.5 blew up in the stress; 0.25 ran with a larger stress at the contact line.
+#: (:func:`spectral.biofilm.front.front_step_limit`; full system only).  Introduced as the
+#: stability limit of the explicit stress terms of the former ``tau`` form at the contact
+#: line (docs/transient.md, "Adaptive steps": 0.5 blew up in the stress, 0.25 ran with a larger
+#: stress there); with the ``tau_n`` default every stress term is implicit, and the limit stays
+#: for the accuracy of ``phi`` (0.5 at M = 160 keeps both ``phi`` and the stress accurate on
+#: fig1: benchmarks/README.md, "``phi`` and ``c`` on fig1, fig3, fig5").
 FRONT_COURANT = 0.15
 
 #: the fixed step of the single grid when neither ``dt`` nor ``rtol`` is given: the single grid
