@@ -312,15 +312,22 @@ def closed_form_values(model: int | ModelSpec, params: Mapping[str, Any], k: Arr
 
 @functools.cache
 def _closed_form_functions(spec: ModelSpec) -> dict[str, tuple[Callable[..., Any], list[str]]]:
-    import sympy as sp
+    """:func:`symbolic.shear.closed_form_rates` lambdified, with their argument names (kept
+    on disk: :func:`symbolic.disk_cache.cached`)."""
+    from symbolic.disk_cache import cached, key_of
 
-    from symbolic.shear import closed_form_rates
+    def build() -> dict[str, tuple[Callable[..., Any], list[str]]]:
+        import sympy as sp
 
-    out = {}
-    for name, expr in closed_form_rates(spec).items():
-        syms = sorted(expr.free_symbols, key=lambda s: s.name)
-        out[name] = (sp.lambdify(syms, expr, modules="numpy"), [s.name for s in syms])
-    return out
+        from symbolic.shear import closed_form_rates
+
+        out = {}
+        for name, expr in closed_form_rates(spec).items():
+            syms = sorted(expr.free_symbols, key=lambda s: s.name)
+            out[name] = (sp.lambdify(syms, expr, modules="numpy"), [s.name for s in syms])
+        return out
+
+    return cached(key_of("linear_stability.analytic closed forms", spec), build)
 
 
 def _continue_names(spec: ModelSpec, params: Mapping[str, Any], k: Array, phi0: float,
@@ -409,12 +416,18 @@ _CLOSED_FORM_FIELD = {"phase": "phi", "nutrient": "c", "stress_xx": "tau_xx",
 
 @functools.cache
 def _vx_block(spec: ModelSpec) -> tuple[int, ...]:
-    """Indices (in ``FOURIER_FIELDS``) of the diagonal block of ``M(k)`` that holds ``vx``."""
+    """Indices (in ``FOURIER_FIELDS``) of the diagonal block of ``M(k)`` that holds ``vx``
+    (kept on disk: :func:`symbolic.disk_cache.cached`)."""
     from linear_stability.fourier import FOURIER_FIELDS
-    from symbolic.shear import sheared_blocks
+    from symbolic.disk_cache import cached, key_of
 
-    block = next(b for b in sheared_blocks(spec) if "vx" in b)
-    return tuple(FOURIER_FIELDS.index(f) for f in block)
+    def build() -> tuple[int, ...]:
+        from symbolic.shear import sheared_blocks
+
+        block = next(b for b in sheared_blocks(spec) if "vx" in b)
+        return tuple(FOURIER_FIELDS.index(f) for f in block)
+
+    return cached(key_of("linear_stability.analytic vx block", spec), build)
 
 
 def _block_eigenvalues(spec: ModelSpec, params: Mapping[str, Any], k: Array,

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
+from symbolic.disk_cache import cached, key_of
 from symbolic.models import ModelSpec, model_spec
 from symbolic.notation import FIELDS
 from symbolic.shear import BASE_NAMES, PARAMETER_NAMES, normal_mode_matrix, normal_mode_symbols
@@ -39,10 +40,14 @@ def _matrix_expr(spec: ModelSpec) -> tuple[sp.Matrix, tuple[sp.Symbol, ...]]:
 
 @functools.cache
 def _matrix_function(spec: ModelSpec) -> Callable[..., Any]:
-    Mx, symbols = _matrix_expr(spec)
-    # entries as a nested list (not a Matrix): the constant ones stay scalars and broadcast
-    # against an array of wavenumbers (one call for all k)
-    return sp.lambdify(symbols, Mx.tolist(), modules="numpy")
+    """``M(k)`` lambdified (kept on disk: :func:`symbolic.disk_cache.cached`)."""
+    def build() -> Callable[..., Any]:
+        Mx, symbols = _matrix_expr(spec)
+        # entries as a nested list (not a Matrix): the constant ones stay scalars and broadcast
+        # against an array of wavenumbers (one call for all k)
+        return sp.lambdify(symbols, Mx.tolist(), modules="numpy")
+
+    return cached(key_of("linear_stability.fourier M(k)", spec), build)
 
 
 def dispersion_matrix(
