@@ -37,7 +37,7 @@ from functools import cache
 import sympy as sp
 
 from . import kinematics as km
-from .dispersion import _phase_form, _tidy
+from .dispersion import _blocks, _phase_form, _tidy
 from .models import ModelSpec, model_spec
 from .notation import FIELDS, P, S
 
@@ -216,30 +216,9 @@ def sheared_matrix(model: int | ModelSpec) -> sp.Matrix:
     return _sheared_matrix(model_spec(model))
 
 
-def _components(M: sp.Matrix, fields: tuple[str, ...]) -> list[tuple[str, ...]]:
-    """Strongly connected components of the coupling graph (field j -> i if M[i, j] != 0),
-    each in field order, in the order of their first field."""
-    n = len(fields)
-    reach = [[i == j or M[i, j] != 0 for j in range(n)] for i in range(n)]
-    for m in range(n):
-        for i in range(n):
-            if reach[i][m]:
-                for j in range(n):
-                    if reach[m][j]:
-                        reach[i][j] = True
-    seen: set[int] = set()
-    out = []
-    for i in range(n):
-        if i not in seen:
-            comp = tuple(j for j in range(n) if reach[i][j] and reach[j][i])
-            seen |= set(comp)
-            out.append(tuple(fields[j] for j in comp))
-    return out
-
-
 @cache
 def _sheared_blocks(spec: ModelSpec) -> tuple[tuple[str, ...], ...]:
-    return tuple(_components(_sheared_matrix(spec), FIELDS))
+    return tuple(_blocks(_sheared_matrix(spec), FIELDS))  # strongly connected
 
 
 def sheared_blocks(model: int | ModelSpec) -> list[tuple[str, ...]]:
