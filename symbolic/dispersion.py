@@ -287,6 +287,15 @@ def validate_base(state: str, phi0: float | None, c0: float | None) -> tuple[flo
 
 @cache
 def _compiled(spec: ModelSpec, state: str):
+    """Every branch lambdified, with its parameter names and whether it may be complex (kept
+    on disk between processes: :func:`symbolic.disk_cache.cached`)."""
+    from .disk_cache import cached, key_of
+
+    return cached(key_of("symbolic.dispersion branches", spec, state),
+                  lambda: _compile(spec, state))
+
+
+def _compile(spec: ModelSpec, state: str):
     out = {}
     for name, b in branch_info(spec, state).items():
         expr = b.stable_expr if b.stable_expr is not None else b.expr
