@@ -4,8 +4,9 @@ Deriving the normal-mode matrix of the sheared state, its closed forms and the d
 branches costs seconds per process (sympy), the lambdified functions microseconds to load.
 :func:`cached` keeps each built object (pickled with ``cloudpickle``, which carries the
 generated function's code) in the user's cache directory, under a key that includes the hash of
-every source file of the ``symbolic`` package and the versions of Python, sympy and numpy: a
-changed derivation, or a changed library, is never served from the cache.
+every source file of the ``symbolic`` package, of the file that asks for it (its compile step)
+and the versions of Python, sympy and numpy: a changed derivation, or a changed library, is
+never served from the cache.
 
 Where: ``$BIOFILM_KINETICS_CACHE`` if set (``0``, ``off`` or ``none``: no disk cache), else
 ``$XDG_CACHE_HOME/biofilm-kinetics`` (default ``~/.cache/biofilm-kinetics``).  A cache that
@@ -62,7 +63,7 @@ def cached(key: str, build: Callable[[], T]) -> T:
     where = cache_dir()
     if where is None:
         return build()
-    name = hashlib.sha256(f"{source_hash()} {key}".encode()).hexdigest()[:32]
+    name = hashlib.sha256(f"{source_hash()} {_file_hash(build)} {key}".encode()).hexdigest()[:32]
     path = where / f"{name}.pkl"
     try:
         with open(path, "rb") as fh:
@@ -83,6 +84,15 @@ def cached(key: str, build: Callable[[], T]) -> T:
     except Exception:  # a read-only or full disk: no cache, same result
         pass
     return obj
+
+
+def _file_hash(build: Callable[..., Any]) -> str:
+    """SHA-256 of the source file that defines ``build`` (a change to the caller's compile
+    step, e.g. its ``lambdify`` options, is a new key too); ``""`` if it cannot be read."""
+    try:
+        return hashlib.sha256(Path(build.__code__.co_filename).read_bytes()).hexdigest()[:24]
+    except (AttributeError, OSError):
+        return ""
 
 
 def key_of(*parts: Any) -> str:

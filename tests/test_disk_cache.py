@@ -90,3 +90,14 @@ def test_the_cached_normal_mode_matrix_is_the_derived_one(cache_in):
             for a, b in zip(ra, rb, strict=True):
                 assert np.array_equal(np.asarray(a, dtype=complex), np.asarray(b, dtype=complex))
     fourier._matrix_function.cache_clear()
+
+
+def test_the_key_includes_the_file_that_compiles(cache_in, tmp_path):
+    """Two builds under the same key from different source files are different entries (a
+    changed compile step in ``linear_stability`` is never served the old object)."""
+    ns: dict = {}
+    for i, name in enumerate(("a.py", "b.py")):
+        src = tmp_path / name
+        src.write_text(f"def build():\n    return {i}\n")
+        exec(compile(src.read_text(), str(src), "exec"), ns)
+        assert disk_cache.cached("same key", ns["build"]) == i
