@@ -167,15 +167,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if scheme not in available_schemes():
         names = ", ".join(available_schemes())
         raise CLIError(f"--scheme '{scheme}' unknown; choose one of {names}")
-    if scheme.startswith(("ros", "rodas")):
-        print(f"biofilm: warning: --scheme {scheme}: a Rosenbrock scheme needs the Jacobian of "
-              f"the biofilm equations, which has no exact form yet: it is built by finite "
-              f"differences (n + 1 evaluations per step, slow); use sbdf1-4",
-              file=sys.stderr)
-    elif not scheme.startswith("sbdf"):
-        print(f"biofilm: warning: --scheme {scheme}: the IMEX Runge-Kutta schemes blow up in the "
-              f"stress within the first steps of runs with a biofilm front (measured on fig1); "
-              f"use sbdf1-4 (docs/transient.md, 'Time order on the full system')",
+    if not scheme.startswith("sbdf"):
+        print(f"biofilm: note: --scheme {scheme}: on fig1 the Runge-Kutta and Rosenbrock schemes "
+              f"took several times the CPU of the default sbdf2, none more accurately "
+              f"(benchmarks/README.md, 'Full system: our default against solve_ivp')",
               file=sys.stderr)
     if args.t_end is None and params.t_end is None:
         raise CLIError("--t-end is required without --preset")
