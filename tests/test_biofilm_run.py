@@ -103,17 +103,18 @@ def test_cli_run_writes_netcdf(tmp_path, capsys):
     assert ds.attrs["command_line"].startswith("biofilm run")
 
 
-def test_cli_run_warns_about_rk_schemes(tmp_path, capsys):
-    """An IMEX Runge-Kutta scheme runs, with a one-line warning pointing to the SBDF schemes
-    (they fail on runs with a biofilm front; docs/transient.md); the SBDF default does not."""
+def test_cli_run_notes_the_cost_of_non_sbdf_schemes(tmp_path, capsys):
+    """An IMEX Runge-Kutta scheme runs, with a one-line note pointing to the measured cost of
+    the schemes against the SBDF2 default (benchmarks/README.md); the SBDF default has none."""
     base = ["run", "--model", "2", "--preset", "fig1", "--set", "w=0.05", "--n", "48",
             "--t-end", "0.02", "--dt", "0.01", "--quiet", "--grid", "single"]
     rc = main(base + ["--scheme", "ark324", "--out", str(tmp_path / "rk.nc")])
     err = capsys.readouterr().err
-    assert rc == 0 and err.count("\n") == 1 and "use sbdf1-4" in err
+    assert rc == 0 and err.count("\n") == 1 and err.startswith("biofilm: note: --scheme ark324")
+    assert "benchmarks/README.md, 'Full system: our default against solve_ivp'" in err
     assert open_run(tmp_path / "rk.nc").attrs["scheme"] == "ark324"
     rc = main(base + ["--out", str(tmp_path / "sbdf.nc")])
-    assert rc == 0 and "warning" not in capsys.readouterr().err
+    assert rc == 0 and "note" not in capsys.readouterr().err
     # model 2's default stress form is tau_n, whose rotation is implicit
     attrs = open_run(tmp_path / "sbdf.nc").attrs
     assert (attrs["stress_form"], attrs["stress_rotation"]) == ("tau_n", "implicit")
