@@ -18,6 +18,7 @@ FLAGS = {
     "t_end": "--t-end", "save_every": "--save-every", "save_times": "--save-times",
     "save time": "--save-times", "dt": "--dt", "rtol": "--rtol", "atol": "--atol",
     "graded": "--graded", "front_courant": "--front-courant", "error_fields": "--error-fields",
+    "error_control": "--error-control",
     "stress_rotation": "--stress-rotation", "stress_form": "--stress-form",
     "stress_rtol": "--stress-rtol", "stress_coefficients": "--stress-coefficients",
     "stress_filter": "--stress-filter", "scheme": "--scheme", "grid": "--grid", "M": "--n",
@@ -107,6 +108,10 @@ def add_run(sub: Any) -> None:
                    "default: adaptive steps, --rtol)")
     p.add_argument("--atol", type=float, default=None,
                    help="absolute tolerance of adaptive steps (default 1e-3 rtol)")
+    p.add_argument("--error-control", choices=["step", "unit-step"], default="step",
+                   help="adaptive steps hold the local error per step (default) or per unit "
+                   "step (scaled by t_end/h; on fig3/fig5 more accurate, on fig1 many more "
+                   "steps: benchmarks/README.md, 'phi and c on fig1, fig3, fig5')")
     p.add_argument("--error-fields", type=_names, default=None, metavar="F1,F2,...",
                    help="fields whose local error steers adaptive steps (default phi,c for "
                    "models 2 and 3, plus the stress for model 1; vx is quasi-static)")
@@ -186,6 +191,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             grid=args.grid, M=args.n, t_end=args.t_end, save_times=args.save_times,
             save_every=args.save_every, scheme=scheme, dt=args.dt, graded=args.graded,
             rtol=args.rtol, atol=args.atol, error_fields=args.error_fields,
+            error_control=args.error_control,
             front_courant=args.front_courant, stress_rotation=args.stress_rotation,
             stress_form=args.stress_form, stress_rtol=args.stress_rtol,
             stress_coefficients=args.stress_coefficients, stress_filter=args.stress_filter,

@@ -103,6 +103,30 @@ def test_cli_run_writes_netcdf(tmp_path, capsys):
     assert ds.attrs["command_line"].startswith("biofilm run")
 
 
+def test_cli_run_error_control(tmp_path, capsys):
+    """``--error-control unit-step`` reaches the run (its attribute) and takes effect: the error
+    per unit step scales the local error by ``t_end/h > 1``, a stricter control, so the run
+    takes more steps than with the error per step; with fixed steps it is refused in one
+    line."""
+    base = ["run", "--model", "2", "--preset", "fig1", "--set", "w=0.05", "--n", "48",
+            "--t-end", "0.2", "--quiet", "--grid", "single", "--rtol", "1e-3"]
+    steps = {}
+    for control in ("step", "unit-step"):
+        out = tmp_path / f"{control}.nc"
+        assert main(base + ["--error-control", control, "--out", str(out)]) == 0
+        attrs = open_run(out).attrs
+        assert attrs["error_control"] == control
+        steps[control] = int(attrs["stats_steps"])
+    assert steps["unit-step"] > steps["step"], steps
+    capsys.readouterr()
+    fixed = ["run", "--model", "2", "--preset", "fig1", "--n", "48", "--t-end", "0.02",
+             "--dt", "0.01", "--quiet", "--grid", "single", "--error-control", "unit-step",
+             "--out", str(tmp_path / "fixed.nc")]
+    assert main(fixed) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--error-control" in err and "adaptive steps" in err
+
+
 def test_cli_run_notes_the_cost_of_non_sbdf_schemes(tmp_path, capsys):
     """An IMEX Runge-Kutta scheme runs, with a one-line note pointing to the measured cost of
     the schemes against the SBDF2 default (benchmarks/README.md); the SBDF default has none."""

@@ -239,6 +239,9 @@ class RunOptions:
             for name in ("front_courant", "error_fields", "dt_max"):
                 if getattr(self, name) is not None:
                     raise ValueError(f"{name} needs adaptive steps (dt=None), got dt = {dt!r}")
+            if self.error_control != "step":
+                raise ValueError(f"error_control = {self.error_control!r} needs adaptive steps "
+                                 f"(dt=None), got dt = {dt!r}")
         if self.dt_max is None:  # the stability cap of the explicit stress rotation
             explicit = self.subsystem == "full" and self.stress_rotation == "explicit"
             h_cap = H_MAX if adaptive and explicit else np.inf
