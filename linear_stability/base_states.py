@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from linear_stability.analytic import check_phi0, steady_shear_stress
 from linear_stability.operators import Discretisation
-from spectral.biofilm.terms import mixing_energy
+from spectral.biofilm.terms import free_energy_density, mixing_energy
 from symbolic.models import ModelSpec
 
 Array = NDArray[np.float64]
@@ -322,8 +322,8 @@ def free_energy(disc: Discretisation, phi: Array) -> float:
     (Clenshaw-Curtis; :func:`symbolic.free_energy.free_energy_density`, tested against it)."""
     p = disc.params
     phi = np.asarray(phi, dtype=float)
-    density = (0.5 * float(p["Gamma1"]) * (disc.D @ phi) ** 2
-               + float(p["Gamma2"]) * mixing_energy(phi, float(p["N"]), float(p["chi"])))
+    density = free_energy_density(phi, disc.D @ phi, *(float(p[n]) for n in
+                                                       ("Gamma1", "Gamma2", "N", "chi")))
     return float(np.asarray(disc.grid.weights) @ density)
 
 

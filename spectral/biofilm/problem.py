@@ -794,10 +794,8 @@ class BiofilmProblem(Problem):
         p = self.params
         phi = X[self.slices["phi"]]
         phi_c = np.clip(phi, 0.0, 1.0 - self.safeguards.solvent_floor)
-        dphi = self.D @ phi
-        f = 0.5 * p["Gamma1"] * dphi**2 + p["Gamma2"] * terms.mixing_energy(
-            phi_c, p["N"], p["chi"]
-        )
+        f = terms.free_energy_density(phi_c, self.D @ phi, p["Gamma1"], p["Gamma2"], p["N"],
+                                      p["chi"])
         return float(self.weights @ f)
 
 

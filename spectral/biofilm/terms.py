@@ -26,6 +26,13 @@ def mixing_energy(phi: Array, N: float, chi: float) -> Array:
     return a + b + chi * phi * (1.0 - phi)
 
 
+def free_energy_density(phi: Array, phi_y: Array, Gamma1: float, Gamma2: float, N: float,
+                        chi: float) -> Array:
+    """``Gamma1/2 phi_y^2 + Gamma2 h(phi)`` of (4.4) (:func:`mixing_energy`;
+    :func:`symbolic.free_energy.free_energy_density`)."""
+    return 0.5 * Gamma1 * np.asarray(phi_y) ** 2 + Gamma2 * mixing_energy(phi, N, chi)
+
+
 def dh(phi: Array, N: float, chi: float) -> Array:
     """``h'(phi) = (ln phi + 1)/N - ln(1 - phi) - 1 + chi (1 - 2 phi)``, for ``0 < phi < 1``."""
     return (np.log(phi) + 1.0) / N - np.log1p(-phi) - 1.0 + chi * (1.0 - 2.0 * phi)
