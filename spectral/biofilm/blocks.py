@@ -142,8 +142,8 @@ def _solve_block(f: object, rhs: Array) -> Array:
 class DeferredFactor:
     """The factors of ``diag(m) + h b`` (:func:`_factor_block`), computed at the first solve
     with a nonzero right-hand side; a zero right-hand side has the solution 0 (the
-    conservative ``tau_zz``, which no term drives, never costs its LU: ~8 % of a fig1 step,
-    the profile in benchmarks/README.md, "fig1: three models")."""
+    conservative ``tau_zz``, which no term drives, never costs its LU; the profile is in
+    benchmarks/README.md, "fig1: three models")."""
 
     def __init__(self, b: Array, m: Array, h: float) -> None:
         self.b, self.m, self.h = b, m, h
