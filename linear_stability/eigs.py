@@ -38,6 +38,7 @@ import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
 from linear_stability.operators import UNKNOWNS, Discretisation
+from linear_stability.parity import mirror_halves
 
 _POOL = ThreadPoolExecutor(max_workers=2)
 
@@ -101,7 +102,8 @@ class RawSpectrum:
     ``vectors[:, j]`` is the eigenvector of ``values[j]`` restricted to the unknowns of its
     block (zero elsewhere), in the original (unscaled) variables; ``scaled_vectors`` the same
     in the equilibrated variables (comparable magnitudes across fields); ``block[j]`` indexes
-    ``blocks``.
+    ``blocks``; ``parity[j]`` the mirror half of the block it comes from (+1 even, -1 odd,
+    0: the block was not split; :mod:`linear_stability.parity`).
     """
 
     values: CArray
@@ -110,6 +112,7 @@ class RawSpectrum:
     block: NDArray[np.int_]
     blocks: list[tuple[str, ...]]
     n_infinite: int
+    parity: NDArray[np.int_] | None = None  # +1 / -1: the mirror half; 0: a block not split
 
     def __len__(self) -> int:
         return int(self.values.size)
@@ -125,62 +128,39 @@ def dense_spectrum(
     B: Array,
     vectors: bool = True,
     decompose: bool = True,
+    mirror: bool = True,
 ) -> RawSpectrum:
-    """All finite eigenvalues of ``(A, B)`` by QZ (``scipy.linalg.eig``), block by block."""
+    """All finite eigenvalues of ``(A, B)`` by QZ (``scipy.linalg.eig``), block by block, and
+    each mirror-symmetric block in its even and odd halves (``mirror``;
+    :mod:`linear_stability.parity`)."""
     groups = field_blocks(A, B, disc) if decompose else [tuple(UNKNOWNS)]
     vals: list[CArray] = []
     vecs: list[CArray] = []
     svecs: list[CArray] = []
     blk: list[NDArray[np.int_]] = []
+    par: list[NDArray[np.int_]] = []
     n_inf_total = 0
     for ib, group in enumerate(groups):
         idx = _block_indices(disc, group)
         Ab, Bb = A[np.ix_(idx, idx)], B[np.ix_(idx, idx)]
         n_alg = int(np.sum(np.abs(np.diag(Bb)) == 0.0)) if _is_diagonal(Bb) else _rank_deficit(Bb)
-        if n_alg == idx.size:
-            n_inf_total += n_alg
-            continue
-        # blocks holding the velocity span many decades (viscous ~1e15 vs elastic ~1e-4 modes):
-        # QZ's normwise backward error is relative to the scaled pencil, so their large
-        # eigenvalues are taken from a second solve in the natural (mass-balanced) scaling,
-        # run concurrently (LAPACK releases the GIL)
-        second = None
-        if "vx" in group and idx.size > 2 * disc.n:
-            second = _POOL.submit(_qz_block, Ab, Bb, n_alg, False, "mass")
-        lam, Vs, c = _qz_block(Ab, Bb, n_alg, vectors, scaling="equilibrate")
-        gap = _largest_gap(lam)
-        if gap is not None:
-            lam2 = (second.result() if second is not None
-                    else _qz_block(Ab, Bb, n_alg, False, scaling="mass"))[0]
-            lo, hi = np.abs(lam) <= gap, np.abs(lam2) > gap
-            if Vs is None:
-                lam = np.concatenate([lam[lo], lam2[hi]])
-            else:
-                # eigenvalues from the second solve, eigenvectors from the first (paired by
-                # relative distance; the vectors only serve for labelling; an unpaired
-                # extreme eigenvalue of either solve is dropped)
-                from scipy.optimize import linear_sum_assignment
-
-                i1 = np.flatnonzero(~lo)
-                l1, l2 = lam[i1], lam2[hi]
-                cost = np.abs(l1[:, None] - l2[None, :]) / np.maximum(
-                    np.abs(l1)[:, None], np.abs(l2)[None, :])
-                rows, cols = linear_sum_assignment(cost)
-                keep = np.r_[np.flatnonzero(lo), i1[rows]]
-                lam = np.r_[lam[lo], l2[cols]]
-                Vs = Vs[:, keep]
-        finite = np.arange(lam.size)
         n_inf_total += n_alg
-        vals.append(lam)
-        blk.append(np.full(finite.size, ib))
-        if vectors:
-            Vu = Vs * c[:, None]
-            full = np.zeros((disc.size, finite.size), dtype=complex)
-            full[idx] = Vu / np.linalg.norm(Vu, axis=0, keepdims=True)
-            sfull = np.zeros((disc.size, finite.size), dtype=complex)
-            sfull[idx] = Vs / np.linalg.norm(Vs, axis=0, keepdims=True)
-            vecs.append(full)
-            svecs.append(sfull)
+        if n_alg == idx.size:
+            continue
+        # blocks holding the velocity span many decades (viscous ~1e15 vs elastic ~1e-4 modes)
+        wide = "vx" in group and idx.size > 2 * disc.n
+        for parity, lam, Vs, c in _block_parts(Ab, Bb, disc.n, vectors, wide, mirror):
+            vals.append(lam)
+            blk.append(np.full(lam.size, ib))
+            par.append(np.full(lam.size, parity))
+            if vectors:
+                Vu = Vs * c[:, None]
+                full = np.zeros((disc.size, lam.size), dtype=complex)
+                full[idx] = Vu / np.linalg.norm(Vu, axis=0, keepdims=True)
+                sfull = np.zeros((disc.size, lam.size), dtype=complex)
+                sfull[idx] = Vs / np.linalg.norm(Vs, axis=0, keepdims=True)
+                vecs.append(full)
+                svecs.append(sfull)
     values = np.concatenate(vals) if vals else np.zeros(0, dtype=complex)
     return RawSpectrum(
         values=values,
@@ -189,7 +169,65 @@ def dense_spectrum(
         block=np.concatenate(blk) if blk else np.zeros(0, dtype=int),
         blocks=groups,
         n_infinite=n_inf_total,
+        parity=np.concatenate(par) if par else np.zeros(0, dtype=int),
     )
+
+
+def _block_parts(Ab: Array, Bb: Array, n: int, vectors: bool, wide: bool, mirror: bool
+                 ) -> list[tuple[int, CArray, CArray | None, Array]]:
+    """``(parity, eigenvalues, scaled block vectors, column scaling)`` of one block: its two
+    mirror halves (parity +1, -1), or the whole block (parity 0) when it is not symmetric."""
+    r, c = equilibrate(Ab, Bb)
+    As = Ab * r[:, None] * c[None, :]
+    Bs = Bb * r[:, None] * c[None, :]
+    halves = mirror_halves(As, np.diag(Bb) == 0, n) if mirror and _is_diagonal(Bb) else None
+    if halves is None:
+        lam, Vs = _pencil_eigs(As, Bs, Ab, Bb, vectors, wide)
+        return [(0, lam, Vs, c)]
+    out = []
+    for h in halves:
+        # r, c are mirror-symmetric (max-norm sweeps of |A| + |B|, which the mirror leaves
+        # unchanged), so the half of the unscaled pencil is the unscaled half
+        Ah = h.reduce(As)
+        lam, Vs = _pencil_eigs(Ah, h.reduce_diagonal(Bs),
+                               Ah / (r[h.lr][:, None] * c[h.cr][None, :]),
+                               h.reduce_diagonal(Bb), vectors, wide)
+        out.append((h.parity, lam, None if Vs is None else h.extend(Vs, Ab.shape[0]), c))
+    return out
+
+
+def _pencil_eigs(As: Array, Bs: Array, Ab: Array, Bb: Array, vectors: bool, wide: bool
+                 ) -> tuple[CArray, CArray | None]:
+    """Finite eigenvalues (and vectors in the scaling of ``As, Bs``) of a block pencil given in
+    its equilibrated (``As, Bs``) and natural (``Ab, Bb``) scalings, ``B`` diagonal or not.
+
+    QZ's normwise backward error is relative to the scaled pencil, so when the eigenvalues
+    span many decades (``wide``: the velocity blocks) the ones above the largest gap are taken
+    from a second solve in the natural (mass-balanced) scaling, run concurrently (LAPACK
+    releases the GIL)."""
+    n_alg = int(np.sum(np.abs(np.diag(Bb)) == 0.0)) if _is_diagonal(Bb) else _rank_deficit(Bb)
+    second = _POOL.submit(_qz_block, Ab, Bb, n_alg, False, "mass") if wide else None
+    lam, Vs, _ = _qz_block(As, Bs, n_alg, vectors, scaling="none")
+    gap = _largest_gap(lam)
+    if gap is None:
+        return lam, Vs
+    lam2 = (second.result() if second is not None
+            else _qz_block(Ab, Bb, n_alg, False, scaling="mass"))[0]
+    lo, hi = np.abs(lam) <= gap, np.abs(lam2) > gap
+    if Vs is None:
+        return np.concatenate([lam[lo], lam2[hi]]), None
+    # eigenvalues from the second solve, eigenvectors from the first (paired by relative
+    # distance; the vectors only serve for labelling; an unpaired extreme eigenvalue of either
+    # solve is dropped)
+    from scipy.optimize import linear_sum_assignment
+
+    i1 = np.flatnonzero(~lo)
+    l1, l2 = lam[i1], lam2[hi]
+    cost = np.abs(l1[:, None] - l2[None, :]) / np.maximum(
+        np.abs(l1)[:, None], np.abs(l2)[None, :])
+    rows, cols = linear_sum_assignment(cost)
+    keep = np.r_[np.flatnonzero(lo), i1[rows]]
+    return np.r_[lam[lo], l2[cols]], Vs[:, keep]
 
 
 def _qz_block(
@@ -198,6 +236,8 @@ def _qz_block(
     """Finite eigenvalues (and scaled right vectors, column scaling ``c``) of one block."""
     if scaling == "equilibrate":
         r, c = equilibrate(Ab, Bb)
+    elif scaling == "none":  # already equilibrated
+        r, c = np.ones(Ab.shape[0]), np.ones(Ab.shape[1])
     else:  # rows with B_ii != 0 keep B = I; algebraic rows to unit max-norm
         d = np.abs(np.diag(Bb))
         rowmax = np.abs(Ab).max(axis=1)
@@ -261,6 +301,7 @@ def eigs_near(
     k: int = 10,
     tol: float = 1e-11,
     decompose: bool = True,
+    mirror: bool = True,
 ) -> RawSpectrum:
     """The ``k`` finite eigenvalues nearest ``sigma``: shift-invert Arnoldi.
 
@@ -280,7 +321,7 @@ def eigs_near(
     if k > nmax:
         raise ValueError(f"neigs = {k} is outside the allowed range [1, {nmax}] for n = {disc.M}")
     groups = field_blocks(A, B, disc) if decompose else [tuple(UNKNOWNS)]
-    vals, vecs, svecs, blk = [], [], [], []
+    vals, vecs, svecs, blk, par = [], [], [], [], []
     for ib, group in enumerate(groups):
         idx = _block_indices(disc, group)
         Ab, Bb = A[np.ix_(idx, idx)], B[np.ix_(idx, idx)]
@@ -293,23 +334,22 @@ def eigs_near(
             lam = np.diag(Ab)[sel] / dB[sel]
             order = sel[np.argsort(np.abs(lam - sigma))[:k]]
             lam = np.diag(Ab)[order] / dB[order]
-            V = np.zeros((idx.size, order.size))
-            V[order, np.arange(order.size)] = 1.0
-            Vs_b, Vu_b = V, V
+            Vs_b = np.zeros((idx.size, order.size))
+            Vs_b[order, np.arange(order.size)] = 1.0
+            parts = [(0, lam, Vs_b, np.ones(idx.size))]
         else:
-            kb = min(k, n_fin - 2)
-            if kb < 1:
-                continue
-            lam, Vs_b, c = _arnoldi(Ab, Bb, sigma, kb, tol)
+            parts = _arnoldi_parts(Ab, Bb, disc.n, sigma, k, tol, mirror)
+        for parity, lam, Vs_b, c in parts:
             Vu_b = Vs_b * c[:, None]
-        full = np.zeros((disc.size, lam.size), dtype=complex)
-        full[idx] = Vu_b / np.linalg.norm(Vu_b, axis=0, keepdims=True)
-        sfull = np.zeros((disc.size, lam.size), dtype=complex)
-        sfull[idx] = Vs_b / np.linalg.norm(Vs_b, axis=0, keepdims=True)
-        vals.append(np.asarray(lam, dtype=complex))
-        vecs.append(full)
-        svecs.append(sfull)
-        blk.append(np.full(lam.size, ib))
+            full = np.zeros((disc.size, lam.size), dtype=complex)
+            full[idx] = Vu_b / np.linalg.norm(Vu_b, axis=0, keepdims=True)
+            sfull = np.zeros((disc.size, lam.size), dtype=complex)
+            sfull[idx] = Vs_b / np.linalg.norm(Vs_b, axis=0, keepdims=True)
+            vals.append(np.asarray(lam, dtype=complex))
+            vecs.append(full)
+            svecs.append(sfull)
+            blk.append(np.full(lam.size, ib))
+            par.append(np.full(lam.size, parity))
     values = np.concatenate(vals)
     order = np.argsort(np.abs(values - sigma))[:k]
     return RawSpectrum(
@@ -319,7 +359,29 @@ def eigs_near(
         block=np.concatenate(blk)[order],
         blocks=groups,
         n_infinite=0,
+        parity=np.concatenate(par)[order],
     )
+
+
+def _arnoldi_parts(Ab: Array, Bb: Array, n: int, sigma: complex, k: int, tol: float,
+                   mirror: bool) -> list[tuple[int, CArray, CArray, Array]]:
+    """Shift-invert Arnoldi on one block, or on each of its mirror halves (as
+    :func:`_block_parts`)."""
+    r, c = equilibrate(Ab, Bb)
+    As = Ab * r[:, None] * c[None, :]
+    Bs = Bb * r[:, None] * c[None, :]
+    halves = mirror_halves(As, np.diag(Bb) == 0, n) if mirror and _is_diagonal(Bb) else None
+    out = []
+    for h in (None,) if halves is None else halves:
+        Ah, Bh = (As, Bs) if h is None else (h.reduce(As), h.reduce(Bs))
+        kb = min(k, int(np.sum(np.diag(Bh) != 0)) - 2)
+        if kb < 1:
+            continue
+        lam, V, ch = _arnoldi(Ah, Bh, sigma, kb, tol)
+        V = V * ch[:, None]  # back to the block's equilibrated variables
+        out.append((0 if h is None else h.parity, lam,
+                    V if h is None else h.extend(V, Ab.shape[0]), c))
+    return out
 
 
 def _arnoldi(Ab: Array, Bb: Array, sigma: complex, k: int, tol: float

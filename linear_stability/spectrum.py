@@ -257,48 +257,83 @@ def _drift(
         sel = np.array([nm == b for nm in names])
         floors[b] = check.floor_rtol * float(np.median(mag[sel])) if sel.any() else 0.0
     floor = np.array([floors[nm] for nm in names]) if n else np.zeros(0)
-    groups2 = {tuple(g): i for i, g in enumerate(raw2.blocks)}
-    for ib, g in enumerate(raw.blocks):
-        rows = np.flatnonzero(raw.block == ib)
-        if rows.size == 0:
-            continue
-        if tuple(g) in groups2:
-            cols = np.flatnonzero(raw2.block == groups2[tuple(g)])
-        else:  # the block structure changed with M (a computed steady state): all of M2
-            cols = np.arange(raw2.values.size)
+    par = raw.parity if raw.parity is not None else np.zeros(n, dtype=int)
+    par2 = raw2.parity if raw2.parity is not None else np.zeros(raw2.values.size, dtype=int)
+    for rows, cols in _pairing_sets(raw, raw2, par, par2):
         if cols.size == 0:
             continue
         mu = raw2.values[cols]
         dist = np.abs(lam[rows][:, None] - mu[None, :])
         # one-to-one pairing in increasing relative distance (the floor guards lambda = 0)
         rel = dist / np.maximum(mag[rows], np.maximum(floor[rows], 1e-300))[:, None]
-        flat_ok = np.flatnonzero(rel.ravel() <= 1.0)
-        order = flat_ok[np.argsort(rel.ravel()[flat_ok], kind="stable")]
-        used_r = np.zeros(rows.size, dtype=bool)
-        used_c = np.zeros(cols.size, dtype=bool)
-        left = rows.size
-        for flat in order:
-            i, j = divmod(int(flat), cols.size)
-            if used_r[i] or used_c[j]:
-                continue
-            used_r[i] = used_c[j] = True
+        for i, j in _greedy_pairs(rel):
             absdrift[rows[i]] = dist[i, j]
-            left -= 1
-            if left == 0 or used_c.all():
-                break
         # eigentools' inverse drift ratio: distance to the nearest distinct neighbour at M
         # over the distance to the nearest eigenvalue at M2
         same = lam[rows]
-        for i, jrow in enumerate(rows):
-            d_near = float(dist[i].min())
-            others = np.abs(same - lam[jrow])
-            others = others[others > 1e-10 * max(mag[jrow], floor[jrow])]
-            sigma = float(others.min()) if others.size else mag[jrow]
-            inv[jrow] = sigma / d_near if d_near > 0 else np.inf
+        d_near = dist.min(axis=1)
+        others = np.abs(same[:, None] - same[None, :])
+        others[others <= 1e-10 * np.maximum(mag[rows], floor[rows])[:, None]] = np.inf
+        sigma = others.min(axis=1)
+        sigma = np.where(np.isfinite(sigma), sigma, mag[rows])
+        with np.errstate(divide="ignore"):
+            inv[rows] = np.where(d_near > 0, sigma / np.where(d_near > 0, d_near, 1.0), np.inf)
     with np.errstate(divide="ignore", invalid="ignore"):
         drift = np.where(mag > 0, absdrift / mag, np.where(absdrift == 0, 0.0, np.inf))
     conv = (drift <= check.rtol / check.safety) | ((mag <= floor) & (absdrift <= floor))
     return drift, absdrift, inv, conv, floors
+
+
+def _greedy_pairs(rel: NDArray, nearest: int = 24) -> list[tuple[int, int]]:
+    """One-to-one pairs ``(i, j)`` of rows and columns in increasing ``rel[i, j]`` (greedy;
+    only pairs with ``rel <= 1``).  Each row's ``nearest`` candidates are tried first (the
+    pairs of every resolved eigenvalue are among them); rows left without a pair then try all
+    the remaining columns, so the result is the full greedy pairing except where a row's
+    ``nearest`` candidates were all taken (in the unresolved top of a branch)."""
+    nr, nc = rel.shape
+    used_r = np.zeros(nr, dtype=bool)
+    used_c = np.zeros(nc, dtype=bool)
+    pairs: list[tuple[int, int]] = []
+
+    def sweep(ri: NDArray, cj: NDArray) -> None:
+        rv = rel[ri, cj]
+        ok = rv <= 1.0
+        ri, cj, rv = ri[ok], cj[ok], rv[ok]
+        for t in np.argsort(rv, kind="stable"):
+            i, j = int(ri[t]), int(cj[t])
+            if not (used_r[i] or used_c[j]):
+                used_r[i] = used_c[j] = True
+                pairs.append((i, j))
+
+    if nc > nearest:
+        cand = np.argpartition(rel, nearest - 1, axis=1)[:, :nearest]
+        sweep(np.repeat(np.arange(nr), nearest), cand.ravel())
+        left = np.flatnonzero(~used_r)
+        free = np.flatnonzero(~used_c)
+        if left.size and free.size:
+            sweep(np.repeat(left, free.size), np.tile(free, left.size))
+    else:
+        sweep(np.repeat(np.arange(nr), nc), np.tile(np.arange(nc), nr))
+    return pairs
+
+
+def _pairing_sets(raw: RawSpectrum, raw2: RawSpectrum, par: NDArray, par2: NDArray
+                  ) -> list[tuple[NDArray, NDArray]]:
+    """Which eigenvalues at ``M`` (rows) may pair with which at ``M2`` (cols): the same field
+    block, and the same mirror parity when both resolutions split the block."""
+    groups2 = {tuple(g): i for i, g in enumerate(raw2.blocks)}
+    out = []
+    for ib, g in enumerate(raw.blocks):
+        for p in np.unique(par[raw.block == ib]):
+            rows = np.flatnonzero((raw.block == ib) & (par == p))
+            if tuple(g) in groups2:
+                cols = np.flatnonzero(raw2.block == groups2[tuple(g)])
+                if p != 0 and cols.size and np.all(par2[cols] != 0):
+                    cols = cols[par2[cols] == p]
+            else:  # the block structure changed with M (a computed steady state): all of M2
+                cols = np.arange(raw2.values.size)
+            out.append((rows, cols))
+    return out
 
 
 def _analytic_table(
