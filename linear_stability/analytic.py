@@ -559,11 +559,15 @@ def shear_branches(
         "stress_zz": ("tau_zz",),
     }
     families = {"nutrient": "half", "shear_minus": "sin"}
+    closed = shear_closed_forms(model)
     out = []
     for name in SHEAR_NAMES:
         def f(k: Array, name: str = name) -> NDArray:
             shape = np.shape(k)
-            v = shear_branch_values(model, params, np.ravel(k), phi0, gdot)[name]
+            if name in closed:  # (no 30-digit block eigenvalues at the nutrient's k)
+                v = closed_form_values(model, params, np.ravel(k), check_phi0(phi0))[name]
+            else:
+                v = shear_branch_values(model, params, np.ravel(k), phi0, gdot)[name]
             return np.reshape(v, shape)
 
         out.append(Branch(name, fields[name], families.get(name, "cos"),
