@@ -11,9 +11,13 @@
   resolution.
 
 Run: ``python -m benchmarks.eigs_benchmark [--M 128] [--repeat 3] [--dedalus-python PATH]``;
-``--matrix 64,128`` prints only the before/now table of ``compute_spectrum`` (models 1-3,
-uniform and sheared states); ``--cli-before DIR`` only the cold ``biofilm eigs --json`` table
-(a fresh interpreter per call) of the checkout ``DIR`` against this one.
+``--targets`` prints only issue 17's speed-target table (M = 128, fig5, models 1-3 at the
+uniform and sheared states, full spectrum and ``--target=-1e-3 --neigs 10``; each as ``biofilm
+eigs --json`` in a fresh interpreter and as ``compute_spectrum`` in this one with its
+per-process caches cleared); ``--matrix 64,128`` prints only the before/now table of
+``compute_spectrum`` (models 1-3, uniform and sheared states); ``--cli-before DIR`` only the
+cold ``biofilm eigs --json`` table (a fresh interpreter per call) of the checkout ``DIR``
+against this one.
 Timings are the best of ``--repeat`` runs (the machines are shared and the noise is additive);
 compare ratios within one run.
 """
@@ -186,6 +190,76 @@ def bench_cli(before: str, repeat: int) -> list[dict[str, Any]]:
              "now_s": best[c, "now"], "ratio": best[c, "before"] / best[c, "now"]}
             for c in CLI_CASES]
 
+TARGET_CASES = tuple((m, s) for m in (1, 2, 3) for s in ("uniform", "shear"))
+SPARSE_ARGS = ("--target=-1e-3", "--neigs", "10")
+
+
+def _commit() -> str:
+    from pathlib import Path
+
+    res = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                         text=True, cwd=Path(__file__).resolve().parent)
+    return res.stdout.strip() or "unknown"
+
+
+def bench_targets(M: int, repeat: int) -> list[dict[str, Any]]:
+    """Issue 17's targets: a full spectrum at ``M`` under 5 s, the 10 eigenvalues nearest a
+    target under 2 s, for every model and state.  ``cli``: ``biofilm eigs --json`` in a fresh
+    interpreter (what a user waits for: start-up and imports included); ``lib``:
+    ``compute_spectrum`` in this interpreter (imports and the sympy normal-mode matrices warm,
+    the per-process caches of parameter sets and analytic tables cleared).  Best of
+    ``repeat``, cases interleaved."""
+    import os
+
+    from linear_stability.spectrum import compute_spectrum
+    from symbolic.parameters import make_parameters
+
+    P = make_parameters("fig5")
+    for m in (1, 2, 3):  # warm-up of this interpreter
+        compute_spectrum(m, "shear", P, 16, phi0=0.2)
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    best: dict[tuple, float] = {}
+    conv: dict[tuple, int] = {}
+    for _ in range(repeat):
+        for model, state in TARGET_CASES:
+            for path in ("full", "sparse"):
+                argv = ["eigs", "--preset", "fig5", "--model", str(model), "--state", state,
+                        "--n", str(M), "--json", *(SPARSE_ARGS if path == "sparse" else ())]
+                t0 = time.perf_counter()
+                res = subprocess.run([sys.executable, "-m", "biofilm_cli", *argv], env=env,
+                                     capture_output=True, text=True, timeout=1200)
+                dt = time.perf_counter() - t0
+                if res.returncode != 0:
+                    raise RuntimeError(f"biofilm {' '.join(argv)}: {res.stderr[-300:]}")
+                key = (model, state, path)
+                best[key + ("cli",)] = min(dt, best.get(key + ("cli",), math.inf))
+                kw = {"target": -1e-3, "neigs": 10} if path == "sparse" else {}
+                _cold()
+                t0 = time.perf_counter()
+                spec = compute_spectrum(model, state, P, M, phi0=0.2, **kw)
+                dt = time.perf_counter() - t0
+                best[key + ("lib",)] = min(dt, best.get(key + ("lib",), math.inf))
+                conv[key] = sum(e.converged for e in spec.eigenvalues)
+    return [{"model": m, "state": s, "n": M,
+             **{f"{p}_{w}_s": best[m, s, p, w] for p in ("full", "sparse")
+                for w in ("cli", "lib")},
+             "full_converged": conv[m, s, "full"], "sparse_converged": conv[m, s, "sparse"]}
+            for m, s in TARGET_CASES]
+
+
+def print_targets(rows: list[dict[str, Any]], repeat: int) -> None:
+    M = rows[0]["n"]
+    print(f"biofilm eigs at n = {M}, fig5, phi0 = 0.2, commit {_commit()}, best of {repeat}; "
+          f"targets: full < 5 s, --neigs 10 < 2 s")
+    print(f"{'model':>5} {'state':>8} {'full cli':>9} {'full lib':>9} {'conv':>5} "
+          f"{'neigs cli':>10} {'neigs lib':>10} {'conv':>5}")
+    for r in rows:
+        print(f"{r['model']:>5} {r['state']:>8} {r['full_cli_s']:>8.2f}s "
+              f"{r['full_lib_s']:>8.2f}s {r['full_converged']:>5} {r['sparse_cli_s']:>9.2f}s "
+              f"{r['sparse_lib_s']:>9.2f}s {r['sparse_converged']:>5}")
+    print("cli = `biofilm eigs ... --json` in a fresh interpreter; lib = compute_spectrum in a "
+          "warm one; conv = converged eigenvalues; neigs = --target=-1e-3 --neigs 10")
+
 
 def print_matrix(rows: list[dict[str, Any]], repeat: int) -> None:
     print(f"compute_spectrum, full labelled spectrum with drift check, fig5, phi0 = 0.2 "
@@ -289,7 +363,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cli-before", default=None, metavar="DIR",
                     help="only the cold `biofilm eigs --json` table: the checkout DIR against "
                     "this one")
+    ap.add_argument("--targets", action="store_true",
+                    help="only issue 17's speed-target table at --M (CLI and library)")
     args = ap.parse_args(argv)
+    if args.targets:
+        rows = bench_targets(args.M, args.repeat)
+        if args.json:
+            print(json.dumps(rows, indent=2))
+        else:
+            print_targets(rows, args.repeat)
+        return 0
     if args.cli_before:
         rows = bench_cli(args.cli_before, args.repeat)
         print(f"biofilm eigs --json, fresh interpreter, best of {args.repeat} (alternating):")

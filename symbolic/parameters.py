@@ -698,6 +698,28 @@ def _copy(p: Parameters) -> Parameters:
                       invalid=dict(p.invalid))
 
 
+#: the derived parameters' formulas compiled to float functions, by name (sympy's ``subs``
+#: on every call cost ~0.1 s per parameter set; ``tests/test_parameters.py`` checks the
+#: compiled values against ``subs``)
+_COMPILED: dict[str, tuple[tuple[sp.Symbol, ...], Any]] = {}
+
+
+def _evaluate(p: DimensionlessParameter, subs: Mapping[sp.Symbol, float],
+              values: Mapping[str, Any]) -> float:
+    """``p.formula`` at the SI inputs ``subs`` and the dimensionless ``values`` (float
+    arithmetic); ``nan`` where it is undefined (a division by zero)."""
+    if p.name not in _COMPILED:
+        args = tuple(sorted(p.formula.free_symbols, key=lambda s: s.name))
+        _COMPILED[p.name] = (args, sp.lambdify(args, p.formula, modules="math"))
+    args, f = _COMPILED[p.name]
+    x = [subs[a] if a in subs else values[a.name] for a in args]
+    try:
+        v = float(f(*x))
+    except (ZeroDivisionError, OverflowError, ValueError):
+        return math.nan
+    return v if math.isfinite(v) else math.nan
+
+
 def make_parameters(
     preset: str | None = None, overrides: Mapping[str, Any] | None = None
 ) -> Parameters:
@@ -760,22 +782,18 @@ def _make_parameters(
             if p.name in merged:
                 v = merged[p.name]
             elif p.formula is not None:
-                expr = p.formula.subs(subs).subs(
-                    {_dl(k): values[k] for k in values if not k.startswith("si.")}
-                )
+                v = _evaluate(p, subs, values)
                 sources.setdefault(p.name, p.source)
                 if group is second:  # from other dimensionless numbers: checked per model
-                    v = float(expr) if expr.is_finite else math.nan
                     if not p.allowed.contains(v):
                         invalid[p.name] = _derived_message(p, v, values, sources)
                         values[p.name] = v
                         continue
-                elif not expr.is_finite:  # pragma: no cover - Table 1 inputs are > 0
+                elif not math.isfinite(v):  # pragma: no cover - Table 1 inputs are > 0
                     raise ParameterError(
                         f"parameter '{p.name}' = {p.formula_text} is undefined for these "
                         f"inputs; set it explicitly with --set {p.name}=VALUE"
                     )
-                v = float(expr)
             else:
                 v = p.default
                 sources.setdefault(p.name, p.source)

@@ -63,6 +63,28 @@ def test_formulas_match_independent_arithmetic():
     assert p["Lambda3"] == pytest.approx(p["Lambda"] / (p["a"] * p["Re_n"]), rel=1e-13)
 
 
+@pytest.mark.parametrize("preset", [None, *PRESETS])
+def test_compiled_formulas_equal_sympy_substitution(preset):
+    """The derived numbers (float functions compiled from the formulas) equal sympy's exact
+    substitution of the same inputs to rounding."""
+    import sympy as sp
+
+    from symbolic.parameters import DIMENSIONLESS, _kB
+
+    p = make_parameters(preset)
+    subs = {_kB: BOLTZMANN}
+    subs.update({d.symbol: p[f"si.{n}"] for n, d in DIMENSIONAL.items()})
+    checked = 0
+    for name, d in DIMENSIONLESS.items():
+        if d.formula is None or p.sources.get(name) in ("override", f"preset {preset}"):
+            continue
+        exact = d.formula.subs(subs).subs({sp.Symbol(k): p[k] for k in DIMENSIONLESS
+                                           if k != name})
+        assert p[name] == pytest.approx(float(exact), rel=1e-14, abs=0.0), name
+        checked += 1
+    assert checked >= 8
+
+
 @pytest.mark.parametrize(
     "preset, Lambda, chi, Lambda1, t_end",
     [
