@@ -86,6 +86,7 @@ def _cold() -> None:
 
     parameters._CACHE.clear()
     analytic._SHEAR_CACHE.clear()
+    analytic._CONTINUATION_CACHE.clear()
 
 
 def bench_matrix(Ms: list[int], repeat: int) -> list[dict[str, Any]]:

@@ -80,6 +80,9 @@ class Branch:
     function: Callable[[Array], NDArray]
     multiplicity: int = 1
     description: str = ""
+    #: a cheap double-precision approximation of ``function`` (``None``: ``function`` is
+    #: cheap), used to skip the exact evaluation of modes far from the eigenvalues at hand
+    estimate: Callable[[Array], NDArray] | None = None
 
     def __call__(self, k: ArrayLike) -> NDArray:
         k = np.asarray(k, dtype=float)
@@ -239,15 +242,15 @@ def _params_key(params: Mapping[str, Any]) -> tuple:
 
 def shear_branch_values(
     model: int, params: Mapping[str, Any], k: ArrayLike, phi0: float, gdot: float | None = None,
-    steps: int = 60,
+    steps: int = 60, precise: bool = True,
 ) -> dict[str, NDArray]:
     """Cached :func:`_shear_branch_values` (same arguments and result)."""
     kk = np.atleast_1d(np.asarray(k, dtype=float))
     gdot = float(params["v_shear"]) if gdot is None else float(gdot)
-    head = (model_spec(model), _params_key(params), float(phi0), gdot, steps)
+    head = (model_spec(model), _params_key(params), float(phi0), gdot, steps, precise)
     todo = np.unique([x for x in kk.ravel() if (head, float(x)) not in _SHEAR_CACHE])
     if todo.size:
-        vals = _shear_branch_values(model, params, todo, phi0, gdot, steps)
+        vals = _shear_branch_values(model, params, todo, phi0, gdot, steps, precise)
         for i, x in enumerate(todo):
             _SHEAR_CACHE[(head, float(x))] = {n: complex(v[i]) for n, v in vals.items()}
     out = {n: np.array([_SHEAR_CACHE[(head, float(x))][n] for x in kk.ravel()],
@@ -255,9 +258,26 @@ def shear_branch_values(
     return {n: (np.real(v) if np.all(np.imag(v) == 0) else v) for n, v in out.items()}
 
 
+#: :func:`_continue_names` rows per wavenumber (shared by the estimate and the exact values)
+_CONTINUATION_CACHE: dict[tuple, CArray] = {}
+
+
+def _continued(spec: ModelSpec, params: Mapping[str, Any], k: Array, phi0: float, gdot: float,
+               rest: list[str], closed: Mapping[str, NDArray], steps: int) -> CArray:
+    """Cached :func:`_continue_names` (each of its rows depends on its own ``k`` only)."""
+    head = (spec, _params_key(params), float(phi0), gdot, steps)
+    todo = np.flatnonzero([(head, float(x)) not in _CONTINUATION_CACHE for x in k])
+    if todo.size:
+        sub = {n: np.asarray(v)[todo] for n, v in closed.items()}
+        rows = _continue_names(spec, params, k[todo], phi0, gdot, rest, sub, steps)
+        for i, j in enumerate(todo):
+            _CONTINUATION_CACHE[(head, float(k[j]))] = np.array(rows[i])
+    return np.array([_CONTINUATION_CACHE[(head, float(x))] for x in k])
+
+
 def _shear_branch_values(
     model: int, params: Mapping[str, Any], k: ArrayLike, phi0: float, gdot: float | None = None,
-    steps: int = 60,
+    steps: int = 60, precise: bool = True,
 ) -> dict[str, NDArray]:
     """The seven branches of the sheared state (d) at wavenumbers ``k``.
 
@@ -276,7 +296,8 @@ def _shear_branch_values(
     uniform state's ``shear_plus``).
 
     At ``k = 0`` the velocity has no wall-admissible mode (``sin(0 y) = 0``): its row and column
-    are dropped and ``shear_minus`` (``n_min = 1``) is NaN there.
+    are dropped and ``shear_minus`` (``n_min = 1``) is NaN there.  ``precise=False``: the
+    continuation's double-precision values (an estimate; no 30-digit step).
     """
     from scipy.optimize import linear_sum_assignment
 
@@ -286,12 +307,13 @@ def _shear_branch_values(
     spec = model_spec(model)
     closed = closed_form_values(spec, params, k, phi0)
     rest = [n for n in SHEAR_NAMES if n not in closed]
-    cur = _continue_names(spec, params, k, phi0, gdot, rest, closed, steps)
-    exact = _block_eigenvalues(spec, params, k, _shear_base(params, phi0, gdot), closed,
-                               precise=True)
-    for i in range(k.size):
-        _, cols = linear_sum_assignment(_rel_cost(cur[i], exact[i]))
-        cur[i] = exact[i][cols]
+    cur = _continued(spec, params, k, phi0, gdot, rest, closed, steps)
+    if precise:
+        exact = _block_eigenvalues(spec, params, k, _shear_base(params, phi0, gdot), closed,
+                                   precise=True)
+        for i in range(k.size):
+            _, cols = linear_sum_assignment(_rel_cost(cur[i], exact[i]))
+            cur[i] = exact[i][cols]
     out = {**closed, **{n: cur[:, j] for j, n in enumerate(rest)}}
     out = _order_conjugates({n: np.asarray(out[n], dtype=complex) for n in SHEAR_NAMES})
     return {n: (np.real(v) if np.all(np.imag(v) == 0) else v) for n, v in out.items()}
@@ -562,18 +584,20 @@ def shear_branches(
     closed = shear_closed_forms(model)
     out = []
     for name in SHEAR_NAMES:
-        def f(k: Array, name: str = name) -> NDArray:
+        def f(k: Array, name: str = name, precise: bool = True) -> NDArray:
             shape = np.shape(k)
             if name in closed:  # (no 30-digit block eigenvalues at the nutrient's k)
                 v = closed_form_values(model, params, np.ravel(k), check_phi0(phi0))[name]
             else:
-                v = shear_branch_values(model, params, np.ravel(k), phi0, gdot)[name]
+                v = shear_branch_values(model, params, np.ravel(k), phi0, gdot,
+                                        precise=precise)[name]
             return np.reshape(v, shape)
 
         out.append(Branch(name, fields[name], families.get(name, "cos"),
                           1 if name == "shear_minus" else 0, f,
                           description="normal-mode eigenvalue at steady shear (closed form "
-                          "or 30 digits)"))
+                          "or 30 digits)",
+                          estimate=None if name in closed else functools.partial(f, precise=False)))
     return out
 
 

@@ -336,20 +336,42 @@ def _pairing_sets(raw: RawSpectrum, raw2: RawSpectrum, par: NDArray, par2: NDArr
     return out
 
 
+#: the matching radius of :func:`_match`: an eigenvalue takes an analytic ``(branch, n)``
+#: within this relative distance
+MATCH_RTOL = 1e-2
+
+
 def _analytic_table(
-    branches: list[analytic.Branch], nmax: int
+    branches: list[analytic.Branch], nmax: int, near: NDArray | None = None
 ) -> list[tuple[str, int, float, complex, tuple[str, ...], float]]:
     """Rows ``(branch, n, k, value, fields, scale)``; ``scale`` is ``|value|``, or for a zero
-    value (the conserved-mass mode) the largest magnitude of the branch's first 10 modes."""
+    value (the conserved-mass mode) the largest magnitude of the branch's first 10 modes.
+
+    ``near`` (the eigenvalues of a shift-invert solve): a branch with a cheap ``estimate``
+    is evaluated exactly only at the modes whose estimate lies within ``10 x`` the matching
+    radius (:data:`MATCH_RTOL`) of one of them -- the other rows could not be matched; the
+    rows kept are those of the whole table (a zero value's ``scale`` then comes from the
+    estimates)."""
     rows = []
     for b in branches:
         n = np.arange(b.n_min, b.n_min + nmax + 1)
         k = analytic.wavenumber(b.family, n)
-        vals = np.asarray(b(k), dtype=complex)
-        head = np.abs(vals[: min(10, vals.size)])
-        fallback = float(np.max(head[np.isfinite(head)], initial=0.0)) or 1.0
+        if near is not None and b.estimate is not None:
+            est = np.asarray(b.estimate(k), dtype=complex)
+            fallback = _fallback_scale(est)
+            vals = np.full(k.shape, np.nan, dtype=complex)
+            scale = np.where(est != 0, np.abs(est), fallback)
+            with np.errstate(invalid="ignore"):
+                rel = np.abs(est[:, None] - near[None, :]) / np.maximum(
+                    scale[:, None], np.abs(near)[None, :])
+            want = np.flatnonzero(np.any(rel <= 10 * MATCH_RTOL, axis=1)[:-1])
+            if want.size:
+                vals[want] = b(k[want])
+        else:
+            vals = np.asarray(b(k), dtype=complex)
+            fallback = _fallback_scale(vals)
         for ni, ki, vi in zip(n[:-1], k[:-1], vals[:-1], strict=True):
-            if not np.isfinite(vi):  # no such mode (shear_minus at k = 0)
+            if not np.isfinite(vi):  # no such mode (shear_minus at k = 0), or not wanted
                 continue
             scale = abs(vi) if vi != 0 else fallback
             for _ in range(b.multiplicity):
@@ -357,11 +379,17 @@ def _analytic_table(
     return rows
 
 
+def _fallback_scale(vals: NDArray) -> float:
+    """The scale of a zero-valued mode: the largest magnitude of the branch's first 10."""
+    head = np.abs(vals[: min(10, vals.size)])
+    return float(np.max(head[np.isfinite(head)], initial=0.0)) or 1.0
+
+
 def _match(
     labels: list[Eigenvalue],
     raw: RawSpectrum,
     table: list[tuple[str, int, float, complex, tuple[str, ...], float]],
-    max_rel: float = 1e-2,
+    max_rel: float | None = None,
 ) -> None:
     """Greedy one-to-one matching of numerical eigenvalues to analytic ``(branch, n)``."""
     if not table:
@@ -379,7 +407,7 @@ def _match(
         fields = set(raw.blocks[raw.block[j]])
         ok = np.array([bool(fields & set(t[4])) for t in table])
         cost[j, ~ok] = np.inf
-    pairs = np.argwhere(cost <= max_rel)
+    pairs = np.argwhere(cost <= (MATCH_RTOL if max_rel is None else max_rel))
     order = np.argsort(cost[pairs[:, 0], pairs[:, 1]], kind="stable")
     used_l, used_a = set(), set()
     # converged eigenvalues take their partners first
@@ -509,7 +537,8 @@ def compute_spectrum(
     if state in ("uniform", "solvent", "shear"):
         branches = analytic.branches(spec, state, base.params, phi0=phi0, c0=c0)
         nt = nmodes_table or (12 if state == "shear" else max(12, M // 3))
-        table = _analytic_table(branches, nt)
+        table = _analytic_table(branches, nt,
+                                near=raw.values if target is not None else None)
         _match(labels, raw, table)
     labels.sort(key=lambda e: (-e.value.real, -abs(e.value.imag)))
     info = {"branches": branches, "n_infinite": raw.n_infinite, "blocks": raw.blocks,

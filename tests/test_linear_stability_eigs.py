@@ -114,6 +114,33 @@ def test_sparse_shift_invert_matches_dense() -> None:
         assert np.min(np.abs(ref - lam)) <= 1e-9 * abs(lam)
 
 
+@pytest.mark.parametrize("model", [1, 3])
+def test_sparse_path_labels_as_the_full_spectrum_at_the_sheared_state(model: int) -> None:
+    """The shift-invert path evaluates the sheared state's 30-digit table only near its
+    eigenvalues (``Branch.estimate``); each eigenvalue gets the same branch, mode and
+    analytic value as in the full spectrum."""
+    M = 32
+    full = compute_spectrum(model, "shear", PARAMS, M, phi0=0.2)
+    ref = {}
+    for e in full.eigenvalues:
+        if e.analytic is not None:
+            ref.setdefault(e.branch, []).append(e)
+    # a target among the slow modes with analytic values (the phase branch's third mode)
+    phase = sorted(ref["phase"], key=lambda e: e.mode)
+    target = phase[min(3, len(phase) - 1)].value * (1 + 1e-3)
+    sparse = compute_spectrum(model, "shear", PARAMS, M, phi0=0.2, target=target, neigs=8)
+    matched = 0
+    for e in sparse.eigenvalues:
+        # (a degenerate eigenvalue, e.g. -1/Lambda1 on tau_xx and tau_zz, has several twins)
+        twins = [f for f in full.eigenvalues
+                 if abs(f.value - e.value) <= 1e-9 * abs(e.value) + 1e-12 * abs(target)]
+        assert twins, e
+        assert (e.branch, e.mode, e.analytic) in [(f.branch, f.mode, f.analytic)
+                                                  for f in twins], e
+        matched += e.analytic is not None
+    assert matched >= 4
+
+
 def test_mixed_form_beats_assembled_fourth_order() -> None:
     """docs/model.md section 8: the assembled fourth-order (flux-form) operator loses accuracy."""
     M = 64

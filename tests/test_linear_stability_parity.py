@@ -79,8 +79,8 @@ def test_halves_carry_the_spectrum_of_the_block(model: int, state: str, M: int) 
 
 @pytest.mark.parametrize("state", ["uniform", "shear"])
 def test_field_parities_and_extended_eigenvectors(state: str) -> None:
-    """``vx`` has the parity opposite to the others'; an eigenvector of a half, extended, is an eigenvector of
-    the block with the half's parity."""
+    """``vx`` has the parity opposite to the others'; an eigenvector of a half, extended, is
+    an eigenvector of the block with the half's parity."""
     import scipy.linalg as sla
 
     from linear_stability.parity import _field_signs
