@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -492,8 +493,12 @@ def compute_spectrum(
     drift_floor: float = 1e-14,
     nmodes_table: int | None = None,
     regularisation: str = "auto",
+    parallel: bool = True,
 ) -> Spectrum:
     """The labelled spectrum (see the module docstring).  Raises ``ValueError`` on bad input.
+
+    ``parallel``: the solves at the drift resolutions ``M2``, ``M3`` run in threads beside
+    the one at ``M`` (same results; ``benchmarks/eigs_benchmark.py --targets``).
 
     ``regularisation`` (``auto``, ``on``, ``off``; :data:`~linear_stability.base_states.
     REGULARISATION`): by default the model as printed (``phi_v = 0``) about states whose
@@ -513,16 +518,22 @@ def compute_spectrum(
     check = DriftCheck(float(drift_rtol), float(drift_floor))
     base = make_base_state(spec, state, params, M, phi0=phi0, c0=c0,
                            regularisation=regularisation)
-    raw = _solve(base, target, neigs, vectors=True)
-    labels = _labels(raw, base, state)
-    names = [e.branch for e in labels]
-    results = []
-    for Mx in extra:  # the drift resolutions: eigenvalues only
+
+    def drift_solve(Mx: int) -> RawSpectrum:  # the drift resolutions: eigenvalues only
         bx = make_base_state(spec, state, params, Mx, phi0=phi0, c0=c0,
                              guess=_interp(base, Mx) if state == "steady" else None,
                              regularisation=regularisation)
-        rawx = _solve(bx, target, None if neigs is None else 2 * neigs, vectors=False)
-        results.append(_drift(raw, rawx, names, check))
+        return _solve(bx, target, None if neigs is None else 2 * neigs, vectors=False)
+
+    # the drift resolutions run in threads beside the solve at M (LAPACK and numpy's loops
+    # release the GIL; the results are the same as in sequence)
+    with ThreadPoolExecutor(max_workers=max(1, len(extra) if parallel else 1)) as pool:
+        pending = [pool.submit(drift_solve, Mx) for Mx in extra] if parallel else []
+        raw = _solve(base, target, neigs, vectors=True)
+        raws = [f.result() for f in pending] if parallel else [drift_solve(Mx) for Mx in extra]
+    labels = _labels(raw, base, state)
+    names = [e.branch for e in labels]
+    results = [_drift(raw, rawx, names, check) for rawx in raws]
     # the worst of the resolutions: a rounding-limited eigenvalue whose error happens to repeat
     # at one resolution does not repeat at two
     drift = np.max([r[0] for r in results], axis=0)
