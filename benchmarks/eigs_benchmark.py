@@ -208,13 +208,15 @@ def bench_targets(M: int, repeat: int) -> list[dict[str, Any]]:
     target under 2 s, for every model and state.  ``cli``: ``biofilm eigs --json`` in a fresh
     interpreter (what a user waits for: start-up and imports included); ``lib``:
     ``compute_spectrum`` in this interpreter (imports and the sympy normal-mode matrices warm,
-    the per-process caches of parameter sets and analytic tables cleared).  Best of
-    ``repeat``, cases interleaved."""
+    the per-process caches of parameter sets and analytic tables cleared; the CLI's default
+    ``workers``).  Best of ``repeat``, cases interleaved."""
     import os
 
+    from biofilm_cli.stability import _default_workers
     from linear_stability.spectrum import compute_spectrum
     from symbolic.parameters import make_parameters
 
+    workers = _default_workers()  # what `biofilm eigs` uses
     P = make_parameters("fig5")
     for m in (1, 2, 3):  # warm-up of this interpreter
         compute_spectrum(m, "shear", P, 16, phi0=0.2)
@@ -237,7 +239,7 @@ def bench_targets(M: int, repeat: int) -> list[dict[str, Any]]:
                 kw = {"target": -1e-3, "neigs": 10} if path == "sparse" else {}
                 _cold()
                 t0 = time.perf_counter()
-                spec = compute_spectrum(model, state, P, M, phi0=0.2, **kw)
+                spec = compute_spectrum(model, state, P, M, phi0=0.2, workers=workers, **kw)
                 dt = time.perf_counter() - t0
                 best[key + ("lib",)] = min(dt, best.get(key + ("lib",), math.inf))
                 conv[key] = sum(e.converged for e in spec.eigenvalues)
@@ -250,7 +252,12 @@ def bench_targets(M: int, repeat: int) -> list[dict[str, Any]]:
 
 def print_targets(rows: list[dict[str, Any]], repeat: int) -> None:
     M = rows[0]["n"]
-    print(f"biofilm eigs at n = {M}, fig5, phi0 = 0.2, commit {_commit()}, best of {repeat}; "
+    import os
+
+    from biofilm_cli.stability import _default_workers
+
+    print(f"biofilm eigs at n = {M}, fig5, phi0 = 0.2, commit {_commit()}, best of {repeat}, "
+          f"{os.cpu_count()} cores, workers = {_default_workers()}; "
           f"targets: full < 5 s, --neigs 10 < 2 s")
     print(f"{'model':>5} {'state':>8} {'full cli':>9} {'full lib':>9} {'conv':>5} "
           f"{'neigs cli':>10} {'neigs lib':>10} {'conv':>5}")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from typing import Any
 
@@ -267,12 +268,15 @@ def cmd_eigs(args: argparse.Namespace) -> int:
     if not 1 <= args.max_rows <= MAX_ROWS_LIMIT:
         raise CLIError(f"--max-rows {args.max_rows} is outside the allowed range "
                        f"[1, {MAX_ROWS_LIMIT}]")
+    workers = args.workers if args.workers is not None else _default_workers()
+    if workers < 1:
+        raise CLIError(f"--workers {workers} is outside the allowed range [1, inf)")
     target = None if args.target is None else _complex(args.target)
     neigs = args.neigs if args.neigs is not None else (10 if target is not None else None)
     try:
         spec = compute_spectrum(args.model, args.state, params, args.n, phi0=args.phi0,
                                 c0=args.c0, target=target, neigs=neigs,
-                                regularisation=args.regularisation)
+                                regularisation=args.regularisation, workers=workers)
     except ValueError as exc:  # the library's names -> the flags
         msg = str(exc)
         for name, flag in (("neigs = ", "--neigs "), ("phi0 = ", "--phi0 "),
@@ -405,11 +409,20 @@ def add_eigs(sub: Any) -> None:
                    "it, 'off' never (not at the solvent state)")
     p.add_argument("--max-rows", type=int, default=40,
                    help="table rows of the text output, in [1, 100000] (default: 40)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="processes/threads for the three resolutions of the drift check, "
+                   f">= 1 (default: min(3, cores) = {_default_workers()}; same result)")
     p.add_argument("--json", action="store_true",
                    help="machine-readable output: every finite eigenvalue")
     p.add_argument("--plot", default=None, metavar="FILE",
                    help="spectrum figure (PDF/PNG; default: none)")
     p.set_defaults(handler=cmd_eigs)
+
+
+def _default_workers() -> int:
+    """One worker per resolution of the drift check (``M``, ``M2``, ``M3``), at most one per
+    core."""
+    return max(1, min(3, os.cpu_count() or 1))
 
 
 def add_verify(sub: Any) -> None:

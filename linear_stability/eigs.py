@@ -27,7 +27,6 @@ once on the equilibrated pencil).
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,8 +38,6 @@ from numpy.typing import NDArray
 
 from linear_stability.operators import UNKNOWNS, Discretisation
 from linear_stability.parity import mirror_halves
-
-_POOL = ThreadPoolExecutor(max_workers=2)
 
 Array = NDArray[np.float64]
 CArray = NDArray[np.complex128]
@@ -147,9 +144,7 @@ def dense_spectrum(
         n_inf_total += n_alg
         if n_alg == idx.size:
             continue
-        # blocks holding the velocity span many decades (viscous ~1e15 vs elastic ~1e-4 modes)
-        wide = "vx" in group and idx.size > 2 * disc.n
-        for parity, lam, Vs, c in _block_parts(Ab, Bb, disc.n, vectors, wide, mirror):
+        for parity, lam, Vs, c in _block_parts(Ab, Bb, disc.n, vectors, mirror):
             vals.append(lam)
             blk.append(np.full(lam.size, ib))
             par.append(np.full(lam.size, parity))
@@ -173,7 +168,7 @@ def dense_spectrum(
     )
 
 
-def _block_parts(Ab: Array, Bb: Array, n: int, vectors: bool, wide: bool, mirror: bool
+def _block_parts(Ab: Array, Bb: Array, n: int, vectors: bool, mirror: bool
                  ) -> list[tuple[int, CArray, CArray | None, Array]]:
     """``(parity, eigenvalues, scaled block vectors, column scaling)`` of one block: its two
     mirror halves (parity +1, -1), or the whole block (parity 0) when it is not symmetric."""
@@ -182,7 +177,7 @@ def _block_parts(Ab: Array, Bb: Array, n: int, vectors: bool, wide: bool, mirror
     Bs = Bb * r[:, None] * c[None, :]
     halves = mirror_halves(As, np.diag(Bb) == 0, n) if mirror and _is_diagonal(Bb) else None
     if halves is None:
-        lam, Vs = _pencil_eigs(As, Bs, Ab, Bb, vectors, wide)
+        lam, Vs = _pencil_eigs(As, Bs, Ab, Bb, vectors)
         return [(0, lam, Vs, c)]
     out = []
     for h in halves:
@@ -191,28 +186,26 @@ def _block_parts(Ab: Array, Bb: Array, n: int, vectors: bool, wide: bool, mirror
         Ah = h.reduce(As)
         lam, Vs = _pencil_eigs(Ah, h.reduce_diagonal(Bs),
                                Ah / (r[h.lr][:, None] * c[h.cr][None, :]),
-                               h.reduce_diagonal(Bb), vectors, wide)
+                               h.reduce_diagonal(Bb), vectors)
         out.append((h.parity, lam, None if Vs is None else h.extend(Vs, Ab.shape[0]), c))
     return out
 
 
-def _pencil_eigs(As: Array, Bs: Array, Ab: Array, Bb: Array, vectors: bool, wide: bool
+def _pencil_eigs(As: Array, Bs: Array, Ab: Array, Bb: Array, vectors: bool
                  ) -> tuple[CArray, CArray | None]:
     """Finite eigenvalues (and vectors in the scaling of ``As, Bs``) of a block pencil given in
     its equilibrated (``As, Bs``) and natural (``Ab, Bb``) scalings, ``B`` diagonal or not.
 
     QZ's normwise backward error is relative to the scaled pencil, so when the eigenvalues
-    span many decades (``wide``: the velocity blocks) the ones above the largest gap are taken
-    from a second solve in the natural (mass-balanced) scaling, run concurrently (LAPACK
-    releases the GIL)."""
+    span many decades (a gap wider than ``1e6``: the velocity blocks, viscous ~1e15 against
+    elastic ~1e-4) the ones above the largest gap are taken from a second solve in the
+    natural (mass-balanced) scaling.  (In sequence: scipy's QZ holds the GIL.)"""
     n_alg = int(np.sum(np.abs(np.diag(Bb)) == 0.0)) if _is_diagonal(Bb) else _rank_deficit(Bb)
-    second = _POOL.submit(_qz_block, Ab, Bb, n_alg, False, "mass") if wide else None
     lam, Vs, _ = _qz_block(As, Bs, n_alg, vectors, scaling="none")
     gap = _largest_gap(lam)
     if gap is None:
         return lam, Vs
-    lam2 = (second.result() if second is not None
-            else _qz_block(Ab, Bb, n_alg, False, scaling="mass"))[0]
+    lam2 = _qz_block(Ab, Bb, n_alg, False, scaling="mass")[0]
     lo, hi = np.abs(lam) <= gap, np.abs(lam2) > gap
     if Vs is None:
         return np.concatenate([lam[lo], lam2[hi]]), None
@@ -402,5 +395,8 @@ def _arnoldi(Ab: Array, Bb: Array, sigma: complex, k: int, tol: float
     n = As.shape[0]
     op = spla.LinearOperator(As.shape, matvec=matvec, dtype=dtype)
     ncv = min(n - 1, max(2 * k + 1, 40))
-    theta, V = spla.eigs(op, k=k, which="LM", tol=tol, ncv=ncv)
+    # a fixed start vector: ARPACK's own is drawn from a generator that persists between
+    # calls, so the last digits would depend on what ran before (and in which thread)
+    v0 = np.random.default_rng(0).standard_normal(n).astype(dtype)
+    theta, V = spla.eigs(op, k=k, which="LM", tol=tol, ncv=ncv, v0=v0)
     return sigma + 1.0 / theta, V, c

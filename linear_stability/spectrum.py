@@ -25,14 +25,17 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Mapping
-from concurrent.futures import ThreadPoolExecutor
+import multiprocessing
+from collections.abc import Iterator, Mapping
+from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 
 from linear_stability import analytic
 from linear_stability.base_states import STATES, BaseState, make_base_state
@@ -493,12 +496,15 @@ def compute_spectrum(
     drift_floor: float = 1e-14,
     nmodes_table: int | None = None,
     regularisation: str = "auto",
-    parallel: bool = True,
+    workers: int = 1,
 ) -> Spectrum:
     """The labelled spectrum (see the module docstring).  Raises ``ValueError`` on bad input.
 
-    ``parallel``: the solves at the drift resolutions ``M2``, ``M3`` run in threads beside
-    the one at ``M`` (same results; ``benchmarks/eigs_benchmark.py --targets``).
+    ``workers`` (>= 1): with more than one, up to ``workers - 1`` of the drift resolutions
+    ``M2``, ``M3`` are solved beside the solve at ``M`` and the analytic table: in forked
+    processes for the dense QZ path (scipy's QZ holds the GIL), in threads for the
+    shift-invert one.  Same results as ``workers = 1`` (in sequence, the default: safe under
+    any scheduler); the gain is in ``benchmarks/eigs_benchmark.py --targets``.
 
     ``regularisation`` (``auto``, ``on``, ``off``; :data:`~linear_stability.base_states.
     REGULARISATION`): by default the model as printed (``phi_v = 0``) about states whose
@@ -513,25 +519,31 @@ def compute_spectrum(
     M2 = check_resolution(M2 if M2 is not None else int(round(1.5 * M)), "M2")
     M3 = check_resolution(M3 if M3 is not None else int(round(1.25 * M)), "M3") if M3 != 0 else 0
     extra = [M2] + ([M3] if M3 and M3 not in (M, M2) else [])
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers = {workers!r} is outside the allowed range [1, inf)")
     if target is not None and neigs is not None and neigs < 1:
         raise ValueError(f"neigs = {neigs} is outside the allowed range [1, inf)")
     check = DriftCheck(float(drift_rtol), float(drift_floor))
     base = make_base_state(spec, state, params, M, phi0=phi0, c0=c0,
                            regularisation=regularisation)
 
-    def drift_solve(Mx: int) -> RawSpectrum:  # the drift resolutions: eigenvalues only
-        bx = make_base_state(spec, state, params, Mx, phi0=phi0, c0=c0,
-                             guess=_interp(base, Mx) if state == "steady" else None,
-                             regularisation=regularisation)
-        return _solve(bx, target, None if neigs is None else 2 * neigs, vectors=False)
-
-    # the drift resolutions run in threads beside the solve at M (LAPACK and numpy's loops
-    # release the GIL; the results are the same as in sequence)
-    with ThreadPoolExecutor(max_workers=max(1, len(extra) if parallel else 1)) as pool:
-        pending = [pool.submit(drift_solve, Mx) for Mx in extra] if parallel else []
+    jobs = [(spec, state, params, Mx, phi0, c0,
+             _interp(base, Mx) if state == "steady" else None, regularisation, target,
+             None if neigs is None else 2 * neigs) for Mx in extra]
+    branches: list[analytic.Branch] = []
+    table = None
+    with _drift_pool(workers, target is None) as pool, \
+            threadpool_limits(limits=1 if workers > 1 else None):
+        pending = [pool.submit(_drift_solve, *job) for job in jobs[: workers - 1]]
         raw = _solve(base, target, neigs, vectors=True)
-        raws = [f.result() for f in pending] if parallel else [drift_solve(Mx) for Mx in extra]
-    labels = _labels(raw, base, state)
+        labels = _labels(raw, base, state)
+        if state in ("uniform", "solvent", "shear"):
+            branches = analytic.branches(spec, state, base.params, phi0=phi0, c0=c0)
+            nt = nmodes_table or (12 if state == "shear" else max(12, M // 3))
+            table = _analytic_table(branches, nt,
+                                    near=raw.values if target is not None else None)
+        raws = [_drift_solve(*job) for job in jobs[len(pending):]]
+        raws = [f.result() for f in pending] + raws
     names = [e.branch for e in labels]
     results = [_drift(raw, rawx, names, check) for rawx in raws]
     # the worst of the resolutions: a rounding-limited eigenvalue whose error happens to repeat
@@ -544,12 +556,7 @@ def compute_spectrum(
     for e, d, da, iv, c in zip(labels, drift, absdrift, inv, conv, strict=True):
         e.drift, e.drift_abs, e.inverse_drift = float(d), float(da), float(iv)
         e.converged = bool(c)
-    branches: list[analytic.Branch] = []
-    if state in ("uniform", "solvent", "shear"):
-        branches = analytic.branches(spec, state, base.params, phi0=phi0, c0=c0)
-        nt = nmodes_table or (12 if state == "shear" else max(12, M // 3))
-        table = _analytic_table(branches, nt,
-                                near=raw.values if target is not None else None)
+    if table is not None:
         _match(labels, raw, table)
     labels.sort(key=lambda e: (-e.value.real, -abs(e.value.imag)))
     info = {"branches": branches, "n_infinite": raw.n_infinite, "blocks": raw.blocks,
@@ -558,6 +565,42 @@ def compute_spectrum(
                             "rtol": check.rtol, "safety": check.safety,
                             "floor_rtol": check.floor_rtol, "floors": floors}}
     return Spectrum(spec.number, state, M, M2, labels, base, base.params, info)
+
+
+def _drift_solve(spec: ModelSpec, state: str, params: Mapping[str, Any], Mx: int,
+                 phi0: float | None, c0: float | None, guess: NDArray | None,
+                 regularisation: str, target: complex | None, neigs: int | None
+                 ) -> RawSpectrum:
+    """The eigenvalues (no vectors) at a drift resolution ``Mx`` (a module-level function: it
+    runs in a worker process), with one BLAS thread (the workers share the cores)."""
+    with threadpool_limits(limits=1):
+        bx = make_base_state(spec, state, params, Mx, phi0=phi0, c0=c0, guess=guess,
+                             regularisation=regularisation)
+        return _solve(bx, target, neigs, vectors=False)
+
+
+@contextlib.contextmanager
+def _drift_pool(workers: int, dense: bool) -> Iterator[Executor]:
+    """``workers - 1`` processes (``fork``: the children start with this interpreter's imports
+    and caches; the dense path) or threads (the shift-invert path, whose sparse LU and
+    Arnoldi release the GIL); none for ``workers = 1`` or where ``fork`` is unavailable."""
+    n = workers - 1
+    if n >= 1 and dense and "fork" in multiprocessing.get_all_start_methods():
+        pool: Executor = ProcessPoolExecutor(max_workers=n,
+                                             mp_context=multiprocessing.get_context("fork"))
+    elif n >= 1:
+        pool = ThreadPoolExecutor(max_workers=n)
+    else:
+        pool = _Inline()
+    with pool:
+        yield pool
+
+
+class _Inline(Executor):
+    """An executor that runs nothing (``workers = 1``: every job runs in the caller)."""
+
+    def submit(self, fn: Any, /, *args: Any, **kwargs: Any) -> Any:  # pragma: no cover
+        raise RuntimeError("no workers")
 
 
 def _interp(base: BaseState, M2: int) -> NDArray:

@@ -185,3 +185,21 @@ def test_bad_input_names_the_parameter(kwargs: dict, match: str) -> None:
     kw = {"M": 16, **kwargs}
     with pytest.raises(ValueError, match=match):
         compute_spectrum(2, params=PARAMS, **kw)
+
+
+@pytest.mark.parametrize("state, target", [("shear", None), ("uniform", None),
+                                           ("shear", -1e-3)])
+def test_workers_give_the_same_spectrum(state: str, target: float | None) -> None:
+    """The drift resolutions solved in worker processes (dense) or threads (shift-invert)
+    give bit for bit the spectrum of the sequential solve."""
+    kw = {"target": target, "neigs": 6} if target is not None else {}
+    runs = [compute_spectrum(1, state, PARAMS, 24, phi0=0.2, workers=w, **kw) for w in (1, 3)]
+    a, b = ([(e.value, e.branch, e.mode, e.analytic, e.drift, e.converged)
+             for e in s.eigenvalues] for s in runs)
+    assert a == b and len(a) > 0
+
+
+@pytest.mark.parametrize("bad", [0, -1, 1.5, True])
+def test_workers_out_of_range(bad: object) -> None:
+    with pytest.raises(ValueError, match="workers"):
+        compute_spectrum(2, "uniform", PARAMS, 16, phi0=0.2, workers=bad)
