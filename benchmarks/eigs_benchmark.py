@@ -166,6 +166,17 @@ CLI_CASES = (("2", "uniform", "64"), ("2", "shear", "64"), ("1", "shear", "64"),
              ("2", "uniform", "128"), ("2", "shear", "128"))
 
 
+def _timed_cli(argv: list[str], env: dict[str, str], name: str) -> float:
+    """Wall seconds of ``biofilm ARGV`` in a fresh interpreter (raises if it fails)."""
+    t0 = time.perf_counter()
+    res = subprocess.run([sys.executable, "-m", "biofilm_cli", *argv], env=env,
+                         capture_output=True, text=True, timeout=1200)
+    dt = time.perf_counter() - t0
+    if res.returncode != 0:
+        raise RuntimeError(f"{name}: biofilm {' '.join(argv)}: {res.stderr[-300:]}")
+    return dt
+
+
 def bench_cli(before: str, repeat: int) -> list[dict[str, Any]]:
     """``biofilm eigs ... --json`` as a user runs it (a fresh interpreter: imports, sympy
     derivations and all), from the checkout ``before`` (e.g. ``git archive COMMIT | tar -x -C
@@ -180,16 +191,12 @@ def bench_cli(before: str, repeat: int) -> list[dict[str, Any]]:
             for name, root in roots.items():
                 env = dict(os.environ, PYTHONPATH=root, OMP_NUM_THREADS="1")
                 argv = ["eigs", "--model", case[0], "--state", case[1], "--n", case[2], "--json"]
-                t0 = time.perf_counter()
-                res = subprocess.run([sys.executable, "-m", "biofilm_cli", *argv], env=env,
-                                     capture_output=True, text=True, timeout=1200)
-                dt = time.perf_counter() - t0
-                if res.returncode != 0:
-                    raise RuntimeError(f"{name}: biofilm {' '.join(argv)}: {res.stderr[-300:]}")
+                dt = _timed_cli(argv, env, name)
                 best[case, name] = min(dt, best.get((case, name), math.inf))
     return [{"model": int(c[0]), "state": c[1], "n": int(c[2]), "before_s": best[c, "before"],
              "now_s": best[c, "now"], "ratio": best[c, "before"] / best[c, "now"]}
             for c in CLI_CASES]
+
 
 TARGET_CASES = tuple((m, s) for m in (1, 2, 3) for s in ("uniform", "shear"))
 SPARSE_ARGS = ("--target=-1e-3", "--neigs", "10")
@@ -228,12 +235,7 @@ def bench_targets(M: int, repeat: int) -> list[dict[str, Any]]:
             for path in ("full", "sparse"):
                 argv = ["eigs", "--preset", "fig5", "--model", str(model), "--state", state,
                         "--n", str(M), "--json", *(SPARSE_ARGS if path == "sparse" else ())]
-                t0 = time.perf_counter()
-                res = subprocess.run([sys.executable, "-m", "biofilm_cli", *argv], env=env,
-                                     capture_output=True, text=True, timeout=1200)
-                dt = time.perf_counter() - t0
-                if res.returncode != 0:
-                    raise RuntimeError(f"biofilm {' '.join(argv)}: {res.stderr[-300:]}")
+                dt = _timed_cli(argv, env, "now")
                 key = (model, state, path)
                 best[key + ("cli",)] = min(dt, best.get(key + ("cli",), math.inf))
                 kw = {"target": -1e-3, "neigs": 10} if path == "sparse" else {}
