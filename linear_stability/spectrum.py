@@ -29,7 +29,13 @@ import contextlib
 import math
 import multiprocessing
 from collections.abc import Iterator, Mapping
-from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import (
+    BrokenExecutor,
+    Executor,
+    Future,
+    ProcessPoolExecutor,
+    ThreadPoolExecutor,
+)
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -543,7 +549,7 @@ def compute_spectrum(
             table = _analytic_table(branches, nt,
                                     near=raw.values if target is not None else None)
         raws = [_drift_solve(*job) for job in jobs[len(pending):]]
-        raws = [f.result() for f in pending] + raws
+        raws = [_result(f, job) for f, job in zip(pending, jobs, strict=False)] + raws
     names = [e.branch for e in labels]
     results = [_drift(raw, rawx, names, check) for rawx in raws]
     # the worst of the resolutions: a rounding-limited eigenvalue whose error happens to repeat
@@ -577,6 +583,15 @@ def _drift_solve(spec: ModelSpec, state: str, params: Mapping[str, Any], Mx: int
         bx = make_base_state(spec, state, params, Mx, phi0=phi0, c0=c0, guess=guess,
                              regularisation=regularisation)
         return _solve(bx, target, neigs, vectors=False)
+
+
+def _result(future: Future, job: tuple) -> RawSpectrum:
+    """A worker's result; a worker that died (killed, out of memory: the pool is broken) is
+    replaced by the same solve in this process (the same result)."""
+    try:
+        return future.result()
+    except BrokenExecutor:
+        return _drift_solve(*job)
 
 
 @contextlib.contextmanager

@@ -203,3 +203,25 @@ def test_workers_give_the_same_spectrum(state: str, target: float | None) -> Non
 def test_workers_out_of_range(bad: object) -> None:
     with pytest.raises(ValueError, match="workers"):
         compute_spectrum(2, "uniform", PARAMS, 16, phi0=0.2, workers=bad)
+
+
+def test_a_worker_that_dies_is_replaced_in_process(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A drift worker killed mid-solve (here: it exits) breaks the pool; the solve is redone
+    in the calling process and the spectrum is that of the sequential run."""
+    import os
+
+    from linear_stability import spectrum
+
+    parent = os.getpid()
+    real = spectrum._solve
+
+    def dying(*args, **kwargs):  # (the forked worker inherits the patched module)
+        if os.getpid() != parent:
+            os._exit(3)
+        return real(*args, **kwargs)
+
+    ref = compute_spectrum(2, "uniform", PARAMS, 24, phi0=0.2, workers=1)
+    monkeypatch.setattr(spectrum, "_solve", dying)
+    got = compute_spectrum(2, "uniform", PARAMS, 24, phi0=0.2, workers=3)
+    assert [(e.value, e.converged) for e in got.eigenvalues] == [
+        (e.value, e.converged) for e in ref.eigenvalues]
