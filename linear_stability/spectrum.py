@@ -28,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import math
 import multiprocessing
+import sys
 from collections.abc import Iterator, Mapping
 from concurrent.futures import (
     BrokenExecutor,
@@ -597,10 +598,11 @@ def _result(future: Future, job: tuple) -> RawSpectrum:
 @contextlib.contextmanager
 def _drift_pool(workers: int, dense: bool) -> Iterator[Executor]:
     """``workers - 1`` processes (``fork``: the children start with this interpreter's imports
-    and caches; the dense path) or threads (the shift-invert path, whose sparse LU and
-    Arnoldi release the GIL); none for ``workers = 1`` or where ``fork`` is unavailable."""
+    and caches; the dense path, on Linux) or threads (the shift-invert path, whose sparse LU
+    and Arnoldi release the GIL, and elsewhere); none for ``workers = 1``."""
     n = workers - 1
-    if n >= 1 and dense and "fork" in multiprocessing.get_all_start_methods():
+    # fork only on Linux (macOS offers it, but its system frameworks are not fork-safe)
+    if n >= 1 and dense and sys.platform.startswith("linux"):
         pool: Executor = ProcessPoolExecutor(max_workers=n,
                                              mp_context=multiprocessing.get_context("fork"))
     elif n >= 1:
