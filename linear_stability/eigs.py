@@ -149,11 +149,7 @@ def dense_spectrum(
             blk.append(np.full(lam.size, ib))
             par.append(np.full(lam.size, parity))
             if vectors:
-                Vu = Vs * c[:, None]
-                full = np.zeros((disc.size, lam.size), dtype=complex)
-                full[idx] = Vu / np.linalg.norm(Vu, axis=0, keepdims=True)
-                sfull = np.zeros((disc.size, lam.size), dtype=complex)
-                sfull[idx] = Vs / np.linalg.norm(Vs, axis=0, keepdims=True)
+                full, sfull = _embed(Vs, c, idx, disc.size)
                 vecs.append(full)
                 svecs.append(sfull)
     values = np.concatenate(vals) if vals else np.zeros(0, dtype=complex)
@@ -168,14 +164,33 @@ def dense_spectrum(
     )
 
 
-def _block_parts(Ab: Array, Bb: Array, n: int, vectors: bool, mirror: bool
-                 ) -> list[tuple[int, CArray, CArray | None, Array]]:
-    """``(parity, eigenvalues, scaled block vectors, column scaling)`` of one block: its two
-    mirror halves (parity +1, -1), or the whole block (parity 0) when it is not symmetric."""
+def _embed(Vs: CArray, c: Array, idx: NDArray[np.int_], size: int) -> tuple[CArray, CArray]:
+    """A block's eigenvectors (in its equilibrated variables, column scaling ``c``) as unit
+    vectors of all ``size`` unknowns: in the original variables and in the equilibrated ones."""
+    Vu = Vs * c[:, None]
+    full = np.zeros((size, Vs.shape[1]), dtype=complex)
+    full[idx] = Vu / np.linalg.norm(Vu, axis=0, keepdims=True)
+    sfull = np.zeros((size, Vs.shape[1]), dtype=complex)
+    sfull[idx] = Vs / np.linalg.norm(Vs, axis=0, keepdims=True)
+    return full, sfull
+
+
+def _equilibrated_halves(Ab: Array, Bb: Array, n: int, mirror: bool
+                         ) -> tuple[Array, Array, Array, Array, list | None]:
+    """``(r, c, As, Bs, halves)``: the equilibrated block and its mirror halves
+    (:func:`~linear_stability.parity.mirror_halves`; ``None`` when not split)."""
     r, c = equilibrate(Ab, Bb)
     As = Ab * r[:, None] * c[None, :]
     Bs = Bb * r[:, None] * c[None, :]
     halves = mirror_halves(As, np.diag(Bb) == 0, n) if mirror and _is_diagonal(Bb) else None
+    return r, c, As, Bs, halves
+
+
+def _block_parts(Ab: Array, Bb: Array, n: int, vectors: bool, mirror: bool
+                 ) -> list[tuple[int, CArray, CArray | None, Array]]:
+    """``(parity, eigenvalues, scaled block vectors, column scaling)`` of one block: its two
+    mirror halves (parity +1, -1), or the whole block (parity 0) when it is not symmetric."""
+    r, c, As, Bs, halves = _equilibrated_halves(Ab, Bb, n, mirror)
     if halves is None:
         lam, Vs = _pencil_eigs(As, Bs, Ab, Bb, vectors)
         return [(0, lam, Vs, c)]
@@ -333,11 +348,7 @@ def eigs_near(
         else:
             parts = _arnoldi_parts(Ab, Bb, disc.n, sigma, k, tol, mirror)
         for parity, lam, Vs_b, c in parts:
-            Vu_b = Vs_b * c[:, None]
-            full = np.zeros((disc.size, lam.size), dtype=complex)
-            full[idx] = Vu_b / np.linalg.norm(Vu_b, axis=0, keepdims=True)
-            sfull = np.zeros((disc.size, lam.size), dtype=complex)
-            sfull[idx] = Vs_b / np.linalg.norm(Vs_b, axis=0, keepdims=True)
+            full, sfull = _embed(Vs_b, c, idx, disc.size)
             vals.append(np.asarray(lam, dtype=complex))
             vecs.append(full)
             svecs.append(sfull)
@@ -360,10 +371,7 @@ def _arnoldi_parts(Ab: Array, Bb: Array, n: int, sigma: complex, k: int, tol: fl
                    mirror: bool) -> list[tuple[int, CArray, CArray, Array]]:
     """Shift-invert Arnoldi on one block, or on each of its mirror halves (as
     :func:`_block_parts`)."""
-    r, c = equilibrate(Ab, Bb)
-    As = Ab * r[:, None] * c[None, :]
-    Bs = Bb * r[:, None] * c[None, :]
-    halves = mirror_halves(As, np.diag(Bb) == 0, n) if mirror and _is_diagonal(Bb) else None
+    _, c, As, Bs, halves = _equilibrated_halves(Ab, Bb, n, mirror)
     out = []
     for h in (None,) if halves is None else halves:
         Ah, Bh = (As, Bs) if h is None else (h.reduce(As), h.reduce(Bs))

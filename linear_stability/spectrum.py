@@ -400,7 +400,7 @@ def _match(
     labels: list[Eigenvalue],
     raw: RawSpectrum,
     table: list[tuple[str, int, float, complex, tuple[str, ...], float]],
-    max_rel: float | None = None,
+    max_rel: float = MATCH_RTOL,
 ) -> None:
     """Greedy one-to-one matching of numerical eigenvalues to analytic ``(branch, n)``."""
     if not table:
@@ -418,7 +418,7 @@ def _match(
         fields = set(raw.blocks[raw.block[j]])
         ok = np.array([bool(fields & set(t[4])) for t in table])
         cost[j, ~ok] = np.inf
-    pairs = np.argwhere(cost <= (MATCH_RTOL if max_rel is None else max_rel))
+    pairs = np.argwhere(cost <= max_rel)
     order = np.argsort(cost[pairs[:, 0], pairs[:, 1]], kind="stable")
     used_l, used_a = set(), set()
     # converged eigenvalues take their partners first
@@ -541,7 +541,8 @@ def compute_spectrum(
     table = None
     with _drift_pool(workers, target is None) as pool, \
             threadpool_limits(limits=1 if workers > 1 else None):
-        pending = [pool.submit(_drift_solve, *job) for job in jobs[: workers - 1]]
+        pending = [] if pool is None else [pool.submit(_drift_solve, *job)
+                                           for job in jobs[: workers - 1]]
         raw = _solve(base, target, neigs, vectors=True)
         labels = _labels(raw, base, state)
         if state in ("uniform", "solvent", "shear"):
@@ -596,28 +597,22 @@ def _result(future: Future, job: tuple) -> RawSpectrum:
 
 
 @contextlib.contextmanager
-def _drift_pool(workers: int, dense: bool) -> Iterator[Executor]:
+def _drift_pool(workers: int, dense: bool) -> Iterator[Executor | None]:
     """``workers - 1`` processes (``fork``: the children start with this interpreter's imports
     and caches; the dense path, on Linux) or threads (the shift-invert path, whose sparse LU
-    and Arnoldi release the GIL, and elsewhere); none for ``workers = 1``."""
+    and Arnoldi release the GIL, and elsewhere); ``None`` for ``workers = 1``."""
     n = workers - 1
+    if n < 1:
+        yield None
+        return
     # fork only on Linux (macOS offers it, but its system frameworks are not fork-safe)
-    if n >= 1 and dense and sys.platform.startswith("linux"):
+    if dense and sys.platform.startswith("linux"):
         pool: Executor = ProcessPoolExecutor(max_workers=n,
                                              mp_context=multiprocessing.get_context("fork"))
-    elif n >= 1:
-        pool = ThreadPoolExecutor(max_workers=n)
     else:
-        pool = _Inline()
+        pool = ThreadPoolExecutor(max_workers=n)
     with pool:
         yield pool
-
-
-class _Inline(Executor):
-    """An executor that runs nothing (``workers = 1``: every job runs in the caller)."""
-
-    def submit(self, fn: Any, /, *args: Any, **kwargs: Any) -> Any:  # pragma: no cover
-        raise RuntimeError("no workers")
 
 
 def _interp(base: BaseState, M2: int) -> NDArray:
