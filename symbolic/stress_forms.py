@@ -19,8 +19,13 @@ Regularised form (``regularised=True``, the solver's; docs/model.md section 9): 
 per-biomass stress is reconstructed as ``tau = tau_n phi/(phi^2 + phi_v^2)`` wherever the
 equations need it, so the stress flux is ``(phi ve) tau`` (the biomass flux times the
 reconstructed stress: ``tau_n = k phi`` is carried exactly like ``k phi`` as ``phi_v -> 0``),
-the stretching rate is ``e = d_y`` of that velocity, and model 3's drift is
-``phi_y tau`` (``= (phi_y/phi) tau_n``).
+the stretching rate is ``e = d_y`` of that velocity, and model 3's diffusive flux is
+``phi d_y tau`` (``= d_y tau_n - (phi_y/phi) tau_n`` without the regularisation).  Written
+so, the regularised flux degenerates with the biomass, as the exact one does: where ``phi <<
+phi_v`` it is ``~ phi d_y(phi tau_n)/phi_v^2``, so no network stress diffuses into the solvent.
+(The expanded ``d_y tau_n - phi_y tau`` is the same for ``phi >> phi_v`` but is ``d_y tau_n``
+where ``phi << phi_v``: network stress would diffuse freely into the pure solvent, where the
+shear turns ``tau_n,yy`` into ``tau_n,xy``, and back into the biofilm.)
 """
 
 from __future__ import annotations
@@ -86,16 +91,17 @@ def _conservative(spec: ModelSpec, closure_modulus: str | None,
     sources: dict[str, sp.Expr] = {}
     rhs: dict[str, sp.Expr] = {}
     for cmp, (i, j) in index.items():
-        r = sp.expand(rhs_m[i, j].xreplace({ve: v_stress}).doit())
+        r = rhs_m[i, j].xreplace({ve: v_stress}).doit()
         fl = v_stress * tn[cmp]
         if spec.stress_diffusion:
-            # lambda3/lambda1 d_y(d_y tau_n - (phi_y/phi) tau_n) (2.62); phi_y tau regularised
-            dflux = sp.diff(tn[cmp], y) - sp.diff(phi, y) * tau[cmp]
+            # lambda3/lambda1 d_y(phi d_y(tau_n/phi)) (2.62) = d_y(d_y tau_n - (phi_y/phi) tau_n);
+            # regularised with the reconstructed tau: the flux phi d_y tau degenerates with phi
+            dflux = phi * sp.diff(tau[cmp], y)
             r = r + P.Lambda3 / P.Lambda1 * sp.diff(dflux, y)
             fl = fl - P.Lambda3 / P.Lambda1 * dflux
         fluxes[cmp] = fl
         rhs[cmp] = r
-        sources[cmp] = sp.expand(r + sp.diff(fl, y))
+        sources[cmp] = r + sp.diff(fl, y)
     return ConservativeStress(fields=tn, stress_velocity=v_stress, per_biomass=tau,
                               fluxes=fluxes, sources=sources, rhs=rhs)
 

@@ -207,3 +207,20 @@ def closure_positive(state: dict[str, sp.Expr], G: float, nodes: np.ndarray) -> 
     d1 = v["tau_xx"] + G
     d2 = d1 * (v["tau_yy"] + G) - v["tau_xy"] ** 2
     return bool(np.all(d1 > 0) and np.all(d2 > 0) and np.all(v["tau_zz"] + G > 0))
+
+
+@cache
+def conservative_time_derivatives(number: int, regularised: bool = False
+                                  ) -> dict[str, sp.Expr]:
+    """``{tau_ij: d_t tau_n,ij}`` of the conservative stress ``tau_n = phi tau`` of model
+    ``number`` (:func:`symbolic.stress_forms.conservative_stress`, (3.4)/(2.62), regularised
+    with ``phi_v`` if ``regularised``) in pointwise symbols, with ``tau_n`` written as ``phi``
+    times the model's ``tau_ij`` field: a state gives ``tau_ij`` and the solver stores ``phi
+    tau_ij``.  ``ve`` is the symbolic stress velocity (no ``ve`` symbol is left)."""
+    from symbolic.stress_forms import conservative_stress
+
+    cons = conservative_stress(number, regularised=regularised)
+    F = md.field_functions()
+    phi = F["phi"]
+    sub = {cons.fields[c]: phi * F[c] for c in cons.fields}
+    return {c: pointwise(cons.rhs[c].xreplace(sub).doit()) for c in cons.fields}

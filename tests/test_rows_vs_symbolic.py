@@ -238,3 +238,33 @@ def test_regularised_stress_velocity_equals_the_symbolic_cutoff(model, state):
     for name in STRESS:
         e = dt[name]
         assert relative_error(dX[pb.slices[name]], e) < row_tolerance(model, name), name
+
+
+def thin_state(state: dict[str, sp.Expr]) -> dict[str, sp.Expr]:
+    """The fixture's state with a biomass that falls to ``5e-4`` at ``y = 1``, far below the
+    ``phi_v = 0.2`` of :func:`test_regularised_conservative_stress_rows`: the regime of the
+    solvent above a biofilm front, where a regularised term must still degenerate with
+    ``phi``."""
+    return {**state, "phi": sp.Float(0.1005) + sp.Float(0.1) * sp.cos(pi * y)}
+
+
+@pytest.mark.parametrize("thin", [False, True], ids=["phi~phi_v", "phi<<phi_v"])
+@pytest.mark.parametrize("model", [1, 2, 3])
+def test_regularised_conservative_stress_rows(model, thin, state):
+    """The ``tau_n`` rows with ``phi_v > 0`` equal the regularised conservative stress of
+    :func:`symbolic.stress_forms.conservative_stress` (``regularised=True``): the stress
+    velocity ``ve phi^2/(phi^2 + phi_v^2)``, the reconstruction ``tau = tau_n phi/(phi^2 +
+    phi_v^2)`` (also in model 1's closure) and model 3's degenerate flux ``phi d_y tau``, at a
+    state where ``phi ~ phi_v`` and at one that reaches ``phi << phi_v``.  (With ``phi_v = 0``
+    only, the rows could not tell a regularisation that leaks into the solvent from one that
+    does not: the test of the fixture's phi_v = 0 rows above.)"""
+    phi_v = 0.2
+    st = thin_state(state) if thin else state
+    pb = problem(model, "tau_n", phi_v=phi_v)
+    X = stored_state(pb, st, "tau_n")
+    dX = solver_time_derivative(pb, X)
+    params = {**sr.PARAMS, "phi_v": phi_v}
+    exp = sr.evaluate_all(sr.conservative_time_derivatives(model, True), st, pb.y, params)
+    for name in STRESS:
+        err = relative_error(dX[pb.slices[name]], exp[name])
+        assert err < row_tolerance(model, name, "tau_n"), (name, err)

@@ -3,7 +3,7 @@
 The equations are :func:`symbolic.stress_forms.conservative_stress` (regularised), in flux form
 
     d_t tau_n = -d_y(ve_c tau_n) + P(y) tau_n - tau_n/Lambda1 + gt tau_n + phi S
-                [+ (Lambda3/Lambda1) d_y(d_y tau_n - phi_y tau)]                      (model 3)
+                [+ (Lambda3/Lambda1) d_y(phi d_y tau)]                                (model 3)
 
 with ``ve_c = ve phi^2/(phi^2 + phi_v^2)`` (so ``ve_c tau_n = (phi ve) tau``, the discrete
 biomass flux times the reconstructed stress ``tau = r tau_n``, ``r = phi/(phi^2 + phi_v^2)``),
@@ -15,13 +15,21 @@ tau_yy)``
 
 (rotation and stretching: :func:`~spectral.biofilm.terms.rotation_matrix`,
 :func:`~spectral.biofilm.terms.stress_source`).  Every term linear in the stress is implicit:
-``L`` holds the block ``B = diag(ve_c) D + diag(e + 1/Lambda1 - gt) [- (Lambda3/Lambda1) D Z (D -
-diag(phi_y r))]`` for each component and ``-P`` between the three coupled ones, coefficients
+``L`` holds the block ``B = diag(ve_c) D + diag(e + 1/Lambda1 - gt) [- (Lambda3/Lambda1) D Z
+diag(phi) D diag(r)]`` for each component and ``-P`` between the three coupled ones, coefficients
 from the step's new ``phi, c, vx`` by default (``stress_coefficients``); they share one
 ``3n x 3n`` block, block tridiagonal (``P`` has zero corners), factorised by block
 elimination (:class:`CoupledFactorization`; its timing against the dense LU:
 benchmarks/README.md, "fig1: three models").
 At the walls ``ve_c = 0`` and ``Z`` zeroes model 3's diffusive flux (``tau_y = 0``, (4.16)).
+
+Model 3's diffusion: the flux of (2.62), ``phi d_y(tau_n/phi)``, is regularised as ``phi d_y
+tau`` with the reconstructed ``tau = r tau_n`` (``phi`` clipped into ``[0, 1)``, as in every
+coefficient that must not change sign), so it degenerates with the biomass like the exact
+flux: no network stress diffuses into the pure solvent.  The expanded ``d_y tau_n - phi_y r
+tau_n`` that this replaces equals it where ``phi >> phi_v`` but is ``d_y tau_n`` where ``phi <<
+phi_v``; on fig6, model 3, it carried ``phi tau_xx ~ 1.8`` into the solvent by t = 20 (the
+test: tests/test_stress_solvent.py).
 
 Transport: ``d_y(ve_c tau_n)`` is collocated as ``ve_c d_y tau_n + e tau_n`` (``e = D ve_c``),
 not as ``D (ve_c tau_n)``.  The two are equal for resolved fields; at the contact line, where
@@ -64,17 +72,24 @@ def coupling(gdot: Array, e: Array, a: float) -> Array:
     return P
 
 
+#: model 3's diffusion of :func:`component_block`: ``(kappa, q, r)``, ``kappa =
+#: Lambda3/Lambda1``, ``q`` the (clipped) ``phi`` of the flux ``q d_y(r tau_n)``, ``r`` the
+#: reconstruction
+Diffusion = tuple[float, Array, Array]
+
+
 def component_block(D: Array, DZ: Array, ve_c: Array, e: Array, rate: Array,
-                    diffusion: tuple[float, Array] | None = None) -> Array:
-    """``B = diag(ve_c) D + diag(e + rate) [- kappa D Z (D - diag(w))]`` with ``rate =
-    1/Lambda1 - gt``, ``e = D ve_c`` and ``diffusion = (kappa, w)``, ``kappa =
-    Lambda3/Lambda1``, ``w = phi_y r``.  The transport ``d_y(ve_c tau_n)`` is collocated in its
-    expanded form ``ve_c d_y tau_n + e tau_n`` (module docstring, "Transport")."""
+                    diffusion: Diffusion | None = None) -> Array:
+    """``B = diag(ve_c) D + diag(e + rate) [- kappa D Z diag(q) D diag(r)]`` with ``rate =
+    1/Lambda1 - gt``, ``e = D ve_c`` and ``diffusion = (kappa, q, r)`` (:data:`Diffusion`: the
+    flux ``q d_y tau`` of (2.62), ``tau = r tau_n``, module docstring).  The transport
+    ``d_y(ve_c tau_n)`` is collocated in its expanded form ``ve_c d_y tau_n + e tau_n``
+    (module docstring, "Transport")."""
     B = ve_c[:, None] * D
     B[np.diag_indices_from(B)] += e + rate
     if diffusion is not None:
-        kappa, w = diffusion
-        B -= kappa * (DZ @ (D - np.diag(w)))
+        kappa, q, r = diffusion
+        B -= kappa * (DZ @ (q[:, None] * D * r[None, :]))
     return B
 
 
@@ -161,12 +176,12 @@ class CoupledFactorization:
 
 
 def apply_component(D: Array, DZ: Array, ve_c: Array, e: Array, rate: Array,
-                    diffusion: tuple[float, Array] | None, tau: Array) -> Array:
+                    diffusion: Diffusion | None, tau: Array) -> Array:
     """``B tau`` without assembling ``B`` (:func:`component_block`)."""
     out = ve_c * (D @ tau) + (e + rate) * tau
     if diffusion is not None:
-        kappa, w = diffusion
-        out -= kappa * (DZ @ (D @ tau - w * tau))
+        kappa, q, r = diffusion
+        out -= kappa * (DZ @ (q * (D @ (r * tau))))
     return out
 
 

@@ -404,8 +404,8 @@ def _stress_rows(pb: BiofilmProblem, st: _State, out: JacobianBlocks) -> None:
 
 def _conservative_stress_rows(pb: BiofilmProblem, st: _State, out: JacobianBlocks) -> None:
     """Form ``tau_n`` (:mod:`spectral.biofilm.conservative`): ``f_i = -ve_c D tau_n,i - (e +
-    1/Lambda1 - gt) tau_n,i + (P tau_n)_i + k (0, gdot, 2 e, 0)_i [+ kappa D Z (D - phi_y r)
-    tau_n,i]``."""
+    1/Lambda1 - gt) tau_n,i + (P tau_n)_i + k (0, gdot, 2 e, 0)_i [+ kappa D Z phi_c D (r
+    tau_n,i)]`` (model 3: the degenerate flux ``phi d_y tau`` of (2.62))."""
     p, D = pb.params, pb.D
     a, L1 = p["a"], p["Lambda1"]
     f = st.f
@@ -415,11 +415,13 @@ def _conservative_stress_rows(pb: BiofilmProblem, st: _State, out: JacobianBlock
     dk = st.dphi_c / (L1 * p["Re_n"])
     rate = 1.0 / L1 - p["mu_r"] * cp / (p["K_c"] + cp)
     rate_c = -p["mu_r"] * p["K_c"] / (p["K_c"] + cp) ** 2 * st.dcp
-    diffusion = wd = wd_phi = None
+    diffusion = r = dr = None
     if pb.spec.stress_diffusion:
         kappa = p["Lambda3"] / L1
-        wd, wd_phi = _drift_weight(pb, f["phi"])
-        diffusion = kappa * (pb.DZ @ _add_diag(D, -wd))
+        phi_v = pb.safeguards.phi_v
+        r = conservative.reconstruction(f["phi"], phi_v)
+        dr = _reconstruction_derivative(f["phi"], phi_v)
+        diffusion = kappa * (pb.DZ @ (st.coef["phi_c"][:, None] * D * r[None, :]))
     for i, name in enumerate(STRESS):
         S = f[name]
         DS = D @ S
@@ -443,8 +445,9 @@ def _conservative_stress_rows(pb: BiofilmProblem, st: _State, out: JacobianBlock
         J_phi = _rows(e_coef, e_phi) - _rows(DS, st.v_phi)
         J_phi[np.diag_indices_from(J_phi)] += (SOURCE[name][0] * gdot
                                                + SOURCE[name][1] * e) * dk
-        if wd_phi is not None:
-            J_phi -= kappa * (pb.DZ @ _rows(S, wd_phi))
+        if diffusion is not None:  # through phi_c and r of the flux phi_c D (r tau_n)
+            J_phi += kappa * (pb.DZ @ (_add_diag(_rows(st.coef["phi_c"], D) * (S * dr)[None, :],
+                                                 st.dphi_c * (D @ (r * S)))))
         out.add(name, "phi", J_phi)
         for other in st.v_slot:
             out.add(name, other, _rows(e_coef, e_slot[other]) - _rows(DS, st.v_slot[other]))

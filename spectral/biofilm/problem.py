@@ -511,10 +511,11 @@ class BiofilmProblem(Problem):
                 {coupled: lambda m, h: conservative.CoupledFactorization(B, P, m, h)})
 
     def _conservative_parts(self, X_star: Array, kin: dict[str, Array]
-                            ) -> tuple[Array, Array, tuple[float, Array] | None, Array]:
+                            ) -> tuple[Array, Array, conservative.Diffusion | None, Array]:
         """The coefficients of the ``tau_n`` operator at ``X_star``
         (:mod:`spectral.biofilm.conservative`): ``ve_c``, ``rate = 1/Lambda1 - gt``, model 3's
-        ``(Lambda3/Lambda1, phi_y r)`` and the coupling ``P``."""
+        diffusion ``(Lambda3/Lambda1, phi_c, r)`` (the flux ``phi d_y(r tau_n)`` of (2.62),
+        :data:`~spectral.biofilm.conservative.Diffusion`) and the coupling ``P``."""
         p = self.params
         coef = kin["coef"]
         gt = p["mu_r"] * coef["c_pos"] / (p["K_c"] + coef["c_pos"])
@@ -523,7 +524,7 @@ class BiofilmProblem(Problem):
         if self.spec.stress_diffusion:
             phi = X_star[self.slices["phi"]]
             r = conservative.reconstruction(phi, self.safeguards.phi_v)
-            diffusion = (p["Lambda3"] / p["Lambda1"], (self.D @ phi) * r)
+            diffusion = (p["Lambda3"] / p["Lambda1"], coef["phi_c"], r)
         return kin["ve_c"], rate, diffusion, conservative.coupling(kin["gdot"], kin["e"],
                                                                    p["a"])
 
