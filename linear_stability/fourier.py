@@ -25,6 +25,7 @@ import sympy as sp
 from symbolic.disk_cache import cached, key_of
 from symbolic.models import ModelSpec, model_spec
 from symbolic.notation import FIELDS
+from symbolic.parameters import closure_modulus_of
 from symbolic.shear import BASE_NAMES, PARAMETER_NAMES, normal_mode_matrix, normal_mode_symbols
 
 #: Order of the amplitudes in ``M(k)``.
@@ -56,12 +57,13 @@ def dispersion_matrix(
     """``M(k)`` of shape ``k.shape + (7, 7)`` (complex), fields ordered as ``FOURIER_FIELDS``.
 
     ``base``: ``phi0, c0, gdot0, txx0, txy0, tyy0, tzz0`` (missing entries are 0) and ``G`` (the
-    closure modulus, default ``params.G``).
+    closure modulus, default :func:`~symbolic.parameters.closure_modulus_of` ``(params)``:
+    ``params.G``, or a plain mapping's own ``closure_modulus``).
     """
     k = np.asarray(k, dtype=float)
     f = _matrix_function(model_spec(model))
     b = {n: 0.0 for n in BASE_NAMES}
-    b["G"] = float(params.G) if hasattr(params, "G") else float(params["Gamma2"] / params["N"])
+    b["G"] = closure_modulus_of(params)
     b.update({n: float(v) for n, v in base.items() if n in b})
     pv = [float(params[n]) for n in PARAMETER_NAMES]
     bv = [b[n] for n in BASE_NAMES]

@@ -59,6 +59,7 @@ from numpy.typing import NDArray
 from spectral.biofilm import terms
 from spectral.chebyshev import ChebyshevGrid
 from symbolic.models import ModelSpec, model_spec
+from symbolic.parameters import closure_modulus_of
 
 Array = NDArray[np.float64]
 
@@ -123,9 +124,7 @@ class Discretisation:
         self.Z = z
         self.size = len(UNKNOWNS) * self.n
         self.slices = {f: slice(i * self.n, (i + 1) * self.n) for i, f in enumerate(UNKNOWNS)}
-        self.G = float(self.params.G) if hasattr(self.params, "G") else (
-            float(self.params["Gamma2"]) / float(self.params["N"])
-        )
+        self.G = closure_modulus_of(self.params)
         self.mass_diagonal = self._mass_diagonal()
 
     # ---------------------------------------------------------------------------------------

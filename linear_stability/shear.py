@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from linear_stability.analytic import check_phi0, shear_branch_values, steady_shear_stress
 from linear_stability.base_states import _with, regularisation_choice
 from symbolic.models import ModelSpec, model_spec
+from symbolic.parameters import closure_modulus_of
 
 __all__ = ["check_sheared_state", "shear_dispersion", "shear_parameters"]
 
@@ -35,7 +36,7 @@ def check_sheared_state(model: int | ModelSpec, params: Mapping[str, Any], gdot:
     if not np.isfinite(g):
         raise ValueError(f"gdot = {g:g} is not a finite number")
     if model_spec(model).closure:
-        G = float(params.G) if hasattr(params, "G") else float(params["Gamma2"] / params["N"])
+        G = closure_modulus_of(params)
         t = steady_shear_stress(params, g)
         d1 = t["tau_xx"] + G
         if not (d1 > 0 and d1 * (t["tau_yy"] + G) - t["tau_xy"] ** 2 > 0):

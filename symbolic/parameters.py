@@ -40,6 +40,7 @@ __all__ = [
     "ParameterError",
     "Parameters",
     "Preset",
+    "closure_modulus_of",
     "closure_modulus_value",
     "make_parameters",
     "parse_assignments",
@@ -481,6 +482,27 @@ def closure_modulus_value(params: Mapping[str, Any]) -> float:
     raise ParameterError(
         f"parameter 'closure_modulus' = {choice!r} is not one of {ClosureModulus.CHOICES}"
     )
+
+
+def closure_modulus_of(params: Mapping[str, Any]) -> float:
+    """The closure modulus ``G`` of any parameter mapping, NaN where it is undefined (as
+    :attr:`Parameters.G`).
+
+    The one conversion at the boundary of the solvers (the linear-stability operators, the
+    normal-mode matrix, the sheared state, :class:`~spectral.biofilm.problem.BiofilmProblem`):
+    a :class:`Parameters` gives its ``G``; a plain mapping (e.g. ``dict(make_parameters(
+    "fig6"))``, which keeps ``closure_modulus``) gives :func:`closure_modulus_value` of its own
+    ``closure_modulus``, the default (the paper's ``Gamma2/N``) where it has none.  Before
+    this helper a plain mapping always got ``Gamma2/N`` (16.73 instead of 434.78 on fig6).
+    """
+    if isinstance(params, Parameters):
+        return params.G
+    data = dict(params)
+    data.setdefault("closure_modulus", NUMERICAL["closure_modulus"].default)
+    try:
+        return closure_modulus_value(data)
+    except ParameterError:
+        return math.nan
 
 
 # ---------------------------------------------------------------------------------------------

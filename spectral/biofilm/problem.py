@@ -54,6 +54,7 @@ from spectral.biofilm.closure import check_closure
 from spectral.chebyshev import ChebyshevGrid, exponential_filter
 from spectral.timestepping.problem import Problem
 from symbolic.models import ModelSpec, check_parameters, model_spec
+from symbolic.parameters import closure_modulus_of
 
 Array = NDArray[np.float64]
 
@@ -260,7 +261,9 @@ class BiofilmProblem(Problem):
         self.DK = D @ self.K
         self._minus_DZ = -self.DZ
         self.D2 = D @ D
-        self.G = float(params.G) if hasattr(params, "G") else None
+        #: model 1's closure modulus (a plain mapping's own ``closure_modulus``, as a
+        #: :class:`~symbolic.parameters.Parameters`'s)
+        self.G = closure_modulus_of(params)
         self._I = np.eye(n)
         self.weights = np.asarray(self.grid.weights)
         self._mass = self._build_mass()
