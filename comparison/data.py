@@ -2,10 +2,14 @@
 
 ``ve = -Lambda d_y mu`` is the biomass flux divided by ``phi``: where there is no biomass it
 is meaningless and grows without bound (``ln phi`` in ``mu``; up to 1e290 at nodes where
-``phi`` < 0 by rounding), and a global interpolant would spread those values everywhere.  So
-``ve`` is interpolated piecewise linearly between the nodes where ``phi > VE_PHI_MIN`` and shown
-and compared only where ``phi > VE_PHI_MIN``; ``ve_c`` (what the stress equation sees, cut off
-with ``phi_v``) is interpolated spectrally everywhere like the other fields.
+``phi`` < 0 by rounding), and a global interpolant would spread those values everywhere.  The
+run files mask it (NaN) where ``phi < phi_v`` (:func:`spectral.biofilm.problem.output_ve`;
+files written before hold the raw values).  So ``ve`` is interpolated piecewise linearly
+between the nodes where ``phi > VE_PHI_MIN`` (and the run's ``phi_v``) and ``ve`` is not
+masked, and shown and compared only where ``phi`` exceeds the same (NaN elsewhere: not drawn,
+left out of the differences);
+``ve_c`` (what the stress equation sees, cut off with ``phi_v``) is interpolated spectrally
+everywhere like the other fields.
 """
 
 from __future__ import annotations
@@ -112,15 +116,17 @@ def on_heights(ds: xr.Dataset, k: int, y: Sequence[float] | np.ndarray,
 
 
 def _ve_on_heights(ds: xr.Dataset, k: int, y: np.ndarray, phi: np.ndarray) -> np.ndarray:
-    """``ve`` at ``y``: linear between the nodes with biomass, NaN where ``phi`` is below
-    ``VE_PHI_MIN`` (see the module docstring)."""
+    """``ve`` at ``y``: linear between the nodes with biomass and an unmasked ``ve``, NaN where
+    ``phi`` is below ``VE_PHI_MIN`` or the run's ``phi_v`` (its mask; see the module
+    docstring)."""
+    lo = max(VE_PHI_MIN, float(ds.attrs.get("safeguard_phi_v", 0.0)))
     yn, pn, vn = node_heights(ds, k), ds.phi.values[k], ds.ve.values[k]
-    keep = pn > VE_PHI_MIN
+    keep = (pn > lo) & np.isfinite(vn)
     if not keep.any():
         return np.full(y.shape, np.nan)
     order = np.argsort(yn[keep])
     v = np.interp(y, yn[keep][order], vn[keep][order])
-    return np.where(phi > VE_PHI_MIN, v, np.nan)
+    return np.where(phi > lo, v, np.nan)
 
 
 def max_difference(a: Mapping[str, np.ndarray], b: Mapping[str, np.ndarray],

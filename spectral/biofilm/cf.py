@@ -69,15 +69,28 @@ LONG_NAMES: dict[str, str] = {
     "remap_y_front": "front position detected at a remap",
 }
 
+#: ``name -> comment``: what a reader must know to use the variable
+COMMENTS: dict[str, str] = {
+    "ve": ("masked (_FillValue = NaN) where phi < phi_v (the global attribute "
+           "safeguard_phi_v) or phi <= 0: there ve = J/phi is the ratio of two round-off-level "
+           "quantities (it reached 1e289 where phi <= 0), and the stress equations see ve_c = "
+           "ve phi^2/(phi^2 + phi_v^2) instead; ve_c is written everywhere "
+           "(spectral.biofilm.problem.output_ve)"),
+}
+
 #: counters, written as integers
 INTEGER_VARIABLES = ("steps", "n_remaps")
 
 
 def variable_attrs(name: str) -> dict[str, str]:
-    """``long_name`` and ``units`` of a run-file variable (``{}`` for an unknown name)."""
+    """``long_name``, ``units`` and (some) ``comment`` of a run-file variable (``{}`` for an
+    unknown name)."""
     if name not in LONG_NAMES:
         return {}
-    return {"long_name": LONG_NAMES[name], "units": "1"}
+    out = {"long_name": LONG_NAMES[name], "units": "1"}
+    if name in COMMENTS:
+        out["comment"] = COMMENTS[name]
+    return out
 
 
 @functools.cache

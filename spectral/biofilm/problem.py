@@ -78,6 +78,24 @@ ERROR_FIELDS: tuple[str, ...] = ("phi", "c") + STRESS
 STRESS_FORMS: tuple[str, ...] = ("tau_n", "tau")
 #: where the ``tau_n`` stress blocks take their coefficients (:class:`BiofilmProblem`)
 STRESS_COEFFICIENTS: tuple[str, ...] = ("extrapolated", "new")
+
+
+def output_ve(ve: Array, phi: Array, phi_v: float) -> Array:
+    """``ve`` as written to the output: NaN (the files' ``_FillValue``) where ``phi < phi_v``
+    or ``phi <= 0`` (and where ``phi`` is not finite), ``ve`` elsewhere.
+
+    The threshold is the stress regularisation ``phi_v`` (``Safeguards.phi_v``), the scale
+    below which the solver itself does not use ``ve``: the stress sees ``ve_c = ve phi^2/(phi^2
+    + phi_v^2)``, less than half of ``ve`` there (and ``ve_c`` is written everywhere).  Above
+    the front ``ve = -J/m`` is the ratio of two round-off-level quantities (``phi`` ~ 1e-8 of
+    either sign, ``J`` ~ 1e-300 ... 1e-12): it reached 1e289 at the nodes with ``phi <= 0``
+    and 0.4 at ``phi`` ~ 2e-5 on fig1 at t = 0.5, values with no meaning.  ``phi <= 0`` is
+    masked even with ``phi_v = 0`` (the model as printed), where ``ve`` is undefined.  The
+    ``ve`` of the equations (:meth:`BiofilmProblem.kinematics`) is not masked (nothing there
+    uses it where ``phi < phi_v``: the stress takes ``ve_c``, the biomass ``J``)."""
+    phi = np.asarray(phi, dtype=float)
+    keep = (phi >= phi_v) & (phi > 0.0)  # False for NaN
+    return np.where(keep, ve, np.nan)
 #: the block indices of the ``tau_n`` operator's stress: the coupled ``(tau_xx, tau_xy,
 #: tau_yy)`` block and ``tau_zz``'s (after ``phi``, ``c``, ``vx``)
 STRESS_BLOCKS: tuple[int, int] = (3, 4)
@@ -737,11 +755,12 @@ class BiofilmProblem(Problem):
     # ----------------------------------------------------------------------------------------
 
     def derived(self, X: Array) -> dict[str, Array]:
-        """Fields written next to the state: ``ve``, the stress-kinematics ``ve_c``, the flux
-        ``J``, the per-biomass stress ``tau_*`` (:meth:`stress`) and ``phi_tau_*``
-        (:meth:`network_stress`)."""
+        """Fields written next to the state: ``ve`` (masked, NaN, where ``phi < phi_v``:
+        :func:`output_ve`), the stress-kinematics ``ve_c``, the flux ``J``, the per-biomass
+        stress ``tau_*`` (:meth:`stress`) and ``phi_tau_*`` (:meth:`network_stress`)."""
         kin = self.kinematics(X)
-        out = {"ve": kin["ve"], "ve_c": kin["ve_c"], "J": kin["J"]}
+        ve = output_ve(kin["ve"], X[self.slices["phi"]], self.safeguards.phi_v)
+        out = {"ve": ve, "ve_c": kin["ve_c"], "J": kin["J"]}
         if self.subsystem == "full":
             out.update(self.stress(X))
             out.update({f"phi_{k}": v for k, v in self.network_stress(X).items()})
