@@ -3,7 +3,10 @@
 fig1, model 2, the full seven-field system (conservative stress ``tau_n``) on the front grid,
 M = 128, to ``t_end`` (default 20):
 
-* ours: ``biofilm run`` at its defaults (SBDF2, adaptive steps, the front followed by remaps);
+* ours: ``biofilm run`` at its global defaults, given explicitly (SBDF2, adaptive steps with
+  ``rtol = 3e-3``, ``front_courant = 0.15``, the front followed by remaps; fig1's own
+  numerical defaults, ``symbolic/preset_numerics.py``, are M = 160, ``rtol = 1e-3``,
+  ``front_courant = 0.5``);
 * the "what a user would do" baseline: ``scipy.integrate.solve_ivp`` (BDF; Radau with
   ``--methods``) on the same collocation system ``M dX/dt = f(X) = F(X) - L(X) X`` with the
   exact Jacobian ``BiofilmProblem.jacobian`` (:mod:`spectral.biofilm.jacobian`), restarted at
@@ -132,8 +135,9 @@ def make_problem(params: Any, grid: Any) -> BiofilmProblem:
 
 
 def ours(params: Any, t_end: float, scheme: str | None = None) -> tuple[Any, dict[str, Any]]:
-    """``biofilm run``'s defaults (``scheme``: another scheme, its other options default)."""
-    kw = {"scheme": scheme} if scheme else {}
+    """``biofilm run``'s global defaults (``scheme``: another scheme, its other options
+    default)."""
+    kw = {"scheme": scheme or "sbdf2", "rtol": 3e-3, "front_courant": 0.15}
     ds = run(MODEL, params, M=M, grid="front", t_end=t_end, save_times=[0.0, t_end], **kw)
     a = ds.attrs
     r = resample(ds, Y)

@@ -44,6 +44,9 @@ from symbolic.parameters import make_parameters  # noqa: E402
 Y = np.linspace(0.0, 1.0, 4001)
 TIMES = (1.0, 5.0, 20.0)
 STRESS = ("phi_tau_yy", "phi_tau_xy")
+#: the numerical options every run starts from (the global defaults, explicit: fig1's own,
+#: ``symbolic/preset_numerics.py``, would otherwise replace them)
+BASE = {"M": 128, "scheme": "sbdf2", "rtol": 3e-3, "front_courant": 0.15}
 RUNS: dict[str, tuple[dict, dict]] = {
     "default": ({}, {}),
     "reference": ({"rtol": 1e-4, "front_courant": float("inf"),
@@ -63,7 +66,7 @@ def one_run(name: str, cache: Path) -> Path:
         options, overrides = RUNS[name]
         try:
             run(2, make_parameters("fig1", overrides), t_end=TIMES[-1], save_times=TIMES,
-                out=path, quiet=True, **options)
+                out=path, quiet=True, **{**BASE, **options})
         except Exception as exc:  # a stop is a result: the file keeps what it wrote
             print(f"{name}: {exc}")
     return path

@@ -1,10 +1,13 @@
 """Bitwise fingerprint of the default runs: a refactoring must leave these unchanged.
 
-Runs the fig1 default (``biofilm run --preset fig1``, front grid, adaptive steps) of models
-1, 2, 3 to ``t = 200`` (model 1 stops where its closure is lost) and the single-grid
-default of model 2 to ``t = 5``, and prints one SHA-256 per run over ``t, phi, c, vx,
-tau_xx, tau_xy, tau_yy, tau_zz`` of every snapshot.  Compare the output before and after
-a change::
+Runs the fig1 default (``biofilm run --preset fig1``, front grid, adaptive steps: fig1's own
+numerical defaults, ``symbolic/preset_numerics.py``) of models 1, 2, 3 to ``t = 200`` (model 1
+stops where its closure is lost), model 2 at the global defaults given as flags (``--n 128
+--scheme sbdf2 --rtol 0.003 --front-courant 0.15``: the fig1 default before the presets had
+numerics of their own, so its fingerprint is that of ``model2_fig1_front`` of earlier
+versions) and the single-grid default of model 2 to ``t = 5``, and prints one SHA-256 per run
+over ``t, phi, c, vx, tau_xx, tau_xy, tau_yy, tau_zz`` of every snapshot.  Compare the output
+before and after a change::
 
     python benchmarks/fingerprint.py > before.txt   # on the old commit
     python benchmarks/fingerprint.py > after.txt    # on the new one
@@ -30,6 +33,8 @@ RUNS = {
     # t = 60 is a remap step of this run: the snapshot must be the remapped state
     "model2_fig1_front_t20_60_200": ["--model", "2", "--preset", "fig1",
                                      "--save-times", "20,60,200"],
+    "model2_fig1_front_global": ["--model", "2", "--preset", "fig1", "--n", "128", "--scheme",
+                                 "sbdf2", "--rtol", "0.003", "--front-courant", "0.15"],
     "model2_fig1_single_t5": ["--model", "2", "--preset", "fig1", "--grid", "single",
                               "--n", "96", "--t-end", "5"],
 }

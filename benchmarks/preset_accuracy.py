@@ -37,12 +37,19 @@ from benchmarks.front_resolution import REFERENCE, Y, step  # noqa: E402
 from benchmarks.provenance import machine_line  # noqa: E402
 from spectral.biofilm.adaptive_run import resample, run_front_resolved  # noqa: E402
 from symbolic.parameters import make_parameters  # noqa: E402
+from symbolic.preset_numerics import preset_numerics  # noqa: E402
 
 TIMES = (20.0, 60.0, 200.0)
 
-#: (label, keywords of ``run_front_resolved``); "default" is ``biofilm run``'s full system
+#: the numerical options every run starts from, given explicitly (the global defaults of
+#: ``biofilm run``): a preset's own (``symbolic/preset_numerics.py``) would otherwise replace
+#: what a row leaves out.  The cache keys are those of the rows' own keywords, as before.
+BASE: dict[str, Any] = {"M": 128, "scheme": "sbdf2", "rtol": 3e-3, "front_courant": 0.15}
+
+#: (label, keywords of ``run_front_resolved`` on top of :data:`BASE`); the row equal to the
+#: preset's own numerical defaults is marked in the output
 RUNS: tuple[tuple[str, dict[str, Any]], ...] = (
-    ("default (full system, M = 128, SBDF2, rtol 3e-3, front step limit)", {}),
+    ("global default (full system, M = 128, SBDF2, rtol 3e-3, front step limit)", {}),
     ("phi_c: M = 128, SBDF2, rtol 3e-3 (no front step limit)", {"subsystem": "phi_c"}),
     ("phi_c: M = 128, SBDF2, rtol 3e-5", {"subsystem": "phi_c", "rtol": 3e-5}),
     ("phi_c: M = 128, SBDF4, rtol 3e-4", {"subsystem": "phi_c", "scheme": "sbdf4",
@@ -71,7 +78,7 @@ def _run(preset: str, key: str, kw: dict[str, Any], cache: Path | None) -> dict[
         return {k: d[k] for k in d.files}
     c0 = time.process_time()
     ds = run_front_resolved(2, make_parameters(preset), t_end=TIMES[-1], save_times=TIMES,
-                            **kw)
+                            **{**BASE, **kw})
     r = resample(ds, Y)
     keep = [list(r.t.values).index(t) for t in TIMES]
     out = {"phi": r.phi.values[keep], "c": r.c.values[keep],
@@ -99,7 +106,12 @@ def main() -> None:
     for preset in a.presets.split(","):
         ref = _reference(preset, REFERENCE["M"], a.cache)
         runs = [("reference at M = 192 (its own error)", _reference(preset, 192, a.cache))]
+        row = preset_numerics(preset)
         for i, (label, kw) in enumerate(RUNS):
+            full = {**BASE, **kw}
+            if row is not None and not {"subsystem", "error_control"} & set(kw) and all(
+                    full[k] == v for k, v in row.values().items()):
+                label += " **(the preset's default)**"
             runs.append((label, _run(preset, f"run{i}_" + "_".join(
                 f"{k}{v}" for k, v in sorted(kw.items())), kw, a.cache)))
         print(f"\n{preset}, model 2; error max_y |u - u_ref| (where: y, phi_ref there)\n")

@@ -1,8 +1,9 @@
 """Convergence of the conservative stress ``tau_n = phi tau`` (issue 14): grid and step
 studies of the default run, fig1 and fig6, models 2 and 3, t = 20, 60, 200.
 
-Runs (front grid, the defaults of ``biofilm run``: ``tau_n``, coefficients from the new
-``phi, c, vx``, stress filter of order 32, steps from ``phi, c``):
+Runs (front grid, the global defaults of ``biofilm run`` given explicitly, :data:`BASE`: SBDF2,
+``rtol = 3e-3``, ``front_courant = 0.15``; ``tau_n``, coefficients from the new ``phi, c, vx``,
+stress filter of order 32, steps from ``phi, c``):
 
 * ``M = 96, 128, 192, 256``;
 * "half step" at M = 128 and M = 256: every step limit halved (``rtol / 4`` for SBDF2's
@@ -41,14 +42,18 @@ import numpy as np  # noqa: E402
 from benchmarks.provenance import machine_line  # noqa: E402
 from spectral.biofilm.driver import run  # noqa: E402
 from spectral.biofilm.front import resample  # noqa: E402
-from spectral.biofilm.options import DEFAULT_RTOL, FRONT_COURANT, H_MAX  # noqa: E402
+from spectral.biofilm.options import H_MAX  # noqa: E402
 from spectral.biofilm.output import open_run  # noqa: E402
 from symbolic.parameters import make_parameters  # noqa: E402
 
 Y = np.linspace(0.0, 1.0, 4001)
 TIMES = (1.0, 5.0, 20.0, 60.0, 200.0)
 COMPONENTS = ("phi_tau_xx", "phi_tau_xy", "phi_tau_yy")
-HALF = {"rtol": DEFAULT_RTOL / 4, "front_courant": FRONT_COURANT / 2, "dt_max": H_MAX / 2}
+#: the step options every run starts from (explicit: fig1's and fig6's own numerical defaults,
+#: ``symbolic/preset_numerics.py``, would otherwise replace them)
+BASE: dict[str, Any] = {"scheme": "sbdf2", "rtol": 3e-3, "front_courant": 0.15}
+HALF = {"rtol": BASE["rtol"] / 4, "front_courant": BASE["front_courant"] / 2,
+        "dt_max": H_MAX / 2}
 OLD = {"stress_coefficients": "extrapolated", "stress_filter": 0}
 #: a candidate default (issue 14): M = 160, rtol 1e-3, front step limit 0.5 node spacings;
 #: ``phi, c`` of fig1 within 1e-6 (benchmarks/preset_accuracy.py)
@@ -100,7 +105,7 @@ def one_run(name: str, cache: Path) -> Path:
         t0 = time.process_time()
         try:
             run(model, make_parameters(preset), M=M, t_end=TIMES[-1], save_times=TIMES,
-                out=path, quiet=True, **options)
+                out=path, quiet=True, **{**BASE, **options})
         except Exception as exc:  # a stop is a result: the file keeps what it wrote
             print(f"{name}: {exc}")
         print(f"{name}: {time.process_time() - t0:.1f} s CPU", flush=True)

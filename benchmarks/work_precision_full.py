@@ -73,7 +73,10 @@ def step_options(steps: float | tuple[float, float] | str) -> tuple[dict, str]:
     """``run_front_resolved`` keywords and a label for a ``steps`` entry of :data:`OURS`."""
     if isinstance(steps, str):
         rtol = float(steps.split("=")[1])
-        return {"dt": None, "rtol": rtol}, f"adaptive, rtol = {rtol:g}"
+        # the global default's scheme and front step limit, explicit (fig1's own numerical
+        # defaults, symbolic/preset_numerics.py, would otherwise apply)
+        return ({"dt": None, "rtol": rtol, "scheme": "sbdf2", "front_courant": 0.15},
+                f"adaptive, rtol = {rtol:g}")
     rate, h_max = steps if isinstance(steps, tuple) else (steps, H_MAX)
     label = f"h = {rate:g} t" + (f" <= {h_max:g}" if h_max != H_MAX else "")
     return {"dt": GradedStep(rate, 0.1 * rate, h_max)}, label

@@ -11,13 +11,19 @@ from biofilm_cli.options import CLIError, add_parameter_options
 
 def add_compare(sub: Any) -> None:
     """Add the ``compare`` sub-command to the ``biofilm`` parser."""
+    from biofilm_cli.run import numerics_note
     from comparison.runs import default_jobs
+    from symbolic.preset_numerics import GLOBAL_NUMERICS
 
     p = sub.add_parser("compare", help="run models 1, 2, 3 of a preset and compare them "
-                       "(figures, summary.json, summary.md, netCDF files)")
+                       "(figures, summary.json, summary.md, netCDF files)",
+                       description="Run models 1, 2, 3 of a preset and compare them (figures, "
+                       "summary.json, summary.md, netCDF files); each run is a front-grid run "
+                       "with adaptive steps (biofilm run). " + numerics_note())
     add_parameter_options(p)
-    p.add_argument("--n", type=int, default=128, metavar="M",
-                   help="Chebyshev intervals of every run (default: 128)")
+    p.add_argument("--n", type=int, default=None, metavar="M",
+                   help="Chebyshev intervals of every run (default: the preset's, else "
+                   f"{GLOBAL_NUMERICS.M})")
     p.add_argument("--t-end", type=float, default=None, help="end time (default: the preset's)")
     p.add_argument("--jobs", type=int, default=default_jobs(), metavar="J",
                    help=f"runs in parallel (default: {default_jobs()} = min(3, cores))")
@@ -62,11 +68,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise CLIError(f"--jobs must be >= 1, got {args.jobs}")
     if args.preset is None and args.t_end is None:
         raise CLIError("--t-end is required without --preset")
-    if args.n >= 2:  # the smallest grids are refused by the runs themselves
+    from comparison.compare import resolved_M
+
+    M = resolved_M(args.preset, args.n)
+    if M >= 2:  # the smallest grids are refused by the runs themselves
         from biofilm_cli.options import check_memory
         from biofilm_cli.run import DENSE_MATRICES, run_memory
 
-        check_memory("--n", args.n, args.jobs * run_memory(args.n, "front"),
+        check_memory("--n", M, args.jobs * run_memory(M, "front"),
                      f"{args.jobs} runs x {DENSE_MATRICES['front']} dense (n+1)^2 matrices "
                      "of 8 bytes")
     try:

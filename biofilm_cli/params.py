@@ -27,7 +27,22 @@ def add_derive(sub: Any) -> None:
     p.set_defaults(handler=cmd_derive)
 
 
+def numerics(preset: str | None) -> dict[str, Any]:
+    """The numerical defaults of a transient run of ``preset`` (:mod:`symbolic.preset_numerics`;
+    the global ones without a preset or one absent from the table), with their source."""
+    from symbolic.preset_numerics import GLOBAL_NUMERICS, preset_numerics
+
+    row = preset_numerics(preset)
+    out: dict[str, Any] = (row or GLOBAL_NUMERICS).values()
+    out["source"] = f"preset {preset}" if row is not None else "default"
+    out["basis"] = (row or GLOBAL_NUMERICS).basis
+    return out
+
+
 def cmd_params(args: argparse.Namespace) -> int:
+    from biofilm_cli.run import numerics_flags
+    from symbolic.preset_numerics import GLOBAL_NUMERICS, preset_numerics
+
     params = parameters(args)
     rows = params.describe()
     if args.json:
@@ -38,6 +53,7 @@ def cmd_params(args: argparse.Namespace) -> int:
                     "t_end": params.t_end,
                     "notes": list(params.notes),
                     "parameters": {r["name"]: r for r in rows},
+                    "numerics": numerics(params.preset),
                 },
                 indent=2,
             )
@@ -47,6 +63,11 @@ def cmd_params(args: argparse.Namespace) -> int:
     if params.t_end is not None:
         head += f"   t_end: {params.t_end:g}"
     print(head)
+    row = preset_numerics(params.preset)
+    where = (f"preset {params.preset}'s: --n on the front grid, the others with adaptive steps "
+             f"there" if row is not None else "the global defaults")
+    print(f"numerics of biofilm run: {numerics_flags(row or GLOBAL_NUMERICS)} ({where}; "
+          f"a flag given wins, biofilm run --help)")
     for note in params.notes:
         print(f"note: {note}")
     print(f"{'name':<16} {'value':>14}  {'formula':<28} {'source':<26} inputs")

@@ -12,6 +12,7 @@ from typing import Any
 
 from biofilm_cli.options import CLIError, add_parameter_options, check_memory, parameters
 from symbolic.parameters import ParameterError
+from symbolic.preset_numerics import GLOBAL_NUMERICS, PRESET_NUMERICS, PresetNumerics
 
 #: option names of :class:`~spectral.biofilm.options.RunOptions` (and their messages) -> flags
 FLAGS = {
@@ -28,6 +29,26 @@ FLAGS = {
 #: by 25 x 8 (M+1)^2 bytes (M = 1024: 217 MB, M = 2048: 797 MB); 30 with a margin, twice that
 #: on the front grid (the old and the new problem at a remap)
 DENSE_MATRICES = {"single": 30, "front": 60}
+
+
+def numerics_flags(row: PresetNumerics) -> str:
+    """A row of :mod:`symbolic.preset_numerics` as flags: ``--n 160 --scheme sbdf2 ...``."""
+    return (f"--n {row.M} --scheme {row.scheme} --rtol {row.rtol:g} "
+            f"--front-courant {row.front_courant:g}")
+
+
+def numerics_note() -> str:
+    """The sentence of ``--help`` on the numerical defaults (one line: the table by preset)."""
+    by_row: dict[str, list[str]] = {}
+    for name, row in PRESET_NUMERICS.items():
+        by_row.setdefault(numerics_flags(row), []).append(name)
+    table = "; ".join(f"{', '.join(names)}: {flags}" for flags, names in by_row.items())
+    return ("The numerical defaults --n, --scheme, --rtol, --front-courant depend on the preset "
+            f"({table}; `biofilm params --preset NAME` shows them): --n on the front grid, "
+            "--scheme and --rtol with adaptive steps (error per step) there, --front-courant "
+            "also with the tau_n stress; elsewhere and without a preset the global ones: "
+            f"{numerics_flags(GLOBAL_NUMERICS)}. A flag given wins; the output records where "
+            "each value came from (attribute numerics_source).")
 
 
 def flag_names(message: str) -> str:
@@ -78,15 +99,19 @@ class ListSchemes(argparse.Action):
 
 def add_run(sub: Any) -> None:
     """Add the ``run`` sub-command to the ``biofilm`` parser."""
-    p = sub.add_parser("run", help="a transient run of one model, written to netCDF")
+    g0 = GLOBAL_NUMERICS
+    p = sub.add_parser(
+        "run", help="a transient run of one model, written to netCDF",
+        description="A transient run of one model, written to netCDF. " + numerics_note())
     p.add_argument("--list-schemes", action=ListSchemes,
                    help="print the time steppers of --scheme (order, error estimate, kind, "
                    "reference) and exit")
     p.add_argument("--model", type=int, choices=[1, 2, 3], required=True,
                    help="the model, docs/model.md section 2 (required)")
     add_parameter_options(p)
-    p.add_argument("--n", type=int, default=128, metavar="M",
-                   help="Chebyshev intervals (M + 1 nodes), >= 16 (default: 128)")
+    p.add_argument("--n", type=int, default=None, metavar="M",
+                   help="Chebyshev intervals (M + 1 nodes), >= 16 (default: the preset's on "
+                   f"the front grid, else {g0.M})")
     p.add_argument("--t-end", type=float, default=None, help="end time (default: the preset's)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--save-times", type=_times, default=None, metavar="T1,T2,...",
@@ -94,12 +119,14 @@ def add_run(sub: Any) -> None:
     g.add_argument("--save-every", type=float, default=None, metavar="DT",
                    help="a snapshot every DT (default: t = 0 and t_end only)")
     p.add_argument("--scheme", default=None,
-                   help="time stepper (default sbdf2; sbdf1-4 suit the biofilm models; the IMEX "
+                   help=f"time stepper (default: the preset's with adaptive steps on the front "
+                   f"grid, else {g0.scheme}; sbdf1-4 suit the biofilm models; the IMEX "
                    "Runge-Kutta schemes fail on runs with a contact line, docs/transient.md)")
     s = p.add_mutually_exclusive_group()
     s.add_argument("--rtol", type=float, default=None,
                    help="adaptive steps with this tolerance (the default on the front grid, "
-                   "rtol 3e-3, error per step; single grid: default fixed dt 0.01)")
+                   f"error per step: the preset's rtol, else {g0.rtol:g}; single grid: "
+                   "default fixed dt 0.01)")
     s.add_argument("--dt", type=float, default=None,
                    help="fixed step size (default: adaptive steps on the front grid, 0.01 on "
                    "the single grid)")
@@ -117,7 +144,8 @@ def add_run(sub: Any) -> None:
                    "models 2 and 3, plus the stress for model 1; vx is quasi-static)")
     p.add_argument("--front-courant", type=float, default=None, metavar="C",
                    help="adaptive steps move the front by at most C node spacings (front "
-                   "grid, full system; default 0.15; inf: no limit)")
+                   "grid, full system; default: the preset's with the tau_n stress, else "
+                   f"{g0.front_courant:g}; inf: no limit)")
     p.add_argument("--stress-rotation", choices=["explicit", "implicit"], default="explicit",
                    help="the shear part gdot G0 tau of the stress equations: explicit (default) "
                    "or implicit (no step limit from it, a smoother late-time stress; more CPU per "
@@ -163,16 +191,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise CLIError(f"--out '{args.out}' exists; give --overwrite to replace it")
     if args.save_times is not None and not args.save_times:
         raise CLIError("--save-times needs at least one time (T1,T2,...)")
-    if args.n >= MIN_M:
+    if args.n is not None and args.n >= MIN_M:  # (the preset's M is checked below)
         check_memory("--n", args.n, run_memory(args.n, args.grid),
                      f"{DENSE_MATRICES[args.grid]} dense (n+1)^2 matrices of 8 bytes",
                      force=args.force, force_flag="--force")
     params = parameters(args)
-    scheme = args.scheme or RunOptions.scheme
-    if scheme not in available_schemes():
+    scheme = args.scheme
+    if scheme is not None and scheme not in available_schemes():
         names = ", ".join(available_schemes())
         raise CLIError(f"--scheme '{scheme}' unknown; choose one of {names}")
-    if not scheme.startswith("sbdf"):
+    if scheme is not None and not scheme.startswith("sbdf"):
         print(f"biofilm: note: --scheme {scheme}: on fig1 the Runge-Kutta and Rosenbrock schemes "
               f"took several times the CPU of the default sbdf2, none more accurately "
               f"(benchmarks/README.md, 'Full system: our default against solve_ivp')",
@@ -195,7 +223,16 @@ def cmd_run(args: argparse.Namespace) -> int:
             front_courant=args.front_courant, stress_rotation=args.stress_rotation,
             stress_form=args.stress_form, stress_rtol=args.stress_rtol,
             stress_coefficients=args.stress_coefficients, stress_filter=args.stress_filter,
+            preset=params.preset,
         )
+    except ValueError as exc:
+        raise CLIError(flag_names(str(exc))) from None
+    if args.n is None:  # the preset's M (or the global one)
+        M = options.resolved_M
+        check_memory("--n", M, run_memory(M, args.grid),
+                     f"{DENSE_MATRICES[args.grid]} dense (n+1)^2 matrices of 8 bytes",
+                     force=args.force, force_flag="--force")
+    try:
         ds = run(args.model, params, options, out=args.out, overwrite=args.overwrite,
                  quiet=args.quiet, command_line="biofilm " + " ".join(args.argv))
     except ParameterError:

@@ -41,12 +41,23 @@ def prepare_out_dir(out_dir: str | Path) -> Path:
     return out
 
 
+def resolved_M(preset: str | None, M: int | None = None) -> int:
+    """The Chebyshev intervals of a comparison's runs: ``M``, or the preset's
+    (:class:`~spectral.biofilm.options.RunOptions` resolves it: front grid, adaptive steps),
+    else the global default."""
+    if M is not None:
+        return int(M)
+    from spectral.biofilm.options import RunOptions
+
+    return RunOptions(preset=preset).resolved_M
+
+
 def compare(
     preset: str | None,
     overrides: Mapping[str, Any],
     out_dir: str | Path,
     *,
-    M: int = 128,
+    M: int | None = None,
     t_end: float | None = None,
     jobs: int | None = None,
     figure_times: Sequence[tuple[float, str]] | None = None,
@@ -59,9 +70,11 @@ def compare(
 ) -> CompareResult:
     """Run and compare the models of ``preset`` + ``overrides`` into ``out_dir``.
 
-    ``figure_times``: ``(t, prefix)`` pairs, one set of figures per time (default: the end
-    time, no prefix); the summary reports every one of these times.  ``variants``: the
-    variants of :func:`~comparison.runs.plan_runs`; ``extra_runs``: more
+    ``M``: the Chebyshev intervals of every run (``None``: the preset's numerical defaults,
+    :mod:`symbolic.preset_numerics`, which also give the runs' ``scheme``, ``rtol`` and
+    ``front_courant``).  ``figure_times``: ``(t, prefix)`` pairs, one set of figures per
+    time (default: the end time, no prefix); the summary reports every one of these times.
+    ``variants``: the variants of :func:`~comparison.runs.plan_runs`; ``extra_runs``: more
     :class:`~comparison.runs.RunSpec` runs.
     ``reuse``: keep run files already in ``out_dir`` that completed or stopped (for
     re-drawing); only missing ones are run.  ``figure_dir``: where the figures go (default
@@ -80,8 +93,9 @@ def compare(
         raise ValueError("--t-end is required without --preset")
     if not t_end > 0:
         raise ValueError(f"--t-end must be > 0, got {t_end:g}")
-    if M < 2:
+    if M is not None and M < 2:
         raise ValueError(f"--n must be >= 2, got {M}")
+    M_runs = resolved_M(params.preset, M)
     out = prepare_out_dir(out_dir)
     specs = plan_runs(params, variants) + list(extra_runs)
     figure_times = list(figure_times or [(float(t_end), "")])
@@ -90,7 +104,7 @@ def compare(
         have = load_runs(out, [s.name for s in specs])
         todo = [s for s in specs if s.name not in have
                 or have[s.name].attrs.get("status") in ("running", "interrupted")
-                or int(have[s.name].attrs.get("M", -1)) != M]
+                or int(have[s.name].attrs.get("M", -1)) != (s.M or M_runs)]
     r0 = time.perf_counter()
     outcomes = run_comparison(preset, overrides, out, M=M, t_end=float(t_end), specs=todo,
                               extra_times=[t for t, _ in figure_times], jobs=jobs,

@@ -26,8 +26,9 @@ from typing import Any
 
 from comparison.runs import RunSpec, print_reporter
 
-#: Chebyshev intervals of the comparison runs (the solver's default).
-M_COMPARE = 128
+#: Chebyshev intervals of the comparison runs: ``None``, the solver's default, which is the
+#: preset's (:mod:`symbolic.preset_numerics`, with the runs' other numerical defaults).
+M_COMPARE = None
 
 
 def _compare_group(preset: str, figure_times: list[tuple[float, str]],

@@ -97,12 +97,13 @@ def run_one(
     preset: str | None,
     overrides: Mapping[str, Any],
     out_dir: str,
-    M: int,
+    M: int | None,
     t_end: float,
     save_times: Sequence[float],
     command_line: str,
 ) -> RunOutcome:
-    """Run ``spec`` and write ``out_dir/spec.file`` (a worker: arguments are picklable)."""
+    """Run ``spec`` and write ``out_dir/spec.file`` (a worker: arguments are picklable);
+    ``M = None``: the preset's (the driver resolves it with the other numerical defaults)."""
     from spectral.biofilm.adaptive_run import run_front_resolved
     from spectral.biofilm.monitors import RunStoppedError
     from spectral.biofilm.output import open_run
@@ -153,7 +154,7 @@ def run_comparison(
     overrides: Mapping[str, Any],
     out_dir: str | Path,
     *,
-    M: int = 128,
+    M: int | None = None,
     t_end: float,
     specs: Sequence[RunSpec],
     extra_times: Sequence[float] = (),
@@ -162,7 +163,8 @@ def run_comparison(
     report: Callable[[RunOutcome], None] | None = None,
 ) -> list[RunOutcome]:
     """Run every ``spec`` (``jobs`` at a time in worker processes; ``jobs = 1``: in this
-    process) into ``out_dir``; returns the outcomes in the order of ``specs``.
+    process) into ``out_dir``; returns the outcomes in the order of ``specs``.  ``M``: that of
+    the specs without their own (``None``: the preset's numerical defaults).
 
     Raises ``ValueError`` (the first worker's message) if a run could not start.
     """
@@ -180,7 +182,8 @@ def run_comparison(
                 report(o)
     else:
         # the costliest first (model 3, then model 1's variant, model 2, model 1 last)
-        order = sorted(args, key=lambda a: (-a[4], {3: 0, 2: 2, 1: 1 if a[0].overrides else 3}[
+        order = sorted(args, key=lambda a: (-(a[4] or 0), {3: 0, 2: 2,
+                                                           1: 1 if a[0].overrides else 3}[
             a[0].model]))
         with ProcessPoolExecutor(max_workers=min(jobs, len(specs))) as pool:
             futures = [pool.submit(run_one, *a) for a in order]

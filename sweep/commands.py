@@ -187,8 +187,8 @@ def _build_run(o: dict[str, Any], params: Any) -> dict[str, Any]:
 
     fields = {OPTIONS["run"][name].kw: v for name, v in o.items()
               if name not in ("model", "preset")}
-    scheme = fields.get("scheme", RunOptions.scheme)
-    if scheme not in available_schemes():
+    scheme = fields.get("scheme")
+    if scheme is not None and scheme not in available_schemes():
         raise ValueError(f"scheme '{scheme}' unknown; choose one of "
                          f"{', '.join(available_schemes())}")
     if "t_end" not in fields and getattr(params, "t_end", None) is None:
@@ -202,7 +202,7 @@ def _build_run(o: dict[str, Any], params: Any) -> dict[str, Any]:
     given = [n for n in ("rtol", "dt", "graded") if n in fields]
     if len(given) > 1:
         raise ValueError(f"give one of rtol, dt, graded, got {', '.join(given)}")
-    opts = RunOptions(**fields)
+    opts = RunOptions(**fields, preset=getattr(params, "preset", None))
     save_schedule(opts.end_time(params), opts.save_times, opts.save_every)
     return {"model": o["model"], "options": fields}
 
@@ -213,8 +213,8 @@ def _build_compare(o: dict[str, Any], params: Any) -> dict[str, Any]:
         raise ValueError("t-end is required without preset")
     if not t_end > 0:
         raise ValueError(f"t-end must be > 0, got {t_end:g}")
-    M = o.get("n", 128)
-    if M < 2:
+    M = o.get("n")  # None: the preset's (comparison.compare.resolved_M)
+    if M is not None and M < 2:
         raise ValueError(f"n must be >= 2, got {M}")
     return {"M": M, "t_end": o.get("t-end"), "variants": not o.get("no-variants", False)}
 

@@ -490,7 +490,9 @@ def closure_modulus_value(params: Mapping[str, Any]) -> float:
 
 @dataclass(frozen=True)
 class Preset:
-    """A figure of the paper's section 7: overrides plus the end time of the run."""
+    """A figure of the paper's section 7: overrides plus the end time of the run (its
+    numerical defaults, ``M``, ``scheme``, ``rtol``, ``front_courant``:
+    :data:`symbolic.preset_numerics.PRESET_NUMERICS`)."""
 
     name: str
     description: str

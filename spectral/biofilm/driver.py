@@ -95,8 +95,10 @@ def version() -> str:
         return "0+unknown"
 
 
-def make_options(options: RunOptions | None, keywords: Mapping[str, Any]) -> RunOptions:
-    """``options`` with ``keywords`` applied; keywords that are fields of
+def make_options(options: RunOptions | None, keywords: Mapping[str, Any],
+                 preset: str | None = None) -> RunOptions:
+    """``options`` with ``keywords`` applied, for a run of ``preset`` (its numerical defaults
+    fill the options not given: :meth:`RunOptions.for_preset`); keywords that are fields of
     :class:`~spectral.biofilm.front.AdaptationPolicy` (e.g. ``width=0.02``) build the
     policy."""
     fields = set(RunOptions.__dataclass_fields__)
@@ -110,8 +112,10 @@ def make_options(options: RunOptions | None, keywords: Mapping[str, Any]) -> Run
             raise ValueError("give either policy or its options, not both")
         kw["policy"] = AdaptationPolicy(**policy_kw)
     if options is None:
-        return RunOptions(**kw)
-    return options.replace(**kw) if kw else options
+        opts = RunOptions(**kw)
+    else:
+        opts = options.replace(**kw) if kw else options
+    return opts.for_preset(preset)
 
 
 def _initial_center(policy: AdaptationPolicy, params: Any, M: int, profiles) -> float:
@@ -136,11 +140,11 @@ def _grid(opts: RunOptions, params: Any, profiles) -> tuple[MappedGrid | None, f
             raise ValueError(f"profile '{name}' must be a callable y -> values (the grid moves)")
     suffix = "; dimension s = computational coordinate, node heights y(t, s)"
     if opts.mapping is not None:
-        grid = MappedGrid(opts.M, opts.mapping)
+        grid = MappedGrid(opts.resolved_M, opts.mapping)
         return (grid, float(opts.mapping.params.get("center", np.nan)),
                 f"mapped Chebyshev-Gauss-Lobatto, fixed map {grid.params}{suffix}")
-    center = _initial_center(opts.policy, params, opts.M, profiles)
-    return (MappedGrid(opts.M, opts.policy.make_map(center)), center,
+    center = _initial_center(opts.policy, params, opts.resolved_M, profiles)
+    return (MappedGrid(opts.resolved_M, opts.policy.make_map(center)), center,
             "mapped Chebyshev-Gauss-Lobatto (SinhMap) following the biofilm front" + suffix)
 
 
@@ -201,6 +205,9 @@ def run(
     ``options`` (a :class:`~spectral.biofilm.options.RunOptions`) or its fields as keywords
     (``M=96, grid="single", rtol=1e-3, ...``; fields of
     :class:`~spectral.biofilm.front.AdaptationPolicy` such as ``width`` build the policy).
+    ``M``, ``scheme``, ``rtol``, ``front_courant`` not given take the defaults of the
+    parameters' preset (``params.preset``, :mod:`symbolic.preset_numerics`), else the global
+    ones; the file records each value and where it came from (``numerics_source``).
     ``out``: the netCDF file (written as the run goes; default: a temporary one); an existing
     one is refused (:class:`~spectral.biofilm.output.OutputExistsError`, before any work)
     unless ``overwrite``.
@@ -212,7 +219,7 @@ def run(
     before, the message says what it keeps) and :class:`RunInterrupted` (a
     :class:`KeyboardInterrupt`) on an interrupt (status ``interrupted``).
     """
-    opts = make_options(options, option_keywords)
+    opts = make_options(options, option_keywords, getattr(params, "preset", None))
     t_end = opts.end_time(params)
     times = save_schedule(t_end, opts.save_times, opts.save_every)
     out = check_writable(out, overwrite) if out is not None else None
@@ -227,7 +234,7 @@ def run(
         safeguards = dataclasses.replace(safeguards, stress_filter_order=opts.stress_filter)
 
     def make_problem(g: MappedGrid | None) -> BiofilmProblem:
-        return BiofilmProblem(model, params, opts.M, safeguards=safeguards,
+        return BiofilmProblem(model, params, opts.resolved_M, safeguards=safeguards,
                               subsystem=opts.subsystem, grid=g,
                               stress_rotation=opts.stress_rotation, error_fields=error_fields,
                               stress_form=stress_form, conserve_mass=opts.grid == "single",
@@ -242,8 +249,8 @@ def run(
     tail0 = problem.grid.tail(fields0["phi"])
     if tail0 > INITIAL_TAIL_LIMIT:
         raise ValueError(
-            f"M = {opts.M} is too small for the initial interface width w = {params['w']:g} "
-            f"on this grid: the Chebyshev tail of phi(y, 0) is {tail0:.1e} > "
+            f"M = {opts.resolved_M} is too small for the initial interface width "
+            f"w = {params['w']:g} on this grid: the Chebyshev tail of phi(y, 0) is {tail0:.1e} > "
             f"{INITIAL_TAIL_LIMIT:g}; increase M or w"
         )
     X0 = problem.join(fields0)
@@ -301,7 +308,7 @@ def _integrate(problem: BiofilmProblem, X0: np.ndarray, t_end: float, times: np.
         with np.errstate(over="call", invalid="call", divide="call", under="ignore",
                          call=state.record_fp_error):
             result = integrate(
-                problem, X0, (0.0, t_end), opts.scheme, dt=dt,
+                problem, X0, (0.0, t_end), opts.resolved_scheme, dt=dt,
                 rtol=opts.resolved_rtol if opts.resolved_rtol is not None else 1e-6,
                 atol=opts.resolved_atol if opts.resolved_atol is not None else 1e-9,
                 save_times=(), trackers=trackers,

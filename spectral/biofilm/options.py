@@ -7,6 +7,14 @@ adaptively (:data:`DEFAULT_RTOL`, error per step, the front step limit
 :data:`FRONT_COURANT`, the cap :data:`H_MAX`), the single grid takes the fixed step
 :data:`SINGLE_GRID_DT` unless ``rtol`` asks for adaptive steps.  Why each default is what
 it is, measured: docs/transient.md, "Adaptive steps", and benchmarks/README.md.
+
+The numerical defaults ``M``, ``scheme``, ``rtol`` and ``front_courant`` depend on the preset:
+:class:`RunOptions` resolves each one not given (``None``) from the preset's row of
+:data:`symbolic.preset_numerics.PRESET_NUMERICS` where it applies (the front grid; ``scheme``,
+``rtol``: adaptive steps with the error per step; ``front_courant``: also the full system and
+the ``tau_n`` stress), else from the global defaults here (:data:`DEFAULT_M`,
+:data:`DEFAULT_SCHEME`, :data:`DEFAULT_RTOL`, :data:`FRONT_COURANT`), and records where each
+came from (:attr:`RunOptions.numerics_source`).
 """
 
 from __future__ import annotations
@@ -22,11 +30,16 @@ from spectral.biofilm.front import AdaptationPolicy
 from spectral.biofilm.problem import ERROR_FIELDS, FIELDS, STRESS_COEFFICIENTS, STRESS_FORMS
 from spectral.mapped_grid import Map
 from symbolic.models import ModelSpec, model_spec
+from symbolic.parameters import PRESETS
+from symbolic.preset_numerics import GLOBAL_NUMERICS, NUMERIC_FIELDS, preset_numerics
 
-DEFAULT_M = 128
+#: the global numerical defaults ``DEFAULT_M``, ``DEFAULT_SCHEME``, ``DEFAULT_RTOL``,
+#: ``FRONT_COURANT`` (:data:`symbolic.preset_numerics.GLOBAL_NUMERICS`; a preset's own:
+#: :data:`symbolic.preset_numerics.PRESET_NUMERICS`)
+DEFAULT_M = GLOBAL_NUMERICS.M
 #: the fewest Chebyshev intervals of a run (:class:`~spectral.biofilm.problem.BiofilmProblem`)
 MIN_M = 16
-DEFAULT_SCHEME = "sbdf2"
+DEFAULT_SCHEME = GLOBAL_NUMERICS.scheme
 #: the evolved form of the stress by default (:data:`~spectral.biofilm.problem.STRESS_FORMS`;
 #: :func:`default_stress_form`)
 DEFAULT_STRESS_FORM = "tau_n"
@@ -46,7 +59,7 @@ H_MAX = 0.5
 DEFAULT_STRESS_FILTER = {"front": 32.0, "single": 0.0}
 
 #: adaptive steps: the default ``rtol`` (``atol = 1e-3 rtol``), error per step
-DEFAULT_RTOL = 3e-3
+DEFAULT_RTOL = GLOBAL_NUMERICS.rtol
 
 #: the largest front displacement per adaptive step, in node spacings at the front
 #: (:func:`spectral.biofilm.front.front_step_limit`; full system only).  Introduced as the
@@ -55,7 +68,7 @@ DEFAULT_RTOL = 3e-3
 #: stress there); with the ``tau_n`` default every stress term is implicit, and the limit stays
 #: for the accuracy of ``phi`` (0.5 at M = 160 keeps both ``phi`` and the stress accurate on
 #: fig1: benchmarks/README.md, "``phi`` and ``c`` on fig1, fig3, fig5").
-FRONT_COURANT = 0.15
+FRONT_COURANT = GLOBAL_NUMERICS.front_courant
 
 #: the fixed step of the single grid when neither ``dt`` nor ``rtol`` is given: the single grid
 #: does not resolve the front (1e-4 at best in phi), so a fixed step is as good as adaptive ones
@@ -144,16 +157,21 @@ class RunOptions:
     Front grid only: ``policy`` (:class:`~spectral.biofilm.front.AdaptationPolicy`),
     ``transfer_history`` (a remap keeps the multistep history), ``remap_schedule`` (replay
     ``(t, centre)`` remaps of an earlier run), ``mapping`` (a fixed map instead: no remaps).
-    Invalid values raise :class:`ValueError` naming the option; the resolved values (the
-    grid's defaults applied) are in :attr:`resolved_dt`, :attr:`resolved_rtol`, ...
+    ``M``, ``scheme``, ``rtol``, ``front_courant``: ``None`` (not given) takes the default of
+    ``preset`` (:data:`symbolic.preset_numerics.PRESET_NUMERICS`, where it applies: see the
+    module docstring), else the global one; the driver sets ``preset`` from the parameters
+    (:meth:`for_preset`).  Invalid values raise :class:`ValueError` naming the option; the
+    resolved values (the grid's and the preset's defaults applied) are in :attr:`resolved_M`,
+    :attr:`resolved_scheme`, :attr:`resolved_dt`, :attr:`resolved_rtol`, :attr:`courant`, ...,
+    and where each numerical default came from in :attr:`numerics_source`.
     """
 
     grid: str = "front"
-    M: int = DEFAULT_M
+    M: int | None = None
     t_end: float | None = None
     save_times: tuple[float, ...] | None = None
     save_every: float | None = None
-    scheme: str = DEFAULT_SCHEME
+    scheme: str | None = None
     dt: float | Callable[[float], float] | None = None
     graded: float | None = None
     rtol: float | None = None
@@ -172,15 +190,22 @@ class RunOptions:
     transfer_history: bool = True
     remap_schedule: tuple[tuple[float, float], ...] | None = None
     mapping: Map | None = None
+    preset: str | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         if self.grid not in GRIDS:
             raise ValueError(f"grid = {self.grid!r} must be one of {', '.join(GRIDS)}")
-        if isinstance(self.M, bool) or not isinstance(self.M, (int, np.integer)) \
-                or self.M < MIN_M:
+        if self.M is not None and (isinstance(self.M, bool)
+                                   or not isinstance(self.M, (int, np.integer))
+                                   or self.M < MIN_M):
             raise ValueError(f"M = {self.M!r} must be an integer >= {MIN_M} (Chebyshev "
                              f"intervals)")
+        if self.scheme is not None and not (isinstance(self.scheme, str) and self.scheme):
+            raise ValueError(f"scheme = {self.scheme!r} must be the name of a time stepper")
+        if self.preset is not None and self.preset not in PRESETS:
+            raise ValueError(f"preset = {self.preset!r} unknown; choose one of "
+                             f"{', '.join(PRESETS)}")
         if self.save_times is not None:
             set_(self, "save_times", tuple(float(t) for t in self.save_times))
         if self.remap_schedule is not None:
@@ -225,7 +250,18 @@ class RunOptions:
         dt = self._resolve_dt()
         set_(self, "resolved_dt", dt)
         adaptive = dt is None
-        rtol = self.rtol if self.rtol is not None or not adaptive else DEFAULT_RTOL
+        preset = self._preset_defaults(adaptive)
+        sources = {name: "given" if getattr(self, name) is not None else
+                   f"preset {self.preset}" if name in preset else "default"
+                   for name in NUMERIC_FIELDS}
+        set_(self, "resolved_M", int(self.M if self.M is not None
+                                     else preset.get("M", DEFAULT_M)))
+        set_(self, "resolved_scheme", self.scheme if self.scheme is not None
+             else preset.get("scheme", DEFAULT_SCHEME))
+        rtol = self.rtol if self.rtol is not None or not adaptive \
+            else preset.get("rtol", DEFAULT_RTOL)
+        if rtol is None:
+            sources["rtol"] = "unused"
         if adaptive and not (rtol is not None and np.isfinite(rtol) and rtol > 0):
             raise ValueError(f"adaptive steps (dt=None) need rtol > 0, got {rtol!r}")
         if adaptive and not rtol < 1:
@@ -250,10 +286,42 @@ class RunOptions:
         set_(self, "h_cap", h_cap)
         courant = None
         if adaptive and self.subsystem == "full" and self.grid == "front":
-            c = FRONT_COURANT if self.front_courant is None else self.front_courant
+            c = self.front_courant if self.front_courant is not None \
+                else preset.get("front_courant", FRONT_COURANT)
             c = _positive("front_courant", c, allow_inf=True)
             courant = None if np.isinf(c) else c
+        else:
+            sources["front_courant"] = "unused"
         set_(self, "courant", courant)
+        set_(self, "numerics_source", sources)
+
+    def _preset_defaults(self, adaptive: bool) -> dict[str, Any]:
+        """The values of the preset's row that apply to this run (the configuration they were
+        measured in, :mod:`symbolic.preset_numerics`): ``M`` on the front grid; ``scheme``,
+        ``rtol`` with adaptive steps and the error per step; ``front_courant`` also only for
+        the full system with the ``tau_n`` stress (the former ``tau`` form's explicit stress
+        terms blew up at fig1's 0.5)."""
+        row = preset_numerics(self.preset)
+        if row is None or self.grid != "front":
+            return {}
+        values = row.values()
+        applies = {"M"}
+        if adaptive and self.error_control == "step":
+            applies |= {"scheme", "rtol"}
+            if self.subsystem == "full" and self.stress_form in (None, "tau_n"):
+                applies.add("front_courant")
+        return {k: v for k, v in values.items() if k in applies}
+
+    def for_preset(self, preset: str | None) -> RunOptions:
+        """These options for a run of ``preset`` (the parameters' ``preset``): its numerical
+        defaults fill what is not given.  Options made for another preset are refused."""
+        if preset is None or preset == self.preset:
+            return self
+        if self.preset is not None:
+            raise ValueError(f"preset = {self.preset!r}: the options were made for preset "
+                             f"{self.preset!r}, the parameters are those of preset "
+                             f"{preset!r}")
+        return self.replace(preset=preset)
 
     # ------------------------------------------------------------------ validation
     def _check_single_grid(self) -> None:
@@ -278,6 +346,15 @@ class RunOptions:
         return None
 
     # ------------------------------------------------------------------ derived
+    resolved_M: int = dataclasses.field(init=False, repr=False, compare=False,
+                                        default=DEFAULT_M)
+    resolved_scheme: str = dataclasses.field(init=False, repr=False, compare=False,
+                                             default=DEFAULT_SCHEME)
+    #: where each numerical default came from, by field (:data:`NUMERIC_FIELDS`): ``"given"``,
+    #: ``"preset NAME"``, ``"default"`` (the global one) or ``"unused"`` (``rtol`` with
+    #: prescribed steps; ``front_courant`` without the front step limit)
+    numerics_source: dict[str, str] = dataclasses.field(init=False, repr=False,
+                                                        compare=False, default_factory=dict)
     resolved_dt: float | Callable[[float], float] | None = dataclasses.field(
         init=False, repr=False, compare=False, default=None)
     resolved_rtol: float | None = dataclasses.field(init=False, repr=False, compare=False,
@@ -322,7 +399,7 @@ class RunOptions:
         """The step options as netCDF attributes."""
         dt = self.resolved_dt
         attrs: dict[str, Any] = {
-            "scheme": self.scheme,
+            "scheme": self.resolved_scheme,
             "step_control": "fixed" if dt is not None else "adaptive",
             "dt": (repr(dt) if callable(dt) else dt) if dt is not None else "",
             "rtol": self.resolved_rtol if dt is None else "",
@@ -334,7 +411,13 @@ class RunOptions:
             attrs.update(error_control=self.error_control,
                          front_courant="none" if self.courant is None else self.courant,
                          dt_max="none" if np.isinf(self.h_cap) else self.h_cap)
+        attrs.update(numerics_preset=self.preset or "",
+                     numerics_source=self.numerics_source_text())
         return attrs
+
+    def numerics_source_text(self) -> str:
+        """:attr:`numerics_source` as one attribute: ``"M: preset fig1; scheme: given; ..."``."""
+        return "; ".join(f"{k}: {v}" for k, v in self.numerics_source.items())
 
 
 def save_schedule(
