@@ -40,7 +40,7 @@ def numerics_flags(row: PresetNumerics) -> str:
 def numerics_note() -> str:
     """The sentence of ``--help`` on the numerical defaults (one line: the table by preset)."""
     by_row: dict[str, list[str]] = {}
-    for name, row in PRESET_NUMERICS.items():
+    for name, row in sorted(PRESET_NUMERICS.items()):
         by_row.setdefault(numerics_flags(row), []).append(name)
     table = "; ".join(f"{', '.join(names)}: {flags}" for flags, names in by_row.items())
     return ("The numerical defaults --n, --scheme, --rtol, --front-courant depend on the preset "
