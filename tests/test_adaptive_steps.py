@@ -25,6 +25,7 @@ from spectral.biofilm.problem import ERROR_FIELDS, STRESS, BiofilmProblem
 from spectral.timestepping.controller import ErrorNorm
 from spectral.timestepping.system import ImplicitSystem
 from symbolic.parameters import make_parameters
+from symbolic.preset_numerics import preset_numerics
 
 Y = np.linspace(0.0, 1.0, 2001)
 
@@ -98,8 +99,9 @@ def test_operator_difference_equals_the_linear_difference():
 def test_default_is_adaptive_and_models_2_and_3_stay_identical():
     a = _run(2)
     b = _run(3)
-    assert a.attrs["step_control"] == "adaptive" and a.attrs["rtol"] == DEFAULT_RTOL
-    assert a.attrs["error_fields"] == "phi,c" and a.attrs["front_courant"] == FRONT_COURANT
+    own = preset_numerics("fig1")  # fig1's own tolerance and front step limit
+    assert a.attrs["step_control"] == "adaptive" and a.attrs["rtol"] == own.rtol
+    assert a.attrs["error_fields"] == "phi,c" and a.attrs["front_courant"] == own.front_courant
     assert np.array_equal(a.phi.values, b.phi.values)
     assert np.array_equal(a.c.values, b.c.values)
     assert np.array_equal(a.remap_t.values, b.remap_t.values)
@@ -112,9 +114,10 @@ def test_default_is_adaptive_and_models_2_and_3_stay_identical():
 
 def test_front_step_limit_binds_and_costs_less_than_the_time_error():
     """The limit is a stability safeguard: tightening it 3x adds steps but changes phi by
-    less than half the time-stepping error of the default run (against tight steps)."""
+    less than half the time-stepping error of the global default run (against tight steps;
+    its tolerance given, fig1's own is tighter)."""
     t_end = 1.0
-    runs = {c: _run(t_end=t_end, save_times=[t_end], front_courant=c)
+    runs = {c: _run(t_end=t_end, save_times=[t_end], front_courant=c, rtol=DEFAULT_RTOL)
             for c in (FRONT_COURANT, FRONT_COURANT / 3)}
     steps = {c: ds.attrs["stats_steps"] for c, ds in runs.items()}
     assert steps[FRONT_COURANT / 3] > 1.4 * steps[FRONT_COURANT]
@@ -165,7 +168,8 @@ def test_cli_steps_options(tmp_path, capsys):
     base = ["run", "--model", "2", "--preset", "fig1", "--t-end", "0.05", "--quiet"]
     assert main(base + ["--out", str(tmp_path / "a.nc")]) == 0
     a = open_run(tmp_path / "a.nc")
-    assert a.attrs["step_control"] == "adaptive" and a.attrs["rtol"] == DEFAULT_RTOL
+    assert a.attrs["step_control"] == "adaptive"
+    assert a.attrs["rtol"] == preset_numerics("fig1").rtol  # fig1's own default
     assert main(base + ["--graded", "0.01", "--out", str(tmp_path / "g.nc")]) == 0
     g = open_run(tmp_path / "g.nc")
     assert g.attrs["step_control"] == "fixed" and "rate=0.01" in g.attrs["dt"]

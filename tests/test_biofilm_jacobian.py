@@ -44,9 +44,13 @@ CASES = [(model, form) for model in (1, 2, 3) for form in ("tau_n", "tau")]
 
 @pytest.fixture(scope="module")
 def fig1_state() -> dict:
-    """The fields of fig1, model 2 at t = 1 (front grid, M = 96) on an M = 48 front grid."""
+    """The fields of fig1, model 2 at t = 1 (front grid, M = 96, the global step defaults:
+    SBDF2, rtol 3e-3, front step limit 0.15) on an M = 48 front grid.  (The state of fig1's own
+    step defaults, rtol 1e-3 and limit 0.5, passes the Taylor tests too; there the central
+    differences of the ``tau`` form's ``tau_xx``-``phi`` block miss RTOL by a factor ~2.)"""
     params = make_parameters("fig1")
-    ds = run(2, params, M=96, grid="front", t_end=1.0, save_times=[0.0, 1.0])
+    ds = run(2, params, M=96, grid="front", t_end=1.0, save_times=[0.0, 1.0], scheme="sbdf2",
+             rtol=3e-3, front_courant=0.15)
     old = grid_at(ds, -1)
     new = MappedGrid(M, AdaptationPolicy().make_map(old.params["center"]))
     names = ["phi", "c", "vx", *STRESS, *(f"phi_{s}" for s in STRESS)]

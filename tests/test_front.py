@@ -181,10 +181,12 @@ def test_grid_history_rebuilds_the_grids_and_replay_reproduces():
 
 
 def test_a_snapshot_on_the_step_of_a_remap_holds_the_remapped_state():
-    """fig1's default run remaps on the step that lands on t = 60: the snapshot written
-    there must be the state on the new grid (its mass budget closes to rounding), not the
-    state of the old grid read on the new one (a regression of the run-driver rewrite)."""
-    ds = run_front_resolved(2, make_parameters("fig1"), save_times=(20.0, 60.0, 200.0))
+    """fig1 at the global defaults (M = 128, SBDF2, rtol 3e-3, front step limit 0.15, given:
+    fig1's own differ) remaps on the step that lands on t = 60: the snapshot written there
+    must be the state on the new grid (its mass budget closes to rounding), not the state of
+    the old grid read on the new one (a regression of the run-driver rewrite)."""
+    ds = run_front_resolved(2, make_parameters("fig1"), save_times=(20.0, 60.0, 200.0),
+                            M=128, scheme="sbdf2", rtol=3e-3, front_courant=0.15)
     k = list(ds.t.values).index(60.0)
     assert 60.0 in set(ds.remap_t.values)  # the situation this test is about
     assert abs(float(ds.mass_budget_error[k])) < 1e-8
