@@ -1,6 +1,9 @@
 """Issue 4's accuracy target, on demand (``pytest -m slow``, ~80 s): fig1, model 2, the full
-system at the defaults of ``biofilm run`` (front grid, M = 128, SBDF2, adaptive steps) is
-within 1e-6 in ``phi`` (max norm) of a converged reference at t = 20, 60 and 200.
+system at the defaults of ``biofilm run`` (front grid, adaptive steps; fig1's own numerical
+defaults, ``symbolic/preset_numerics.py``: M = 160, SBDF2, rtol 1e-3, front step limit 0.5)
+is within 1e-6 in ``phi`` (max norm) of a converged reference at t = 20, 60 and 200, and so
+is ``c`` (issue 14; the global defaults, M = 128, rtol 3e-3, limit 0.15, miss it in ``c`` at
+t = 20: benchmarks/README.md, "``phi`` and ``c`` on fig1, fig3, fig5").
 
 The reference is that of ``benchmarks.front_resolution`` (M = 256, SBDF3, prescribed steps
 4x finer than the old default; ``phi, c`` subsystem, exact for model 2's ``phi``), computed
@@ -25,8 +28,10 @@ def test_fig1_model2_default_run_within_1e_6_of_the_reference():
     ref = reference_run(REFERENCE, 200.0, None)
     ds = run_front_resolved(2, make_parameters("fig1"), save_times=TIMES)
     assert ds.attrs["step_control"] == "adaptive"
+    assert ds.attrs["numerics_source"].count("preset fig1") == 4
     r = resample(ds, Y)
     for t in TIMES:
         k = int(np.flatnonzero(ref["t"] == t)[0])
-        err = np.abs(r.phi.values[list(r.t.values).index(t)] - ref["phi"][k]).max()
-        assert err < 1e-6, (t, err)
+        for field in ("phi", "c"):
+            err = np.abs(r[field].values[list(r.t.values).index(t)] - ref[field][k]).max()
+            assert err < 1e-6, (field, t, err)
