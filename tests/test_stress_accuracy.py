@@ -38,8 +38,8 @@ def test_halving_the_step_changes_the_default_stress_by_little():
     halved (``rtol/4``, ``front_courant/2``, ``dt_max/2``) at t = 1, behind the front:
     ``phi tau_yy`` by less than 0.2 % of its maximum there (issue 14's bound; measured
     0.018 %), ``phi tau_xy`` by less than 0.25 %: the issue's 0.2 % is missed at t = 1 and 5
-    (0.21 %, 0.29 %) and met at t = 20, 60, 200 (0.19 %, 0.12 %, 0.05 %; benchmarks/README.md, "Stress
-    convergence")."""
+    (0.21 %, 0.29 %) and met at t = 20, 60, 200 (0.19 %, 0.12 %, 0.05 %; benchmarks/README.md,
+    "Stress convergence")."""
     p = make_parameters("fig1")
     a = run(2, p, M=128, t_end=1.0, save_times=(1.0,), **BASE)
     b = run(2, p, M=128, t_end=1.0, save_times=(1.0,), **{**BASE, **HALF})
