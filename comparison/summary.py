@@ -167,7 +167,8 @@ def build_summary(out_dir: str | Path, names: Sequence[str],
         "parameters": params,
         "settings": {k: _attr(ref, k) for k in ("M", "scheme", "step_control", "dt", "grid",
                                                  "subsystem", "version", "command_line",
-                                                 "initial_data")},
+                                                 "initial_data", "rtol", "front_courant",
+                                                 "numerics_source")},
         "safeguards": {k[len("safeguard_"):]: _attr(ref, k) for k in ref.attrs
                        if k.startswith("safeguard_")},
         "comparison_grid": {"kind": "uniform", "n": N_GRID, "interpolation": "spectral"},
@@ -202,6 +203,7 @@ def to_markdown(s: Mapping[str, Any]) -> str:
         f"`Lambda1 = {p.get('Lambda1'):g}`, end time `t = {s['t_end']:g}`; "
         f"`M = {s['settings']['M']}`, scheme `{s['settings']['scheme']}`, "
         f"version {s['settings']['version']}.",
+        f"Numerical defaults from: {s['settings'].get('numerics_source') or '(not recorded)'}.",
         f"Command: `{s['settings']['command_line']}`",
         f"Overridden parameters: {p.get('overridden') or 'none'}.",
         "",

@@ -52,7 +52,12 @@ def test_summary_records_the_settings(compared: Path, summary: dict) -> None:
     ds = open_run(compared / "model2.nc")
     assert summary["parameters"]["Lambda"] == pytest.approx(float(ds.attrs["param_Lambda"]))
     assert "--n" in summary["settings"]["command_line"]
+    # the other numerical defaults are fig1's own (symbolic/preset_numerics.py)
+    assert (summary["settings"]["rtol"], summary["settings"]["front_courant"]) == (1e-3, 0.5)
+    assert summary["settings"]["numerics_source"] == (
+        "M: given; scheme: preset fig1; rtol: preset fig1; front_courant: preset fig1")
     md = (compared / "summary.md").read_text()
+    assert "Numerical defaults from: M: given; scheme: preset fig1" in md
     for name in RUNS:
         assert f"| {name} |" in md
 

@@ -145,6 +145,18 @@ def test_compare_resolves_M_the_same_way():
     assert resolved_M(None) == DEFAULT_M and resolved_M("fig1", 96) == 96
 
 
+def test_compare_runs_take_the_preset_numerics_and_are_reused(tmp_path):
+    from comparison.compare import compare
+
+    first = compare("fig3", {}, tmp_path, t_end=0.01, jobs=1, variants=False)
+    assert [o.status for o in first.outcomes] == ["completed"] * 3
+    a = open_run(tmp_path / "model3.nc").attrs
+    assert (a["M"], a["scheme"], a["rtol"]) == (160, "sbdf4", 3e-4)
+    assert a["numerics_source"] == dict_text(dict.fromkeys(NUMERIC_FIELDS, "preset fig3"))
+    again = compare("fig3", {}, tmp_path, t_end=0.01, jobs=1, variants=False, reuse=True)
+    assert again.outcomes == []  # the files' M is the preset's: nothing to run again
+
+
 # ------------------------------------------------------------------------------- runs
 def test_the_output_records_the_values_and_their_source(tmp_path):
     ds = run(2, make_parameters("fig1"), t_end=0.02, out=tmp_path / "a.nc")
