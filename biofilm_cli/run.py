@@ -43,7 +43,8 @@ def numerics_note() -> str:
     for name, row in sorted(PRESET_NUMERICS.items()):
         by_row.setdefault(numerics_flags(row), []).append(name)
     table = "; ".join(f"{', '.join(names)}: {flags}" for flags, names in by_row.items())
-    return ("The numerical defaults --n, --scheme, --rtol, --front-courant depend on the preset "
+    return ("The numerical defaults of biofilm run, --n, --scheme, --rtol, --front-courant, "
+            "depend on the preset "
             f"({table}; `biofilm params --preset NAME` shows them): --n on the front grid, "
             "--scheme and --rtol with adaptive steps (error per step) there, --front-courant "
             "also with the tau_n stress; elsewhere and without a preset the global ones: "

@@ -314,7 +314,8 @@ class RunOptions:
 
     def for_preset(self, preset: str | None) -> RunOptions:
         """These options for a run of ``preset`` (the parameters' ``preset``): its numerical
-        defaults fill what is not given.  Options made for another preset are refused."""
+        defaults fill what is not given.  Options made for another preset are refused; options
+        made for a preset keep it for parameters of none (``preset = None``)."""
         if preset is None or preset == self.preset:
             return self
         if self.preset is not None:
