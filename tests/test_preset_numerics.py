@@ -236,7 +236,7 @@ def test_params_shows_the_numerical_defaults(capsys):
 @pytest.mark.parametrize("command", ["run", "compare"])
 def test_help_says_the_defaults_depend_on_the_preset(command):
     sub = build_parser().parse_args(["params"]).commands[command]
-    text = " ".join(sub.format_help().split())
+    text = " ".join(sub.format_help().split()).replace("- ", "-")  # (argparse breaks at -)
     assert "depend on the preset" in text
     assert "--n 128 --scheme sbdf2 --rtol 0.003 --front-courant 0.15" in text  # the global
     assert "fig1, fig6, fig8: --n 160 --scheme sbdf2 --rtol 0.001 --front-courant 0.5" in text
