@@ -41,11 +41,11 @@ BOUND = 1e6
 MASKED = {"ve"}
 
 #: (preset, model, grid, t_end, save_every, M): fig1 (paper modulus), fig6 (Lambda1 = 50,
-#: model 1 with the consistent modulus; it stops at t ~ 0.73, so t_end = 0.5)
+#: model 1 with the consistent modulus; it stops at t ~ 0.46 with its preset numerics)
 RUNS: dict[str, tuple[str, int, str, float, float, int]] = {
     "fig1_model2": ("fig1", 2, "front", 1.0, 0.5, 128),
     "fig1_model3": ("fig1", 3, "front", 1.0, 0.5, 128),
-    "fig6_model1": ("fig6", 1, "front", 0.5, 0.25, 128),
+    "fig6_model1": ("fig6", 1, "front", 0.3, 0.15, 128),
     "fig1_model2_single": ("fig1", 2, "single", 0.1, 0.05, 96),
 }
 
