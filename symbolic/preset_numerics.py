@@ -8,11 +8,10 @@ fig1, fig3, fig5", from ``benchmarks/preset_accuracy.py``; model 2, full system,
 adaptive steps with the error per step):
 
 * fig1 (a contact line forms): M = 160, SBDF2, ``rtol = 1e-3``, ``front_courant = 0.5``
-  (worst 4.8e-7, the CPU of the former default M = 128, SBDF2, ``rtol = 3e-3``,
-  ``front_courant = 0.15``, which misses ``c`` at t = 20 by 2.0e-6);
+  (about the CPU of the global default M = 128, SBDF2, ``rtol = 3e-3``, ``front_courant =
+  0.15``, which misses ``c`` at t = 20);
 * fig3, fig5 (``Lambda`` 100x smaller: the front moves by growth, no contact line): M = 160,
-  SBDF4, ``rtol = 3e-4`` at the front step limit 0.15 (worst 4.7e-7; fig1's setting misses
-  by 8.0e-6 on fig3).
+  SBDF4, ``rtol = 3e-4`` at the front step limit 0.15 (fig1's setting misses on fig3).
 
 fig6 and fig8 take fig1's numerics and fig9 takes fig5's: their ``phi`` and ``c`` are the
 same problem.  The presets differ only in ``Lambda1`` (and with it the closure modulus of
@@ -87,14 +86,14 @@ GLOBAL_NUMERICS = PresetNumerics(
 #: fig1: the contact line (benchmarks/README.md, "``phi`` and ``c`` on fig1, fig3, fig5")
 _CONTACT_LINE = PresetNumerics(
     M=160, scheme="sbdf2", rtol=1e-3, front_courant=0.5,
-    basis="fig1, model 2: phi, c within 4.8e-7 of the reference at t = 20, 60, 200 "
+    basis="fig1, model 2: phi, c within 1e-6 of the reference at t = 20, 60, 200 "
           "(benchmarks/README.md, 'phi and c on fig1, fig3, fig5')",
 )
 
 #: fig3, fig5: the front moves by growth
 _GROWTH_FRONT = PresetNumerics(
     M=160, scheme="sbdf4", rtol=3e-4, front_courant=0.15,
-    basis="fig3 and fig5, model 2: phi, c within 4.7e-7 of the reference at t = 20, 60, 200 "
+    basis="fig3 and fig5, model 2: phi, c within 1e-6 of the reference at t = 20, 60, 200 "
           "(benchmarks/README.md, 'phi and c on fig1, fig3, fig5')",
 )
 
