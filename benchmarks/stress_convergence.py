@@ -59,6 +59,10 @@ OLD = {"stress_coefficients": "extrapolated", "stress_filter": 0}
 #: ``phi, c`` of fig1 within 1e-6 (benchmarks/preset_accuracy.py)
 CANDIDATE_M = 160
 CANDIDATE = {"rtol": 1e-3, "front_courant": 0.5}
+CANDIDATE_LABEL = ("preset default (M 160, rtol 1e-3, front_courant 0.5) vs M 256 half")
+#: the issue's target for the preset default behind the front: within 1 % of each component's
+#: own maximum (``phi tau_xy``, ``phi tau_yy``), the integrals within 1e-3
+TARGET_OWN, TARGET_INTEGRAL = 1e-2, 1e-3
 #: the models studied per preset: model 1 (the paper's closure modulus) only on fig1, where it
 #: runs to t = 200; on fig6 (``Lambda1 = 50``) it stops before t = 1 with either modulus
 MODELS = {"fig1": (1, 2, 3), "fig6": (2, 3)}
@@ -91,8 +95,7 @@ def pairs() -> list[tuple[str, str, str]]:
                     ("default vs M 256 half", f"{k}_M128", f"{k}_M256_half"),
                     ("M 128: step halved", f"{k}_M128", f"{k}_M128_half"),
                     ("M 256: step halved", f"{k}_M256", f"{k}_M256_half"),
-                    ("candidate (M 160, rtol 1e-3, front_courant 0.5) vs M 256 half",
-                     f"{k}_candidate", f"{k}_M256_half")]
+                    (CANDIDATE_LABEL, f"{k}_candidate", f"{k}_M256_half")]
     out += [("old default vs M 256 half", "fig1_m2_M128_old", "fig1_m2_M256_half"),
             ("old, M 128 vs 256", "fig1_m2_M128_old", "fig1_m2_M256_old")]
     return out
@@ -144,6 +147,8 @@ def table(cache: Path) -> list[str]:
              "|---|---|---|---|---|---|"]
     for label, a, b in pairs():
         case = "_".join(b.split("_")[:2])
+        if not ((cache / f"{a}.nc").exists() and (cache / f"{b}.nc").exists()):
+            continue
         for t, row in compare(cache / f"{a}.nc", cache / f"{b}.nc").items():
             if t < 20:
                 continue
@@ -153,21 +158,57 @@ def table(cache: Path) -> list[str]:
     return lines
 
 
+def target_table(cache: Path) -> list[str]:
+    """The preset default against the M = 256 half-step run, per case and time: the largest
+    of ``phi tau_xy`` and ``phi tau_yy`` relative to their own maxima, the largest integral
+    difference, and whether the targets (:data:`TARGET_OWN`, :data:`TARGET_INTEGRAL`) hold."""
+    lines = ["| case | t | max own (`phi tau_xy`, `phi tau_yy`) | max integral | "
+             f"own < {TARGET_OWN:g} | integral < {TARGET_INTEGRAL:g} |",
+             "|---|---|---|---|---|---|"]
+    for label, a, b in pairs():
+        if label != CANDIDATE_LABEL:
+            continue
+        if not ((cache / f"{a}.nc").exists() and (cache / f"{b}.nc").exists()):
+            continue
+        case = "_".join(b.split("_")[:2])
+        for t, row in compare(cache / f"{a}.nc", cache / f"{b}.nc").items():
+            if t < 20:
+                continue
+            own = max(row["phi_tau_xy"][0], row["phi_tau_yy"][0])
+            integral = max(row[c][2] for c in ("phi_tau_xy", "phi_tau_yy"))
+            if np.isnan(own):
+                lines.append(f"| {case} | {t:g} | - | - | (not reached) | |")
+                continue
+            lines.append(f"| {case} | {t:g} | {own:.2g} | {integral:.2g} | "
+                         f"{'yes' if own < TARGET_OWN else 'no'} | "
+                         f"{'yes' if integral < TARGET_INTEGRAL else 'no'} |")
+    return lines
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cache", type=Path, default=None, help="keep (and reuse) the runs here")
     ap.add_argument("--only", default=None, help="comma-separated run names: compute these")
+    ap.add_argument("--table", action="store_true",
+                    help="print the tables of the runs in the cache (pairs with a missing run "
+                         "are left out); compute nothing")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         cache = args.cache or Path(tmp)
         cache.mkdir(parents=True, exist_ok=True)
         names = args.only.split(",") if args.only else list(runs())
-        for name in names:
-            one_run(name, cache)
-        if args.only:
-            return
+        if not args.table:
+            for name in names:
+                one_run(name, cache)
+            if args.only:
+                return
         print("# The conservative stress: grid and step convergence behind the front")
         print(machine_line("OPENBLAS_NUM_THREADS", 1, "(one run each)"))
+        print()
+        print("The preset default against the M = 256 half-step run (the target):")
+        print()
+        for line in target_table(cache):
+            print(line)
         print()
         for line in table(cache):
             print(line)
