@@ -163,14 +163,15 @@ def target_table(cache: Path) -> list[str]:
     of ``phi tau_xy`` and ``phi tau_yy`` relative to their own maxima, the largest integral
     difference, and whether the targets (:data:`TARGET_OWN`, :data:`TARGET_INTEGRAL`) hold."""
     lines = ["| case | t | max own (`phi tau_xy`, `phi tau_yy`) | max integral | "
-             f"own < {TARGET_OWN:g} | integral < {TARGET_INTEGRAL:g} |",
-             "|---|---|---|---|---|---|"]
+             f"own < {TARGET_OWN:g} | integral < {TARGET_INTEGRAL:g} | `phi` | `c` |",
+             "|---|---|---|---|---|---|---|---|"]
     for label, a, b in pairs():
         if label != CANDIDATE_LABEL:
             continue
         if not ((cache / f"{a}.nc").exists() and (cache / f"{b}.nc").exists()):
             continue
         case = "_".join(b.split("_")[:2])
+        fields = field_differences(cache / f"{a}.nc", cache / f"{b}.nc")
         for t, row in compare(cache / f"{a}.nc", cache / f"{b}.nc").items():
             if t < 20:
                 continue
@@ -181,8 +182,22 @@ def target_table(cache: Path) -> list[str]:
                 continue
             lines.append(f"| {case} | {t:g} | {own:.2g} | {integral:.2g} | "
                          f"{'yes' if own < TARGET_OWN else 'no'} | "
-                         f"{'yes' if integral < TARGET_INTEGRAL else 'no'} |")
+                         f"{'yes' if integral < TARGET_INTEGRAL else 'no'} | "
+                         + " | ".join(f"{fields[t][f]:.1e}" for f in ("phi", "c")) + " |")
     return lines
+
+
+def field_differences(a_path: Path, b_path: Path) -> dict[float, dict[str, float]]:
+    """t -> ``max_y |a - b|`` of ``phi`` and ``c`` over the cell (NaN where a run stopped)."""
+    a, b = open_run(a_path), open_run(b_path)
+    ra, rb = resample(a, Y, fields=("phi", "c")), resample(b, Y, fields=("phi", "c"))
+    out = {}
+    for t in TIMES:
+        ka = np.flatnonzero(np.isclose(a.t.values, t))
+        kb = np.flatnonzero(np.isclose(b.t.values, t))
+        out[t] = {f: (float(np.max(np.abs(ra[f].values[ka[0]] - rb[f].values[kb[0]])))
+                      if ka.size and kb.size else np.nan) for f in ("phi", "c")}
+    return out
 
 
 def main() -> None:
