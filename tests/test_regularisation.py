@@ -103,8 +103,9 @@ def dilute_state(nodes: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def test_transient_drift_weights_use_the_symbolic_definition():
-    """Both stress forms: model 3's drift weight is ``phi_y r(phi)`` (with the flux zeroing
-    ``Z`` in the ``tau`` form's operator)."""
+    """Model 3's regularised ``1/phi`` is ``r(phi)``: the ``tau`` form's drift weight is
+    ``phi_y r(phi)`` (with the flux zeroing ``Z`` of its operator), the ``tau_n`` form's flux
+    ``phi d_y(r tau_n)`` takes the clipped ``phi`` and ``r(phi)``."""
     p = make_parameters("fig1")
     pb = BiofilmProblem(3, p, 32, safeguards=Safeguards(phi_v=PHI_V))
     X = pb.join(dilute_state(pb.y))
@@ -116,9 +117,10 @@ def test_transient_drift_weights_use_the_symbolic_definition():
     pn = BiofilmProblem(3, p, 32, safeguards=Safeguards(phi_v=PHI_V), stress_form="tau_n")
     Xn = pn.join(dilute_state(pn.y))
     _, _, diffusion, _ = pn._conservative_parts(Xn, pn.kinematics(Xn))
-    kappa, w = diffusion
+    kappa, q, r = diffusion
     assert kappa == p["Lambda3"] / p["Lambda1"]
-    np.testing.assert_allclose(w, w_ref, rtol=1e-14, atol=1e-14 * np.abs(w_ref).max())
+    np.testing.assert_allclose(r, expected(phi), rtol=1e-14, atol=0.0)
+    np.testing.assert_array_equal(q, np.clip(phi, 0.0, 1.0 - pn.safeguards.solvent_floor))
 
 
 @pytest.mark.parametrize("phi_v", [PHI_V, 0.0])
