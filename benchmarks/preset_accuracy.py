@@ -71,14 +71,17 @@ def _reference(preset: str, M: int, cache: Path | None) -> dict[str, np.ndarray]
     return _run(preset, f"reference_M{M}", kw, cache)
 
 
-def _run(preset: str, key: str, kw: dict[str, Any], cache: Path | None) -> dict[str, Any]:
+def _run(preset: str, key: str, kw: dict[str, Any], cache: Path | None,
+         base: bool = True) -> dict[str, Any]:
+    """One model-2 run of ``preset`` to t = 200 (``base``: from the global defaults
+    :data:`BASE`, else from the preset's own), resampled; cached as npz under ``key``."""
     path = cache / f"{preset}_{key}.npz" if cache is not None else None
     if path is not None and path.exists():
         d = np.load(path)
         return {k: d[k] for k in d.files}
     c0 = time.process_time()
     ds = run_front_resolved(2, make_parameters(preset), t_end=TIMES[-1], save_times=TIMES,
-                            **{**BASE, **kw})
+                            **({**BASE, **kw} if base else kw))
     r = resample(ds, Y)
     keep = [list(r.t.values).index(t) for t in TIMES]
     out = {"phi": r.phi.values[keep], "c": r.c.values[keep],
@@ -99,15 +102,22 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--presets", default="fig1,fig3,fig5")
     ap.add_argument("--cache", type=Path, default=None)
+    ap.add_argument("--default-only", action="store_true",
+                    help="the reference and the preset's own default run only (no variants, "
+                         "no M = 192 reference)")
     a = ap.parse_args()
     if a.cache is not None:
         a.cache.mkdir(parents=True, exist_ok=True)
     print(machine_line("OPENBLAS_NUM_THREADS", 1, "(one run each; CPU of the whole run)"))
     for preset in a.presets.split(","):
         ref = _reference(preset, REFERENCE["M"], a.cache)
-        runs = [("reference at M = 192 (its own error)", _reference(preset, 192, a.cache))]
+        runs = [] if a.default_only else [
+            ("reference at M = 192 (its own error)", _reference(preset, 192, a.cache))]
         row = preset_numerics(preset)
-        for i, (label, kw) in enumerate(RUNS):
+        if a.default_only:
+            runs.append(("the preset's default (full system)",
+                         _run(preset, "preset_default", {}, a.cache, base=False)))
+        for i, (label, kw) in enumerate(() if a.default_only else RUNS):
             full = {**BASE, **kw}
             if row is not None and not {"subsystem", "error_control"} & set(kw) and all(
                     full[k] == v for k, v in row.values().items()):
