@@ -321,7 +321,16 @@ class Landing:
 
 
 def grid_at(ds: xr.Dataset, k: int) -> MappedGrid:
-    """The grid of snapshot ``k`` of a front-resolved run (rebuilt from the grid history)."""
+    """The grid of snapshot ``k`` of a front-resolved run (rebuilt from the grid history).
+    A snapshot without its grid history (cut short while being written:
+    :func:`~spectral.biofilm.output.partial_snapshots`; :func:`~spectral.biofilm.output.open_run`
+    drops them) is refused with :class:`ValueError`, never read on the plain grid."""
+    if "n_remaps" in ds.variables and not float(ds.n_remaps[k]) >= 0:
+        t = float(ds.t[k])
+        raise ValueError(f"snapshot {k} (t = {t:.6g}) has no grid history (map_center, "
+                         f"map_width, y_front, n_remaps not written: the snapshot was cut "
+                         f"short while being written); open the file with open_run, which "
+                         f"drops it")
     if np.isnan(float(ds.map_center[k])):  # a fixed identity map (single grid)
         return MappedGrid(int(ds.sizes["s"]) - 1, IdentityMap())
     p = {

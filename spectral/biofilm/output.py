@@ -2,7 +2,11 @@
 
 A run that fails or is interrupted keeps every snapshot already written: each snapshot is
 flushed to disk, and the file's ``status`` attribute says ``running``, ``completed``,
-``interrupted`` or ``failed: <reason>``.
+``interrupted`` or ``failed: <reason>``.  A snapshot is one unit: its fields, monitors and (on
+the front grid) grid history are written in one step with SIGINT/SIGTERM deferred, ``t``
+last; a snapshot cut short all the same (a crash, or a file of an earlier version
+interrupted between its fields and its grid history) is dropped by :func:`open_run` with a
+warning and refused by :func:`~spectral.biofilm.front.grid_at`.
 
 A write that fails (a full disk, an I/O error) raises :class:`OutputError`, which stops the
 run.  The writer keeps a copy of every snapshot in memory (the driver loads the whole file at
@@ -25,6 +29,7 @@ import errno
 import os
 import signal
 import threading
+import warnings
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -350,26 +355,46 @@ class SnapshotWriter:
             self._dirty = True
             raise
 
+    def _scalars(self) -> tuple[str, ...]:
+        """The per-snapshot scalars after the fields (the monitors; the front grid adds its
+        grid history)."""
+        return MONITORS
+
     def _put(self, k: int, rec: Mapping[str, Any]) -> None:
+        """Every variable of snapshot ``k``, then ``t`` last (a snapshot cut short by a
+        crash has ``t`` = NaN: :func:`open_run` drops it), then one sync."""
         f = self._file
-        f.variables["t"][k] = rec["t"]
         for name in self.fields:
             f.variables[name][k, :] = rec[name]
-        for name in MONITORS:
+        for name in self._scalars():
             _put_scalar(f.variables[name], k, name, rec[name])
+        f.variables["t"][k] = rec["t"]
         f.sync()
 
-    def write(self, t: float, fields: Mapping[str, np.ndarray], monitors: Mapping[str, float]):
+    def write(self, t: float, fields: Mapping[str, np.ndarray], monitors: Mapping[str, float],
+              grid: Mapping[str, float] | None = None) -> None:
+        """Append one snapshot: the fields, the monitors (and, :class:`GridHistoryWriter`,
+        the grid scalars ``grid``), all in one unit: written and synced with SIGINT/SIGTERM
+        deferred (:func:`signals_deferred`), so that a signal acts before or after the whole
+        snapshot, never between its parts; a failed or interrupted write leaves the snapshot
+        out of :attr:`records` (the file is then written again from them)."""
         k = self.count
         rec: dict[str, Any] = {"t": t}
         rec.update((name, np.array(fields[name], dtype=float)) for name in self.fields)
         rec.update((name, monitors.get(name, np.nan)) for name in MONITORS)
+        rec.update(self._grid_record(grid))
         with signals_deferred():
             self._guard(f"writing snapshot {k} (t = {t:.6g}) to", self._put, k, rec)
             self.records.append(rec)
             self.max_tail_tau = max(self.max_tail_tau,
                                     float(monitors.get("tail_tau", 0.0) or 0.0))
             self.count += 1
+
+    def _grid_record(self, grid: Mapping[str, float] | None) -> dict[str, Any]:
+        """The grid scalars of a snapshot (none: this writer has no grid history)."""
+        if grid is not None:
+            raise ValueError("this writer has no grid history (use GridHistoryWriter)")
+        return {}
 
     # ------------------------------------------------------------------ closing
     def close(self, status: str = "completed", **attrs: Any) -> None:
@@ -500,24 +525,17 @@ class GridHistoryWriter(SnapshotWriter):
         for name in self._grid_fields:
             f.variables[name].coordinates = "y"
 
-    def write_grid(self, scalars: Mapping[str, float]) -> None:
-        """The grid scalars of the snapshot just written (a failure drops that snapshot)."""
-        k = self.count - 1
-        values = {name: scalars.get(name, np.nan) for name in GRID_SCALARS}
+    def _scalars(self) -> tuple[str, ...]:
+        return MONITORS + GRID_SCALARS
 
-        def put() -> None:
-            for name in GRID_SCALARS:
-                _put_scalar(self._file.variables[name], k, name, values[name])
-            self._file.sync()
-
-        with signals_deferred():
-            try:
-                self._guard(f"writing snapshot {k} (t = {self.records[k]['t']:.6g}) to", put)
-            except OutputError:
-                self.records.pop()
-                self.count -= 1
-                raise
-            self.records[k].update(values)
+    def _grid_record(self, grid: Mapping[str, float] | None) -> dict[str, Any]:
+        """The grid scalars of the snapshot (:data:`GRID_SCALARS`), written with its fields in
+        one unit; ``n_remaps`` is required (a snapshot without it is partial: :func:`open_run`
+        drops it)."""
+        if grid is None or grid.get("n_remaps") is None:
+            raise ValueError("a snapshot on the front grid needs its grid scalars "
+                             f"({', '.join(GRID_SCALARS)}), at least n_remaps")
+        return {name: grid.get(name, np.nan) for name in GRID_SCALARS}
 
     def _finish(self, f: netCDF4.Dataset) -> None:
         if self._remaps:
@@ -541,14 +559,39 @@ def _put_scalar(var: netCDF4.Variable, k: int, name: str, value: Any) -> None:
         var[k] = value
 
 
+def partial_snapshots(ds: xr.Dataset) -> np.ndarray:
+    """The indices of the snapshots of ``ds`` that were cut short while being written (a
+    crash, or a file of version 0.2 and earlier interrupted between the fields and the grid
+    history): ``t`` not written (NaN), or, on the front grid, no grid history (``n_remaps``
+    at its fill value)."""
+    bad = ~np.isfinite(np.asarray(ds["t"].values, dtype=float))
+    if "n_remaps" in ds.variables and ds["n_remaps"].dims == ("t",):
+        bad |= ~(np.asarray(ds["n_remaps"].values, dtype=float) >= 0)
+    return np.flatnonzero(bad)
+
+
 def open_run(path: str | Path) -> xr.Dataset:
     """Open a run written by :class:`SnapshotWriter` (loaded into memory, file closed).
 
     Front-grid files of version 0.1.0 (dimension ``y`` holding ``s``, node heights in
     ``y_node``) are returned in the current layout (dimension ``s``, coordinate ``y(t, s)``).
+    A snapshot cut short while being written (:func:`partial_snapshots`) is dropped with a
+    :class:`PartialSnapshotWarning`: its fields without its grid history would be read on
+    the wrong grid.
     """
     with xr.open_dataset(path, engine="netcdf4") as ds:
         ds = ds.load()
     if "y_node" in ds.variables and "s" not in ds.dims:
         ds = ds.rename({"y": "s"}).rename({"y_node": "y"}).set_coords("y")
+    bad = partial_snapshots(ds)
+    if bad.size:
+        warnings.warn(f"{path}: dropped {bad.size} partial snapshot(s) (cut short while "
+                      f"being written: no time or no grid history), index "
+                      f"{', '.join(str(k) for k in bad)}", PartialSnapshotWarning,
+                      stacklevel=2)
+        ds = ds.isel(t=np.setdiff1d(np.arange(ds.sizes["t"]), bad))
     return ds
+
+
+class PartialSnapshotWarning(UserWarning):
+    """:func:`open_run` dropped a snapshot that was cut short while being written."""

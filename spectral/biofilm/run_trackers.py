@@ -266,23 +266,25 @@ class NetCDFOutput(Tracker):
             mon["dt"] = info.solver.last_dt
             mon["steps"] = info.solver.n_steps
         names = self.fields
+        grid = None
         if self.grid_history:
             flds["y"] = pb.y
             names = names + ("y",)
-        self.writer.write(t, {k: flds[k] for k in names}, mon)
-        if self.grid_history:
             solver = info.solver
             mp = pb.grid.params
             limit = (solver.dt_max if not first and solver.adaptive
                      and np.isfinite(solver.dt_max) else np.nan)
-            self.writer.write_grid({
+            grid = {
                 "map_center": mp.get("center", np.nan),
                 "map_width": mp.get("width", np.nan),
                 "map_blend": mp.get("blend", np.nan),
                 "y_front": np.nan if st.y_front is None else st.y_front,
                 "n_remaps": st.n_remaps,
                 "dt_limit": limit,
-            })
+            }
+        # one unit: the fields and the grid history of a snapshot are written together
+        # (a signal between two writes lost the grid history of that snapshot, issue 32)
+        self.writer.write(t, {k: flds[k] for k in names}, mon, grid=grid)
         st.output_wall += time.perf_counter() - w0
         st.output_cpu += time.process_time() - c0
 
