@@ -23,7 +23,7 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 from biofilm_cli.compare import add_compare, add_figures
 from biofilm_cli.options import USER_ERRORS, check_finite, report_error
@@ -59,8 +59,19 @@ COMMANDS: tuple[Callable[[Any], None], ...] = (
 )
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse's parser with one-line errors: ``biofilm run: error: argument --n: invalid int
+    value: 'abc' (see biofilm run --help)``, exit status 2, without the usage block that
+    argparse prints first (a wrong type or choice, a missing or unknown argument).  The
+    sub-command parsers are made of this class too (``add_subparsers`` takes the class of
+    its parent)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="biofilm",
         description="Kinetic-theory biofilm models: derivations, stability, transient runs.",
     )
@@ -118,9 +129,19 @@ def _signals_interrupt() -> Iterator[None]:
             signal.signal(sig, old)
 
 
+def numerical_failure(exc: BaseException) -> bool:
+    """``exc`` is a failure of the numerics (numpy's ``LinAlgError``, a ``ValueError``
+    subclass), not bad input: exit status 3, not 2.  ``biofilm run`` names the time, the
+    place and the quantity itself (:mod:`spectral.biofilm.driver`); this is the net for the
+    other commands.  (numpy is looked up, not imported: it is loaded if it raised.)"""
+    np = sys.modules.get("numpy")
+    return np is not None and isinstance(exc, np.linalg.LinAlgError)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run one sub-command; the exit status (2: bad input, 3: a run stopped, 128 + the signal
-    number on SIGINT (130) and SIGTERM (143): one line on stderr, no traceback)."""
+    """Run one sub-command; the exit status (2: bad input, 3: a run stopped or the numerics
+    failed, 128 + the signal number on SIGINT (130) and SIGTERM (143): one line on stderr, no
+    traceback)."""
     with _signals_interrupt():
         try:
             parser = build_parser()
@@ -130,6 +151,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 check_finite(args, args.commands[args.command])
                 return int(args.handler(args) or 0)
             except USER_ERRORS as exc:
+                if numerical_failure(exc):  # a ValueError subclass, but no input error
+                    print(f"biofilm: failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+                    return 3
                 return report_error(exc)
             except BrokenPipeError:  # pragma: no cover - e.g. `biofilm derive | head`
                 return 0
