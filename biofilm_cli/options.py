@@ -61,9 +61,17 @@ def parameters(args: argparse.Namespace) -> Parameters:
 
 def float_list(text: str, name: str) -> list[float]:
     """``"1, 2.5,3"`` -> ``[1.0, 2.5, 3.0]``; :class:`CLIError` naming option ``name`` (also
-    for ``nan``/``inf``: "not a finite number")."""
+    for ``nan``/``inf``: "not a finite number", and for an empty item, ``1,,2`` or ``1,2,``:
+    it is refused, not dropped).  Only empty items (``","``, ``""``) give ``[]``: the caller
+    says that it needs at least one."""
+    items = [x.strip() for x in text.split(",")]
+    if not any(items):
+        return []
+    if not all(items):
+        raise CLIError(f"{name} '{text}' has an empty item; give comma-separated numbers "
+                       f"(e.g. 1,2.5,3)")
     try:
-        values = [float(x) for x in text.split(",") if x.strip()]
+        values = [float(x) for x in items]
     except ValueError:
         raise CLIError(f"{name} expects comma-separated numbers, got '{text}'") from None
     for x in values:

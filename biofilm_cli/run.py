@@ -69,16 +69,27 @@ def run_memory(M: int, grid: str) -> float:
 
 
 def _times(text: str) -> list[float]:
+    """``T1,T2,...`` (no times for ``","``: :func:`cmd_run` says it needs one; an empty item
+    among times is refused, not dropped; ``nan``/``inf`` are left to
+    :func:`~biofilm_cli.options.check_finite`)."""
+    items = [x.strip() for x in text.split(",")]
+    if any(items) and not all(items):
+        raise argparse.ArgumentTypeError(f"'{text}' has an empty item; give comma-separated "
+                                         f"times (T1,T2,...)")
     try:
-        return [float(x) for x in text.split(",") if x.strip()]
+        return [float(x) for x in items if x]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected comma-separated times, got '{text}'") from None
 
 
 def _names(text: str) -> list[str]:
-    names = [x.strip() for x in text.split(",") if x.strip()]
+    items = [x.strip() for x in text.split(",")]
+    names = [x for x in items if x]
     if not names:
         raise argparse.ArgumentTypeError("expected comma-separated field names")
+    if len(names) < len(items):
+        raise argparse.ArgumentTypeError(f"'{text}' has an empty item; give comma-separated "
+                                         f"field names (F1,F2,...)")
     return names
 
 
@@ -111,7 +122,10 @@ def add_run(sub: Any) -> None:
                    help="the model, docs/model.md section 2 (required)")
     add_parameter_options(p)
     p.add_argument("--n", type=int, default=None, metavar="M",
-                   help="Chebyshev intervals (M + 1 nodes), >= 16 (default: the preset's on "
+                   help="Chebyshev intervals (M + 1 nodes), >= 16 and enough to resolve the "
+                   "initial interface (the Chebyshev tail of phi(y, 0) at most 1e-4: with the "
+                   "default w = 0.02, about 80 on the front grid and 110 on the single grid; "
+                   "a smaller --n is refused with the value needed) (default: the preset's on "
                    f"the front grid, else {g0.M})")
     p.add_argument("--t-end", type=float, default=None, help="end time (default: the preset's)")
     g = p.add_mutually_exclusive_group()
@@ -188,6 +202,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     from spectral.timestepping import available_schemes
     from spectral.timestepping.exceptions import IntegrationError
 
+    if not args.out.strip():
+        raise CLIError(f"--out {args.out!r} is not a file name; give --out FILE.nc")
+    if os.path.isdir(args.out):
+        raise CLIError(f"--out '{args.out}' is a directory; give a file name (--out FILE.nc)")
     if not args.overwrite and os.path.exists(args.out):
         raise CLIError(f"--out '{args.out}' exists; give --overwrite to replace it")
     if args.save_times is not None and not args.save_times:

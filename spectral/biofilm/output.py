@@ -99,15 +99,17 @@ def check_writable(path: str | Path, overwrite: bool = True) -> Path:
     """Fail before any stepping if ``path`` cannot be written, or exists and ``overwrite`` is
     false (:class:`OutputExistsError`).  A probe file that did not exist before is removed
     again: a run that fails its later input checks leaves nothing."""
+    if not str(path).strip():  # Path("") is ".", the current directory
+        raise ValueError(f"--out: {str(path)!r} is not a file name")
     path = Path(path)
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.exists():
         raise ValueError(f"--out: directory '{parent}' does not exist")
+    if path.is_dir():  # before the overwrite check: overwrite=True would not help
+        raise ValueError(f"--out: '{path}' is a directory, not a file name")
     existed = path.exists()
     if existed and not overwrite:
         raise OutputExistsError(f"out = '{path}' exists; pass overwrite=True to replace it")
-    if path.is_dir():
-        raise ValueError(f"--out: '{path}' is a directory")
     try:
         with open(path, "ab"):
             pass
