@@ -439,7 +439,8 @@ NUMERICAL: dict[str, NumericalParameter] = {
         NumericalParameter(
             "phi_v",
             1e-3,
-            "stress-kinematics cutoff: the stress equation sees ve phi^2/(phi^2 + phi_v^2)",
+            "stress-kinematics cutoff: the stress equation sees ve phi^2/(phi^2 + phi_v^2) "
+            "(0: refused by transient runs with a contact line, docs/model.md section 10)",
             NONNEGATIVE,
             source="docs/model.md section 9",
         ),

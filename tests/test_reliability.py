@@ -328,8 +328,9 @@ MSG_G0 = ("model 1: the closure modulus G = 1/(a Re_n Lambda1) of closure_modulu
     (RUN + ["--n", "0"], "--n 0 must be an integer >= 16 (Chebyshev intervals)"),
     (RUN + ["--n", "7"], "--n 7 must be an integer >= 16 (Chebyshev intervals)"),
     (RUN + ["--grid", "single", "--n", "48"], "--n 48 is too small for the initial interface "
-     "width w = 0.02 on this grid: the Chebyshev tail of phi(y, 0) is 1.5e-03 > 0.0001; "
-     "increase --n or w"),
+     "width w = 0.02 on the single grid (plain Chebyshev nodes): the Chebyshev tail of phi(y, "
+     "0) is 0.00147 > 0.0001; the interface width and the grid set how many intervals it "
+     "needs: --n 110 and above resolve it here; increase --n or w"),
     (RUN + ["--n", "100000"], "--n 100000 needs about 4.47e+03 GiB (60 dense (n+1)^2 matrices "
                               "of 8 bytes), more than the limit (4 GiB); --force to go on"),
     (RUN + ["--grid", "single", "--n", "100000"], "--n 100000 needs about 2.24e+03 GiB (30 "

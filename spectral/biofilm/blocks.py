@@ -24,6 +24,40 @@ Array = NDArray[np.float64]
 LateBlocks = Callable[[Array], tuple]
 
 
+class BlockSystemError(np.linalg.LinAlgError):
+    """A block of the implicit system ``a M + h L`` is non-finite or singular.  ``row``: the
+    first row of the whole system (the unknown) where it is (``None``: unknown), so that the
+    caller can name the field and the height; raised with the row within its block and moved
+    to the system's numbering by :func:`rows_from`."""
+
+    def __init__(self, message: str, row: int | None = None) -> None:
+        super().__init__(message)
+        self.row = row
+
+
+class rows_from:  # noqa: N801 - a context manager used like a function
+    """``with rows_from(start):`` a :class:`BlockSystemError` raised inside gets ``start``
+    added to its ``row`` (the offset of the block in the system)."""
+
+    def __init__(self, start: int) -> None:
+        self.start = int(start)
+
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, kind, exc, tb) -> bool:
+        if isinstance(exc, BlockSystemError) and exc.row is not None:
+            exc.row += self.start
+        return False
+
+
+def first_bad_row(A: Array) -> int | None:
+    """The first row of ``A`` (a matrix or a diagonal) with a non-finite entry (``None``)."""
+    bad = ~np.isfinite(A)
+    rows = np.flatnonzero(bad.any(axis=1) if bad.ndim == 2 else bad)
+    return int(rows[0]) if rows.size else None
+
+
 class LazyMatrix:
     """A square or rectangular matrix applied by a function and assembled only if asked for
     (its rows, a sparse copy, an LU): the stress blocks of the conservative form are needed as
@@ -117,17 +151,19 @@ def _factor_block(b: Array, m: Array, h: float) -> object:
     if b.ndim == 1:
         d = m + h * b
         if np.any(d == 0) or not np.all(np.isfinite(d)):
-            raise np.linalg.LinAlgError("singular diagonal block in the implicit system")
+            bad = np.flatnonzero((d == 0) | ~np.isfinite(d))[0]
+            raise BlockSystemError("singular diagonal block in the implicit system", int(bad))
         return d
     A = h * dense(b)
     A.flat[:: A.shape[0] + 1] += m
     if not np.isfinite(A).all():
-        raise np.linalg.LinAlgError("non-finite block in the implicit system")
+        raise BlockSystemError("non-finite block in the implicit system", first_bad_row(A))
     # A.T is Fortran-contiguous: LAPACK factorises it in place (no copy), and getrs with
     # trans = 1 then solves with A itself
     lu, piv, info = dgetrf(A.T, overwrite_a=1)
     if info != 0:  # info > 0: an exactly zero pivot
-        raise np.linalg.LinAlgError("singular block in the implicit system")
+        raise BlockSystemError("singular block in the implicit system",
+                               info - 1 if info > 0 else None)
     return (lu, piv)
 
 
@@ -173,15 +209,17 @@ class BlockFactorization:
             m = a * mass[s]
             key = (id(b), m.tobytes())
             if key not in done:
-                done[key] = (_factor_block(b, m, h) if b.ndim == 1
-                             else DeferredFactor(b, m, h))
+                with rows_from(s.start):
+                    done[key] = (_factor_block(b, m, h) if b.ndim == 1
+                                 else DeferredFactor(b, m, h))
             self.parts.append((s, done[key]))
 
     def solve(self, R: Array) -> Array:
         R = np.asarray(R, dtype=float)
         X = np.empty_like(R)
         for s, f in self.parts:
-            X[s] = _solve_block(f, R[s])
+            with rows_from(s.start):
+                X[s] = _solve_block(f, R[s])
         return X
 
 
@@ -289,9 +327,13 @@ class RotationFactorization:
         B = op.blocks[k]
         A = (h * B).astype(complex) if B.ndim == 2 else np.diag(h * B).astype(complex)
         A.flat[:: A.shape[0] + 1] += a - 1j * h * op.omega * op.g
+        if not np.isfinite(A).all():
+            raise BlockSystemError("non-finite rotation block in the implicit system",
+                                   s0.start + first_bad_row(A))
         lu, piv, info = zgetrf(A.T, overwrite_a=1)
         if info != 0 or not np.all(np.isfinite(lu.diagonal())):
-            raise np.linalg.LinAlgError("singular rotation block in the implicit system")
+            raise BlockSystemError("singular rotation block in the implicit system",
+                                   s0.start + info - 1 if info > 0 else None)
         self._complex = (lu, piv)
 
     def solve(self, R: Array) -> Array:
@@ -438,7 +480,8 @@ class TriangularFactorization:
                 rhs = rhs.copy()
                 for r, c, m in into:
                     rhs[r.start - s.start:r.stop - s.start] -= self.h * (m @ X[c])
-            X[s] = _solve_block(f, rhs)
+            with rows_from(s.start):
+                X[s] = _solve_block(f, rhs)
         return X
 
     def _factor_late(self, X: Array) -> None:
@@ -447,5 +490,7 @@ class TriangularFactorization:
             if f is None:
                 m = self.a * self.mass[s]
                 make = self.op.factorizers.get(k)
-                self.base.parts[k] = (s, make(m, self.h) if make is not None
-                                      else DeferredFactor(self.op.base.blocks[k], m, self.h))
+                with rows_from(s.start):
+                    self.base.parts[k] = (s, make(m, self.h) if make is not None
+                                          else DeferredFactor(self.op.base.blocks[k], m,
+                                                              self.h))

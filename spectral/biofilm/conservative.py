@@ -47,6 +47,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg.lapack import dgetrf, dgetrs
 
+from spectral.biofilm.blocks import BlockSystemError, first_bad_row
 from spectral.biofilm.terms import regularised_inverse, rotation_matrix
 
 Array = NDArray[np.float64]
@@ -148,11 +149,13 @@ class CoupledFactorization:
             S.flat[:: n + 1] += m[k * n:(k + 1) * n] - h * P[k, k]
             if prev_X is not None:
                 S -= self.lower[k][:, None] * prev_X
-            if not np.isfinite(S).all():
-                raise np.linalg.LinAlgError("non-finite block in the implicit system")
+            if not np.isfinite(S).all():  # rows k n + j: component k (xx, xy, yy), node j
+                raise BlockSystemError("non-finite block in the implicit system",
+                                       k * n + first_bad_row(S))
             lu, piv, info = dgetrf(S.T, overwrite_a=1)
             if info != 0:
-                raise np.linalg.LinAlgError("singular block in the implicit system")
+                raise BlockSystemError("singular block in the implicit system",
+                                       k * n + info - 1 if info > 0 else None)
             self.factors.append((lu, piv))
             if k < 2:
                 prev_X = dgetrs(lu, piv, np.diag(self.upper[k]), trans=1)[0]

@@ -38,7 +38,7 @@ import xarray as xr
 from spectral.biofilm.cf import global_attrs
 from spectral.biofilm.front import AdaptationPolicy, Landing, detect_front
 from spectral.biofilm.initial import Profile, initial_state
-from spectral.biofilm.monitors import RunStoppedError, check_state
+from spectral.biofilm.monitors import RunStoppedError, check_state, distinct
 from spectral.biofilm.options import (
     RunOptions,
     default_error_fields,
@@ -60,7 +60,9 @@ from spectral.biofilm.run_trackers import (
     RunLog,
     RunState,
     StateChecks,
+    largest_value,
 )
+from spectral.chebyshev import ChebyshevGrid
 from spectral.mapped_grid import MappedGrid
 from spectral.timestepping import integrate
 from spectral.timestepping.exceptions import IntegrationError
@@ -177,6 +179,88 @@ def run_attributes(model: int, params: Any, problem: BiofilmProblem, opts: RunOp
     return attrs
 
 
+#: the largest M that :func:`smallest_resolving_M` tries
+RESOLVING_M_MAX = 1024
+#: how many consecutive M must resolve the initial data (the tail is not monotone in M: on
+#: the front grid with w = 0.02, M = 72 and 76 pass, 73-75 and 77-79 fail, all from 80 on)
+RESOLVING_RUN = 4
+
+
+def initial_tail(opts: RunOptions, params: Any, profiles=None) -> float:
+    """The Chebyshev tail of the initial ``phi`` on the initial grid of ``opts``."""
+    grid, _, _ = _grid(opts, params, profiles)
+    if grid is None:
+        grid = ChebyshevGrid(opts.resolved_M)
+    fields, _ = initial_state(grid.y, params, profiles)
+    return grid.tail(fields["phi"])
+
+
+def smallest_resolving_M(opts: RunOptions, params: Any, profiles=None,
+                         limit: float | None = None) -> int | None:
+    """The smallest ``M`` (above ``opts.resolved_M``) from which on the initial ``phi`` is
+    resolved on this kind of grid (its tail at most ``limit`` for :data:`RESOLVING_RUN`
+    consecutive ``M``; default :data:`INITIAL_TAIL_LIMIT`); ``None`` if none up to
+    :data:`RESOLVING_M_MAX` (or the initial data do not fit another ``M``, e.g. a profile
+    given as an array)."""
+    limit = INITIAL_TAIL_LIMIT if limit is None else limit
+    run = 0
+    for M in range(opts.resolved_M + 1, RESOLVING_M_MAX + 1):
+        try:
+            ok = initial_tail(opts.replace(M=M), params, profiles) <= limit
+        except Exception:  # noqa: BLE001 - only a hint for the message
+            return None
+        run = run + 1 if ok else 0
+        if run == RESOLVING_RUN:
+            return M - RESOLVING_RUN + 1
+    return None
+
+
+def _too_small_message(opts: RunOptions, params: Any, profiles, tail0: float) -> str:
+    """Why ``opts.resolved_M`` cannot hold the initial data, what sets the limit (the
+    interface width ``w`` and the grid) and the ``M`` that would (issue 32: the documented
+    minimum 16 is not the real one)."""
+    tail_s, limit_s = distinct(tail0, INITIAL_TAIL_LIMIT)
+    what = ("the given initial phi" if "phi" in (profiles or {}) else
+            f"the initial interface width w = {params['w']:g}")
+    grid = ("the front grid (Chebyshev nodes mapped around the front)" if opts.grid == "front"
+            else "the single grid (plain Chebyshev nodes)")
+    M_min = smallest_resolving_M(opts, params, profiles)
+    need = (f"M = {M_min} and above resolve it here" if M_min is not None
+            else f"none up to M = {RESOLVING_M_MAX} resolves it here")
+    return (f"M = {opts.resolved_M} is too small for {what} on {grid}: the Chebyshev tail of "
+            f"phi(y, 0) is {tail_s} > {limit_s}; the interface width and the grid set how "
+            f"many intervals it needs: {need}; increase M or w")
+
+
+#: the initial ``phi`` below this somewhere is a contact line (a biofilm front on bare
+#: substratum or solvent): the same threshold as ``biofilm eigs --regularisation auto``,
+#: 10 times the default ``phi_v``
+CONTACT_LINE_PHI = 10 * Safeguards.phi_v
+
+
+def _check_cutoff(safeguards: Safeguards, opts: RunOptions, phi0: np.ndarray) -> None:
+    """Refuse ``phi_v = 0`` for the full system with a contact line (issue 32).
+
+    Without the cutoff the model has no bounded stress at a contact line (docs/model.md
+    section 10: ``phi tau_yy`` has a production that is not integrable for ``a > 1/2``, the
+    stress blows up sooner on finer grids); a run then completes with grid-dependent
+    garbage (fig1, model 2, M = 96, t = 2: ``phi tau_yy`` 4.0 behind the front where
+    ``phi_v = 1e-3`` gives 0.53).  A check of the stress during the run cannot tell such a
+    value from a true one, so the run is refused before it starts.  The ``phi_c``
+    subsystem has no stress, and initial data without a contact line (``min phi >``
+    :data:`CONTACT_LINE_PHI`) keep ``phi_v = 0`` (the model as printed)."""
+    if safeguards.phi_v > 0 or opts.subsystem != "full":
+        return
+    phi_min = float(np.min(phi0))
+    if phi_min > CONTACT_LINE_PHI:
+        return
+    raise ValueError(
+        f"parameter 'phi_v' = 0 is refused for this run: phi(y, 0) falls to {phi_min:.3g} "
+        f"(<= {CONTACT_LINE_PHI:g}: a contact line), where the stress without the cutoff has "
+        f"no bounded solution (docs/model.md section 10); use phi_v > 0 (default "
+        f"{Safeguards.phi_v:g})")
+
+
 @contextlib.contextmanager
 def _output_path(out: Path | None) -> Iterator[Path]:
     if out is not None:
@@ -221,6 +305,10 @@ def run(
     """
     opts = make_options(options, option_keywords, getattr(params, "preset", None))
     t_end = opts.end_time(params)
+    if opts.dt is not None and not callable(opts.dt) and opts.dt > t_end:
+        # a larger step would be cut to t_end while the file records dt: refused, not altered
+        dt_s, t_s = distinct(float(opts.dt), t_end)
+        raise ValueError(f"dt = {dt_s} is larger than t_end = {t_s}; give dt <= t_end")
     times = save_schedule(t_end, opts.save_times, opts.save_every)
     out = check_writable(out, overwrite) if out is not None else None
     grid, center, grid_desc = _grid(opts, params, profiles)
@@ -248,11 +336,8 @@ def run(
             fields0[name] = fields0["phi"] * fields0[name]
     tail0 = problem.grid.tail(fields0["phi"])
     if tail0 > INITIAL_TAIL_LIMIT:
-        raise ValueError(
-            f"M = {opts.resolved_M} is too small for the initial interface width "
-            f"w = {params['w']:g} on this grid: the Chebyshev tail of phi(y, 0) is {tail0:.1e} > "
-            f"{INITIAL_TAIL_LIMIT:g}; increase M or w"
-        )
+        raise ValueError(_too_small_message(opts, params, profiles, tail0))
+    _check_cutoff(safeguards, opts, fields0["phi"])
     X0 = problem.join(fields0)
     attrs = run_attributes(model, params, problem, opts, grid=grid_desc, t_end=t_end,
                            initial_data=init_desc, initial_tail=tail0,
@@ -283,6 +368,29 @@ def run(
             raise
         _integrate(problem, X0, t_end, times, opts, trackers, writer, state)
         return open_run(path)
+
+
+def _system_stop(problem: BiofilmProblem, exc: np.linalg.LinAlgError, t: float,
+                 X: np.ndarray | None) -> RunStoppedError:
+    """The stop for an implicit system that could not be factorised (non-finite or singular,
+    :class:`~spectral.biofilm.blocks.BlockSystemError`): the time of the last accepted step,
+    the height and the field of the first row that failed, and the largest value of the
+    state there."""
+    row = getattr(exc, "row", None)
+    where, y = "", None
+    if row is not None:
+        for name, sl in problem.slices.items():
+            if sl.start <= row < sl.stop:
+                where, y = f", in the equation of {name}", float(problem.y[row - sl.start])
+                break
+        else:
+            if row == problem.iQ:
+                where = ", in the equation of the growth integral"
+    state = ""
+    if X is not None and X.size == problem.size:
+        name, value, y_max = largest_value(problem, X)
+        state = f"; the largest value of the state is {name} = {value:.3g} at y = {y_max:.6g}"
+    return RunStoppedError(f"{exc} in the step after this time{where}{state}", t, y)
 
 
 def _component(problem: BiofilmProblem, i: int) -> str:
@@ -332,7 +440,24 @@ def _integrate(problem: BiofilmProblem, X0: np.ndarray, t_end: float, times: np.
     except KeyboardInterrupt as exc:  # reported below, once the file is closed
         status = "interrupted"
         interrupted = exc
-    except Exception as exc:  # e.g. a singular implicit system: the file must not say completed
+    except np.linalg.LinAlgError as exc:  # a numerical failure, not bad input (a ValueError)
+        result = getattr(exc, "result", None)
+        stop = _system_stop(state.problem, exc, getattr(result, "t_final", state.t),
+                            getattr(result, "X_final", None))
+        status = f"failed: {stop}"
+        solver_stats = getattr(result, "stats", {})
+        raise stop from exc
+    except (ValueError, ArithmeticError) as exc:
+        if getattr(exc, "result", None) is None:  # not from a step: as it is
+            status = f"failed: {type(exc).__name__}: {exc}"
+            raise
+        # raised by a step (the input was checked before): the run failed, it is no input error
+        t = exc.result.t_final
+        status = f"failed: t = {t:.6g}: {type(exc).__name__}: {exc}"
+        solver_stats = exc.result.stats
+        raise IntegrationError(f"t = {t:.6g}: {type(exc).__name__}: {exc}",
+                               exc.result) from exc
+    except Exception as exc:  # e.g. a programming error: the file must not say completed
         t = getattr(getattr(exc, "result", None), "t_final", np.nan)
         status = f"failed: t = {t:.6g}: {type(exc).__name__}: {exc}"
         raise

@@ -53,6 +53,16 @@ def check_state(problem: BiofilmProblem, X: np.ndarray, t: float,
         check_resolution(problem, f, t)
 
 
+def distinct(a: float, b: float) -> tuple[str, str]:
+    """``a`` and ``b`` in one format (``:g``) with the fewest significant digits, at least 3,
+    that tell them apart: a message comparing them never reads ``1.0e-04 > 0.0001``."""
+    for digits in range(3, 18):
+        sa, sb = f"{a:.{digits}g}", f"{b:.{digits}g}"
+        if sa != sb or a == b:
+            return sa, sb
+    return repr(float(a)), repr(float(b))
+
+
 #: the fields whose resolution is checked every step (the stress: a warning, see Safeguards)
 RESOLVED_FIELDS: tuple[str, ...] = ("phi", "c", "vx")
 
@@ -66,9 +76,10 @@ def check_resolution(problem: BiofilmProblem, fields: dict[str, np.ndarray], t: 
             continue
         tail = problem.grid.tail(fields[name])
         if not tail <= limit:
+            tail_s, limit_s = distinct(tail, limit)
             raise RunStoppedError(
-                f"'{name}' is no longer resolved: its Chebyshev tail {tail:.2e} exceeds "
-                f"tail_limit = {limit:g} (increase --n)",
+                f"'{name}' is no longer resolved: its Chebyshev tail {tail_s} exceeds "
+                f"tail_limit = {limit_s} (increase --n)",
                 t,
             )
 
@@ -77,8 +88,9 @@ def stress_warning(max_tail_tau: float, limit: float) -> str | None:
     """The output's ``warning`` when the stress tails exceeded ``tail_limit`` (or ``None``)."""
     if not max_tail_tau > limit:
         return None
-    return (f"stress not resolved: the Chebyshev tail of tau reached {max_tail_tau:.2g} > "
-            f"tail_limit = {limit:g} (its values near the front and the substratum are not "
+    tail_s, limit_s = distinct(max_tail_tau, limit)
+    return (f"stress not resolved: the Chebyshev tail of tau reached {tail_s} > "
+            f"tail_limit = {limit_s} (its values near the front and the substratum are not "
             f"grid-converged; docs/transient.md, 'Stress')")
 
 

@@ -470,6 +470,9 @@ class BiofilmProblem(Problem):
                     X = np.array(X_star, dtype=float)
                     for name in ("phi", "c", "vx"):
                         X[self.slices[name]] = X_new[self.slices[name]]
+                    if self.spec.closure:  # the reconstructed tau = r tau_n moves with phi
+                        check_closure(self, X, t, where=" with the new phi of a step (the "
+                                      "coefficients of its stress equations)")
                     return self._stress_operator(X, self.kinematics(X))
 
                 placeholders = [np.broadcast_to(0.0, (n3, n3)),
