@@ -198,21 +198,32 @@ def initial_tail(opts: RunOptions, params: Any, profiles=None) -> float:
 def smallest_resolving_M(opts: RunOptions, params: Any, profiles=None,
                          limit: float | None = None) -> int | None:
     """The smallest ``M`` (above ``opts.resolved_M``) from which on the initial ``phi`` is
-    resolved on this kind of grid (its tail at most ``limit`` for :data:`RESOLVING_RUN`
-    consecutive ``M``; default :data:`INITIAL_TAIL_LIMIT`); ``None`` if none up to
-    :data:`RESOLVING_M_MAX` (or the initial data do not fit another ``M``, e.g. a profile
-    given as an array)."""
+    resolved on this kind of grid (its tail at most ``limit``, default
+    :data:`INITIAL_TAIL_LIMIT`, for :data:`RESOLVING_RUN` consecutive ``M``); ``None`` if
+    none up to :data:`RESOLVING_M_MAX` (or the initial data do not fit another ``M``, e.g. a
+    profile given as an array).  ``M`` doubles until it resolves, then the last octave is
+    searched one by one (the tail falls with ``M`` apart from the odd-even wiggles that
+    :data:`RESOLVING_RUN` covers)."""
     limit = INITIAL_TAIL_LIMIT if limit is None else limit
-    run = 0
-    for M in range(opts.resolved_M + 1, RESOLVING_M_MAX + 1):
-        try:
-            ok = initial_tail(opts.replace(M=M), params, profiles) <= limit
-        except Exception:  # noqa: BLE001 - only a hint for the message
-            return None
-        run = run + 1 if ok else 0
-        if run == RESOLVING_RUN:
-            return M - RESOLVING_RUN + 1
-    return None
+    tails: dict[int, float] = {}
+
+    def resolves(M: int) -> bool:
+        for m in range(M, M + RESOLVING_RUN):
+            if m not in tails:
+                tails[m] = initial_tail(opts.replace(M=m), params, profiles)
+            if not tails[m] <= limit:
+                return False
+        return True
+
+    try:
+        lo = hi = opts.resolved_M + 1
+        while not resolves(hi):
+            if hi >= RESOLVING_M_MAX:
+                return None
+            lo, hi = hi + 1, min(2 * hi, RESOLVING_M_MAX)
+        return next(M for M in range(lo, hi + 1) if resolves(M))
+    except Exception:  # noqa: BLE001 - only a hint for the message
+        return None
 
 
 def _too_small_message(opts: RunOptions, params: Any, profiles, tail0: float) -> str:
