@@ -145,7 +145,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     with _signals_interrupt():
         try:
             parser = build_parser()
-            args = parser.parse_args(argv)
+            args, extra = parser.parse_known_args(argv)
+            if extra:  # named by the sub-command's parser: "biofilm run: error: ..."
+                args.commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
             args.argv = list(argv) if argv is not None else sys.argv[1:]
             try:
                 check_finite(args, args.commands[args.command])

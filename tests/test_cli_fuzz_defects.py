@@ -165,6 +165,8 @@ def test_the_python_driver_names_an_empty_or_directory_out(tmp_path):
      "biofilm run: error: the following arguments are required: --out "
      "(see biofilm run --help)"),
     (["nope"], "biofilm: error: argument COMMAND: invalid choice: 'nope' (choose from "),
+    (["run", "--model", "2", "--out", "x.nc", "--k", "1"],
+     "biofilm run: error: unrecognized arguments: --k 1 (see biofilm run --help)"),
 ])
 def test_a_wrong_type_or_choice_is_one_line(tmp_path, monkeypatch, capsys, argv, message):
     monkeypatch.chdir(tmp_path)
