@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import tempfile
 import time
 from pathlib import Path
@@ -98,9 +99,13 @@ def compare(a_path: Path, b_path: Path) -> dict[float, dict[str, float]]:
 
 
 def status(path: Path) -> str:
-    ds = open_run(path)
-    s = str(ds.attrs.get("status", "?"))
-    return s if s == "completed" else f"{s} at t = {float(ds.t.values[-1]):.3g}"
+    """``completed``, or ``stopped at t = T (why)`` in a few words."""
+    s = str(open_run(path).attrs.get("status", "?"))
+    if s == "completed":
+        return s
+    when = re.search(r"t = ([0-9.eE+-]+)", s)
+    why = "tau + G I indefinite" if "positive definiteness" in s else s.split(":")[0]
+    return f"stopped at t = {float(when.group(1)):.3g} ({why})" if when else s[:60]
 
 
 def table(cache: Path) -> list[str]:
