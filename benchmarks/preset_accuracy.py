@@ -68,7 +68,7 @@ RUNS: tuple[tuple[str, dict[str, Any]], ...] = (
 def _reference(preset: str, M: int, cache: Path | None) -> dict[str, np.ndarray]:
     kw = {"M": M, "width": REFERENCE["width"], "scheme": REFERENCE["scheme"],
           "dt": step(REFERENCE["rate"]), "subsystem": "phi_c"}
-    return _run(preset, f"reference_M{M}", kw, cache)
+    return _run(preset, f"reference_M{M}", kw, cache, base=False)  # prescribed steps
 
 
 def _run(preset: str, key: str, kw: dict[str, Any], cache: Path | None,
