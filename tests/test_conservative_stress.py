@@ -1,5 +1,5 @@
 """The conservative stress ``tau_n = phi tau`` (paper (3.4), (2.62)): symbolic derivation and
-its discretisation (:mod:`symbolic.stress_forms`, :mod:`spectral.biofilm.conservative`).
+its discretisation (:mod:`symbolic.stress_forms`, :mod:`spectral.biofilm.stress.conservative`).
 
 The rows of the ``tau_n`` form against the symbolic equations are in
 tests/test_rows_vs_symbolic.py (parametrised over the stress forms)."""
@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from spectral.biofilm import conservative
 from spectral.biofilm.problem import STRESS, BiofilmProblem, Safeguards
+from spectral.biofilm.stress import conservative
 from symbolic.notation import STRESS_COMPONENTS
 from symbolic.parameters import make_parameters
 from symbolic.stress_forms import conservative_stress, product_rule_residual

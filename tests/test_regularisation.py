@@ -4,7 +4,7 @@ The definition is :func:`symbolic.kinematics.regularised_inverse`,
 ``r(phi) = phi/(phi^2 + phi_v^2)``.  Checked here against that sympy expression (lambdified):
 
 * the numeric functions the solvers call: :func:`spectral.biofilm.terms.regularised_inverse`
-  (EVP, ``tau`` form), :func:`spectral.biofilm.conservative.reconstruction` (``tau_n`` form),
+  (EVP, ``tau`` form), :func:`spectral.biofilm.stress.conservative.reconstruction` (``tau_n`` form),
   :func:`symbolic.pointwise.regularised_inverse`, on ``phi`` in ``{0, 1e-6, phi_v, 0.5}``;
 * the model-3 drift weights ``phi_y r`` as the three discretisations build them (the ``tau``
   form's ``L``, the ``tau_n`` form's operator coefficients, the EVP residual), at a state with
@@ -27,8 +27,9 @@ from scipy.optimize import linear_sum_assignment
 import biofilm_cli.main as cli_main
 from linear_stability.operators import Discretisation
 from linear_stability.spectrum import compute_spectrum
-from spectral.biofilm import conservative, terms
+from spectral.biofilm import terms
 from spectral.biofilm.problem import STRESS, BiofilmProblem, Safeguards
+from spectral.biofilm.stress import conservative
 from symbolic import kinematics as km
 from symbolic import pointwise as pw
 from symbolic.notation import P, S, y
@@ -107,16 +108,16 @@ def test_transient_drift_weights_use_the_symbolic_definition():
     ``phi_y r(phi)`` (with the flux zeroing ``Z`` of its operator), the ``tau_n`` form's flux
     ``phi d_y(r tau_n)`` takes the clipped ``phi`` and ``r(phi)``."""
     p = make_parameters("fig1")
-    pb = BiofilmProblem(3, p, 32, safeguards=Safeguards(phi_v=PHI_V))
+    pb = BiofilmProblem(3, p, 32, safeguards=Safeguards(phi_v=PHI_V), stress_form="tau")
     X = pb.join(dilute_state(pb.y))
     phi = X[pb.slices["phi"]]
     assert phi.min() < 1e-6 and phi.max() == pytest.approx(0.5)
     w_ref = (pb.D @ phi) * expected(phi)
-    np.testing.assert_allclose(pb._stress_diffusion_weight(X), w_ref * pb.Z, rtol=1e-14,
+    np.testing.assert_allclose(pb.stress_model.drift_weight(X), w_ref * pb.Z, rtol=1e-14,
                                atol=1e-14 * np.abs(w_ref).max())
     pn = BiofilmProblem(3, p, 32, safeguards=Safeguards(phi_v=PHI_V), stress_form="tau_n")
     Xn = pn.join(dilute_state(pn.y))
-    _, _, diffusion, _ = pn._conservative_parts(Xn, pn.kinematics(Xn))
+    _, _, diffusion, _ = pn.stress_model.parts(Xn, pn.kinematics(Xn))
     kappa, q, r = diffusion
     assert kappa == p["Lambda3"] / p["Lambda1"]
     np.testing.assert_allclose(r, expected(phi), rtol=1e-14, atol=0.0)

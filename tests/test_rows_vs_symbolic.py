@@ -70,8 +70,7 @@ def analytic_state() -> dict[str, sp.Expr]:
 
 def problem(model, form="tau", M=M, **safeguards):
     sg = Safeguards(**{"phi_v": 0.0, **safeguards})
-    kw = {} if form == "tau" else {"stress_form": form}
-    return BiofilmProblem(model, parameters(), M, safeguards=sg, **kw)
+    return BiofilmProblem(model, parameters(), M, safeguards=sg, stress_form=form)
 
 
 def nodal(state, pb):

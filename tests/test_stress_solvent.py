@@ -2,7 +2,7 @@
 the pure solvent above the biofilm front.
 
 The flux of (2.62), ``phi d_y(tau_n/phi)``, degenerates with the biomass; its regularised form
-``phi d_y(r tau_n)`` (:mod:`spectral.biofilm.conservative`) must too.  The expanded form that
+``phi d_y(r tau_n)`` (:mod:`spectral.biofilm.stress.conservative`) must too.  The expanded form that
 it replaced, ``d_y tau_n - phi_y r tau_n``, is ``d_y tau_n`` where ``phi << phi_v``: on fig6,
 model 3, it carried ``phi tau_xx`` ~ 1.8 into the solvent by t = 20, as large as the biofilm's
 own stress, and that stress, turned by the shear into ``phi tau_xy``, diffused back into the

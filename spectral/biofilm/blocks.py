@@ -319,7 +319,7 @@ class TriangularCoupledOperator:
     ``couplings``: ``(rows, cols, matrix)`` with slices of the state; every ``cols`` must end
     at or before the start of the block that holds ``rows``.  The conservative stress uses it
     for its sources, which are linear in ``phi`` and ``vx`` with coefficients from ``X*``
-    (:mod:`spectral.biofilm.conservative`)."""
+    (:mod:`spectral.biofilm.stress.conservative`)."""
 
     def __init__(self, base: BlockDiagonalOperator,
                  couplings: Sequence[tuple[slice, slice, Array]],

@@ -154,15 +154,12 @@ def run_attributes(model: int, params: Any, problem: BiofilmProblem, opts: RunOp
     """The metadata every run records: parameters, model, grid, options, safeguards, initial
     data, version and command line."""
     attrs: dict[str, Any] = {f"param_{k}": v for k, v in params.to_attrs().items()}
+    stress = problem.stress_model.attrs()  # the stress form's (stress_form, its options)
     attrs.update(model=problem.model,
                  model_name=MODEL_NAMES.get(problem.model, problem.spec.name), M=problem.M,
-                 stress_advection=problem.stress_advection, grid=grid)
+                 stress_advection=stress["stress_advection"], grid=grid)
     attrs.update(opts.to_attrs())
-    attrs["stress_form"] = problem.stress_form
-    if problem.stress_form == "tau_n":
-        attrs["stress_rotation"] = "implicit"
-        attrs["stress_coefficients"] = problem.stress_coefficients
-        attrs["stress_filtered"] = int(problem.filters_stress)
+    attrs.update(stress)
     attrs.update(t_end=t_end, initial_data=initial_data, initial_tail_phi=initial_tail,
                  version=version(), command_line=command_line or " ".join(sys.argv),
                  notes=" | ".join(getattr(params, "notes", ())),

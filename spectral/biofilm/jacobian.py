@@ -22,12 +22,14 @@ operators of the problem:
 * nutrient (2.34), interior rows: ``f_c = (c g_n - J c_y)/s + (D_s/s) D(s D c) - k_c c`` with
   ``k_c = A phi/((K_0 + c)(1 - phi))``;
 * momentum (4.3), (6.8), interior rows: ``f_v = (1/rho) D(nu D vx) + (a/rho) D(phi tau_xy)``;
-* stress, form ``tau`` (4.3)/(4.6): ``f_tau = F(tau; gdot, e) - ve_c D tau [+ (Lambda3/Lambda1)
-  (K tau + phi_y r Z D tau)]`` (:func:`~spectral.biofilm.terms.stress_source`; ``r`` the
-  regularised ``1/phi``, :func:`~spectral.biofilm.terms.regularised_inverse`);
-* stress, form ``tau_n`` (:mod:`spectral.biofilm.conservative`): ``f_i = -ve_c D tau_n,i - (e +
-  1/Lambda1 - gt) tau_n,i + (P tau_n)_i + k (0, gdot, 2 e, 0)_i [+ kappa D Z (D tau_n,i -
-  phi_y r tau_n,i)]``, ``k = phi/(Lambda1 Re_n)``, ``P = gdot G0 + e diag(0, a, 2 a)``;
+* stress: the rows of the problem's stress form, its ``jacobian_rows``
+  (:class:`~spectral.biofilm.stress.per_biomass.PerBiomassStress`, form ``tau`` (4.3)/(4.6);
+  :class:`~spectral.biofilm.stress.conservative.ConservativeStress`, form ``tau_n``
+  (3.4)/(2.62)), built from the helpers here (:class:`State`, :func:`stress_common`,
+  :func:`drift_weight`, :func:`reconstruction_derivative`, :func:`scale_rows`,
+  :func:`scale_cols`, :func:`add_diagonal`); the form also gives the elastic force's columns
+  of the ``vx`` rows (``force_jacobian``) and model 1's closure by its slots
+  (``closure_chain``);
 * the growth integral: ``f_Q = w . g_n`` (Clenshaw-Curtis weights ``w``).
 
 The algebraic (boundary) rows, the zero rows of ``M``, are ``f_r = g_r - L_r X``: ``-c_y(0)``,
@@ -73,20 +75,16 @@ import numpy as np
 import scipy.sparse as sps
 from numpy.typing import NDArray
 
-from spectral.biofilm import conservative, terms
+from spectral.biofilm import terms
 
 Array = NDArray[np.float64]
 #: a :class:`~spectral.biofilm.problem.BiofilmProblem` (not imported: its ``jacobian`` method
 #: delegates here, and the import graph has no cycles)
 BiofilmProblem = Any
 
+#: the stress slots (:data:`spectral.biofilm.stress.base.STRESS`; not imported: the stress
+#: forms import this module)
 STRESS: tuple[str, ...] = ("tau_xx", "tau_xy", "tau_yy", "tau_zz")
-ROTATED: tuple[str, ...] = ("tau_xx", "tau_xy", "tau_yy")
-#: the factor of ``e`` on each stress component: ``a (0, 1, 2, 0)`` in (4.3) (stretching)
-STRETCH: dict[str, float] = {"tau_xx": 0.0, "tau_xy": 1.0, "tau_yy": 2.0, "tau_zz": 0.0}
-#: the factors of ``(gdot, e)`` in the sources ``(0, gdot, 2 e, 0)/(Lambda1 Re_n)`` of (4.3)
-SOURCE: dict[str, tuple[float, float]] = {"tau_xx": (0.0, 0.0), "tau_xy": (1.0, 0.0),
-                                          "tau_yy": (0.0, 2.0), "tau_zz": (0.0, 0.0)}
 
 
 @dataclass
@@ -106,9 +104,9 @@ class JacobianBlocks:
         elif old.ndim == value.ndim:
             self.blocks[(row, col)] = old + value
         elif old.ndim == 2:
-            self.blocks[(row, col)] = _add_diag(old, value)
+            self.blocks[(row, col)] = add_diagonal(old, value)
         else:
-            self.blocks[(row, col)] = _add_diag(np.array(value, dtype=float), old)
+            self.blocks[(row, col)] = add_diagonal(np.array(value, dtype=float), old)
 
     def dense(self, row: str, col: str) -> Array:
         """Block ``(row, col)`` as an ``n x n`` array (zeros if absent)."""
@@ -118,24 +116,24 @@ class JacobianBlocks:
         return np.diag(b) if b.ndim == 1 else b
 
 
-def _add_diag(A: Array, d: Array) -> Array:
+def add_diagonal(A: Array, d: Array) -> Array:
     A = np.array(A, dtype=float)
     A[np.diag_indices_from(A)] += d
     return A
 
 
-def _rows(d: Array, A: Array) -> Array:
+def scale_rows(d: Array, A: Array) -> Array:
     """``diag(d) A``."""
     return d[:, None] * A
 
 
-def _cols(A: Array, d: Array) -> Array:
+def scale_cols(A: Array, d: Array) -> Array:
     """``A diag(d)``."""
     return A * d[None, :]
 
 
 @dataclass
-class _State:
+class State:
     """The coefficients at ``X`` and their derivatives (module docstring)."""
 
     f: dict[str, Array]
@@ -157,7 +155,7 @@ class _State:
     v_slot: dict[str, Array] = field(default_factory=dict)
 
 
-def _state(pb: BiofilmProblem, X: Array) -> _State:
+def _state(pb: BiofilmProblem, X: Array) -> State:
     p, sg = pb.params, pb.safeguards
     f = pb.split(X)
     kin = pb.kinematics(X)
@@ -172,28 +170,29 @@ def _state(pb: BiofilmProblem, X: Array) -> _State:
     g_phi = p["mu_r"] * sat * dphi_c
     g_c = p["mu_r"] * phi_c * p["K_c"] / (p["K_c"] + cp) ** 2 * dcp
     C_phi, C_slot = _closure_derivatives(pb, f) if pb.spec.closure else (None, {})
-    st = _State(f, coef, kin, dphi_c, dm, db, dcp, g_n, g_phi, g_c, C_phi, C_slot)
+    st = State(f, coef, kin, dphi_c, dm, db, dcp, g_n, g_phi, g_c, C_phi, C_slot)
     _velocity_derivatives(pb, st)
     return st
 
 
-def _reconstruction_derivative(phi: Array, phi_v: float) -> Array:
-    """``dr/dphi`` of :func:`~spectral.biofilm.conservative.reconstruction`."""
+def reconstruction_derivative(phi: Array, phi_v: float) -> Array:
+    """``dr/dphi`` of ``r = phi/(phi^2 + phi_v^2)``
+    (:func:`~spectral.biofilm.terms.regularised_inverse`)."""
     if phi_v > 0:
         return (phi_v**2 - phi**2) / (phi**2 + phi_v**2) ** 2
     with np.errstate(divide="ignore"):
         return np.where(phi > 0, -1.0 / np.where(phi > 0, phi, 1.0) ** 2, 0.0)
 
 
-def _drift_weight(pb: BiofilmProblem, phi: Array) -> tuple[Array, Array]:
+def drift_weight(pb: BiofilmProblem, phi: Array) -> tuple[Array, Array]:
     """Model 3's drift weight ``w = phi_y r`` (``r`` the regularised ``1/phi`` of
-    :func:`~spectral.biofilm.conservative.reconstruction`, both stress forms) and ``dw/dphi``
+    :func:`~spectral.biofilm.terms.regularised_inverse`, both stress forms) and ``dw/dphi``
     (a matrix: ``diag(r) D + diag(phi_y dr/dphi)``)."""
     phi_v = pb.safeguards.phi_v
-    r = conservative.reconstruction(phi, phi_v)
+    r = terms.regularised_inverse(phi, phi_v)
     Dphi = pb.D @ phi
-    w_phi = _rows(r, pb.D)
-    w_phi[np.diag_indices_from(w_phi)] += Dphi * _reconstruction_derivative(phi, phi_v)
+    w_phi = scale_rows(r, pb.D)
+    w_phi[np.diag_indices_from(w_phi)] += Dphi * reconstruction_derivative(phi, phi_v)
     return Dphi * r, w_phi
 
 
@@ -201,7 +200,8 @@ def _closure_derivatives(pb: BiofilmProblem, f: dict[str, Array]
                          ) -> tuple[Array, dict[str, Array]]:
     """Model 1's closure ``C = 1/2 [tr tau - G ln det(tau + G I)]`` (3.3), (4.5)
     (:func:`~spectral.biofilm.terms.closure_term`): ``dC/dphi`` and ``dC/d(slot)``, pointwise.
-    Form ``tau_n``: ``tau = r(phi) tau_n`` (the state's reconstruction, :meth:`stress`)."""
+    By the slots through the form's ``closure_chain`` (form ``tau_n``: ``tau = r(phi)
+    tau_n``, the state's reconstruction, :meth:`stress`)."""
     G = pb.G
     tau = pb.stress(pb.join(f))
     _, d2, d3 = terms.closure_determinant_factors(tau["tau_xx"], tau["tau_xy"], tau["tau_yy"],
@@ -210,16 +210,10 @@ def _closure_derivatives(pb: BiofilmProblem, f: dict[str, Array]
           "tau_xy": G * tau["tau_xy"] / d2,
           "tau_yy": 0.5 * (1.0 - G * (tau["tau_xx"] + G) / d2),
           "tau_zz": 0.5 * (1.0 - G / d3)}
-    if pb.stress_form == "tau":
-        return np.zeros(pb.n), dC
-    phi, phi_v = f["phi"], pb.safeguards.phi_v
-    r = conservative.reconstruction(phi, phi_v)
-    dr = _reconstruction_derivative(phi, phi_v)
-    C_phi = sum(dC[name] * f[name] for name in STRESS) * dr
-    return C_phi, {name: dC[name] * r for name in STRESS}
+    return pb.stress_model.closure_chain(f, dC)
 
 
-def _flux_like(pb: BiofilmProblem, st: _State, u1: Array, du1: Array, u2: Array, du2: Array
+def _flux_like(pb: BiofilmProblem, st: State, u1: Array, du1: Array, u2: Array, du2: Array
                ) -> tuple[Array, dict[str, Array]]:
     """Derivatives of ``G = Z [u1(m) (-Gamma1 DK phi + D C) + Gamma2 u2(m) b D phi]`` with
     respect to ``phi`` and (model 1) the stress slots: ``J = Lambda G`` with ``u1 = m, u2 = 1``,
@@ -231,20 +225,21 @@ def _flux_like(pb: BiofilmProblem, st: _State, u1: Array, du1: Array, u2: Array,
     dC = D @ st.kin["C"]
     mu_part = -G1 * (pb.DK @ phi) + dC
     D_phi = D @ phi
-    G_phi = _rows(u1, -G1 * pb.DK) + _rows(G2 * u2 * b, D)
+    G_phi = scale_rows(u1, -G1 * pb.DK) + scale_rows(G2 * u2 * b, D)
     G_phi[np.diag_indices_from(G_phi)] += (du1 * st.dm * mu_part
                                            + G2 * (du2 * st.dm * b + u2 * st.db) * D_phi)
     G_slot: dict[str, Array] = {}
     if st.C_phi is not None:
         if np.any(st.C_phi):
-            G_phi += _rows(u1, _cols(D, st.C_phi))
+            G_phi += scale_rows(u1, scale_cols(D, st.C_phi))
         for name in STRESS:
-            G_slot[name] = _rows(pb.Z * u1, _cols(D, st.C_slot[name]))
-    return _rows(pb.Z, G_phi), G_slot
+            G_slot[name] = scale_rows(pb.Z * u1, scale_cols(D, st.C_slot[name]))
+    return scale_rows(pb.Z, G_phi), G_slot
 
 
-def _velocity_derivatives(pb: BiofilmProblem, st: _State) -> None:
-    """``dJ`` and ``d ve_c`` (:meth:`~spectral.biofilm.problem.BiofilmProblem.kinematics`)."""
+def _velocity_derivatives(pb: BiofilmProblem, st: State) -> None:
+    """``dJ`` ((4.3)/(4.5)) and ``d ve_c`` ((2.17) with the cutoff;
+    :meth:`~spectral.biofilm.problem.BiofilmProblem.kinematics`)."""
     lam = pb.params["Lambda"]
     m = st.coef["m"]
     one, zero = np.ones(pb.n), np.zeros(pb.n)
@@ -263,9 +258,9 @@ def _velocity_derivatives(pb: BiofilmProblem, st: _State) -> None:
     mm = np.maximum(m, 1e-300)
     dmm = st.dm * (m > 1e-300)
     J = st.kin["J"]
-    st.v_phi = _rows(-1.0 / mm, st.J_phi)
+    st.v_phi = scale_rows(-1.0 / mm, st.J_phi)
     st.v_phi[np.diag_indices_from(st.v_phi)] += J / mm**2 * dmm
-    st.v_slot = {k: _rows(-1.0 / mm, v) for k, v in st.J_slot.items()}
+    st.v_slot = {k: scale_rows(-1.0 / mm, v) for k, v in st.J_slot.items()}
 
 
 def jacobian_blocks(pb: BiofilmProblem, X: Array) -> JacobianBlocks:
@@ -277,15 +272,12 @@ def jacobian_blocks(pb: BiofilmProblem, X: Array) -> JacobianBlocks:
     _nutrient_rows(pb, st, out)
     if pb.subsystem == "full":
         _momentum_rows(pb, st, out)
-        if pb.stress_form == "tau_n":
-            _conservative_stress_rows(pb, st, out)
-        else:
-            _stress_rows(pb, st, out)
+        pb.stress_model.jacobian_rows(st, out)
     out.q_row = {"phi": pb.weights * st.g_phi, "c": pb.weights * st.g_c}
     return out
 
 
-def _biomass_rows(pb: BiofilmProblem, st: _State, out: JacobianBlocks) -> None:
+def _biomass_rows(pb: BiofilmProblem, st: State, out: JacobianBlocks) -> None:
     """``f_phi = D J + g_n`` ((4.3), (4.5); the flux form of :meth:`linear_operator`)."""
     D = pb.D
     out.add("phi", "phi", D @ st.J_phi)
@@ -295,7 +287,7 @@ def _biomass_rows(pb: BiofilmProblem, st: _State, out: JacobianBlocks) -> None:
         out.add("phi", name, D @ Js)
 
 
-def _nutrient_rows(pb: BiofilmProblem, st: _State, out: JacobianBlocks) -> None:
+def _nutrient_rows(pb: BiofilmProblem, st: State, out: JacobianBlocks) -> None:
     """``f_c = (c g_n - J c_y)/s + (D_s/s) D(s c_y) - k_c c`` (2.34) on the interior rows;
     the boundary rows ``-c_y(0)``, ``c_star - c(1)``."""
     p, D = pb.params, pb.D
@@ -306,17 +298,17 @@ def _nutrient_rows(pb: BiofilmProblem, st: _State, out: JacobianBlocks) -> None:
     k_c = A * phi_c / ((K0 + cp) * s)
     kc_c = -A * phi_c / ((K0 + cp) ** 2 * s) * st.dcp
     kc_phi = A * st.dphi_c / ((K0 + cp) * s**2)
-    diffusion = _rows(Ds / s, D @ _rows(s, D))
-    Jcc = diffusion - _rows(J / s, D)
+    diffusion = scale_rows(Ds / s, D @ scale_rows(s, D))
+    Jcc = diffusion - scale_rows(J / s, D)
     Jcc[np.diag_indices_from(Jcc)] += st.g_n / s + c * st.g_c / s - k_c - c * kc_c
-    Jcp = -_rows(Dc / s, st.J_phi) - _rows(Ds / s, _cols(D, Dc * st.dphi_c))
+    Jcp = -scale_rows(Dc / s, st.J_phi) - scale_rows(Ds / s, scale_cols(D, Dc * st.dphi_c))
     Jcp[np.diag_indices_from(Jcp)] += (c * st.g_phi / s
                                        + (c * st.g_n - J * Dc) / s**2 * st.dphi_c
                                        + Ds * st.dphi_c * (D @ (s * Dc)) / s**2
                                        - c * kc_phi)
     blocks = {"c": Jcc, "phi": Jcp}
     for name, Js in st.J_slot.items():
-        blocks[name] = -_rows(Dc / s, Js)
+        blocks[name] = -scale_rows(Dc / s, Js)
     for col, B in blocks.items():
         B[[0, -1], :] = 0.0
         if col == "c":
@@ -325,21 +317,20 @@ def _nutrient_rows(pb: BiofilmProblem, st: _State, out: JacobianBlocks) -> None:
         out.add("c", col, B)
 
 
-def _momentum_rows(pb: BiofilmProblem, st: _State, out: JacobianBlocks) -> None:
+def _momentum_rows(pb: BiofilmProblem, st: State, out: JacobianBlocks) -> None:
     """``f_v = (1/rho) D(nu D vx) + (a/rho) D(phi tau_xy)`` ((4.3), (6.8)) on the interior
     rows; the boundary rows ``-vx(0)``, ``v_shear - vx(1)``."""
     p, D = pb.params, pb.D
     rho, a = p["rho"], p["a"]
     v = st.f["vx"]
-    nu, phi_c = st.coef["nu"], st.coef["phi_c"]
+    nu = st.coef["nu"]
     dnu = (1.0 / p["Re_ps"] - 1.0 / p["Re_s"]) * st.dphi_c
-    Jvv = (D / rho) @ _rows(nu, D)
-    Jvp = _cols(D / rho, dnu * (D @ v))
-    if pb.stress_form == "tau":
-        Jvp += _cols(D * (a / rho), st.dphi_c * st.f["tau_xy"])
-        Jvt = _cols(D * (a / rho), phi_c)
-    else:
-        Jvt = D * (a / rho)
+    Jvv = (D / rho) @ scale_rows(nu, D)
+    Jvp = scale_cols(D / rho, dnu * (D @ v))
+    force = pb.stress_model.force_jacobian(st, D * (a / rho))  # the columns of phi tau_xy
+    if "phi" in force:
+        Jvp += force["phi"]
+    Jvt = force["tau_xy"]
     for col, B in (("vx", Jvv), ("phi", Jvp), ("tau_xy", Jvt)):
         B[[0, -1], :] = 0.0
         if col == "vx":
@@ -347,7 +338,7 @@ def _momentum_rows(pb: BiofilmProblem, st: _State, out: JacobianBlocks) -> None:
         out.add("vx", col, B)
 
 
-def _stress_common(pb: BiofilmProblem, st: _State) -> tuple[Array, Array, Array, Array,
+def stress_common(pb: BiofilmProblem, st: State) -> tuple[Array, Array, Array, Array,
                                                             Array, dict[str, Array]]:
     """What both stress forms' rows share: ``ve_c``, ``e``, ``gdot``, the rotation ``G0`` and
     the derivatives of ``e = D ve_c`` (``D v_phi``, ``D v_slot``)."""
@@ -356,101 +347,6 @@ def _stress_common(pb: BiofilmProblem, st: _State) -> tuple[Array, Array, Array,
     e_slot = {name: pb.D @ v for name, v in st.v_slot.items()}
     return (kin["ve_c"], kin["e"], kin["gdot"], terms.rotation_matrix(pb.params["a"]), e_phi,
             e_slot)
-
-
-def _stress_rows(pb: BiofilmProblem, st: _State, out: JacobianBlocks) -> None:
-    """Form ``tau``: ``f_tau = F(tau; gdot, e) - ve_c D tau [+ (Lambda3/Lambda1)(K tau + dq D
-    tau)]`` ((4.3), (4.6); :func:`~spectral.biofilm.terms.stress_source`)."""
-    p, D = pb.params, pb.D
-    a, L1 = p["a"], p["Lambda1"]
-    f = st.f
-    ve_c, e, gdot, G0, e_phi, e_slot = _stress_common(pb, st)
-    src = 1.0 / (L1 * p["Re_n"])
-    diffusion = dq = dq_phi = None
-    if pb.spec.stress_diffusion:
-        kappa = p["Lambda3"] / L1
-        # the tau form's drift weight phi_y r Z (:meth:`BiofilmProblem._stress_diffusion_weight`)
-        w, w_phi = _drift_weight(pb, f["phi"])
-        dq, dq_phi = w * pb.Z, _rows(pb.Z, w_phi)
-        diffusion = kappa * (pb.K + _rows(dq, D))
-    for i, name in enumerate(STRESS):
-        t = f[name]
-        Dt = D @ t
-        rotated = name in ROTATED
-        diag = np.full(pb.n, -1.0 / L1) + a * STRETCH[name] * e
-        B = _rows(-ve_c, D)
-        if diffusion is not None:
-            B = B + diffusion
-        out.add(name, name, _add_diag(B, diag))
-        # gdot = D vx: the rotation (G0 tau)_i and the source gdot/(Lambda1 Re_n)
-        g_coef = np.zeros(pb.n)
-        if rotated:
-            for j, other in enumerate(ROTATED):
-                if G0[i, j] != 0.0:
-                    g_coef = g_coef + G0[i, j] * f[other]
-                    out.add(name, other, G0[i, j] * gdot)
-        g_coef = g_coef + SOURCE[name][0] * src
-        if np.any(g_coef):
-            out.add(name, "vx", _rows(g_coef, D))
-        # e = D ve_c and ve_c: through phi (and model 1's closure through the stress)
-        e_coef = a * STRETCH[name] * t + SOURCE[name][1] * src
-        J_phi = _rows(e_coef, e_phi) - _rows(Dt, st.v_phi)
-        if dq_phi is not None:
-            J_phi += kappa * _rows(Dt, dq_phi)
-        out.add(name, "phi", J_phi)
-        for other in st.v_slot:
-            out.add(name, other, _rows(e_coef, e_slot[other]) - _rows(Dt, st.v_slot[other]))
-
-
-def _conservative_stress_rows(pb: BiofilmProblem, st: _State, out: JacobianBlocks) -> None:
-    """Form ``tau_n`` (:mod:`spectral.biofilm.conservative`): ``f_i = -ve_c D tau_n,i - (e +
-    1/Lambda1 - gt) tau_n,i + (P tau_n)_i + k (0, gdot, 2 e, 0)_i [+ kappa D Z phi_c D (r
-    tau_n,i)]`` (model 3: the degenerate flux ``phi d_y tau`` of (2.62))."""
-    p, D = pb.params, pb.D
-    a, L1 = p["a"], p["Lambda1"]
-    f = st.f
-    ve_c, e, gdot, G0, e_phi, e_slot = _stress_common(pb, st)
-    cp = st.coef["c_pos"]
-    k = st.coef["phi_c"] / (L1 * p["Re_n"])
-    dk = st.dphi_c / (L1 * p["Re_n"])
-    rate = 1.0 / L1 - p["mu_r"] * cp / (p["K_c"] + cp)
-    rate_c = -p["mu_r"] * p["K_c"] / (p["K_c"] + cp) ** 2 * st.dcp
-    diffusion = r = dr = None
-    if pb.spec.stress_diffusion:
-        kappa = p["Lambda3"] / L1
-        phi_v = pb.safeguards.phi_v
-        r = conservative.reconstruction(f["phi"], phi_v)
-        dr = _reconstruction_derivative(f["phi"], phi_v)
-        diffusion = kappa * (pb.DZ @ (st.coef["phi_c"][:, None] * D * r[None, :]))
-    for i, name in enumerate(STRESS):
-        S = f[name]
-        DS = D @ S
-        rotated = name in ROTATED
-        stretch = a * STRETCH[name]
-        B = _rows(-ve_c, D)
-        if diffusion is not None:
-            B = B + diffusion
-        out.add(name, name, _add_diag(B, -(e + rate) + stretch * e))
-        out.add(name, "c", -S * rate_c)
-        g_coef = SOURCE[name][0] * k
-        if rotated:
-            for j, other in enumerate(ROTATED):
-                if G0[i, j] != 0.0:
-                    g_coef = g_coef + G0[i, j] * f[other]
-                    out.add(name, other, G0[i, j] * gdot)
-        if np.any(g_coef):
-            out.add(name, "vx", _rows(g_coef, D))
-        # ve_c, e and k through phi; e also through the stress (model 1's closure)
-        e_coef = (stretch - 1.0) * S + SOURCE[name][1] * k
-        J_phi = _rows(e_coef, e_phi) - _rows(DS, st.v_phi)
-        J_phi[np.diag_indices_from(J_phi)] += (SOURCE[name][0] * gdot
-                                               + SOURCE[name][1] * e) * dk
-        if diffusion is not None:  # through phi_c and r of the flux phi_c D (r tau_n)
-            J_phi += kappa * (pb.DZ @ (_add_diag(_rows(st.coef["phi_c"], D) * (S * dr)[None, :],
-                                                 st.dphi_c * (D @ (r * S)))))
-        out.add(name, "phi", J_phi)
-        for other in st.v_slot:
-            out.add(name, other, _rows(e_coef, e_slot[other]) - _rows(DS, st.v_slot[other]))
 
 
 def assemble(pb: BiofilmProblem, blocks: JacobianBlocks, sparse: bool = False
