@@ -252,7 +252,7 @@ def measure_rate_spectral(
     from spectral.timestepping import IMEXSolver
 
     p = params.replace(c_star=0.0, v_shear=0.0) if hasattr(params, "replace") else params
-    pb = BiofilmProblem(model, p, M)
+    pb = BiofilmProblem(model, p, M, stress_form="tau")
     y = pb.y
     fields = {f: np.zeros(pb.n) for f in pb.slices}
     fields["phi"] = np.full(pb.n, phi0)

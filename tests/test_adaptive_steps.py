@@ -85,7 +85,7 @@ def test_front_step_limit():
 
 def test_operator_difference_equals_the_linear_difference():
     """The SBDF error estimate applies the assembled L(X*) instead of rebuilding it."""
-    pb = BiofilmProblem(1, fig1(), 24)
+    pb = BiofilmProblem(1, fig1(), 24, stress_form="tau")
     sys = ImplicitSystem(pb, pb.size)
     rng = np.random.default_rng(3)
     X0 = pb.join({name: 0.3 + 0.1 * rng.random(pb.n) for name in pb.fields})
@@ -208,7 +208,7 @@ def test_front_step_limit_also_on_a_fixed_map_and_in_a_replay():
 @pytest.mark.parametrize(("model", "rotation"), [(1, "explicit"), (2, "explicit"),
                                                  (3, "explicit"), (3, "implicit")])
 def test_matrix_free_operator_equals_the_assembled_one(model, rotation):
-    pb = BiofilmProblem(model, fig1(), 24, stress_rotation=rotation)
+    pb = BiofilmProblem(model, fig1(), 24, stress_rotation=rotation, stress_form="tau")
     rng = np.random.default_rng(model)
     y = pb.y
     fields = {"phi": 0.2 + 0.1 * np.cos(3 * y), "c": 1 - 0.3 * y ** 2, "vx": y ** 2}

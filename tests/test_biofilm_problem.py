@@ -38,7 +38,7 @@ def full_rhs(pb: BiofilmProblem, X: np.ndarray) -> np.ndarray:
 def test_biomass_operator_conserves_mass_exactly(model):
     """``w^T D Z (.) = 0``: int phi changes only by growth, for any state (flux form)."""
     p = make_parameters("fig1", {"mu_r": 0.0})
-    pb = BiofilmProblem(model, p, 48)
+    pb = BiofilmProblem(model, p, 48, stress_form="tau")
     X = smooth_state(pb) + 1e-3 * RNG.standard_normal(pb.size)
     dX = full_rhs(pb, X)
     phi_t = dX[pb.slices["phi"]]
@@ -48,7 +48,7 @@ def test_biomass_operator_conserves_mass_exactly(model):
 
 def test_growth_integral_unknown_is_the_mass_source():
     p = make_parameters("fig1", {"mu_r": 0.05})
-    pb = BiofilmProblem(2, p, 48)
+    pb = BiofilmProblem(2, p, 48, stress_form="tau")
     X = smooth_state(pb)
     dX = full_rhs(pb, X)
     assert pb.weights @ dX[pb.slices["phi"]] == pytest.approx(dX[pb.iQ], rel=1e-12)
@@ -75,7 +75,7 @@ def test_split_form_converges_to_pointwise_form(model):
     p = make_parameters("fig1")
     errs = []
     for M in (16, 24, 32):
-        pb = BiofilmProblem(model, p, M)
+        pb = BiofilmProblem(model, p, M, stress_form="tau")
         X = smooth_state(pb)
         a = full_rhs(pb, X)[pb.slices["phi"]]
         b = reference_rhs_phi(pb, X)
@@ -89,7 +89,8 @@ def test_implicit_and_explicit_stress_advection_are_the_same_equations(model):
     """Moving ve_c d_y tau between L(X*) and F changes the split, not the equations:
     -L(X) X + F(X) agrees to rounding at any state."""
     p = make_parameters("fig1")
-    a, b = (BiofilmProblem(model, p, 40, stress_advection=k) for k in ("implicit", "explicit"))
+    a, b = (BiofilmProblem(model, p, 40, stress_advection=k, stress_form="tau")
+            for k in ("implicit", "explicit"))
     X = smooth_state(a) + 1e-3 * RNG.standard_normal(a.size)
     ra, rb = full_rhs(a, X), full_rhs(b, X)
     for name in FIELDS:
@@ -98,14 +99,14 @@ def test_implicit_and_explicit_stress_advection_are_the_same_equations(model):
         assert np.max(np.abs(ra[sl] - rb[sl])) <= 1e-12 * scale, name
     assert not np.allclose(a.linear_operator(X).toarray(), b.linear_operator(X).toarray())
     with pytest.raises(ValueError, match="stress_advection"):
-        BiofilmProblem(model, p, 40, stress_advection="upwind")
+        BiofilmProblem(model, p, 40, stress_advection="upwind", stress_form="tau")
 
 
 @pytest.mark.parametrize("stress_advection", ["implicit", "explicit"])
 def test_stress_equations_match_pointwise_source(stress_advection):
     """Stress rows of -L X + F equal -ve_c tau_y + F(tau) with the hand-written source."""
     p = make_parameters("fig1")
-    pb = BiofilmProblem(2, p, 40, stress_advection=stress_advection)
+    pb = BiofilmProblem(2, p, 40, stress_advection=stress_advection, stress_form="tau")
     X = smooth_state(pb)
     dX = full_rhs(pb, X)
     f = pb.split(X)
@@ -127,7 +128,7 @@ def test_model3_stress_diffusion_converges_to_the_exact_operator():
     p = make_parameters("fig1", {"Lambda3": 1.0})
     errs = []
     for M in (16, 24, 32):
-        pb = BiofilmProblem(3, p, M)
+        pb = BiofilmProblem(3, p, M, stress_form="tau")
         y = pb.y
         X = smooth_state(pb)
         L = pb.linear_operator(X).toarray()
@@ -153,7 +154,7 @@ def test_models_2_and_3_share_phi_and_c_rows():
     X = None
     out = {}
     for model in (2, 3):
-        pb = BiofilmProblem(model, p, 40)
+        pb = BiofilmProblem(model, p, 40, stress_form="tau")
         X = smooth_state(pb) if X is None else X
         dX = full_rhs(pb, X)
         out[model] = np.concatenate([dX[pb.slices["phi"]], dX[pb.slices["c"]]])
@@ -162,7 +163,7 @@ def test_models_2_and_3_share_phi_and_c_rows():
 
 def test_phi_c_rows_do_not_depend_on_stress_or_velocity_for_model_2():
     p = make_parameters("fig1")
-    pb = BiofilmProblem(2, p, 40)
+    pb = BiofilmProblem(2, p, 40, stress_form="tau")
     X = smooth_state(pb)
     Y = X.copy()
     for name in ("vx", "tau_xx", "tau_xy", "tau_yy", "tau_zz"):
@@ -174,7 +175,7 @@ def test_phi_c_rows_do_not_depend_on_stress_or_velocity_for_model_2():
 
 def test_model1_closure_changes_phi_through_stress_gradient_only():
     p = make_parameters("fig1")
-    pb1, pb2 = BiofilmProblem(1, p, 40), BiofilmProblem(2, p, 40)
+    pb1, pb2 = (BiofilmProblem(m, p, 40, stress_form="tau") for m in (1, 2))
     X = smooth_state(pb1)
     Y = X.copy()
     for name in FIELDS[3:]:
@@ -187,7 +188,7 @@ def test_model1_closure_changes_phi_through_stress_gradient_only():
 
 def test_boundary_rows():
     p = make_parameters("fig1")
-    pb = BiofilmProblem(2, p, 32)
+    pb = BiofilmProblem(2, p, 32, stress_form="tau")
     X = smooth_state(pb)
     L = pb.linear_operator(X)
     F = pb.rhs(X)
@@ -207,9 +208,9 @@ def test_algebraic_rhs_is_rhs_on_the_zero_rows_of_M(subsystem):
     """The cheap boundary values the schemes use at X* equal the full rhs on those rows, in
     the order of the zero rows of M."""
     p = make_parameters("fig1", {"v_shear": 0.37, "c_star": 0.81})
-    pb = BiofilmProblem(3, p, 32, subsystem=subsystem)
+    pb = BiofilmProblem(3, p, 32, subsystem=subsystem, stress_form="tau")
     X = smooth_state(pb) if subsystem == "full" else smooth_state(
-        BiofilmProblem(3, p, 32))[: pb.size - 1]
+        BiofilmProblem(3, p, 32, stress_form="tau"))[: pb.size - 1]
     if subsystem == "phi_c":
         X = np.append(X, 0.0)
     zero_rows = np.flatnonzero(pb.mass_matrix().diagonal() == 0)
@@ -220,7 +221,7 @@ def test_identical_blocks_are_factorised_once_and_solve_exactly():
     """Model 3's four stress blocks are one matrix: factorised once, and the block solve
     agrees with a dense solve of the assembled a M + h L."""
     p = make_parameters("fig1")
-    pb = BiofilmProblem(3, p, 24)
+    pb = BiofilmProblem(3, p, 24, stress_form="tau")
     X = smooth_state(pb)
     L = pb.linear_operator(X)
     mass = pb.mass_matrix().diagonal()
@@ -237,7 +238,7 @@ def test_identical_blocks_are_factorised_once_and_solve_exactly():
 def test_ve_cutoff_limits():
     """ve_c -> ve where phi >> phi_v, and -> 0 where phi << phi_v."""
     p = make_parameters("fig1")
-    pb = BiofilmProblem(2, p, 64)
+    pb = BiofilmProblem(2, p, 64, stress_form="tau")
     y = pb.y
     f, _ = initial_state(y, p)
     X = pb.join(f)
@@ -283,7 +284,7 @@ def test_model1_loss_of_positive_definiteness_is_a_clear_stop():
     from spectral.biofilm.monitors import RunStoppedError, check_state
 
     p = make_parameters("fig1")
-    pb = BiofilmProblem(1, p, 32)
+    pb = BiofilmProblem(1, p, 32, stress_form="tau")
     X = smooth_state(pb)
     y = pb.y
     j = int(np.argmin(np.abs(y - 0.3)))
@@ -299,7 +300,8 @@ def test_model1_loss_of_positive_definiteness_is_a_clear_stop():
     check_state(pb, X, 4.5)
     assert np.all(np.isfinite(pb.linear_operator(X, 4.5) @ X))
     # already on the consistent modulus: no suggestion to switch to it
-    pc = BiofilmProblem(1, make_parameters("fig1", {"closure_modulus": "consistent"}), 32)
+    pc = BiofilmProblem(1, make_parameters("fig1", {"closure_modulus": "consistent"}), 32,
+                        stress_form="tau")
     X[pb.slices["tau_xx"]] = -1.2 * pc.G * np.exp(-(((y - y[j]) / 0.05) ** 2))
     with pytest.raises(RunStoppedError) as exc:
         check_state(pc, X, 4.5)
@@ -318,7 +320,7 @@ def test_model3_regularisation_phi_v_converges_as_it_is_removed():
     p = make_parameters("fig1", {"Lambda3": 1.0})  # a stress diffusion that matters at M = 24
     runs = {}
     for phi_v in (0.0, 1e-3, 3e-3, 1e-2):
-        pb = BiofilmProblem(3, p, 24, safeguards=Safeguards(phi_v=phi_v))
+        pb = BiofilmProblem(3, p, 24, safeguards=Safeguards(phi_v=phi_v), stress_form="tau")
         runs[phi_v] = (pb, integrate(pb, smooth_state(pb), (0, 0.5), "sbdf2", dt=5e-3).X_final)
     pb0, X0 = runs[0.0]
     stress = np.concatenate([np.arange(pb0.size)[pb0.slices[n]] for n in FIELDS[3:]])
@@ -340,7 +342,8 @@ def test_implicit_and_explicit_stress_rotation_are_the_same_equations(model):
     agrees to rounding; the coupled operator's rows, matvec and factorisation agree with its
     dense matrix."""
     p = make_parameters("fig1", {"closure_modulus": "consistent"} if model == 1 else {})
-    a, b = (BiofilmProblem(model, p, 40, stress_rotation=k) for k in ("implicit", "explicit"))
+    a, b = (BiofilmProblem(model, p, 40, stress_rotation=k, stress_form="tau")
+            for k in ("implicit", "explicit"))
     X = smooth_state(a) + 1e-3 * RNG.standard_normal(a.size)
     ra, rb = full_rhs(a, X), full_rhs(b, X)
     for name in FIELDS:
@@ -363,9 +366,9 @@ def test_implicit_and_explicit_stress_rotation_are_the_same_equations(model):
 def test_stress_rotation_input_checks():
     p = make_parameters("fig1")
     with pytest.raises(ValueError, match="stress_rotation"):
-        BiofilmProblem(2, p, 40, stress_rotation="semi")
+        BiofilmProblem(2, p, 40, stress_rotation="semi", stress_form="tau")
     with pytest.raises(ValueError, match=r"\|a\| < 1"):
-        BiofilmProblem(2, p.replace(a=1.0), 40, stress_rotation="implicit")
+        BiofilmProblem(2, p.replace(a=1.0), 40, stress_rotation="implicit", stress_form="tau")
 
 
 def test_rotation_matrix_is_the_shear_part_of_the_stress_source():

@@ -42,7 +42,7 @@ def field_error(pb: BiofilmProblem, X: np.ndarray, ref: np.ndarray) -> float:
 def prepared(request):
     model = request.param
     over = {"closure_modulus": "consistent"} if model == 1 else {}
-    pb = BiofilmProblem(model, make_parameters("fig1", over), 24)
+    pb = BiofilmProblem(model, make_parameters("fig1", over), 24, stress_form="tau")
     X0 = integrate(pb, smooth_state(pb), (0, 2.0), "sbdf2", dt=2.0 / 4000).X_final
     ref = integrate(pb, X0, (0, T), "sbdf4", dt=T / 1024).X_final
     ref2 = integrate(pb, X0, (0, T), "sbdf4", dt=T / 512).X_final
@@ -69,7 +69,7 @@ def test_sbdf_order_with_implicit_stress_rotation(prepared, name):
     the same reference (the equations are the same)."""
     pb, X0, ref = prepared
     model = pb.model
-    pb_i = BiofilmProblem(model, pb.params, 24, stress_rotation="implicit")
+    pb_i = BiofilmProblem(model, pb.params, 24, stress_rotation="implicit", stress_form="tau")
     steps = STEPS[name]
     errs = [field_error(pb_i, integrate(pb_i, X0, (0, T), name, dt=h).X_final, ref)
             for h in steps]

@@ -185,7 +185,7 @@ def test_both_switches_in_the_numerical_problem():
     model 3's diffusion is in ``L``), ``L`` is model 1's except for the stress blocks, which
     are model 3's -- bit for bit (each switch acts on its own terms)."""
     p = make_parameters("fig1")
-    kw = {"stress_advection": "explicit"}
+    kw = {"stress_advection": "explicit", "stress_form": "tau"}
     pb = BiofilmProblem(BOTH, p, 32, **kw)
     pb1, pb3 = BiofilmProblem(1, p, 32, **kw), BiofilmProblem(3, p, 32, **kw)
     assert pb.model == 4 and pb.spec is BOTH
@@ -198,7 +198,7 @@ def test_both_switches_in_the_numerical_problem():
         ref_L = L3 if f in STRESS else L1
         np.testing.assert_array_equal(L.blocks[i], ref_L.blocks[i])
     # the default (implicit transport): the matrix-free operator is the assembled one
-    pb = BiofilmProblem(BOTH, p, 32)
+    pb = BiofilmProblem(BOTH, p, 32, stress_form="tau")
     LX, got = pb.linear_operator(X) @ X, pb.apply_linear(X, X)
     for f, sl in pb.slices.items():
         assert np.abs(got[sl] - LX[sl]).max() <= 1e-10 * max(np.abs(LX[sl]).max(), 1.0), f

@@ -111,7 +111,7 @@ class BiofilmProblem(StateLayout, Problem):
         stress_advection: str = "implicit",
         stress_rotation: str = "explicit",
         error_fields: Sequence[str] = ERROR_FIELDS,
-        stress_form: str = "tau",
+        stress_form: str = "tau_n",
         stress_weight: float = 1.0,
         conserve_mass: bool = False,
         stress_coefficients: str = "new",
@@ -121,10 +121,10 @@ class BiofilmProblem(StateLayout, Problem):
         ``interpolate``), e.g. a mapped or multi-domain grid that resolves the front.
 
         ``stress_form``: what the stress slots of the state hold (:data:`STRESS_FORMS`):
-        ``"tau_n"``, the network stress ``tau_n = phi tau`` in conservation form
-        ((3.4), (2.62); :class:`~spectral.biofilm.stress.conservative.ConservativeStress`,
-        option ``stress_coefficients``), or ``"tau"`` (default), the per-biomass ``tau`` of
-        (4.3)/(4.6)
+        ``"tau_n"`` (default, as in every run), the network stress ``tau_n = phi tau`` in
+        conservation form ((3.4), (2.62);
+        :class:`~spectral.biofilm.stress.conservative.ConservativeStress`, option
+        ``stress_coefficients``), or ``"tau"``, the per-biomass ``tau`` of (4.3)/(4.6)
         (:class:`~spectral.biofilm.stress.per_biomass.PerBiomassStress`, options
         ``stress_advection``, ``stress_rotation``).  The form, :attr:`stress_model`, checks
         the three options (those of the other form must not conflict with it).
