@@ -210,3 +210,19 @@ def test_every_package_is_in_the_wheel() -> None:
     include = config["tool"]["setuptools"]["packages"]["find"]["include"]
     missing = [p for p in PACKAGES if f"{p}*" not in include]
     assert not missing, f"pyproject.toml [tool.setuptools.packages.find] lacks {missing}"
+
+
+def test_the_stress_forms_sit_below_the_problem() -> None:
+    """The stress forms (:mod:`spectral.biofilm.stress`) are called by the problem and see it
+    as a parameter only: no module of the package imports the problem, its layout or the run
+    machinery above it (a new form plugs in without touching them)."""
+    graph = import_graph()
+    forms = [m for m in graph if m.startswith("spectral.biofilm.stress")]
+    assert {"spectral.biofilm.stress", "spectral.biofilm.stress.base",
+            "spectral.biofilm.stress.conservative", "spectral.biofilm.stress.per_biomass"} <= set(
+        forms)
+    assert "spectral.biofilm.stress" in graph["spectral.biofilm.problem"]
+    above = ("spectral.biofilm.problem", "spectral.biofilm.layout", "spectral.biofilm.driver",
+             "spectral.biofilm.options", "spectral.biofilm.run_trackers")
+    bad = [_where(m, t) for m in forms for t in graph[m] if t in above]
+    assert not bad, "the stress forms import the problem or the run:\n" + "\n".join(bad)
