@@ -82,10 +82,10 @@ def test_a_non_finite_implicit_system_exits_3_naming_the_field_and_the_height(
     factorisation fails there (LinAlgError, a ValueError); the run stops with exit 3, the time
     of the last step, the height of that node and the equation (tau_xx), and the file keeps
     its snapshots."""
-    from spectral.biofilm.problem import BiofilmProblem
+    from spectral.biofilm.stress.conservative import ConservativeStress
     from spectral.chebyshev import ChebyshevGrid
 
-    parts = BiofilmProblem._conservative_parts
+    parts = ConservativeStress.parts
     calls = []
 
     def poisoned(self, X_star, kin):
@@ -96,7 +96,7 @@ def test_a_non_finite_implicit_system_exits_3_naming_the_field_and_the_height(
             rate[17] = np.nan
         return ve_c, rate, diffusion, P
 
-    monkeypatch.setattr(BiofilmProblem, "_conservative_parts", poisoned)
+    monkeypatch.setattr(ConservativeStress, "parts", poisoned)
     out = tmp_path / "nan.nc"
     code = main(SINGLE + ["--t-end", "0.1", "--dt", "0.01", "--save-every", "0.01", "--out",
                           str(out)])
@@ -304,7 +304,7 @@ def test_a_failed_block_names_its_row_in_the_whole_system():
     """BlockSystemError.row: the first non-finite row, counted in the whole system (the
     driver turns it into the field and the height)."""
     from spectral.biofilm.blocks import BlockDiagonalOperator, BlockSystemError
-    from spectral.biofilm.conservative import CoupledFactorization
+    from spectral.biofilm.stress.conservative import CoupledFactorization
 
     n = 6
     A = np.eye(n)
