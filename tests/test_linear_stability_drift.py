@@ -56,6 +56,23 @@ def test_zero_mode_passes_by_the_branch_floor_and_pairs_are_one_to_one() -> None
     assert not conv0[0] and conv0[1:5].all()
 
 
+def test_a_drift_between_the_two_thresholds_is_not_converged() -> None:
+    """``converged`` needs ``drift <= rtol/safety``: a drift of 0.75 rtol (above rtol/2, below
+    rtol) is refused, 0.4 rtol accepted; with ``safety = 1`` both pass.  (Without this test
+    the safety factor could be dropped and every other test still passed.)"""
+    check = DriftCheck()
+    blocks = [("tau_xx",)]
+    rtol = check.rtol
+    raw = _raw([[-1.0, -2.0]], blocks)
+    raw2 = _raw([[-1.0 * (1 + 0.75 * rtol), -2.0 * (1 + 0.4 * rtol)]], blocks)
+    names = ["stress", "stress"]
+    drift, _, _, conv, _ = _drift(raw, raw2, names, check)
+    np.testing.assert_allclose(drift, [0.75 * rtol, 0.4 * rtol], rtol=1e-6)
+    assert conv.tolist() == [False, True]
+    _, _, _, conv1, _ = _drift(raw, raw2, names, DriftCheck(safety=1.0))
+    assert conv1.tolist() == [True, True]
+
+
 @pytest.mark.parametrize(("kwargs", "match"), [
     ({"rtol": 0.0}, r"drift_rtol = 0 is outside the allowed range \(0, 1\)"),
     ({"rtol": 2.0}, "drift_rtol"),
