@@ -55,6 +55,11 @@ BASE: dict[str, Any] = {"scheme": "sbdf2", "rtol": 3e-3, "front_courant": 0.15}
 HALF = {"rtol": BASE["rtol"] / 4, "front_courant": BASE["front_courant"] / 2,
         "dt_max": H_MAX / 2}
 OLD = {"stress_coefficients": "extrapolated", "stress_filter": 0}
+#: the step limits quartered (``rtol/16``): the step error of the M = 256 half-step reference
+QUARTER = {"rtol": BASE["rtol"] / 16, "front_courant": BASE["front_courant"] / 4,
+           "dt_max": H_MAX / 4}
+#: the cases with a quarter-step run at M = 256
+QUARTER_CASES = ("fig1_m2",)
 #: a candidate default (issue 14): M = 160, rtol 1e-3, front step limit 0.5 node spacings;
 #: ``phi, c`` of fig1 within 1e-6 (benchmarks/preset_accuracy.py)
 CANDIDATE_M = 160
@@ -80,6 +85,9 @@ def runs() -> dict[str, tuple[str, int, int, dict[str, Any]]]:
             out[f"{preset}_m{model}_candidate"] = (preset, model, CANDIDATE_M, CANDIDATE)
     for M in (128, 256):
         out[f"fig1_m2_M{M}_old"] = ("fig1", 2, M, OLD)
+    for k in QUARTER_CASES:
+        preset, model = k.split("_m")
+        out[f"{k}_M256_quarter"] = (preset, int(model), 256, QUARTER)
     return out
 
 
@@ -96,6 +104,9 @@ def pairs() -> list[tuple[str, str, str]]:
                     ("M 128: step halved", f"{k}_M128", f"{k}_M128_half"),
                     ("M 256: step halved", f"{k}_M256", f"{k}_M256_half"),
                     (CANDIDATE_LABEL, f"{k}_candidate", f"{k}_M256_half")]
+    for k in QUARTER_CASES:
+        out += [("M 256: half vs quarter step", f"{k}_M256_half", f"{k}_M256_quarter"),
+                ("preset default vs M 256 quarter", f"{k}_candidate", f"{k}_M256_quarter")]
     out += [("old default vs M 256 half", "fig1_m2_M128_old", "fig1_m2_M256_half"),
             ("old, M 128 vs 256", "fig1_m2_M128_old", "fig1_m2_M256_old")]
     return out
