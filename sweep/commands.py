@@ -4,14 +4,21 @@ the validation of a point (:func:`prepare_points`, which builds the command's re
 ...) and its execution (:func:`execute`: the libraries called directly, never the CLI).
 
 A point's result is a row of the sweep index: ``status`` (``completed``, ``failed: <reason>``,
-``stopped: <the run's reason>``), ``wall_time``, ``worker``, ``output`` (the point's file under
-``DIR/points/``) and the command's key scalars (:data:`SCALARS`).
+``stopped: <the run's reason>``; or ``error: <reason>``, see :data:`ERROR`), ``wall_time``,
+``worker``, ``output`` (the point's file under ``DIR/points/``) and the command's key scalars
+(:data:`SCALARS`).
+
+A point is written under a name of its own (``points/.<key>.<pid>-<token>.tmp[.nc]``) and
+renamed into place when it is done (:func:`os.replace`): two tasks of the same point (a rerun
+while the tasks of a killed client still run) never open the same file, and nothing removes a
+file that another process may be writing.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import re
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -21,6 +28,13 @@ from typing import Any
 
 from sweep.options import COMMANDS, OPTIONS, REQUIRED, SpecError, convert
 from sweep.spec import SweepSpec, canonical_json
+
+#: The status of a point that did not run to a result of its own because the infrastructure
+#: failed it: an I/O error (the point's directory, a full or lost file system), a lost worker
+#: (dask's ``KilledWorker``), a timeout or a closed connection.  Not a result: the next sweep of
+#: the directory runs the point again (``failed`` is the run's own failure and is kept unless
+#: ``retry_failed``; ``stopped`` is the run's own stop and is always kept).
+ERROR = "error"
 
 #: The key scalars of each command: the columns of the index beyond the common ones.
 #: ``growth_*``: the fastest-growing mode (largest real part; converged ones for ``eigs``)
@@ -297,6 +311,11 @@ def prepare_points(spec: SweepSpec) -> list[Job]:
 # ---------------------------------------------------------------------------------------------
 
 
+class PointsDirError(OSError):
+    """A worker cannot write the sweep's ``points/`` directory (one line naming the worker and
+    the path): the sweep stops, nothing is recorded for the point."""
+
+
 def _worker_name() -> str:
     try:
         from distributed import get_worker
@@ -304,17 +323,67 @@ def _worker_name() -> str:
         w = get_worker()
         return str(w.name) if w.name is not None else str(w.address)
     except (ImportError, ValueError):
-        import os
-
         return f"pid {os.getpid()}"
 
 
 def _write_json(path: Path, obj: Any) -> None:
-    import os
+    path.write_text(json.dumps(obj, indent=1), encoding="utf-8")
 
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(obj, indent=1), encoding="utf-8")
-    os.replace(tmp, path)
+
+def temporary_name(job: Job) -> str:
+    """A name of this task's own for the point's output while it is written (hidden; the
+    suffix of the final name kept, so that a netCDF file is still ``.nc``)."""
+    import uuid
+
+    suffix = "".join(Path(job.output_name).suffixes)
+    return f".{job.key}.{os.getpid()}-{uuid.uuid4().hex[:12]}.tmp{suffix}"
+
+
+def _claim(path: Path, directory: bool) -> None:
+    """Create ``path`` (a new file, or a directory), never an existing one."""
+    if directory:
+        path.mkdir()
+    else:
+        os.close(os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644))
+
+
+def _remove_own(path: Path) -> None:
+    """Remove this task's own temporary output (a file or a directory); ignore errors."""
+    import shutil
+
+    try:
+        if path.is_dir():
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            path.unlink(missing_ok=True)
+    except OSError:
+        pass
+
+
+def publish(tmp: Path, final: Path) -> None:
+    """Rename this task's output ``tmp`` into place as ``final`` (atomic for a file; a
+    directory replaces an existing one by moving that aside first, under a name of this
+    task's own, and removing it)."""
+    import errno
+    import shutil
+
+    if not tmp.is_dir():
+        os.replace(tmp, final)
+        return
+    for _ in range(5):
+        try:
+            os.rename(tmp, final)  # an empty or missing final directory: replaced at once
+            return
+        except OSError as exc:
+            if exc.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+                raise
+        aside = tmp.with_name(tmp.name + ".old")
+        try:
+            os.rename(final, aside)
+        except FileNotFoundError:
+            continue  # another task moved it aside: try again
+        shutil.rmtree(aside, ignore_errors=True)
+    os.rename(tmp, final)
 
 
 def dispersion_branches(kw: Mapping[str, Any], params: Any) -> tuple[Any, dict[str, list]]:
@@ -403,7 +472,7 @@ def run_scalars(ds: Any) -> dict[str, Any]:
 def _run(job: Job, out: Path) -> dict[str, Any]:
     from spectral.biofilm.driver import run
 
-    # the sweep owns its point files: a point left unfinished by a killed sweep is redone
+    # ``out`` is this task's own file (created empty by execute): overwrite it
     ds = run(job.kwargs["model"], job.params, out=out, quiet=True, overwrite=True,
              **job.kwargs["options"])
     return {**run_scalars(ds), "stop_time": math.nan}
@@ -430,21 +499,45 @@ _EXECUTE: dict[str, Callable[[Job, Path], dict[str, Any]]] = {
     "dispersion": _dispersion, "eigs": _eigs, "run": _run, "compare": _compare}
 
 
+def infrastructure_error(exc: BaseException) -> bool:
+    """Whether ``exc``, raised while a point ran, is the infrastructure's (:data:`ERROR`: I/O,
+    memory) rather than the run's own failure."""
+    from spectral.biofilm.output import OutputError
+
+    return isinstance(exc, OSError | MemoryError | OutputError)
+
+
 def execute(job: Job, points_dir: str | Path) -> dict[str, Any]:
     """Run one point into ``points_dir``; its index row.  Never raises for the point's own
     failure: a :class:`~spectral.biofilm.monitors.RunStoppedError` is ``stopped: <reason>``,
-    any other exception ``failed: <type>: <message>`` (one line)."""
+    an I/O error ``error: <type>: <message>`` (:data:`ERROR`), any other exception
+    ``failed: <type>: <message>`` (one line).  Raises :class:`PointsDirError` when the
+    directory cannot be written at all.
+
+    The output is written under :func:`temporary_name` and renamed into place when the point
+    is done (also a stopped or failed run's file, which keeps its snapshots so far); on an
+    error of the infrastructure the temporary output is removed."""
     from spectral.biofilm.monitors import RunStoppedError
 
-    out = Path(points_dir) / job.output_name
+    directory = Path(points_dir)
+    final = directory / job.output_name
+    out = directory / temporary_name(job)
+    try:
+        _claim(out, directory=job.command == "compare")
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise PointsDirError(f"worker '{_worker_name()}' cannot write '{directory}': "
+                             f"{reason}") from None
     t0 = time.perf_counter()
     row: dict[str, Any] = {"point": job.index, "key": job.key, **job.point}
+    keep = True
     try:
         scalars = _EXECUTE[job.command](job, out)
         status = "completed"
     except RunStoppedError as exc:
         status = f"stopped: {_one_line(str(exc))}"
         scalars = {"stop_time": float(exc.t)}
+        keep = _has_content(out)
         if job.command == "run" and out.exists():
             try:
                 from spectral.biofilm.output import open_run
@@ -453,14 +546,61 @@ def execute(job: Job, points_dir: str | Path) -> dict[str, Any]:
             except Exception:  # noqa: BLE001 - the scalars so far are a bonus
                 pass
     except Exception as exc:  # noqa: BLE001 - a failed point is a result of the sweep
-        status = f"failed: {type(exc).__name__}: {_one_line(str(exc))}"
+        kind = ERROR if infrastructure_error(exc) else "failed"
+        status = f"{kind}: {type(exc).__name__}: {_one_line(str(exc))}"
         scalars = {}
+        # a failed run keeps its file (the snapshots so far), if it wrote any
+        keep = kind == "failed" and _has_content(out)
+    except BaseException:  # an interrupt of a plain loop (execute_all): leave nothing behind
+        _remove_own(out)
+        raise
+    try:
+        if keep:
+            publish(out, final)
+        else:
+            _remove_own(out)
+    except OSError as exc:
+        _remove_own(out)
+        status = f"{ERROR}: {type(exc).__name__}: {_one_line(str(exc))}"
     row.update(status=status, wall_time=time.perf_counter() - t0, worker=_worker_name(),
                output=f"points/{job.output_name}")
     for name in SCALARS[job.command]:
         row.setdefault(name, scalars.get(name, "" if name == "growth_branch" else math.nan))
     row.update({k: v for k, v in scalars.items() if k not in row})
     return row
+
+
+def _has_content(path: Path) -> bool:
+    try:
+        return any(path.iterdir()) if path.is_dir() else path.stat().st_size > 0
+    except OSError:
+        return False
+
+
+def probe_dir(points_dir: str, token: str, dask_worker: Any = None) -> tuple[str, str | None]:
+    """Run on each worker before a sweep submits anything: ``(the worker's name, None)`` if it
+    sees the client's probe file ``points_dir/.probe-<token>`` (the same file system) and can
+    write a file next to it, else ``(name, the reason)``."""
+    import uuid
+
+    name = _worker_name() if dask_worker is None else \
+        str(dask_worker.name if dask_worker.name is not None else dask_worker.address)
+    directory = Path(points_dir)
+    try:
+        seen = (directory / f".probe-{token}").read_text(encoding="utf-8")
+    except OSError as exc:
+        if not directory.is_dir():
+            return name, "no such directory there"
+        return name, f"cannot read the client's probe file: {exc.strerror or exc}"
+    if seen != token:  # pragma: no cover - a file of another client of the same token
+        return name, "the worker sees another directory at this path"
+    mine = directory / f".probe-{token}-{uuid.uuid4().hex[:8]}"
+    try:
+        mine.write_text(name, encoding="utf-8")
+        mine.unlink()
+    except OSError as exc:
+        return name, exc.strerror or str(exc)
+    return name, None
 
 
 def _one_line(text: str) -> str:

@@ -5,7 +5,9 @@
 ``DIR/index.parquet``
     one row per finished point: ``point``, ``key``, the axis values, ``status``,
     ``wall_time``, ``worker``, ``output`` and the command's key scalars; written atomically
-    (a temporary file and :func:`os.replace`), so a killed sweep leaves a readable index;
+    (a temporary file and :func:`os.replace`), so a killed sweep leaves a readable index.
+    ``status``: ``completed``, ``stopped: <the run's reason>``, ``failed: <reason>`` (the run's
+    own failure) or ``error: <reason>`` (the infrastructure's: run again by the next sweep);
 ``DIR/points/``
     each point's own output (the command's JSON or netCDF, or a directory for ``compare``);
 ``DIR/sweep.nc``
@@ -21,7 +23,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from sweep.commands import point_key
+from sweep.commands import ERROR, point_key
 from sweep.spec import SweepSpec, load_spec
 
 SPEC_FILE = "spec.json"
@@ -38,7 +40,10 @@ class SweepError(ValueError):
 
 
 def _atomic(path: Path, write: Any) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    import uuid
+
+    # a name of this call's own: two clients (a rerun beside a dying one) never share one
+    tmp = path.with_name(f".{path.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.tmp")
     try:
         write(tmp)
         os.replace(tmp, path)
@@ -178,7 +183,7 @@ def combine(spec: SweepSpec, rows: Sequence[Mapping[str, Any]], out_dir: str | P
         data["status"] = (dims, np.full(shape, "pending", dtype=object))
     completed = [r is not None and r.get("status") == "completed" for r in ordered]
     result = [r is not None and r["status"].startswith(("completed", "stopped"))
-              for r in ordered]
+              for r in ordered]  # failed and error rows: NaN
     for name in names:  # NaN where a point failed (a stopped run keeps its scalars so far)
         arr = data[name][1]
         if name not in ("status", "worker", "wall_time", "output") and arr.dtype == float:
@@ -187,7 +192,7 @@ def combine(spec: SweepSpec, rows: Sequence[Mapping[str, Any]], out_dir: str | P
         data.update(_curves(spec, ordered, out_dir, dims, shape, completed, coords))
     ds = xr.Dataset(data, coords={k: v for k, v in coords.items()})
     counts = {s: sum(1 for r in ordered if r is not None and r["status"].startswith(s))
-              for s in ("completed", "failed", "stopped")}
+              for s in ("completed", "failed", "stopped", ERROR)}
     ds.attrs.update(command=spec.command, mode=spec.mode, spec=json.dumps(spec.to_dict()),
                     spec_digest=spec.digest(), n_points=spec.n_points,
                     n_pending=sum(r is None for r in ordered),
