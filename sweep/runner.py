@@ -2,28 +2,39 @@
 
 A :class:`~distributed.LocalCluster` of worker processes (one thread each by default: the
 solves are BLAS-bound and BLAS runs single-threaded) unless a :class:`~distributed.Client`
-or a scheduler address is given.  Each point is one task (:func:`sweep.commands.execute`);
-the client process alone writes the index, after each finished point (at most once a second,
-and at the end), atomically.
+or a scheduler address (or scheduler file) is given.  Each point is one task
+(:func:`sweep.commands.execute`); the client process alone writes the index, after each
+finished point (at most once a second, and at the end), atomically.
+
+Before anything is created or submitted: a given scheduler is contacted with a bounded
+handshake (:func:`contact_scheduler`, :data:`HANDSHAKE_TIMEOUT`), ``DIR`` is made absolute
+in the client, and every worker checks that it sees and can write ``DIR/points``
+(:func:`sweep.commands.probe_dir`).  On an interrupt the sweep's futures are cancelled.
 """
 
 from __future__ import annotations
 
+import json
 import logging
 import os
+import socket
 import time
+import uuid
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Any
 
 from sweep.commands import (
+    ERROR,
     Job,
+    PointsDirError,
     build_parameters,
     check_values,
     execute,
     parameter_sets,
     prepare_points,
+    probe_dir,
     seed_parameters,
 )
 from sweep.results import (
@@ -56,6 +67,113 @@ PARALLEL_PARAMETER_SETS = 32
 #: The index is rewritten at most this often while points finish (seconds), and at the end.
 INDEX_INTERVAL = 1.0
 
+#: Seconds to reach a given scheduler and get its answer to Dask's handshake (a port that
+#: accepts connections but is no scheduler, such as the dashboard's, never answers).
+HANDSHAKE_TIMEOUT = 10.0
+
+#: Seconds for the client's own connection, once the handshake has found a scheduler.
+CONNECT_TIMEOUT = 30.0
+
+#: Seconds to wait for a first worker when the scheduler has none.
+WORKER_WAIT = 60.0
+
+#: The hint of every message about a worker that cannot write ``DIR``.
+SHARED_HINT = "DIR must be on a file system that every worker shares, at the same path"
+
+
+# ---------------------------------------------------------------------------------------------
+# The scheduler: a bounded handshake before anything else
+# ---------------------------------------------------------------------------------------------
+
+
+def scheduler_address(scheduler: str | None, scheduler_file: str | Path | None) -> str | None:
+    """The address of ``scheduler`` or the one in ``scheduler_file`` (``dask scheduler
+    --scheduler-file``); :class:`SweepError` if both, or if the file cannot be read."""
+    if scheduler is not None and scheduler_file is not None:
+        raise SweepError("give either a scheduler address or a scheduler file, not both")
+    if scheduler_file is None:
+        return scheduler
+    try:
+        address = json.loads(Path(scheduler_file).read_text(encoding="utf-8"))["address"]
+    except OSError as exc:
+        raise SweepError(f"cannot read the scheduler file '{scheduler_file}': "
+                         f"{exc.strerror}") from None
+    except (ValueError, KeyError, TypeError):
+        raise SweepError(f"'{scheduler_file}' is no scheduler file (JSON with the "
+                         f"scheduler's 'address', written by dask scheduler "
+                         f"--scheduler-file)") from None
+    return str(address)
+
+
+def contact_scheduler(address: str, timeout: float | None = None) -> dict[str, Any]:
+    """The scheduler's identity (``n_workers``, ...), from a handshake bounded by ``timeout``
+    seconds (default :data:`HANDSHAKE_TIMEOUT`): a :class:`SweepError` naming ``address``
+    when nothing listens there, when what listens does not answer as a Dask scheduler (e.g.
+    the dashboard's port, 8787 by default), or when it is a worker."""
+    import asyncio
+    from concurrent.futures import ThreadPoolExecutor
+
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    timeout = HANDSHAKE_TIMEOUT if timeout is None else timeout
+    if address.startswith(("http://", "https://")):
+        raise SweepError(f"'{address}' is a web address (the dashboard's?); the scheduler's "
+                         f"is tcp://HOST:PORT, 'Scheduler at:' in the log of dask scheduler "
+                         f"(port 8786 by default)")
+    try:
+        scheme, location = parse_address(address)
+    except ValueError as exc:
+        raise SweepError(f"'{address}' is no scheduler address (tcp://HOST:PORT): "
+                         f"{exc}") from None
+    deadline = time.monotonic() + timeout
+    if scheme in ("tcp", "tls"):  # is anything listening? (retried until the deadline)
+        try:
+            host, port = parse_host_port(location, default_port=8786)
+        except ValueError as exc:
+            raise SweepError(f"'{address}' is no scheduler address (tcp://HOST:PORT): "
+                             f"{exc}") from None
+        while True:
+            try:
+                socket.create_connection((host, port), timeout=max(
+                    0.1, deadline - time.monotonic())).close()
+                break
+            except OSError as exc:
+                if time.monotonic() + 0.25 >= deadline:
+                    reason = exc.strerror or type(exc).__name__
+                    raise SweepError(f"cannot reach the scheduler '{address}' within "
+                                     f"{timeout:g} s: {reason}") from None
+                time.sleep(0.25)
+
+    async def identity() -> dict[str, Any]:
+        from distributed.comm import connect
+
+        async def ask() -> dict[str, Any]:
+            comm = await connect(address, timeout=timeout)
+            try:
+                await comm.write({"op": "identity"})
+                return await comm.read()
+            finally:
+                comm.abort()
+
+        return await asyncio.wait_for(ask(), max(0.1, deadline - time.monotonic()))
+
+    with ThreadPoolExecutor(1) as pool:  # its own event loop (a notebook runs one already)
+        try:
+            ident = pool.submit(asyncio.run, identity()).result()
+        except TimeoutError:
+            raise SweepError(
+                f"'{address}' accepts connections but gave no answer as a Dask scheduler "
+                f"within {timeout:g} s (the dashboard's port? the scheduler's address is "
+                f"'Scheduler at:' in the log of dask scheduler, port 8786 by default)"
+            ) from None
+        except Exception as exc:  # noqa: BLE001 - a closed connection, a TLS error, ...
+            raise SweepError(f"'{address}' did not answer as a Dask scheduler: "
+                             f"{type(exc).__name__}: {' '.join(str(exc).split())}") from None
+    kind = ident.get("type") if isinstance(ident, dict) else None
+    if kind != "Scheduler":
+        raise SweepError(f"'{address}' is a Dask {kind or 'server'}, not the scheduler")
+    return ident
+
 
 @contextmanager
 def _client(client: Any, scheduler: str | None, workers: int | None,
@@ -67,7 +185,7 @@ def _client(client: Any, scheduler: str | None, workers: int | None,
         return
     if scheduler is not None:
         try:
-            c = Client(scheduler, timeout=30)
+            c = Client(scheduler, timeout=CONNECT_TIMEOUT)  # a scheduler: it answered
         except OSError as exc:
             raise SweepError(f"cannot reach the scheduler '{scheduler}': {exc}") from None
         with c:
@@ -106,51 +224,66 @@ def _progress(total: int, initial: int, quiet: bool) -> Any:
 
 def sweep(spec: Any, out_dir: str | Path, client: Any = None, workers: int | None = None,
           threads_per_worker: int = 1, quiet: bool = False, force: bool = False,
-          scheduler: str | None = None) -> Any:
+          scheduler: str | None = None, retry_failed: bool = False,
+          scheduler_file: str | Path | None = None) -> Any:
     """Run every point of ``spec`` (a :class:`~sweep.spec.SweepSpec`, a dict, a TOML path)
     into ``out_dir``; return the combined :class:`xarray.Dataset` (also ``DIR/sweep.nc``).
 
     The whole spec is validated first (:class:`~sweep.spec.SpecError`: nothing runs).
     ``client``: a :class:`distributed.Client` to use (a notebook's own); ``scheduler``: the
-    address of a running scheduler; neither: a :class:`~distributed.LocalCluster` of
-    ``workers`` processes (default: one per core) of ``threads_per_worker`` threads.
-    Points already in ``DIR``'s index are not run again; a ``DIR`` holding another spec is
-    refused (:class:`~sweep.results.SweepError`) unless ``force`` (then the points whose
-    inputs are unchanged are kept, the others dropped from the index).  The attributes
-    ``points_run`` and ``points_skipped`` of the result count this call's work.
+    address of a running scheduler, or ``scheduler_file`` (``dask scheduler
+    --scheduler-file``): contacted first, within :data:`HANDSHAKE_TIMEOUT` seconds, before
+    ``DIR`` is created; none of these: a :class:`~distributed.LocalCluster` of ``workers``
+    processes (default: one per core) of ``threads_per_worker`` threads.  ``out_dir`` is
+    made absolute here (the workers may run elsewhere), and every worker must see and write
+    it (:class:`~sweep.results.SweepError` naming the worker and the path, before anything
+    is submitted).
+    Points already in ``DIR``'s index are not run again, except rows of status ``error: ...``
+    (the infrastructure failed them: I/O, a lost worker) and, with ``retry_failed``, rows
+    ``failed: ...`` (the run's own failure); ``stopped: ...`` rows are kept.  A ``DIR``
+    holding another spec is refused (:class:`~sweep.results.SweepError`) unless ``force``
+    (then the points whose inputs are unchanged are kept, the others dropped from the
+    index).  The attributes ``points_run`` and ``points_skipped`` of the result count this
+    call's work; ``n_failed`` and ``n_error`` the points without a result.
     """
     spec = load_spec(spec)
+    address = scheduler_address(scheduler, scheduler_file)
     with ExitStack() as stack:
         opened: list[Any] = []
 
         def get_client() -> Any:
             if not opened:
-                c = stack.enter_context(_client(client, scheduler, workers,
+                c = stack.enter_context(_client(client, address, workers,
                                                 threads_per_worker))
+                _wait_for_workers(c)
                 if not quiet:
                     print(f"sweep: {_describe(c)}; dashboard {c.dashboard_link}", flush=True)
                 opened.append(c)
             return opened[0]
 
         check_values(spec)
-        out = Path(out_dir)
+        out = Path(os.path.abspath(os.path.expanduser(out_dir)))  # the workers' cwd differs
         check_spec(out, spec, force, write=False)  # refuse another spec's DIR at once
+        if client is None and address is not None:
+            contact_scheduler(address)  # bounded, before DIR exists
         sets = parameter_sets(spec)
         if len(sets) > PARALLEL_PARAMETER_SETS:  # ~0.2 s of sympy each: on the cluster
             _build_on_cluster(get_client(), sets)
         jobs = prepare_points(spec)
-        try:
-            (out / POINTS_DIR).mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise SweepError(f"cannot create '{out / POINTS_DIR}': {exc.strerror}") from None
-        check_spec(out, spec, force)
+        created = _make_dirs(out / POINTS_DIR)
         keys = {j.key for j in jobs}
-        done = {r["key"]: r for r in read_index(out) if r["key"] in keys}
         by_key = {j.key: j for j in jobs}
-        for r in done.values():  # the point numbers of this spec (force may renumber them)
+        rows = {r["key"]: r for r in read_index(out) if r["key"] in keys}
+        for r in rows.values():  # the point numbers of this spec (force may renumber them)
             r["point"] = by_key[r["key"]].index
-        todo = [j for j in jobs if j.key not in done]
-        rows = dict(done)
+        todo = [j for j in jobs if not _finished(rows.get(j.key), retry_failed)]
+        if todo:
+            try:
+                _check_workers(get_client(), out / POINTS_DIR)
+            except BaseException:
+                _remove_dirs(created)  # nothing of this call's left behind
+                raise
+        check_spec(out, spec, force)
         axes = list(spec.axes)
         if todo:
             _run_jobs(get_client(), todo, rows, out, axes, quiet, len(jobs))
@@ -159,6 +292,81 @@ def sweep(spec: Any, out_dir: str | Path, client: Any = None, workers: int | Non
     ds.attrs.update(points_run=len(todo), points_skipped=len(jobs) - len(todo))
     write_combined(ds, out)
     return ds
+
+
+def _finished(row: dict[str, Any] | None, retry_failed: bool) -> bool:
+    """Whether a point of the index is done (not run again)."""
+    if row is None:
+        return False
+    status = str(row.get("status", ""))
+    if status.startswith(ERROR):
+        return False
+    return not (retry_failed and status.startswith("failed"))
+
+
+def _make_dirs(path: Path) -> list[Path]:
+    """``mkdir -p path``; the directories it created, innermost first."""
+    missing = []
+    p = path
+    while not p.exists() and p != p.parent:
+        missing.append(p)
+        p = p.parent
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SweepError(f"cannot create '{path}': {exc.strerror}") from None
+    return missing
+
+
+def _remove_dirs(created: list[Path]) -> None:
+    for p in created:  # innermost first; only empty ones
+        try:
+            p.rmdir()
+        except OSError:
+            break
+
+
+def _wait_for_workers(c: Any) -> None:
+    if c.nthreads():
+        return
+    try:
+        c.wait_for_workers(1, timeout=WORKER_WAIT)
+    except TimeoutError:
+        raise SweepError(f"no worker joined the scheduler {_scheduler_of(c)} within "
+                         f"{WORKER_WAIT:g} s (start them with dask worker ADDRESS "
+                         f"--nthreads 1)") from None
+
+
+def _scheduler_of(c: Any) -> str:
+    try:
+        return f"'{c.scheduler.address}'"
+    except AttributeError:  # pragma: no cover
+        return "of the client"
+
+
+def _check_workers(c: Any, points: Path) -> None:
+    """Every worker must see ``points`` (a probe file of this client's) and write a file
+    there (:func:`sweep.commands.probe_dir`, once per worker); else a :class:`SweepError`
+    naming the first such worker and the path."""
+    token = uuid.uuid4().hex
+    probe = points / f".probe-{token}"
+    try:
+        probe.write_text(token, encoding="utf-8")
+    except OSError as exc:
+        raise SweepError(f"cannot write '{points}': {exc.strerror}") from None
+    try:
+        answers = c.run(probe_dir, str(points), token, on_error="return")
+    finally:
+        probe.unlink(missing_ok=True)
+    failed = []
+    for address, answer in answers.items():
+        if isinstance(answer, BaseException):
+            failed.append((address, f"{type(answer).__name__}: {answer}"))
+        elif answer[1] is not None:
+            failed.append(answer)
+    if failed:  # the first by name
+        name, reason = min(failed)
+        raise SweepError(f"worker '{name}' cannot write '{points}': {reason}; {SHARED_HINT}")
 
 
 def _build_on_cluster(c: Any, sets: list) -> None:
@@ -174,11 +382,24 @@ def _build_on_cluster(c: Any, sets: list) -> None:
 def _status_counts(rows: dict[str, dict[str, Any]]) -> dict[str, int]:
     st = [r["status"] for r in rows.values()]
     return {"failed": sum(x.startswith("failed") for x in st),
-            "stopped": sum(x.startswith("stopped") for x in st)}
+            "stopped": sum(x.startswith("stopped") for x in st),
+            "errors": sum(x.startswith(ERROR) for x in st)}
+
+
+def _error_row(job: Job, exc: BaseException) -> dict[str, Any]:
+    """The row of a point whose task the infrastructure failed (a lost worker, ...)."""
+    return {"point": job.index, "key": job.key, **job.point,
+            "status": f"{ERROR}: {type(exc).__name__}: "
+            f"{' '.join(str(exc).split())[:300]}",
+            "wall_time": float("nan"), "worker": "", "output": ""}
 
 
 def _run_jobs(c: Any, todo: list[Job], rows: dict[str, dict[str, Any]], out: Path,
               axes: list[str], quiet: bool, total: int) -> None:
+    """Submit ``todo``; put each finished point's row into ``rows``.  On any exit before the
+    end (an interrupt, a worker that cannot write ``DIR``) the futures are cancelled: the
+    queued points are dropped; a point already running finishes in its worker, and its
+    result is not recorded."""
     from distributed import as_completed
 
     points_dir = str(out / POINTS_DIR)
@@ -188,26 +409,37 @@ def _run_jobs(c: Any, todo: list[Job], rows: dict[str, dict[str, Any]], out: Pat
                for j in todo}
     bar = _progress(total, total - len(todo), quiet)
     last = time.monotonic()
+    finished = 0
     try:
         for fut in as_completed(futures):
             job = futures[fut]
             try:
                 row = fut.result()
-            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: recorded
-                row = {"point": job.index, "key": job.key, **job.point,
-                       "status": f"failed: {type(exc).__name__}: "
-                       f"{' '.join(str(exc).split())[:300]}",
-                       "wall_time": float("nan"), "worker": "", "output": ""}
+            except PointsDirError as exc:
+                raise SweepError(f"{exc}; {SHARED_HINT}") from None
+            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: run again later
+                row = _error_row(job, exc)
             rows[job.key] = row
-            bar.set_postfix(**_status_counts(rows), remaining=total - len(rows),
+            finished += 1
+            bar.set_postfix(**_status_counts(rows), remaining=len(todo) - finished,
                             refresh=False)
             bar.update(1)
             if time.monotonic() - last > INDEX_INTERVAL:
                 write_index(out, list(rows.values()), axes)
                 last = time.monotonic()
+    except BaseException:
+        _cancel(c, list(futures))
+        raise
     finally:
         bar.close()
         write_index(out, list(rows.values()), axes)
+
+
+def _cancel(c: Any, futures: list[Any]) -> None:
+    try:
+        c.cancel(futures)
+    except Exception:  # noqa: BLE001 - a lost scheduler: its tasks are gone with it
+        pass
 
 
 def _describe(c: Any) -> str:
