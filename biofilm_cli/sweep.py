@@ -1,12 +1,21 @@
 """``biofilm sweep`` and ``biofilm sweep-plot``: argument parsing for parameter sweeps on
-Dask (the work is in :mod:`sweep`).  A bad spec is a one-line error before anything runs."""
+Dask (the work is in :mod:`sweep`).  A bad spec is a one-line error before anything runs.
+
+Exit status of ``biofilm sweep``: 0 when every point has a result (``completed`` or
+``stopped``), :data:`EXIT_POINTS_FAILED` with one line counting them when points ``failed`` or
+hit an ``error`` of the cluster or the file system, 2 for bad input (the spec, ``DIR``, the
+scheduler's address, a worker that cannot write ``DIR``), 130/143 on SIGINT/SIGTERM."""
 
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 from biofilm_cli.options import CLIError
+
+#: The exit status of a sweep in which points failed (as a run that fails exits 3).
+EXIT_POINTS_FAILED = 3
 
 
 def add_sweep(sub: Any) -> None:
@@ -15,12 +24,17 @@ def add_sweep(sub: Any) -> None:
         "sweep", help="run dispersion/eigs/run/compare over a grid of parameters on Dask",
         description="Run the points of SPEC.toml (command, mode, [fixed], [axes]; see "
         "examples/sweeps/) on a Dask cluster: a LocalCluster of worker processes, or the "
-        "scheduler at --scheduler.  Finished points in DIR are not run again.")
+        "scheduler at --scheduler (or --scheduler-file).  Finished points in DIR are not run "
+        "again, except those of an error of the cluster or the file system (and failed ones "
+        "with --retry-failed).  Exit status 3 when points failed.")
     p.add_argument("spec", metavar="SPEC.toml", help="the sweep's specification")
     p.add_argument("--out", required=True, metavar="DIR",
                    help="the sweep directory: index.parquet, points/, sweep.nc")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="a running Dask scheduler (tcp://HOST:PORT); default: a LocalCluster")
+    p.add_argument("--scheduler-file", default=None, metavar="FILE",
+                   help="the scheduler file of a running scheduler (dask scheduler "
+                   "--scheduler-file FILE)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes of the LocalCluster (default: one per core)")
     p.add_argument("--threads-per-worker", type=int, default=1, metavar="T",
@@ -30,6 +44,9 @@ def add_sweep(sub: Any) -> None:
     p.add_argument("--force", action="store_true",
                    help="replace another spec's sweep in DIR (points of unchanged inputs are "
                    "kept)")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="run again the points whose row in DIR's index is 'failed: ...' (the "
+                   "run's own failure; 'stopped' points are kept)")
     p.set_defaults(handler=cmd_sweep)
 
 
@@ -52,7 +69,9 @@ def add_sweep_plot(sub: Any) -> None:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from sweep import SpecError, SweepError, sweep
 
-    if args.workers is not None and args.scheduler is not None:
+    if args.scheduler is not None and args.scheduler_file is not None:
+        raise CLIError("give either --scheduler or --scheduler-file, not both")
+    if args.workers is not None and (args.scheduler or args.scheduler_file) is not None:
         raise CLIError("--workers sets up a LocalCluster: not with --scheduler")
     if args.workers is not None and args.workers < 1:
         raise CLIError(f"--workers must be >= 1, got {args.workers}")
@@ -61,14 +80,27 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     try:
         ds = sweep(args.spec, args.out, scheduler=args.scheduler, workers=args.workers,
                    threads_per_worker=args.threads_per_worker, quiet=args.quiet,
-                   force=args.force)
+                   force=args.force, retry_failed=args.retry_failed,
+                   scheduler_file=args.scheduler_file)
     except (SpecError, SweepError) as exc:
         raise CLIError(str(exc)) from None
+    a = ds.attrs
+    errors = f", {a['n_error']} error" if a["n_error"] else ""
     if not args.quiet:
-        a = ds.attrs
         print(f"wrote {args.out}/sweep.nc: {a['n_points']} points, {a['n_completed']} "
-              f"completed, {a['n_stopped']} stopped, {a['n_failed']} failed "
+              f"completed, {a['n_stopped']} stopped, {a['n_failed']} failed{errors} "
               f"({a['points_run']} run now, {a['points_skipped']} already done)")
+    bad = a["n_failed"] + a["n_error"]
+    if bad:
+        parts = []
+        if a["n_failed"]:
+            parts.append(f"{a['n_failed']} failed (--retry-failed runs them again)")
+        if a["n_error"]:
+            parts.append(f"{a['n_error']} hit an error of the cluster or the file system "
+                         f"(the next sweep of DIR runs them again)")
+        print(f"biofilm: {bad} of {a['n_points']} points failed: {'; '.join(parts)}; "
+              f"their status is in {args.out}/index.parquet", file=sys.stderr)
+        return EXIT_POINTS_FAILED
     return 0
 
 
