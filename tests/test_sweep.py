@@ -374,3 +374,194 @@ def test_a_compare_sweep_records_every_run(client, tmp_path):
         assert ds[f"model{m}_status"].item() == "completed"
         assert ds[f"model{m}_t_last"].item() == 0.01
     assert (tmp_path / ds.output.item() / "summary.json").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# issue 32: rows that are not completed on resume; the infrastructure's errors; a point run
+# twice at once
+# ---------------------------------------------------------------------------------------------
+
+#: One point of each status: (mu_r 1, w 0.05) completes, (50, 0.05) stops (phi -> 1), the
+#: two of w = 0.004 fail (the interface too thin for n = 48, refused at the run's start).
+MIXED_SPEC = {"command": "run",
+              "fixed": {"model": 2, "preset": "fig1", "A": 0.0, "n": 48, "t-end": 0.05,
+                        "grid": "single"},
+              "axes": {"mu_r": [1.0, 50.0], "w": [0.05, 0.004]}}
+
+
+def _walls(out: Path) -> dict:
+    index = pd.read_parquet(out / "index.parquet")
+    return dict(zip(zip(index.mu_r, index.w, strict=True), index.wall_time, strict=True))
+
+
+def _statuses(ds) -> dict:
+    return {(m, w): ds.status.sel(mu_r=m, w=w).item().split(":")[0]
+            for m in ds.mu_r.values for w in ds.w.values}
+
+
+def test_resume_of_failed_stopped_and_error_rows(client, tmp_path, capsys):
+    """A resume keeps ``failed`` rows (``--retry-failed`` runs them again) and ``stopped``
+    ones (always: the run's own result, with or without ``--force``), and runs again the rows
+    of an ``error`` of the infrastructure; the CLI exits 3 counting the failed points."""
+    from sweep.results import read_index, write_index
+
+    out = tmp_path / "sweep"
+    ds = sweep(MIXED_SPEC, out, client=client, quiet=True)
+    want = {(1.0, 0.05): "completed", (50.0, 0.05): "stopped", (1.0, 0.004): "failed",
+            (50.0, 0.004): "failed"}
+    assert _statuses(ds) == want
+    assert (ds.attrs["n_completed"], ds.attrs["n_stopped"], ds.attrs["n_failed"],
+            ds.attrs["n_error"]) == (1, 1, 2, 0)
+    assert "M = 48 is too small" in ds.status.sel(mu_r=1.0, w=0.004).item()
+    # the completed point's row as an error of the infrastructure would have left it
+    rows = read_index(out)
+    for r in rows:
+        if (r["mu_r"], r["w"]) == (1.0, 0.05):
+            r["status"] = "error: OSError: [Errno 5] Input/output error"
+    write_index(out, rows, ["mu_r", "w"])
+    assert open_sweep(out).attrs["n_error"] == 1
+    before = _walls(out)
+    # a plain resume: only the error row runs again
+    ds = sweep(MIXED_SPEC, out, client=client, quiet=True)
+    assert (ds.attrs["points_run"], ds.attrs["points_skipped"]) == (1, 3)
+    assert _statuses(ds) == want and ds.attrs["n_error"] == 0
+    after = _walls(out)
+    assert all(after[k] == before[k] for k in before if k != (1.0, 0.05))
+    # --retry-failed: the failed ones, not the stopped one
+    ds = sweep(MIXED_SPEC, out, client=client, quiet=True, retry_failed=True)
+    assert (ds.attrs["points_run"], ds.attrs["points_skipped"]) == (2, 2)
+    assert _statuses(ds) == want
+    again = _walls(out)
+    assert again[(50.0, 0.05)] == after[(50.0, 0.05)] and again[(1.0, 0.05)] == after[(1.0, 0.05)]
+    assert again[(1.0, 0.004)] != after[(1.0, 0.004)]
+    # --force with another spec: the rows of unchanged inputs are kept, failed ones included
+    bigger = copy.deepcopy(MIXED_SPEC)
+    bigger["axes"]["mu_r"] = [1.0, 50.0, 2.0]
+    ds = sweep(bigger, out, client=client, quiet=True, force=True)
+    assert (ds.attrs["points_run"], ds.attrs["points_skipped"]) == (2, 4)
+    assert _walls(out)[(1.0, 0.004)] == again[(1.0, 0.004)]
+    assert _walls(out)[(50.0, 0.05)] == again[(50.0, 0.05)]
+    # the CLI: exit 3 and one line counting them; with --retry-failed they run again
+    spec_toml = tmp_path / "bigger.toml"
+    spec_toml.write_text(
+        'command = "run"\n[fixed]\nmodel = 2\npreset = "fig1"\nA = 0.0\nn = 48\n'
+        '"t-end" = 0.05\ngrid = "single"\n[axes]\nmu_r = [1.0, 50.0, 2.0]\nw = [0.05, 0.004]\n',
+        encoding="utf-8")
+    args = ["sweep", str(spec_toml), "--out", str(out), "--scheduler", client.scheduler.address,
+            "--quiet"]
+    assert main(args) == 3
+    assert capsys.readouterr().err == (
+        f"biofilm: 3 of 6 points failed: 3 failed (--retry-failed runs them again); their "
+        f"status is in {out}/index.parquet\n")
+    kept = _walls(out)
+    assert main([*args, "--retry-failed"]) == 3
+    rerun = _walls(out)
+    assert all(rerun[k] != kept[k] for k in kept if k[1] == 0.004)
+    assert all(rerun[k] == kept[k] for k in kept if k[1] == 0.05)
+
+
+def test_an_io_error_is_the_infrastructures_not_the_points(tmp_path, monkeypatch):
+    """A point that cannot write its directory raises (the sweep stops; it was a row
+    ``failed: FileNotFoundError``); an I/O error while it runs is ``error: ...`` (run again by
+    the next sweep), its own temporary file removed, nothing put in place."""
+    import errno
+
+    import sweep.commands as commands
+    from sweep import prepare_points
+
+    job = prepare_points(load_spec(ISSUE_SPEC))[0]
+    with pytest.raises(commands.PointsDirError,
+                       match=r"^worker 'pid \d+' cannot write '.*/missing': No such file"):
+        commands.execute(job, tmp_path / "missing")
+
+    def full(path, obj):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+
+    monkeypatch.setattr(commands, "_write_json", full)
+    row = commands.execute(job, tmp_path)
+    assert row["status"].startswith("error: OSError: [Errno 28] No space left on device")
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.undo()
+    row = commands.execute(job, tmp_path)
+    assert row["status"] == "completed"
+    assert [p.name for p in tmp_path.iterdir()] == [job.output_name]
+
+
+class _NoProbe:
+    """A client that skips the workers' check of DIR (as for a worker that joins later)."""
+
+    def __init__(self, c):
+        self._c = c
+
+    def __getattr__(self, name):
+        return getattr(self._c, name)
+
+    def run(self, fn, *args, **kw):
+        from sweep.commands import probe_dir
+
+        return {} if fn is probe_dir else self._c.run(fn, *args, **kw)
+
+
+def test_a_worker_that_cannot_write_dir_stops_the_sweep(client, tmp_path, monkeypatch):
+    """The workers keep the working directory they started in: ``/proc/self/cwd/...`` names
+    another directory there than in this process.  Checked before anything is submitted (one
+    line naming the worker and the path; the directories made are removed); a worker that
+    joins later stops the sweep at its first point."""
+    monkeypatch.chdir(tmp_path)
+    out = "/proc/self/cwd/elsewhere/sweep"
+    with pytest.raises(SweepError, match=r"^worker '0' cannot write "
+                                         r"'/proc/self/cwd/elsewhere/sweep/points': no such "
+                                         r"directory there; DIR must be on a file system"):
+        sweep(ISSUE_SPEC, out, client=client, quiet=True)
+    assert not (tmp_path / "elsewhere").exists()
+    with pytest.raises(SweepError, match=r"^worker '[01]' cannot write "
+                                         r"'/proc/self/cwd/elsewhere/sweep/points': No such file"):
+        sweep(ISSUE_SPEC, out, client=_NoProbe(client), quiet=True)
+    index = tmp_path / "elsewhere" / "sweep" / "index.parquet"
+    assert not index.exists() or pd.read_parquet(index).empty
+
+
+def test_two_tasks_of_one_point_never_share_a_file(tmp_path):
+    """The same run point twice at once in two processes (a rerun beside the task of a killed
+    client): both complete, and the file in place is whole.  It was the same file for both:
+    the second hit HDF5's lock (``OutputError ... Permission denied``) and its cleanup deleted
+    the first one's file."""
+    import pickle
+
+    from spectral.biofilm.output import open_run
+    from sweep import prepare_points
+    from sweep.commands import execute
+
+    spec = copy.deepcopy(RUN_SPEC)
+    spec["fixed"]["t-end"] = 1.0
+    spec["axes"] = {"mu_r": [1.0, 1.5]}
+    warm, job = prepare_points(load_spec(spec))
+    warm.kwargs["options"]["t_end"] = 0.01
+    (tmp_path / "warm").mkdir()
+    execute(warm, tmp_path / "warm")  # this process's first run (imports, plans) beforehand
+    (tmp_path / "job.pkl").write_bytes(pickle.dumps(job))
+    points = tmp_path / "points"
+    points.mkdir()
+    code = ("import json, pickle, sys; from sweep.commands import execute; "
+            "print(json.dumps(execute(pickle.load(open(sys.argv[1], 'rb')), sys.argv[2])"
+            "['status']))")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}
+    first = subprocess.Popen([sys.executable, "-c", code, str(tmp_path / "job.pkl"),
+                              str(points)], env=env, stdout=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not any(p.stat().st_size > 0 for p in points.iterdir()):
+            assert time.monotonic() < deadline and first.poll() is None
+            time.sleep(0.01)
+        second = execute(job, points)  # while the first one writes
+        out, _ = first.communicate(timeout=120)
+    finally:
+        if first.poll() is None:
+            first.kill()
+            first.wait()
+    assert second["status"] == "completed"
+    assert json.loads(out) == "completed"
+    assert [p.name for p in points.iterdir()] == [job.output_name]
+    ds = open_run(points / job.output_name)
+    assert ds.attrs["status"] == "completed" and float(ds.t.values[-1]) == 1.0
