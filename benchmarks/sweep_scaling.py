@@ -4,6 +4,25 @@ Dask path against calling :func:`sweep.execute` in a plain loop.
 
     python benchmarks/sweep_scaling.py                       # the issue's sizes (~10 min)
     python benchmarks/sweep_scaling.py --eigs-points 64      # quicker
+    python benchmarks/sweep_scaling.py --overhead-only       # the overhead table (~1 min)
+
+The overhead per point is measured on the LocalCluster and on an external cluster (issue 32):
+a ``dask scheduler`` and a ``dask worker --nthreads 1`` started as separate processes in
+another directory, over loopback, as docs/cluster.md starts them.  On the external cluster,
+the client and the workers talk over TCP between separate processes, as they do on a real
+cluster.  The measurement does not include a network or a shared file system.
+Measured 2026-12-25 with ``--overhead-only`` (200 dispersion points of 0.4 ms), on a shared
+machine (load average 2.0-2.4, so the absolute numbers are about twice the quiet ones
+below).  Three runs one after the other::
+
+    cluster                               sweep (s)  per point (ms)
+    LocalCluster                          2.09-2.38       10.1-11.2
+    external (dask scheduler + worker)    1.77-2.56        8.4-12.4
+
+The code before issue 32, in the same state of the machine, gave 11.1 ms and 12.8 ms.  The
+check of DIR from every worker and the rename of each point cost nothing measurable.  On 2
+cores, the external scheduler (a process of its own) is no slower than LocalCluster's, which
+shares the client's process.
 
 Each cluster is started and warmed up (one point of each command per worker: imports, sympy
 compilation) before anything is timed, so the times are those of the points, the scheduling
@@ -37,9 +56,14 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import subprocess
+import sys
 import tempfile
 import time
+from contextlib import contextmanager
 from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
 
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
@@ -88,6 +112,62 @@ def _sweep(spec: dict, client) -> float:
         return time.perf_counter() - t0
 
 
+@contextmanager
+def external_cluster(workers: int):
+    """A ``dask scheduler`` and ``workers`` ``dask worker --nthreads 1`` processes, started in
+    a temporary directory over loopback (random ports), BLAS single-threaded and
+    ``MALLOC_TRIM_THRESHOLD_`` unset as in :func:`sweep.runner.local_cluster`; a client."""
+    from distributed import Client
+
+    from sweep.runner import WORKER_ENV
+
+    env = {**os.environ, **WORKER_ENV,
+           "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get(
+               "PYTHONPATH")])]),
+           # the nanny's pre-spawn environment without MALLOC_TRIM_THRESHOLD_
+           "DASK_DISTRIBUTED__NANNY__PRE_SPAWN_ENVIRON": repr(
+               {"MALLOC_TRIM_THRESHOLD_": None, **WORKER_ENV}),
+           "DASK_DISTRIBUTED__LOGGING__DISTRIBUTED": "error"}
+    procs = []
+    with tempfile.TemporaryDirectory() as tmp:
+        sched = Path(tmp) / "scheduler.json"
+        dask = [sys.executable, "-m", "dask"]
+        try:
+            procs.append(subprocess.Popen(
+                [*dask, "scheduler", "--scheduler-file", str(sched), "--host", "127.0.0.1",
+                 "--port", "0", "--dashboard-address", "127.0.0.1:0"], cwd=tmp, env=env,
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+            deadline = time.monotonic() + 60
+            while not sched.exists():
+                if time.monotonic() > deadline or procs[0].poll() is not None:
+                    raise RuntimeError("the external scheduler did not start")
+                time.sleep(0.1)
+            for i in range(workers):
+                procs.append(subprocess.Popen(
+                    [*dask, "worker", "--scheduler-file", str(sched), "--nthreads", "1",
+                     "--name", f"external-{i}", "--host", "127.0.0.1", "--no-dashboard"],
+                    cwd=tmp, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+            with Client(scheduler_file=str(sched), timeout=30) as client:
+                client.wait_for_workers(workers, timeout=120)
+                yield client
+        finally:
+            for p in reversed(procs):
+                if p.poll() is None:
+                    p.terminate()
+            for p in reversed(procs):
+                try:
+                    p.wait(timeout=20)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait()
+
+
+def _warm(client, specs) -> None:
+    for _ in range(len(client.nthreads())):  # every worker warm for every command
+        for s in specs:
+            client.run(_loop, s)
+
+
 def main() -> None:
     from distributed import Client
 
@@ -100,12 +180,17 @@ def main() -> None:
     ap.add_argument("--run-t-end", type=float, default=5.0,
                     help="end time of the runs (5: ~1.5 s each at n = 48)")
     ap.add_argument("--overhead-points", type=int, default=200)
+    ap.add_argument("--overhead-only", action="store_true",
+                    help="only the overhead per point: LocalCluster and an external cluster, "
+                    "1 worker each")
     args = ap.parse_args()
 
-    specs = {"eigs": eigs_spec(args.eigs_points, args.eigs_n),
-             "run": run_spec(args.run_points, args.run_t_end)}
+    specs = {} if args.overhead_only else {"eigs": eigs_spec(args.eigs_points, args.eigs_n),
+                                           "run": run_spec(args.run_points, args.run_t_end)}
     warm = {"eigs": eigs_spec(1, args.eigs_n), "run": run_spec(1, 0.01),
             "dispersion": dispersion_spec(1)}
+    if args.overhead_only:
+        warm = {"dispersion": warm["dispersion"]}
     # the plain loop (this process, warmed up the same way)
     for s in warm.values():
         _loop(s)
@@ -113,35 +198,47 @@ def main() -> None:
     over = dispersion_spec(args.overhead_points)
     loop["overhead"] = _loop(over)
     rows = []
-    for workers in (1, 2):  # (the loop is timed again after the clusters: the min is kept)
+    for workers in (1,) if args.overhead_only else (1, 2):
+        # (the loop is timed again after the clusters: the min is kept)
         t0 = time.perf_counter()
         with local_cluster(workers) as cluster, Client(cluster) as client:
-            for _ in range(workers):  # every worker warm for every command
-                for s in warm.values():
-                    client.run(_loop, s)
+            _warm(client, warm.values())
             start = time.perf_counter() - t0
             times = {name: _sweep(s, client) for name, s in specs.items()}
             times["overhead"] = _sweep(over, client)
         rows.append((workers, start, times))
+    t0 = time.perf_counter()
+    with external_cluster(1) as client:
+        _warm(client, [warm["dispersion"]])
+        external_start = time.perf_counter() - t0
+        external = _sweep(over, client)
     again = {name: _loop(s) for name, s in specs.items()}
     again["overhead"] = _loop(over)
     loop = {name: min(loop[name], again[name]) for name in loop}
     n = {"eigs": args.eigs_points, "run": args.run_points, "overhead": args.overhead_points}
-    n["eigs"] = math.prod(len(v) if isinstance(v, list) else v["linspace"][2]
-                          for v in specs["eigs"]["axes"].values())
+    if specs:
+        n["eigs"] = math.prod(len(v) if isinstance(v, list) else v["linspace"][2]
+                              for v in specs["eigs"]["axes"].values())
     print(f"\nsweep scaling on {os.cpu_count()} cores (wall s; start-up and warm-up of the "
           f"cluster excluded)\n")
-    print(f"{'sweep':<28} {'loop':>8} {'1 worker':>9} {'2 workers':>10} {'speed-up':>9}")
-    for name, label in (("eigs", f"eigs, {n['eigs']} points, n={args.eigs_n}"),
-                        ("run", f"run, {n['run']} points, t={args.run_t_end:g}"),
-                        ("overhead", f"dispersion, {n['overhead']} points")):
-        t1, t2 = rows[0][2][name], rows[1][2][name]
-        print(f"{label:<28} {loop[name]:8.2f} {t1:9.2f} {t2:10.2f} {t1 / t2:8.2f}x")
-    per = (rows[0][2]["overhead"] - loop["overhead"]) / n["overhead"]
-    print(f"\noverhead of the Dask path per point (1 worker, dispersion points of "
-          f"{1e3 * loop['overhead'] / n['overhead']:.1f} ms): {1e3 * per:.1f} ms")
-    print("cluster start-up + warm-up: " + ", ".join(f"{w} worker{'s' * (w > 1)} {s:.1f} s"
-                                                     for w, s, _ in rows))
+    if specs:
+        print(f"{'sweep':<28} {'loop':>8} {'1 worker':>9} {'2 workers':>10} {'speed-up':>9}")
+        for name, label in (("eigs", f"eigs, {n['eigs']} points, n={args.eigs_n}"),
+                            ("run", f"run, {n['run']} points, t={args.run_t_end:g}"),
+                            ("overhead", f"dispersion, {n['overhead']} points")):
+            t1, t2 = rows[0][2][name], rows[1][2][name]
+            print(f"{label:<28} {loop[name]:8.2f} {t1:9.2f} {t2:10.2f} {t1 / t2:8.2f}x")
+    per_point = 1e3 * loop["overhead"] / n["overhead"]
+    print(f"\noverhead of the Dask path per point (1 worker, {n['overhead']} dispersion points "
+          f"of {per_point:.1f} ms; loop {loop['overhead']:.2f} s)")
+    print(f"{'cluster':<36} {'sweep (s)':>10} {'per point (ms)':>15}")
+    for label, t in (("LocalCluster", rows[0][2]["overhead"]),
+                     ("external (dask scheduler + worker)", external)):
+        per = 1e3 * (t - loop["overhead"]) / n["overhead"]
+        print(f"{label:<36} {t:10.2f} {per:15.1f}")
+    print("\ncluster start-up + warm-up: " + ", ".join(
+        [f"LocalCluster {w} worker{'s' * (w > 1)} {s:.1f} s" for w, s, _ in rows]
+        + [f"external 1 worker {external_start:.1f} s"]))
 
 
 if __name__ == "__main__":
