@@ -11,13 +11,13 @@ a ``dask scheduler`` and a ``dask worker --nthreads 1`` started as separate proc
 another directory, over loopback, as docs/cluster.md starts them.  On the external cluster,
 the client and the workers talk over TCP between separate processes, as they do on a real
 cluster.  The measurement does not include a network or a shared file system.
-Measured 2026-12-25 with ``--overhead-only`` (200 dispersion points of 0.4 ms), on a shared
-machine (load average 2.0-2.4, so the absolute numbers are about twice the quiet ones
-below).  Three runs one after the other::
+Measured 2026-12-25 with ``--overhead-only`` (200 dispersion points of 0.4 ms) on a shared
+machine (load average 2.0-2.4). The numbers are about twice those of the quiet machine below
+(4.6-6.2 ms). Four runs, one after the other::
 
     cluster                               sweep (s)  per point (ms)
-    LocalCluster                          2.09-2.38       10.1-11.2
-    external (dask scheduler + worker)    1.77-2.56        8.4-12.4
+    LocalCluster                          2.09-2.63       10.1-12.7
+    external (dask scheduler + worker)    1.35-2.56        6.3-12.4
 
 The code before issue 32, in the same state of the machine, gave 11.1 ms and 12.8 ms.  The
 check of DIR from every worker and the rename of each point cost nothing measurable.  On 2
