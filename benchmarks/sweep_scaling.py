@@ -4,7 +4,7 @@ Dask path against calling :func:`sweep.execute` in a plain loop.
 
     python benchmarks/sweep_scaling.py                       # the issue's sizes (~10 min)
     python benchmarks/sweep_scaling.py --eigs-points 64      # quicker
-    python benchmarks/sweep_scaling.py --overhead-only       # the overhead table (~1 min)
+    python benchmarks/sweep_scaling.py --overhead-only       # the overhead table (~15 s)
 
 The overhead per point is measured on the LocalCluster and on an external cluster (issue 32):
 a ``dask scheduler`` and a ``dask worker --nthreads 1`` started as separate processes in
