@@ -405,8 +405,11 @@ def _run_jobs(c: Any, todo: list[Job], rows: dict[str, dict[str, Any]], out: Pat
     points_dir = str(out / POINTS_DIR)
     if not quiet:
         print(f"sweep: {len(todo)} of {total} points to run", flush=True)
-    futures = {c.submit(execute, j, points_dir, key=f"sweep-point-{j.key}", pure=False): j
-               for j in todo}
+    # keys of this call's own: a client that ran the point before (a notebook's) may still
+    # hold its erred or finished task under the point's key, and would return it unrun
+    run = uuid.uuid4().hex[:8]
+    futures = {c.submit(execute, j, points_dir, key=f"sweep-point-{j.key}-{run}",
+                        pure=False): j for j in todo}
     bar = _progress(total, total - len(todo), quiet)
     last = time.monotonic()
     finished = 0

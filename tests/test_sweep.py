@@ -565,3 +565,25 @@ def test_two_tasks_of_one_point_never_share_a_file(tmp_path):
     assert [p.name for p in points.iterdir()] == [job.output_name]
     ds = open_run(points / job.output_name)
     assert ds.attrs["status"] == "completed" and float(ds.t.values[-1]) == 1.0
+
+
+def test_a_task_lost_to_the_cluster_is_an_error_and_runs_again(client, tmp_path, monkeypatch):
+    """A task that the cluster fails (a lost connection here; a ``KilledWorker`` alike) is
+    ``error: ...``, not ``failed``, and the next sweep runs it again (it was ``failed: ...``,
+    kept for good)."""
+    import sweep.runner as runner
+
+    def lost(job, points_dir):
+        from distributed.comm.core import CommClosedError
+
+        raise CommClosedError("in <TCP (closed)>: Stream is closed")
+
+    spec = load_spec(ISSUE_SPEC).to_dict()
+    spec["axes"] = {"phi0": [0.2]}
+    monkeypatch.setattr(runner, "execute", lost)
+    ds = sweep(spec, tmp_path, client=client, quiet=True)
+    assert ds.status.item() == "error: CommClosedError: in <TCP (closed)>: Stream is closed"
+    assert (ds.attrs["n_error"], ds.attrs["n_failed"]) == (1, 0)
+    monkeypatch.undo()
+    ds = sweep(spec, tmp_path, client=client, quiet=True)
+    assert ds.attrs["points_run"] == 1 and ds.status.item() == "completed"
