@@ -232,9 +232,10 @@ def sweep(spec: Any, out_dir: str | Path, client: Any = None, workers: int | Non
     The whole spec is validated first (:class:`~sweep.spec.SpecError`: nothing runs).
     ``client``: a :class:`distributed.Client` to use (a notebook's own); ``scheduler``: the
     address of a running scheduler, or ``scheduler_file`` (``dask scheduler
-    --scheduler-file``): contacted first, within :data:`HANDSHAKE_TIMEOUT` seconds, before
-    ``DIR`` is created; none of these: a :class:`~distributed.LocalCluster` of ``workers``
-    processes (default: one per core) of ``threads_per_worker`` threads.  ``out_dir`` is
+    --scheduler-file``): contacted first (when there are points to run), within
+    :data:`HANDSHAKE_TIMEOUT` seconds, before ``DIR`` is created; none of these: a
+    :class:`~distributed.LocalCluster` of ``workers`` processes (default: one per core) of
+    ``threads_per_worker`` threads.  ``out_dir`` is
     made absolute here (the workers may run elsewhere), and every worker must see and write
     it (:class:`~sweep.results.SweepError` naming the worker and the path, before anything
     is submitted).
@@ -253,6 +254,8 @@ def sweep(spec: Any, out_dir: str | Path, client: Any = None, workers: int | Non
 
         def get_client() -> Any:
             if not opened:
+                if client is None and address is not None:
+                    contact_scheduler(address)  # bounded; before DIR exists
                 c = stack.enter_context(_client(client, address, workers,
                                                 threads_per_worker))
                 _wait_for_workers(c)
@@ -264,19 +267,19 @@ def sweep(spec: Any, out_dir: str | Path, client: Any = None, workers: int | Non
         check_values(spec)
         out = Path(os.path.abspath(os.path.expanduser(out_dir)))  # the workers' cwd differs
         check_spec(out, spec, force, write=False)  # refuse another spec's DIR at once
-        if client is None and address is not None:
-            contact_scheduler(address)  # bounded, before DIR exists
         sets = parameter_sets(spec)
         if len(sets) > PARALLEL_PARAMETER_SETS:  # ~0.2 s of sympy each: on the cluster
             _build_on_cluster(get_client(), sets)
         jobs = prepare_points(spec)
-        created = _make_dirs(out / POINTS_DIR)
         keys = {j.key for j in jobs}
         by_key = {j.key: j for j in jobs}
         rows = {r["key"]: r for r in read_index(out) if r["key"] in keys}
         for r in rows.values():  # the point numbers of this spec (force may renumber them)
             r["point"] = by_key[r["key"]].index
         todo = [j for j in jobs if not _finished(rows.get(j.key), retry_failed)]
+        if todo:
+            get_client()  # the scheduler answered (or the cluster is up) before DIR exists
+        created = _make_dirs(out / POINTS_DIR)
         if todo:
             try:
                 _check_workers(get_client(), out / POINTS_DIR)

@@ -502,6 +502,7 @@ class _NoProbe:
         return {} if fn is probe_dir else self._c.run(fn, *args, **kw)
 
 
+@pytest.mark.skipif(not Path("/proc/self/cwd").is_dir(), reason="no /proc/self/cwd (Linux)")
 def test_a_worker_that_cannot_write_dir_stops_the_sweep(client, tmp_path, monkeypatch):
     """The workers keep the working directory they started in: ``/proc/self/cwd/...`` names
     another directory there than in this process.  Checked before anything is submitted (one

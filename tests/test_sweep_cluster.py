@@ -274,6 +274,11 @@ def test_a_relative_out_is_the_clients_directory(cluster, tmp_path, monkeypatch)
     assert not (cluster.cwd / "rel").exists()
 
 
+#: ``/proc/self/cwd`` (Linux): a path that names each process's own working directory.
+needs_proc = pytest.mark.skipif(not Path("/proc/self/cwd").is_dir(), reason="no /proc/self/cwd")
+
+
+@needs_proc
 @pytest.mark.parametrize("theirs", ["missing", "another"])
 def test_a_worker_that_cannot_see_dir_stops_the_sweep_before_submission(cluster, tmp_path,
                                                                         monkeypatch, theirs):
