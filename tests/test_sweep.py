@@ -219,6 +219,15 @@ def test_resume_recomputes_nothing(dispersion_dir, client):
     assert {p.name: p.stat().st_mtime_ns for p in points.iterdir()} == stamps
     assert pd.read_parquet(out / "sweep" / "index.parquet").wall_time.tolist() == walls
     assert np.array_equal(ds.phase.values, first.phase.values)
+    # nothing to run: no scheduler is contacted (here: nothing listens at the address)
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    ds = sweep(out / "spec.toml", out / "sweep", scheduler=f"tcp://127.0.0.1:{port}",
+               quiet=True)
+    assert ds.attrs["points_run"] == 0 and ds.attrs["points_skipped"] == 6
 
 
 def test_a_changed_spec_is_refused_unless_force(dispersion_dir, client, tmp_path):
