@@ -136,7 +136,10 @@ class Cluster:
 
     def stop(self) -> None:
         if self.client is not None:
-            self.client.close(timeout=10)
+            try:
+                self.client.shutdown()  # the scheduler and the workers, at once
+            except Exception:  # noqa: BLE001 - they are terminated below
+                self.client.close(timeout=10)
         for p in reversed(self.procs):  # a nanny stops its worker
             if p.poll() is None:
                 p.terminate()
