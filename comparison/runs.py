@@ -61,13 +61,30 @@ def default_jobs() -> int:
     return max(1, min(3, os.cpu_count() or 1))
 
 
+#: The reason model 1's closure gives when it stops (:mod:`spectral.biofilm.closure`).
+MODEL1_STOP = "tau + G I lost positive definiteness"
+#: Appended to the line of a model-1 run that stops there: an expected, documented stop.
+MODEL1_STOP_NOTE = ("stopped as documented (model 1's closure; see figures/README.md "
+                    "\"Where model 1 stops\"); the other runs are unaffected")
+
+
+def report_line(o: RunOutcome) -> str:
+    """The line of one finished run; a model-1 run that stops where model 1 is known to
+    stop says so (its status text is kept)."""
+    line = f"  {o.name}: {o.status} ({o.wall_time:.1f} s) -> {o.path}"
+    if (o.name.startswith("model1") and o.status.startswith("failed:")
+            and MODEL1_STOP in o.status):
+        line += f" [{MODEL1_STOP_NOTE}]"
+    return line
+
+
 def print_reporter(quiet: bool) -> Callable[[RunOutcome], None] | None:
     """The ``report`` callback of the command line: one line per finished run
-    (``None`` when ``quiet``)."""
+    (``None`` when ``quiet``; :func:`report_line`)."""
 
     def report(o: RunOutcome) -> None:
         if not quiet and o.error is None:
-            print(f"  {o.name}: {o.status} ({o.wall_time:.1f} s) -> {o.path}", flush=True)
+            print(report_line(o), flush=True)
 
     return None if quiet else report
 
