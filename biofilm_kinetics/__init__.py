@@ -29,7 +29,7 @@ from typing import Any, TypeVar
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-__all__ = ["compare", "dispersion", "parameters", "run", "spectrum", "sweep"]
+__all__ = ["at_height", "compare", "dispersion", "parameters", "run", "spectrum", "sweep"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -52,24 +52,66 @@ def parameters(preset: str | None = None, overrides: Mapping[str, Any] | None = 
     return make_parameters(preset, dict(overrides or {}))
 
 
+def _resolution(options: dict[str, Any]) -> dict[str, Any]:
+    """``n`` (the command line's ``--n``, :func:`spectrum`'s ``n``) as ``M``."""
+    if "n" in options:
+        if "M" in options:
+            raise TypeError("give the resolution as n or as M, not both (n = "
+                            f"{options['n']!r}, M = {options['M']!r})")
+        options = dict(options)
+        options["M"] = options.pop("n")
+    return options
+
+
 @_single_threaded
 def run(model: int, preset: str | None = None, *, overrides: Mapping[str, Any] | None = None,
         out: str | Path | None = None, quiet: bool = False, **options: Any):
-    """A transient run (``biofilm run``) as an ``xarray.Dataset``; a progress bar unless
-    ``quiet`` (in a notebook: a widget, ``tqdm.auto``)."""
     from spectral.biofilm.driver import run as drive
 
-    return drive(model, parameters(preset, overrides), out=out, quiet=quiet, **options)
+    return drive(model, parameters(preset, overrides), out=out, quiet=quiet,
+                 **_resolution(options))
+
+
+def _options_doc() -> str:
+    """The options of :func:`run`: the fields of ``RunOptions``, with their defaults."""
+    import dataclasses
+
+    from spectral.biofilm.options import RunOptions
+
+    rows = []
+    for f in dataclasses.fields(RunOptions):
+        if not f.init or f.name == "preset":  # resolved values; the preset is an argument
+            continue
+        default = (f.default if f.default is not dataclasses.MISSING else
+                   f.default_factory() if f.default_factory is not dataclasses.MISSING
+                   else "required")
+        rows.append(f"    ``{f.name}`` = ``{default!r}``")
+    return "\n".join(rows)
+
+
+run.__doc__ = f"""A transient run (``biofilm run``) as an ``xarray.Dataset``; a progress bar unless
+``quiet`` (in a notebook: a widget, ``tqdm.auto``).
+
+``preset`` and ``overrides`` (``--set`` as a mapping) give the parameters; ``out`` a netCDF
+file to write.  The other keyword arguments are the fields of
+:class:`spectral.biofilm.options.RunOptions` (``None``: the preset's numerical default, else
+the global one; see that class for what each means); ``n`` is accepted for ``M`` (the
+Chebyshev intervals, ``--n`` on the command line), not both.  The driver's own keywords
+(``overwrite``, ``profiles``, ``safeguards``, ``command_line``, ``log``:
+:func:`spectral.biofilm.driver.run`) pass through too.  Options and their defaults:
+
+{_options_doc()}
+"""
 
 
 @_single_threaded
 def compare(preset: str | None, out_dir: str | Path, *,
             overrides: Mapping[str, Any] | None = None, **options: Any):
     """Models 1, 2, 3 run and compared into ``out_dir`` (``biofilm compare``); returns the
-    :class:`~comparison.compare.CompareResult`."""
+    :class:`~comparison.compare.CompareResult`.  ``n`` is accepted for ``M`` (``--n``)."""
     from comparison.compare import compare as run_comparison
 
-    return run_comparison(preset, dict(overrides or {}), out_dir, **options)
+    return run_comparison(preset, dict(overrides or {}), out_dir, **_resolution(options))
 
 
 @_single_threaded
@@ -106,6 +148,16 @@ def dispersion(model: int, state: str, k: Sequence[float] | np.ndarray, *,
     from symbolic.dispersion import evaluate_branches
 
     return evaluate_branches(model, state, params, k, phi0, c0)
+
+
+def at_height(ds: Any, y: Any):
+    """Every field of a run at the heights ``y`` (a number or a list), at every snapshot:
+    ``ds.phi.sel(y=0.3)`` fails on the front grid, whose height is ``y(t, s)``;
+    ``bk.at_height(ds, 0.3).phi`` works (spectral interpolation on each snapshot's grid:
+    :func:`comparison.data.at_height`)."""
+    from comparison.data import at_height as interpolate
+
+    return interpolate(ds, y)
 
 
 def sweep(spec: Any, out_dir: str | Path, **options: Any):

@@ -115,6 +115,40 @@ def on_heights(ds: xr.Dataset, k: int, y: Sequence[float] | np.ndarray,
     return out
 
 
+def at_height(ds: xr.Dataset, y: float | Sequence[float] | np.ndarray) -> xr.Dataset:
+    """Every field of a run at the heights ``y``, at every snapshot: what ``ds.sel(y=...)``
+    would be if the height were not the 2-D coordinate ``y(t, s)`` of the front grid.
+
+    Each ``(t, s)`` field is interpolated spectrally on its snapshot's grid
+    (:func:`spectral.biofilm.front.grid_at`, as :func:`on_heights` and
+    :func:`spectral.biofilm.front.resample`), ``ve`` piecewise linearly where it is defined
+    (see the module docstring); the ``(t)`` series (``mass``, ``y_front``, ...) are kept.  A
+    scalar ``y`` gives fields over ``t`` with ``y`` a scalar coordinate.
+    """
+    from spectral.biofilm.front import grid_at
+
+    scalar = np.ndim(y) == 0
+    yy = np.atleast_1d(np.asarray(y, dtype=float))
+    if yy.ndim != 1 or not np.all(np.isfinite(yy)):
+        raise ValueError(f"y must be a height or a list of heights, got {y!r}")
+    names = [n for n, v in ds.data_vars.items() if v.dims == ("t", "s")]
+    data = {n: np.empty((ds.sizes["t"], yy.size)) for n in names}
+    for k in range(ds.sizes["t"]):
+        P = grid_at(ds, k).interpolation_matrix(yy)
+        for n in names:
+            if n != "ve":
+                data[n][k] = P @ ds[n].values[k]
+        if "ve" in data:
+            phi = data["phi"][k] if "phi" in data else P @ ds["phi"].values[k]
+            data["ve"][k] = _ve_on_heights(ds, k, yy, phi)
+    out = xr.Dataset({n: (("t", "y"), v, ds[n].attrs) for n, v in data.items()},
+                     coords={"t": ds.t.values, "y": yy}, attrs=dict(ds.attrs))
+    for n, v in ds.data_vars.items():
+        if v.dims == ("t",):
+            out[n] = v.variable
+    return out.isel(y=0) if scalar else out
+
+
 def _ve_on_heights(ds: xr.Dataset, k: int, y: np.ndarray, phi: np.ndarray) -> np.ndarray:
     """``ve`` at ``y``: linear between the nodes with biomass and an unmasked ``ve``, NaN where
     ``phi`` is below ``VE_PHI_MIN`` or the run's ``phi_v`` (its mask; see the module

@@ -102,3 +102,54 @@ def test_a_documented_model1_stop_says_so() -> None:
 
 def test_the_documented_stop_is_the_closure_message() -> None:
     assert MODEL1_STOP in (ROOT / "spectral" / "biofilm" / "closure.py").read_text()
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory: pytest.TempPathFactory):
+    import biofilm_kinetics as bk
+
+    out = tmp_path_factory.mktemp("at_height") / "run.nc"
+    return bk.run(2, "fig1", t_end=0.2, save_every=0.1, n=96, quiet=True, out=out)
+
+
+def test_at_height_at_a_node_is_the_node_value(short_run) -> None:
+    import numpy as np
+
+    import biofilm_kinetics as bk
+
+    ds = short_run
+    assert ds.attrs["M"] == 96  # n is M
+    k = ds.sizes["t"] - 1
+    j = int(np.argmin(abs(ds.y.values[k] - 0.2)))  # a node inside the biofilm (ve defined)
+    y = float(ds.y.values[k, j])
+    at = bk.at_height(ds, y)
+    assert at.phi.dims == ("t",) and float(at.y) == y
+    for name in ("phi", "c", "vx", "tau_xy", "tau_yy", "ve"):
+        assert np.isclose(float(at[name][k]), ds[name].values[k, j], rtol=1e-9, atol=1e-12), name
+    assert np.array_equal(at.y_front.values, ds.y_front.values)  # the (t) series are kept
+    many = bk.at_height(ds, [0.0, y, 1.0])
+    assert many.phi.dims == ("t", "y") and many.sizes["y"] == 3
+    assert np.allclose(many.phi.values[:, 0], ds.phi.values[:, 0])  # y = 0 is a node
+    assert np.isclose(many.phi.values[k, 1], ds.phi.values[k, j], rtol=1e-9)
+
+
+def test_run_accepts_n_not_with_m() -> None:
+    import biofilm_kinetics as bk
+
+    with pytest.raises(TypeError, match=r"n.*M.*not both"):
+        bk.run(2, "fig1", n=96, M=96, t_end=0.1, quiet=True)
+    with pytest.raises(TypeError, match=r"n.*M.*not both"):
+        bk.compare("fig1", "unused", n=96, M=96)
+
+
+def test_help_of_run_lists_every_option_with_its_default() -> None:
+    import dataclasses
+
+    import biofilm_kinetics as bk
+    from spectral.biofilm.options import RunOptions
+
+    doc = bk.run.__doc__
+    for f in dataclasses.fields(RunOptions):
+        if f.init and f.name != "preset":
+            assert f"``{f.name}`` = ``{f.default!r}``" in doc, f.name
+    assert "``n``" in doc
