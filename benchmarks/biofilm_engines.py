@@ -1,4 +1,4 @@
-"""Benchmark 3 of issue 18: the full biofilm system, our default against ``solve_ivp``.
+"""Peer benchmark 3: the full biofilm system, our default against ``solve_ivp``.
 
 fig1, model 2, the full seven-field system (conservative stress ``tau_n``) on the front grid,
 M = 128, to ``t_end`` (default 20):

@@ -1,4 +1,4 @@
-"""Convergence in M (issue 4): fig1, model 2, t = 20, max |phi_M - phi_ref| for M = 32 ... 256.
+"""Convergence in M: fig1, model 2, t = 20, max |phi_M - phi_ref| for M = 32 ... 256.
 
 Both grids of ``biofilm run`` through the same driver and stepper: the front-following mapped
 grid (the default) and the single Chebyshev grid (``--grid single``).  ``phi, c`` subsystem

@@ -11,7 +11,7 @@
   resolution.
 
 Run: ``python -m benchmarks.eigs_benchmark [--M 128] [--repeat 3] [--dedalus-python PATH]``;
-``--targets`` prints only issue 17's speed-target table (M = 128, fig5, models 1-3 at the
+``--targets`` prints only the speed-target table (M = 128, fig5, models 1-3 at the
 uniform and sheared states, full spectrum and ``--target=-1e-3 --neigs 10``; each as ``biofilm
 eigs --json`` in a fresh interpreter and as ``compute_spectrum`` in this one with its
 per-process caches cleared); ``--matrix 64,128`` prints only the before/now table of
@@ -211,7 +211,7 @@ def _commit() -> str:
 
 
 def bench_targets(M: int, repeat: int) -> list[dict[str, Any]]:
-    """Issue 17's targets: a full spectrum at ``M`` under 5 s, the 10 eigenvalues nearest a
+    """The speed targets: a full spectrum at ``M`` under 5 s, the 10 eigenvalues nearest a
     target under 2 s, for every model and state.  ``cli``: ``biofilm eigs --json`` in a fresh
     interpreter (what a user waits for: start-up and imports included); ``lib``:
     ``compute_spectrum`` in this interpreter (imports and the sympy normal-mode matrices warm,
@@ -374,7 +374,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="only the cold `biofilm eigs --json` table: the checkout DIR against "
                     "this one")
     ap.add_argument("--targets", action="store_true",
-                    help="only issue 17's speed-target table at --M (CLI and library)")
+                    help="only the speed-target table at --M (CLI and library)")
     args = ap.parse_args(argv)
     if args.targets:
         rows = bench_targets(args.M, args.repeat)

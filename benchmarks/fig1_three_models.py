@@ -1,4 +1,4 @@
-"""Wall time of the three models on fig1 to t = 200 at default settings (issue 4).
+"""Wall time of the three models on fig1 to t = 200 at default settings.
 
 Runs models 1, 2 and 3 of the ``fig1`` preset with the defaults of ``biofilm run`` (front-
 following grid, M = 128, SBDF2, adaptive steps), ``--jobs`` at a time in worker processes

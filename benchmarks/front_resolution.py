@@ -1,4 +1,4 @@
-"""Front resolution (issue 7): errors and work-precision of the front-following mapped grid.
+"""Front resolution: errors and work-precision of the front-following mapped grid.
 
 fig1, model 2, ``phi_c`` subsystem (in 1-D the ``phi, c`` of models 2 and 3 involve neither
 ``tau`` nor ``vx``, and are identical for the two models).  Every run is compared with a

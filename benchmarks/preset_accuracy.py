@@ -1,6 +1,6 @@
-"""Accuracy of ``phi`` and ``c`` on fig1, fig3 and fig5 (issue 14), the default and variants.
+"""Accuracy of ``phi`` and ``c`` on fig1, fig3 and fig5 (stress study): default, variants.
 
-Issue 14 asks for ``phi`` and ``c`` within 1e-6 of a converged reference at t = 20, 60, 200
+The stress study asks for ``phi`` and ``c`` within 1e-6 of a converged reference at t = 20, 60, 200
 on fig1, fig3 and fig5.  fig1 has a contact line; on fig3 and fig5 (``Lambda`` 100x smaller)
 the front moves by growth and none forms.  The variants separate the error of the default run
 into its time-step and grid parts, and try the settings that meet the target (fig1's own

@@ -1,4 +1,4 @@
-"""Convergence of the conservative stress ``tau_n = phi tau`` (issue 14): grid and step
+"""Convergence of the conservative stress ``tau_n = phi tau`` (the stress study): grid and step
 studies of the default run, fig1 and fig6, models 2 and 3, t = 20, 60, 200.
 
 Runs (front grid, the global defaults of ``biofilm run`` given explicitly, :data:`BASE`: SBDF2,
@@ -60,7 +60,7 @@ QUARTER = {"rtol": BASE["rtol"] / 16, "front_courant": BASE["front_courant"] / 4
            "dt_max": H_MAX / 4}
 #: the cases with a quarter-step run at M = 256
 QUARTER_CASES = ("fig1_m2",)
-#: a candidate default (issue 14): M = 160, rtol 1e-3, front step limit 0.5 node spacings;
+#: a candidate default (the stress study): M = 160, rtol 1e-3, front step limit 0.5 node spacings;
 #: ``phi, c`` of fig1 within 1e-6 (benchmarks/preset_accuracy.py)
 CANDIDATE_M = 160
 CANDIDATE = {"rtol": 1e-3, "front_courant": 0.5}

@@ -1,4 +1,4 @@
-"""Scaling of ``biofilm sweep`` on this machine (issue 19): wall time of an ``eigs`` sweep and
+"""Scaling of ``biofilm sweep`` on this machine: wall time of an ``eigs`` sweep and
 a ``run`` sweep with 1 and 2 Dask workers, the speed-up, and the overhead per point of the
 Dask path against calling :func:`sweep.execute` in a plain loop.
 

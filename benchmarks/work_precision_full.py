@@ -1,4 +1,4 @@
-"""Work-precision of the full system (issue 4): fig1, model 2, ``phi`` at t = 200.
+"""Work-precision of the full system: fig1, model 2, ``phi`` at t = 200.
 
 Ours: the full seven-field system on the front-following grid (``biofilm run`` defaults and
 cheaper settings).  The paper's finite-difference scheme (``benchmarks/paper_fd``, variant

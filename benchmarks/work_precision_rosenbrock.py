@@ -1,5 +1,5 @@
 """Work-precision of the Rosenbrock schemes against scipy's BDF and Radau on the degenerate
-Cahn-Hilliard model problem (issue #18).
+Cahn-Hilliard model problem (the peer benchmarks).
 
 Not a test: prints Markdown tables.  Problem and error measure as in
 ``work_precision_cahn_hilliard.py``: :class:`spectral.model_problems.CahnHilliardProblem`

@@ -47,7 +47,7 @@ REGULARISED_TERMS: tuple[str, ...] = ("stress velocity ve phi^2/(phi^2 + phi_v^2
 REGULARISED_TERMS_3: tuple[str, ...] = REGULARISED_TERMS + (
     "model 3's stress diffusion tau_yy + phi_y phi/(phi^2 + phi_v^2) tau_y",)
 #: why ``regularisation.phi_d`` is ``None`` (the key is kept for compatibility)
-PHI_D_NOTE = ("phi_d is retired (issue 17): model 3's stress diffusion uses the same "
+PHI_D_NOTE = ("phi_d is retired: model 3's stress diffusion uses the same "
               "regularised 1/phi, phi/(phi^2 + phi_v^2), as the stress velocity")
 
 

@@ -341,7 +341,7 @@ class MixedCahnHilliardProblem(CahnHilliardProblem):
 
 class ConstantMobilityCahnHilliard(CahnHilliardProblem):
     """Cahn-Hilliard with a *constant* mobility and the Flory-Huggins bulk energy of the
-    biofilm models (issue #18, the peer benchmark against Dedalus):
+    biofilm models (the peer benchmark against Dedalus):
 
         u_t = M (Gamma2 h'(u) - Gamma1 u_yy)_yy,   u_y = mu_y = 0 at both walls,
         h'(u) = (ln u + 1)/N - ln(1 - u) - 1 + chi (1 - 2u)                           (2)

@@ -1,6 +1,6 @@
 """The sweep spec (a TOML file, a dict, or a path): loading, schema checks and expansion.
 
-The schema is a contract (issue 19; scripts write it)::
+The schema is a contract (scripts write it)::
 
     command = "dispersion"          # dispersion | eigs | run | compare
     mode = "grid"                   # grid (product of the axes) | zip

@@ -1,4 +1,4 @@
-"""Side-by-side benchmarks against peer codes (issue #18).
+"""Side-by-side benchmarks against peer codes (benchmarks/README.md).
 
 The peers are never project dependencies: each benchmark runs the peer's side as a script
 under a separate interpreter given on the command line (e.g. ``--dedalus-python PATH``, a venv

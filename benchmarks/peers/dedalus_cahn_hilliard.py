@@ -1,4 +1,4 @@
-"""Work-precision against Dedalus 3 on constant-mobility Cahn-Hilliard (issue #18, benchmark 2).
+"""Work-precision against Dedalus 3 on constant-mobility Cahn-Hilliard (peer benchmark 2).
 
 Not a test: prints Markdown tables.  Problem (:class:`spectral.model_problems.
 ConstantMobilityCahnHilliard`):
@@ -31,7 +31,7 @@ rounds: each round runs the Dedalus subprocess once over its settings, then each
 settings once, so load changes hit both codes alike.  Runs above ``--budget`` CPU seconds are
 not repeated and end their method's sweep.
 
-Run:  python -m benchmarks.peers.dedalus_cahn_hilliard --dedalus-python /path/to/venv/bin/python
+Run:  python -m benchmarks.peers.dedalus_cahn_hilliard --dedalus-python $PEERS_VENV/bin/python
       [--M 63] [--repeat 3] [--budget 2] [--quick]
 """
 

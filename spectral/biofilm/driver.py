@@ -225,8 +225,8 @@ def smallest_resolving_M(opts: RunOptions, params: Any, profiles=None,
 
 def _too_small_message(opts: RunOptions, params: Any, profiles, tail0: float) -> str:
     """Why ``opts.resolved_M`` cannot hold the initial data, what sets the limit (the
-    interface width ``w`` and the grid) and the ``M`` that would (issue 32: the documented
-    minimum 16 is not the real one)."""
+    interface width ``w`` and the grid) and the ``M`` that would (the
+    minimum 16 of the options is not the real one)."""
     tail_s, limit_s = distinct(tail0, INITIAL_TAIL_LIMIT)
     what = ("the given initial phi" if "phi" in (profiles or {}) else
             f"the initial interface width w = {params['w']:g}")
@@ -247,7 +247,7 @@ CONTACT_LINE_PHI = 10 * Safeguards.phi_v
 
 
 def _check_cutoff(safeguards: Safeguards, opts: RunOptions, phi0: np.ndarray) -> None:
-    """Refuse ``phi_v = 0`` for the full system with a contact line (issue 32).
+    """Refuse ``phi_v = 0`` for the full system with a contact line.
 
     Without the cutoff the model has no bounded stress at a contact line (docs/model.md
     section 10: ``phi tau_yy`` has a production that is not integrable for ``a > 1/2``, the

@@ -1,4 +1,4 @@
-"""The exact Jacobian ``J = df/dX`` of the biofilm system (issue 18).
+"""The exact Jacobian ``J = df/dX`` of the biofilm system.
 
 :class:`~spectral.biofilm.problem.BiofilmProblem` is ``M dX/dt + L(X*) X = F(X)``; its ODE
 (the time-stepper protocol, :mod:`spectral.timestepping.problem`) is ``M dX/dt = f(X)`` with

@@ -283,7 +283,7 @@ class NetCDFOutput(Tracker):
                 "dt_limit": limit,
             }
         # one unit: the fields and the grid history of a snapshot are written together
-        # (a signal between two writes lost the grid history of that snapshot, issue 32)
+        # (a signal between two writes lost the grid history of that snapshot)
         self.writer.write(t, {k: flds[k] for k in names}, mon, grid=grid)
         st.output_wall += time.perf_counter() - w0
         st.output_cpu += time.process_time() - c0
