@@ -12,11 +12,13 @@ matrices are small, and extra threads only contend), as ``biofilm`` does for its
 >>> bk.dispersion(2, "shear", [0.0, 3.14], gdot=0.5)["stress_yy"]  # doctest: +SKIP
 
 ``overrides`` is ``--set`` as a mapping (``{"chi": 0.6, "si.t0": 40}``); the options of
-:func:`run` are the fields of :class:`spectral.biofilm.options.RunOptions` (``M`` is
-``--n``, ``grid``, ``rtol``, ``dt``, ``graded``, ...).  As on the command line, ``M``,
-``scheme``, ``rtol`` and ``front_courant`` default to the preset's own numerical defaults
-(:mod:`symbolic.preset_numerics`; ``bk.parameters`` of no preset: the global ones), and the
-dataset records where each came from (attribute ``numerics_source``).
+:func:`run` are the fields of :class:`spectral.biofilm.options.RunOptions` (``M``, also
+given as ``n``, is ``--n``; ``grid``, ``rtol``, ``dt``, ``graded``, ...: ``help(bk.run)``).
+:func:`at_height` gives a run's fields at fixed heights (the front grid's ``y`` is
+``y(t, s)``).  As on the command line, ``M``, ``scheme``, ``rtol`` and ``front_courant``
+default to the preset's own numerical defaults (:mod:`symbolic.preset_numerics`;
+``bk.parameters`` of no preset: the global ones), and the dataset records where each came
+from (attribute ``numerics_source``).
 """
 
 from __future__ import annotations
