@@ -6,23 +6,11 @@ Dask path against calling :func:`sweep.execute` in a plain loop.
     python benchmarks/sweep_scaling.py --eigs-points 64      # quicker
     python benchmarks/sweep_scaling.py --overhead-only       # the overhead table (~15 s)
 
-The overhead per point is measured on the LocalCluster and on an external cluster (issue 32):
-a ``dask scheduler`` and a ``dask worker --nthreads 1`` started as separate processes in
-another directory, over loopback, as docs/cluster.md starts them.  On the external cluster,
-the client and the workers talk over TCP between separate processes, as they do on a real
-cluster.  The measurement does not include a network or a shared file system.
-Measured 2026-12-25 with ``--overhead-only`` (200 dispersion points of 0.4 ms) on a shared
-machine (load average 2.0-2.4). The numbers are about twice those of the quiet machine below
-(4.6-6.2 ms). Four runs, one after the other::
-
-    cluster                               sweep (s)  per point (ms)
-    LocalCluster                          2.09-2.63       10.1-12.7
-    external (dask scheduler + worker)    1.35-2.56        6.3-12.4
-
-The code before issue 32, in the same state of the machine, gave 11.1 ms and 12.8 ms.  The
-check of DIR from every worker and the rename of each point cost nothing measurable.  On 2
-cores, the external scheduler (a process of its own) is no slower than LocalCluster's, which
-shares the client's process.
+The overhead per point is measured on the LocalCluster and on an external cluster: a ``dask
+scheduler`` and a ``dask worker --nthreads 1`` started as separate processes in another
+directory, over loopback, as docs/cluster.md starts them (TCP between separate processes, as
+on a real cluster; no network or shared file system in the measurement).  The table and its
+conditions: benchmarks/README.md, "Sweeps: overhead per point on an external cluster".
 
 Each cluster is started and warmed up (one point of each command per worker: imports, sympy
 compilation) before anything is timed, so the times are those of the points, the scheduling
