@@ -60,11 +60,11 @@ QUARTER = {"rtol": BASE["rtol"] / 16, "front_courant": BASE["front_courant"] / 4
            "dt_max": H_MAX / 4}
 #: the cases with a quarter-step run at M = 256
 QUARTER_CASES = ("fig1_m2",)
-#: a candidate default (the stress study): M = 160, rtol 1e-3, front step limit 0.5 node spacings;
-#: ``phi, c`` of fig1 within 1e-6 (benchmarks/preset_accuracy.py)
-CANDIDATE_M = 160
+#: fig1's and fig6's own default (``symbolic/preset_numerics.py``): M = 192, rtol 1e-3, front
+#: step limit 0.5 node spacings
+CANDIDATE_M = 192
 CANDIDATE = {"rtol": 1e-3, "front_courant": 0.5}
-CANDIDATE_LABEL = ("preset default (M 160, rtol 1e-3, front_courant 0.5) vs M 256 half")
+CANDIDATE_LABEL = ("preset default (M 192, rtol 1e-3, front_courant 0.5) vs M 256 half")
 #: the issue's target for the preset default behind the front: within 1 % of each component's
 #: own maximum (``phi tau_xy``, ``phi tau_yy``), the integrals within 1e-3
 TARGET_OWN, TARGET_INTEGRAL = 1e-2, 1e-3

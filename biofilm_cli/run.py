@@ -32,7 +32,7 @@ DENSE_MATRICES = {"single": 30, "front": 60}
 
 
 def numerics_flags(row: PresetNumerics) -> str:
-    """A row of :mod:`symbolic.preset_numerics` as flags: ``--n 160 --scheme sbdf2 ...``."""
+    """A row of :mod:`symbolic.preset_numerics` as flags: ``--n 192 --scheme sbdf2 ...``."""
     return (f"--n {row.M} --scheme {row.scheme} --rtol {row.rtol:g} "
             f"--front-courant {row.front_courant:g}")
 

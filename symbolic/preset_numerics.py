@@ -7,7 +7,8 @@ preset at the cost of the former global default (benchmarks/README.md, "``phi`` 
 fig1, fig3, fig5", from ``benchmarks/preset_accuracy.py``; model 2, full system, front grid,
 adaptive steps with the error per step):
 
-* fig1 (a contact line forms): M = 160, SBDF2, ``rtol = 1e-3``, ``front_courant = 0.5``
+* fig1 (a contact line forms): M = 192, SBDF2, ``rtol = 1e-3``, ``front_courant = 0.5`` (M =
+  160 meets ``phi`` and ``c``; 192 is for the integrals of the stress)
   (about the CPU of the global default M = 128, SBDF2, ``rtol = 3e-3``, ``front_courant =
   0.15``, which misses ``c`` at t = 20);
 * fig3, fig5 (``Lambda`` 100x smaller: the front moves by growth, no contact line): M = 160,
@@ -83,11 +84,15 @@ GLOBAL_NUMERICS = PresetNumerics(
     basis="fig1, model 2, M = 128 (docs/transient.md, 'Adaptive steps')",
 )
 
-#: fig1: the contact line (benchmarks/README.md, "``phi`` and ``c`` on fig1, fig3, fig5")
+#: fig1: the contact line (benchmarks/README.md, "``phi`` and ``c`` on fig1, fig3, fig5"); M =
+#: 192, not the 160 that meets ``phi`` and ``c`` already, for the stress: at M = 160 the
+#: integrals ``int phi tau_xy dy`` miss 1e-3 at t = 20 and 60, at any step (benchmarks/README.md,
+#: "Stress convergence")
 _CONTACT_LINE = PresetNumerics(
-    M=160, scheme="sbdf2", rtol=1e-3, front_courant=0.5,
-    basis="fig1, model 2: phi, c within 1e-6 of the reference at t = 20, 60, 200 "
-          "(benchmarks/README.md, 'phi and c on fig1, fig3, fig5')",
+    M=192, scheme="sbdf2", rtol=1e-3, front_courant=0.5,
+    basis="fig1, model 2: phi, c within 1e-6 of the reference at t = 20, 60, 200, the stress "
+          "behind the front within 1 % (benchmarks/README.md, 'phi and c on fig1, fig3, fig5', "
+          "'Stress convergence')",
 )
 
 #: fig3, fig5: the front moves by growth

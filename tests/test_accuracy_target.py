@@ -1,7 +1,7 @@
 """The accuracy target of ``phi`` and ``c``, on demand (``pytest -m slow``, ~3 min): fig1 and fig3,
 model 2, the full
 system at the defaults of ``biofilm run`` (front grid, adaptive steps; fig1's own numerical
-defaults, ``symbolic/preset_numerics.py``: M = 160, SBDF2, rtol 1e-3, front step limit 0.5)
+defaults, ``symbolic/preset_numerics.py``: M = 192, SBDF2, rtol 1e-3, front step limit 0.5)
 is within 1e-6 in ``phi`` (max norm) of a converged reference at t = 20, 60 and 200, and so
 is ``c`` (issue 14; the global defaults, M = 128, rtol 3e-3, limit 0.15, miss it in ``c`` at
 t = 20: benchmarks/README.md, "``phi`` and ``c`` on fig1, fig3, fig5").

@@ -31,7 +31,7 @@ from symbolic.preset_numerics import (
     preset_numerics,
 )
 
-FIG1 = {"M": 160, "scheme": "sbdf2", "rtol": 1e-3, "front_courant": 0.5}
+FIG1 = {"M": 192, "scheme": "sbdf2", "rtol": 1e-3, "front_courant": 0.5}
 FIG3 = {"M": 160, "scheme": "sbdf4", "rtol": 3e-4, "front_courant": 0.15}
 GLOBAL = {"M": DEFAULT_M, "scheme": DEFAULT_SCHEME, "rtol": DEFAULT_RTOL,
           "front_courant": FRONT_COURANT}
@@ -52,7 +52,7 @@ def test_the_table():
         assert PRESET_NUMERICS[shared] == PRESET_NUMERICS[source]
         assert source in PRESET_NUMERICS[shared].basis
     assert set(PRESET_NUMERICS) <= set(PRESETS)
-    assert preset_numerics(None) is None and preset_numerics("fig1").M == 160
+    assert preset_numerics(None) is None and preset_numerics("fig1").M == 192
     for row in [*PRESET_NUMERICS.values(), GLOBAL_NUMERICS]:
         assert row.scheme in available_schemes()
         assert row.M >= 96 and 0 < row.rtol < 1 and row.front_courant > 0
@@ -107,9 +107,9 @@ def test_no_preset_and_a_preset_absent_from_the_table_get_the_global_defaults(mo
      {"M": 128, "scheme": "sbdf2", "rtol": 1e-2, "front_courant": None},
      {"M": "default", "scheme": "default", "rtol": "given", "front_courant": "unused"}),
     # prescribed steps on the front grid: the preset's grid, not its step options
-    ({"dt": 0.01}, {"M": 160, "scheme": "sbdf2", "rtol": None, "front_courant": None},
+    ({"dt": 0.01}, {"M": 192, "scheme": "sbdf2", "rtol": None, "front_courant": None},
      {"M": "preset fig1", "scheme": "default", "rtol": "unused", "front_courant": "unused"}),
-    ({"graded": 0.0025}, {"M": 160, "scheme": "sbdf2", "rtol": None, "front_courant": None},
+    ({"graded": 0.0025}, {"M": 192, "scheme": "sbdf2", "rtol": None, "front_courant": None},
      {"M": "preset fig1", "scheme": "default", "rtol": "unused", "front_courant": "unused"}),
     # the tau form: fig1's front step limit 0.5 was unstable with its explicit stress terms
     ({"stress_form": "tau"}, {**FIG1, "front_courant": 0.15},
@@ -133,7 +133,7 @@ def test_options_of_another_preset_are_refused():
         RunOptions(preset="fig3").for_preset("fig1")
     with pytest.raises(ValueError, match="preset = 'fig0' unknown"):
         RunOptions(preset="fig0")
-    assert RunOptions(preset="fig1").for_preset("fig1").resolved_M == 160
+    assert RunOptions(preset="fig1").for_preset("fig1").resolved_M == 192
     with pytest.raises(ValueError, match="made for preset 'fig3'"):
         run(2, make_parameters("fig1"), preset="fig3", t_end=0.01)
 
@@ -141,7 +141,7 @@ def test_options_of_another_preset_are_refused():
 def test_compare_resolves_M_the_same_way():
     from comparison.compare import resolved_M
 
-    assert resolved_M("fig1") == 160 and resolved_M("fig9") == 160
+    assert resolved_M("fig1") == 192 and resolved_M("fig9") == 160
     assert resolved_M(None) == DEFAULT_M and resolved_M("fig1", 96) == 96
 
 
@@ -161,8 +161,8 @@ def test_compare_runs_take_the_preset_numerics_and_are_reused(tmp_path):
 def test_the_output_records_the_values_and_their_source(tmp_path):
     ds = run(2, make_parameters("fig1"), t_end=0.02, out=tmp_path / "a.nc")
     a = open_run(tmp_path / "a.nc").attrs
-    assert (a["M"], a["scheme"], a["rtol"], a["front_courant"]) == (160, "sbdf2", 1e-3, 0.5)
-    assert a["atol"] == pytest.approx(1e-6) and ds.sizes["s"] == 161
+    assert (a["M"], a["scheme"], a["rtol"], a["front_courant"]) == (192, "sbdf2", 1e-3, 0.5)
+    assert a["atol"] == pytest.approx(1e-6) and ds.sizes["s"] == 193
     assert a["numerics_preset"] == "fig1"
     assert a["numerics_source"] == ("M: preset fig1; scheme: preset fig1; rtol: preset fig1; "
                                     "front_courant: preset fig1")
@@ -239,7 +239,7 @@ def test_help_says_the_defaults_depend_on_the_preset(command):
     text = " ".join(sub.format_help().split()).replace("- ", "-")  # (argparse breaks at -)
     assert "depend on the preset" in text
     assert "--n 128 --scheme sbdf2 --rtol 0.003 --front-courant 0.15" in text  # the global
-    assert "fig1, fig6, fig8: --n 160 --scheme sbdf2 --rtol 0.001 --front-courant 0.5" in text
+    assert "fig1, fig6, fig8: --n 192 --scheme sbdf2 --rtol 0.001 --front-courant 0.5" in text
     assert "fig3, fig5, fig9: --n 160 --scheme sbdf4 --rtol 0.0003" in text
     assert "the preset's" in " ".join(
         a.help for a in sub._actions if a.option_strings[:1] == ["--n"])
