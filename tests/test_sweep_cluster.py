@@ -35,7 +35,9 @@ SHARED = ("/shared/sweeps", "/shared/project")
 RUN_POINTS = {"command": "run",
               "fixed": {"model": 2, "preset": "fig1", "w": 0.05, "A": 0.0, "n": 48,
                         "t-end": 0.8, "grid": "single"},
-              "axes": {"mu_r": [1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7]}}
+              # enough points that a sweep outlasts its first index write (1 s) on a quiet
+              # machine: the tests that stop a client in the middle need queued points then
+              "axes": {"mu_r": [round(1.0 + 0.03 * i, 2) for i in range(24)]}}
 
 DISPERSION = {"command": "dispersion",
               "fixed": {"model": 2, "state": "uniform", "k": [3.141592653589793]},
@@ -353,7 +355,7 @@ def test_a_stopped_client_leaves_no_queued_points(cluster, tmp_path, sig):
     client, the scheduler drops its queued points; only those running finish (docs/cluster.md,
     "The client, interrupts and reruns")."""
     cluster.idle()
-    spec = {**RUN_POINTS, "axes": {"mu_r": [1.0 + 0.05 * i for i in range(16)]}}
+    spec = {**RUN_POINTS, "axes": {"mu_r": [round(1.0 + 0.01 * i, 2) for i in range(48)]}}
     (tmp_path / "spec.toml").write_text(_toml(spec), encoding="utf-8")
     proc = _cli(["sweep", "spec.toml", "--out", "out", "--scheduler", cluster.address,
                  "--quiet"], tmp_path)
