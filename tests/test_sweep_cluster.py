@@ -349,6 +349,13 @@ def _published(points: Path) -> set[str]:
         if points.exists() else set()
 
 
+#: the tests that stop a client in the middle of a sweep race the workers (the points must still
+#: be queued when the signal arrives): slow, so that the default suite does not depend on the
+#: load of the machine (one failure in four repeats under load); ``pytest -m slow`` runs them
+RACES_THE_WORKERS = pytest.mark.slow
+
+
+@RACES_THE_WORKERS
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
 def test_a_stopped_client_leaves_no_queued_points(cluster, tmp_path, sig):
     """After Ctrl-C (the futures cancelled, the index written, exit 130) or SIGKILL of the
@@ -389,6 +396,7 @@ def test_a_stopped_client_leaves_no_queued_points(cluster, tmp_path, sig):
 # ---------------------------------------------------------------------------------------------
 
 
+@RACES_THE_WORKERS
 def test_the_cluster_recipe(cluster):
     """docs/cluster.md's client command from another directory than the workers' (a relative
     spec and --out), a worker killed in the middle of a point (redone elsewhere), the client
