@@ -110,6 +110,13 @@ def coupling(gdot: Array, e: Array, a: float) -> Array:
 Diffusion = tuple[float, Array, Array]
 
 
+def diffusion_operator(D: Array, DZ: Array, q: Array, r: Array) -> Array:
+    """``D Z diag(q) D diag(r)``: model 3's flux ``q d_y(r tau_n)`` of (2.62) differentiated,
+    without ``kappa`` (module docstring); the one assembly of it (the blocks of ``L`` and the
+    Jacobian rows)."""
+    return DZ @ (q[:, None] * D * r[None, :])
+
+
 def component_block(D: Array, DZ: Array, ve_c: Array, e: Array, rate: Array,
                     diffusion: Diffusion | None = None) -> Array:
     """``B = diag(ve_c) D + diag(e + rate) [- kappa D Z diag(q) D diag(r)]`` with ``rate =
@@ -121,7 +128,7 @@ def component_block(D: Array, DZ: Array, ve_c: Array, e: Array, rate: Array,
     B[np.diag_indices_from(B)] += e + rate
     if diffusion is not None:
         kappa, q, r = diffusion
-        B -= kappa * (DZ @ (q[:, None] * D * r[None, :]))
+        B -= kappa * diffusion_operator(D, DZ, q, r)
     return B
 
 
@@ -452,7 +459,7 @@ class ConservativeStress(StressForm):
             phi_v = pb.safeguards.phi_v
             r = reconstruction(f["phi"], phi_v)
             dr = reconstruction_derivative(f["phi"], phi_v)
-            diffusion = kappa * (pb.DZ @ (st.coef["phi_c"][:, None] * D * r[None, :]))
+            diffusion = kappa * diffusion_operator(D, pb.DZ, st.coef["phi_c"], r)
         for i, name in enumerate(STRESS):
             S = f[name]
             DS = D @ S
