@@ -11,7 +11,7 @@ from biofilm_cli.options import CLIError, add_parameter_options
 
 def add_compare(sub: Any) -> None:
     """Add the ``compare`` sub-command to the ``biofilm`` parser."""
-    from biofilm_cli.run import numerics_note
+    from biofilm_cli.run import add_run_options, numerics_note
     from comparison.runs import default_jobs
     from symbolic.preset_numerics import GLOBAL_NUMERICS
 
@@ -21,10 +21,9 @@ def add_compare(sub: Any) -> None:
                        "summary.json, summary.md, netCDF files); each run is a front-grid run "
                        "with adaptive steps (biofilm run). " + numerics_note())
     add_parameter_options(p)
-    p.add_argument("--n", type=int, default=None, metavar="M",
-                   help="Chebyshev intervals of every run (default: the preset's, else "
-                   f"{GLOBAL_NUMERICS.M})")
-    p.add_argument("--t-end", type=float, default=None, help="end time (default: the preset's)")
+    add_run_options(p, ("M", "t_end"), {"M": {
+        "help": "Chebyshev intervals of every run",
+        "default": f"the preset's, else {GLOBAL_NUMERICS.M}"}})
     p.add_argument("--jobs", type=int, default=default_jobs(), metavar="J",
                    help=f"runs in parallel (default: {default_jobs()} = min(3, cores))")
     p.add_argument("--no-variants", action="store_true",
@@ -70,7 +69,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise CLIError("--t-end is required without --preset")
     from comparison.compare import resolved_M
 
-    M = resolved_M(args.preset, args.n)
+    M = resolved_M(args.preset, args.M)
     if M >= 2:  # the smallest grids are refused by the runs themselves
         from biofilm_cli.options import check_memory
         from biofilm_cli.run import DENSE_MATRICES, run_memory
@@ -79,7 +78,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                      f"{args.jobs} runs x {DENSE_MATRICES['front']} dense (n+1)^2 matrices "
                      "of 8 bytes")
     try:
-        res = compare(args.preset, parse_assignments(args.assignments), args.out_dir, M=args.n,
+        res = compare(args.preset, parse_assignments(args.assignments), args.out_dir, M=args.M,
                       t_end=args.t_end, jobs=args.jobs, variants=not args.no_variants,
                       command_line="biofilm " + " ".join(args.argv),
                       report=print_reporter(args.quiet))

@@ -6,24 +6,12 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import sys
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from biofilm_cli.options import CLIError, add_parameter_options, check_memory, parameters
-from symbolic.parameters import ParameterError
 from symbolic.preset_numerics import GLOBAL_NUMERICS, PRESET_NUMERICS, PresetNumerics
-
-#: option names of :class:`~spectral.biofilm.options.RunOptions` (and their messages) -> flags
-FLAGS = {
-    "t_end": "--t-end", "save_every": "--save-every", "save_times": "--save-times",
-    "save time": "--save-times", "dt": "--dt", "rtol": "--rtol", "atol": "--atol",
-    "graded": "--graded", "front_courant": "--front-courant", "error_fields": "--error-fields",
-    "error_control": "--error-control",
-    "stress_rotation": "--stress-rotation", "stress_form": "--stress-form",
-    "stress_rtol": "--stress-rtol", "stress_coefficients": "--stress-coefficients",
-    "stress_filter": "--stress-filter", "scheme": "--scheme", "grid": "--grid", "M": "--n",
-}
 
 #: dense (M+1) x (M+1) matrices of a run, measured: the peak memory of a single-grid run grew
 #: by 25 x 8 (M+1)^2 bytes (M = 1024: 217 MB, M = 2048: 797 MB); 30 with a margin, twice that
@@ -52,45 +40,79 @@ def numerics_note() -> str:
             "each value came from (attribute numerics_source).")
 
 
-def flag_names(message: str) -> str:
-    """A message of the driver with the option names replaced by the flags (``t_end = 0`` ->
-    ``--t-end 0``)."""
-    message = message.replace("(dt=None)", "(no --dt)")
-    for name, flag in FLAGS.items():
-        message = re.sub(rf"(?<![\w.-]){name} = ", f"{flag} ", message)
-        if name not in ("M", "grid", "scheme"):  # words of prose too ("on this grid")
-            message = re.sub(rf"(?<![\w.'-]){name}(?![\w'=(])", flag, message)
-    return re.sub(r"\bincrease M\b", "increase --n", message)
-
-
 def run_memory(M: int, grid: str) -> float:
     """Estimated bytes of the dense matrices of a run (:data:`DENSE_MATRICES`)."""
     return 8.0 * (M + 1) ** 2 * DENSE_MATRICES[grid]
 
 
-def _times(text: str) -> list[float]:
-    """``T1,T2,...`` (no times for ``","``: :func:`cmd_run` says it needs one; an empty item
-    among times is refused, not dropped; ``nan``/``inf`` are left to
-    :func:`~biofilm_cli.options.check_finite`)."""
-    items = [x.strip() for x in text.split(",")]
-    if any(items) and not all(items):
-        raise argparse.ArgumentTypeError(f"'{text}' has an empty item; give comma-separated "
-                                         f"times (T1,T2,...)")
-    try:
-        return [float(x) for x in items if x]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated times, got '{text}'") from None
+def _argparse_type(parse: Callable[[str], Any]) -> Callable[[str], Any]:
+    """``parse`` for argparse: its :class:`ValueError` becomes argparse's one-line error
+    (``argument --save-times: '0.1,,0.2' has an empty item; ...``); ``int``, ``float`` and
+    ``str`` stay themselves (argparse's own "invalid int value: 'abc'")."""
+    if parse in (int, float, str):
+        return parse
+
+    def parsed(text: str) -> Any:
+        try:
+            return parse(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    parsed.__name__ = parse.__name__
+    return parsed
 
 
-def _names(text: str) -> list[str]:
-    items = [x.strip() for x in text.split(",")]
-    names = [x for x in items if x]
-    if not names:
-        raise argparse.ArgumentTypeError("expected comma-separated field names")
-    if len(names) < len(items):
-        raise argparse.ArgumentTypeError(f"'{text}' has an empty item; give comma-separated "
-                                         f"field names (F1,F2,...)")
-    return names
+def run_flags() -> dict[str, Any]:
+    """The flags of :class:`~spectral.biofilm.options.RunOptions` by field (its metadata,
+    :mod:`spectral.biofilm.option_fields`)."""
+    from spectral.biofilm.option_fields import flags
+    from spectral.biofilm.options import RunOptions
+
+    return flags(RunOptions)
+
+
+def add_run_options(p: argparse.ArgumentParser, names: Sequence[str] | None = None,
+                    overrides: Mapping[str, Mapping[str, str]] | None = None) -> list[str]:
+    """Add the flags of the :class:`~spectral.biofilm.options.RunOptions` fields ``names``
+    (default: all that ``biofilm run`` declares) to ``p``, each with its help, default,
+    choices and parser from the field's metadata (``overrides``: a field's ``help`` or
+    ``default`` text for another command); the value goes to ``args.<field>``.  Returns the
+    fields added."""
+    import dataclasses
+
+    from spectral.biofilm.option_fields import help_text
+    from spectral.biofilm.options import RunOptions
+
+    groups: dict[str, Any] = {}
+    added = []
+    for field in dataclasses.fields(RunOptions):
+        flag = field.metadata.get("flag")
+        if flag is None or flag.declared_elsewhere or (names is not None
+                                                       and field.name not in names):
+            continue
+        if overrides and field.name in overrides:
+            flag = dataclasses.replace(flag, **overrides[field.name])
+        if flag.group is not None and flag.group not in groups:
+            groups[flag.group] = p.add_mutually_exclusive_group()
+        target = p if flag.group is None else groups[flag.group]
+        kw: dict[str, Any] = {"dest": field.name, "default": field.default,
+                              "help": help_text(flag, field.default)}
+        if flag.choices is not None:
+            kw["choices"] = list(flag.choices)
+        if flag.parse is not None:
+            kw["type"] = _argparse_type(flag.parse)
+        if flag.metavar is not None:
+            kw["metavar"] = flag.metavar
+        target.add_argument(flag.flag, **kw)
+        added.append(field.name)
+    return added
+
+
+def flag_name(field: str) -> str:
+    """The flag of a :class:`~spectral.biofilm.options.RunOptions` field (its own name if it
+    has none): how :class:`~spectral.biofilm.option_fields.OptionError` is rendered here."""
+    flag = run_flags().get(field)
+    return flag.flag if flag is not None else field
 
 
 class ListSchemes(argparse.Action):
@@ -111,7 +133,6 @@ class ListSchemes(argparse.Action):
 
 def add_run(sub: Any) -> None:
     """Add the ``run`` sub-command to the ``biofilm`` parser."""
-    g0 = GLOBAL_NUMERICS
     p = sub.add_parser(
         "run", help="a transient run of one model, written to netCDF",
         description="A transient run of one model, written to netCDF. " + numerics_note())
@@ -121,68 +142,7 @@ def add_run(sub: Any) -> None:
     p.add_argument("--model", type=int, choices=[1, 2, 3], required=True,
                    help="the model, docs/model.md section 2 (required)")
     add_parameter_options(p)
-    p.add_argument("--n", type=int, default=None, metavar="M",
-                   help="Chebyshev intervals (M + 1 nodes), >= 16 and enough to resolve the "
-                   "initial interface (the Chebyshev tail of phi(y, 0) at most 1e-4: with the "
-                   "default w = 0.02, about 80 on the front grid and 110 on the single grid; "
-                   "a smaller --n is refused with the value needed) (default: the preset's on "
-                   f"the front grid, else {g0.M})")
-    p.add_argument("--t-end", type=float, default=None, help="end time (default: the preset's)")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--save-times", type=_times, default=None, metavar="T1,T2,...",
-                   help="snapshot times in [0, t_end] (default: t = 0 and t_end only)")
-    g.add_argument("--save-every", type=float, default=None, metavar="DT",
-                   help="a snapshot every DT (default: t = 0 and t_end only)")
-    p.add_argument("--scheme", default=None,
-                   help=f"time stepper (default: the preset's with adaptive steps on the front "
-                   f"grid, else {g0.scheme}; sbdf1-4 suit the biofilm models; the IMEX "
-                   "Runge-Kutta schemes fail on runs with a contact line, docs/transient.md)")
-    s = p.add_mutually_exclusive_group()
-    s.add_argument("--rtol", type=float, default=None,
-                   help="adaptive steps with this tolerance (the default on the front grid, "
-                   f"error per step: the preset's rtol, else {g0.rtol:g}; single grid: "
-                   "default fixed dt 0.01)")
-    s.add_argument("--dt", type=float, default=None,
-                   help="fixed step size (default: adaptive steps on the front grid, 0.01 on "
-                   "the single grid)")
-    s.add_argument("--graded", type=float, default=None, metavar="RATE",
-                   help="prescribed steps h = RATE t in [RATE/10, 0.5] (front grid; "
-                   "default: adaptive steps, --rtol)")
-    p.add_argument("--atol", type=float, default=None,
-                   help="absolute tolerance of adaptive steps (default 1e-3 rtol)")
-    p.add_argument("--error-control", choices=["step", "unit-step"], default="step",
-                   help="adaptive steps hold the local error per step (default) or per unit "
-                   "step (scaled by t_end/h; on fig3/fig5 more accurate, on fig1 many more "
-                   "steps: benchmarks/README.md, 'phi and c on fig1, fig3, fig5')")
-    p.add_argument("--error-fields", type=_names, default=None, metavar="F1,F2,...",
-                   help="fields whose local error steers adaptive steps (default phi,c for "
-                   "models 2 and 3, plus the stress for model 1; vx is quasi-static)")
-    p.add_argument("--front-courant", type=float, default=None, metavar="C",
-                   help="adaptive steps move the front by at most C node spacings (front "
-                   "grid, full system; default: the preset's with the tau_n stress, else "
-                   f"{g0.front_courant:g}; inf: no limit)")
-    p.add_argument("--stress-rotation", choices=["explicit", "implicit"], default="explicit",
-                   help="the shear part gdot G0 tau of the stress equations: explicit (default) "
-                   "or implicit (no step limit from it, a smoother late-time stress; more CPU per "
-                   "step, measured in docs/transient.md)")
-    p.add_argument("--stress-form", choices=["tau", "tau_n"], default=None,
-                   help="the evolved stress: tau_n = phi tau in conservation form "
-                   "(3.4)/(2.62), every stress term implicit, or tau, per unit biomass "
-                   "(4.3)/(4.6) (default: tau_n; docs/transient.md, 'Conservative stress')")
-    p.add_argument("--stress-rtol", type=float, default=None, metavar="RTOL",
-                   help="tolerance of the stress in adaptive steps, when it is in "
-                   "--error-fields (default: --rtol)")
-    p.add_argument("--stress-coefficients", choices=["new", "extrapolated"], default="new",
-                   help="tau_n form: the coefficients of the stress equations (transport, "
-                   "stretching, rotation, sources) from the phi, c, vx of the step itself "
-                   "(new, default) or from the extrapolated state (extrapolated)")
-    p.add_argument("--stress-filter", type=float, default=None, metavar="ORDER",
-                   help="tau_n form: the order of the exponential filter "
-                   "applied to the stress after every step (default 32 on the front grid; 0: off, "
-                   "the default on the single grid)")
-    p.add_argument("--grid", choices=["front", "single"], default="front",
-                   help="front: Chebyshev grid mapped to follow the biofilm front (default); "
-                   "single: one plain Chebyshev grid")
+    p.set_defaults(run_options=add_run_options(p))
     p.add_argument("--out", required=True, metavar="FILE.nc",
                    help="the netCDF file written (required; an existing one is refused unless "
                    "--overwrite)")
@@ -198,6 +158,7 @@ def add_run(sub: Any) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     from spectral.biofilm.driver import OutputError, RunOptions, run
     from spectral.biofilm.monitors import RunStoppedError
+    from spectral.biofilm.option_fields import OptionError
     from spectral.biofilm.options import MIN_M
     from spectral.timestepping import available_schemes
     from spectral.timestepping.exceptions import IntegrationError
@@ -210,8 +171,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise CLIError(f"--out '{args.out}' exists; give --overwrite to replace it")
     if args.save_times is not None and not args.save_times:
         raise CLIError("--save-times needs at least one time (T1,T2,...)")
-    if args.n is not None and args.n >= MIN_M:  # (the preset's M is checked below)
-        check_memory("--n", args.n, run_memory(args.n, args.grid),
+    if args.M is not None and args.M >= MIN_M:  # (the preset's M is checked below)
+        check_memory("--n", args.M, run_memory(args.M, args.grid),
                      f"{DENSE_MATRICES[args.grid]} dense (n+1)^2 matrices of 8 bytes",
                      force=args.force, force_flag="--force")
     params = parameters(args)
@@ -226,27 +187,16 @@ def cmd_run(args: argparse.Namespace) -> int:
               file=sys.stderr)
     if args.t_end is None and params.t_end is None:
         raise CLIError("--t-end is required without --preset")
-    if args.grid == "single":
-        for flag, value in (("--graded", args.graded), ("--error-fields", args.error_fields),
-                            ("--front-courant", args.front_courant)):
-            if value is not None:
-                raise CLIError(f"{flag} needs the front grid (--grid front)")
-    if args.graded is not None and not args.graded > 0:
-        raise CLIError(f"--graded {args.graded:g}: RATE must be > 0")
+    if args.grid == "single" and args.error_fields is not None:
+        # the command line steps the single grid with a fixed dt unless --rtol: refused here
+        # also with --rtol, where the library takes them
+        raise CLIError("--error-fields needs the front grid (--grid front)")
     try:
-        options = RunOptions(
-            grid=args.grid, M=args.n, t_end=args.t_end, save_times=args.save_times,
-            save_every=args.save_every, scheme=scheme, dt=args.dt, graded=args.graded,
-            rtol=args.rtol, atol=args.atol, error_fields=args.error_fields,
-            error_control=args.error_control,
-            front_courant=args.front_courant, stress_rotation=args.stress_rotation,
-            stress_form=args.stress_form, stress_rtol=args.stress_rtol,
-            stress_coefficients=args.stress_coefficients, stress_filter=args.stress_filter,
-            preset=params.preset,
-        )
-    except ValueError as exc:
-        raise CLIError(flag_names(str(exc))) from None
-    if args.n is None:  # the preset's M (or the global one)
+        options = RunOptions(preset=params.preset,
+                             **{name: getattr(args, name) for name in args.run_options})
+    except OptionError as exc:
+        raise CLIError(exc.render(flag_name)) from None
+    if args.M is None:  # the preset's M (or the global one)
         M = options.resolved_M
         check_memory("--n", M, run_memory(M, args.grid),
                      f"{DENSE_MATRICES[args.grid]} dense (n+1)^2 matrices of 8 bytes",
@@ -254,10 +204,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         ds = run(args.model, params, options, out=args.out, overwrite=args.overwrite,
                  quiet=args.quiet, command_line="biofilm " + " ".join(args.argv))
-    except ParameterError:
-        raise
-    except ValueError as exc:
-        raise CLIError(flag_names(str(exc))) from None
+    except OptionError as exc:
+        raise CLIError(exc.render(flag_name)) from None
     except (RunStoppedError, IntegrationError) as exc:
         print(f"biofilm: run stopped: {exc} (snapshots so far kept in {args.out})",
               file=sys.stderr)

@@ -39,6 +39,7 @@ from spectral.biofilm.cf import global_attrs
 from spectral.biofilm.front import AdaptationPolicy, Landing, detect_front
 from spectral.biofilm.initial import Profile, initial_state
 from spectral.biofilm.monitors import RunStoppedError, check_state, distinct
+from spectral.biofilm.option_fields import OptionError
 from spectral.biofilm.options import (
     RunOptions,
     default_error_fields,
@@ -224,20 +225,20 @@ def smallest_resolving_M(opts: RunOptions, params: Any, profiles=None,
 
 
 def _too_small_message(opts: RunOptions, params: Any, profiles, tail0: float) -> str:
-    """Why ``opts.resolved_M`` cannot hold the initial data, what sets the limit (the
-    interface width ``w`` and the grid) and the ``M`` that would (the
-    minimum 16 of the options is not the real one)."""
+    """The :class:`OptionError` text after ``M = ...``: why ``opts.resolved_M`` cannot hold
+    the initial data, what sets the limit (the interface width ``w`` and the grid) and the
+    ``M`` that would (the minimum 16 of the options is not the real one)."""
     tail_s, limit_s = distinct(tail0, INITIAL_TAIL_LIMIT)
     what = ("the given initial phi" if "phi" in (profiles or {}) else
             f"the initial interface width w = {params['w']:g}")
     grid = ("the front grid (Chebyshev nodes mapped around the front)" if opts.grid == "front"
             else "the single grid (plain Chebyshev nodes)")
     M_min = smallest_resolving_M(opts, params, profiles)
-    need = (f"M = {M_min} and above resolve it here" if M_min is not None
-            else f"none up to M = {RESOLVING_M_MAX} resolves it here")
-    return (f"M = {opts.resolved_M} is too small for {what} on {grid}: the Chebyshev tail of "
-            f"phi(y, 0) is {tail_s} > {limit_s}; the interface width and the grid set how "
-            f"many intervals it needs: {need}; increase M or w")
+    need = (f"{{M={M_min}}} and above resolve it here" if M_min is not None
+            else f"none up to {{M={RESOLVING_M_MAX}}} resolves it here")
+    return (f"is too small for {what} on {grid}: the Chebyshev tail of phi(y, 0) is {tail_s} "
+            f"> {limit_s}; the interface width and the grid set how many intervals it needs: "
+            f"{need}; increase {{M}} or w")
 
 
 #: the initial ``phi`` below this somewhere is a contact line (a biofilm front on bare
@@ -316,7 +317,8 @@ def run(
     if opts.dt is not None and not callable(opts.dt) and opts.dt > t_end:
         # a larger step would be cut to t_end while the file records dt: refused, not altered
         dt_s, t_s = distinct(float(opts.dt), t_end)
-        raise ValueError(f"dt = {dt_s} is larger than t_end = {t_s}; give dt <= t_end")
+        raise OptionError("dt", opts.dt, f"is larger than {{t_end={t_s}}}; give {{dt}} <= "
+                          "{t_end}", shown=dt_s)
     times = save_schedule(t_end, opts.save_times, opts.save_every)
     out = check_writable(out, overwrite) if out is not None else None
     grid, center, grid_desc = _grid(opts, params, profiles)
@@ -344,7 +346,8 @@ def run(
             fields0[name] = fields0["phi"] * fields0[name]
     tail0 = problem.grid.tail(fields0["phi"])
     if tail0 > INITIAL_TAIL_LIMIT:
-        raise ValueError(_too_small_message(opts, params, profiles, tail0))
+        raise OptionError("M", opts.resolved_M, _too_small_message(opts, params, profiles,
+                                                                     tail0))
     _check_cutoff(safeguards, opts, fields0["phi"])
     X0 = problem.join(fields0)
     attrs = run_attributes(model, params, problem, opts, grid=grid_desc, t_end=t_end,

@@ -22,16 +22,19 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from spectral.biofilm.front import AdaptationPolicy
-from spectral.biofilm.problem import ERROR_FIELDS, FIELDS, STRESS_COEFFICIENTS, STRESS_FORMS
-from spectral.mapped_grid import Map
+from spectral.biofilm.option_fields import Flag, OptionError, option, parse_names, parse_times
+from spectral.biofilm.stress import STRESS_COEFFICIENTS, STRESS_FORMS
 from symbolic.models import ModelSpec, model_spec
 from symbolic.parameters import PRESETS
 from symbolic.preset_numerics import GLOBAL_NUMERICS, NUMERIC_FIELDS, preset_numerics
+
+if TYPE_CHECKING:  # (imported where used: the command line builds its parser from this module)
+    from spectral.biofilm.front import AdaptationPolicy
+    from spectral.mapped_grid import Map
 
 #: the global numerical defaults ``DEFAULT_M``, ``DEFAULT_SCHEME``, ``DEFAULT_RTOL``,
 #: ``FRONT_COURANT`` (:data:`symbolic.preset_numerics.GLOBAL_NUMERICS`; a preset's own:
@@ -44,6 +47,10 @@ DEFAULT_SCHEME = GLOBAL_NUMERICS.scheme
 #: :func:`default_stress_form`)
 DEFAULT_STRESS_FORM = "tau_n"
 GRIDS = ("front", "single")
+#: ``error_control``: the local error per step or per unit step
+ERROR_CONTROLS = ("step", "unit-step")
+#: ``stress_rotation`` (the ``tau`` form's shear rotation, :mod:`spectral.biofilm.stress`)
+STRESS_ROTATIONS = ("explicit", "implicit")
 
 #: the largest default step with the explicit stress rotation (full system).  SBDF2's explicit
 #: part amplifies the rotation ``gdot G0 tau`` (eigenvalues ``+-i gdot sqrt(1 - a^2)``, ``gdot ~
@@ -99,7 +106,7 @@ class GradedStep:
     def from_rate(cls, rate: float) -> GradedStep:
         """``h = rate t`` in ``[rate/10, H_MAX]`` (``biofilm run --graded RATE``)."""
         if not (np.isfinite(rate) and rate > 0):
-            raise ValueError(f"graded = {rate!r}: the rate must be > 0")
+            raise OptionError("graded", rate, ": the rate must be > 0")
         return cls(rate, 0.1 * rate, H_MAX)
 
 
@@ -128,18 +135,25 @@ def default_error_fields(model: int | ModelSpec, stress_form: str = "tau") -> tu
     holds for both stress forms (``stress_form``, kept for the signature): with ``tau_n`` in
     the error norm the stress of fig1 was not more accurate, and without the front step limit
     it needs the norm to stay stable (docs/transient.md, "Conservative stress")."""
+    from spectral.biofilm.layout import ERROR_FIELDS
+
     del stress_form
     return ERROR_FIELDS if model_spec(model).closure else ("phi", "c")
+
+
+def _choice(name: str, value: Any, allowed: Sequence[str]) -> None:
+    if value not in allowed:
+        raise OptionError(name, value, f"must be one of {', '.join(allowed)}")
 
 
 def _positive(name: str, value: Any, allow_inf: bool = False) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} = {value!r} must be a number > 0") from None
+        raise OptionError(name, value, "must be a number > 0") from None
     if not (v > 0 and (allow_inf or np.isfinite(v))):
         extra = " (inf: no limit)" if allow_inf else ""
-        raise ValueError(f"{name} = {value!r} must be > 0{extra}")
+        raise OptionError(name, value, f"must be > 0{extra}")
     return v
 
 
@@ -160,92 +174,168 @@ class RunOptions:
     ``M``, ``scheme``, ``rtol``, ``front_courant``: ``None`` (not given) takes the default of
     ``preset`` (:data:`symbolic.preset_numerics.PRESET_NUMERICS`, where it applies: see the
     module docstring), else the global one; the driver sets ``preset`` from the parameters
-    (:meth:`for_preset`).  Invalid values raise :class:`ValueError` naming the option; the
+    (:meth:`for_preset`).  Invalid values raise :class:`~spectral.biofilm.option_fields.
+    OptionError` (a :class:`ValueError`: the option, its value, what is allowed); the
     resolved values (the grid's and the preset's defaults applied) are in :attr:`resolved_M`,
     :attr:`resolved_scheme`, :attr:`resolved_dt`, :attr:`resolved_rtol`, :attr:`courant`, ...,
     and where each numerical default came from in :attr:`numerics_source`.
     """
 
-    grid: str = "front"
-    M: int | None = None
-    t_end: float | None = None
-    save_times: tuple[float, ...] | None = None
-    save_every: float | None = None
-    scheme: str | None = None
-    dt: float | Callable[[float], float] | None = None
-    graded: float | None = None
-    rtol: float | None = None
-    atol: float | None = None
-    error_fields: tuple[str, ...] | None = None
-    error_control: str = "step"
-    front_courant: float | None = None
-    dt_max: float | None = None
-    stress_rotation: str = "explicit"
-    stress_form: str | None = None
-    stress_rtol: float | None = None
-    stress_coefficients: str = "new"
-    stress_filter: float | None = None
-    subsystem: str = "full"
-    policy: AdaptationPolicy | None = None
-    transfer_history: bool = True
-    remap_schedule: tuple[tuple[float, float], ...] | None = None
-    mapping: Map | None = None
-    preset: str | None = None
+    grid: str = option("front", Flag(
+        "--grid", "front: a Chebyshev grid mapped to follow the biofilm front; single: one "
+        "plain Chebyshev grid", choices=GRIDS))
+    M: int | None = option(None, Flag(
+        "--n", "Chebyshev intervals (M + 1 nodes), >= 16 and enough to resolve the initial "
+        "interface (the Chebyshev tail of phi(y, 0) at most 1e-4: with the default w = 0.02, "
+        "about 80 on the front grid and 110 on the single grid; a smaller --n is refused with "
+        "the value needed)", default=f"the preset's on the front grid, else {GLOBAL_NUMERICS.M}",
+        parse=int, metavar="M"))
+    t_end: float | None = option(None, Flag("--t-end", "end time", default="the preset's",
+                                            parse=float))
+    save_times: tuple[float, ...] | None = option(None, Flag(
+        "--save-times", "snapshot times in [0, t_end]", default="t = 0 and t_end only",
+        parse=parse_times, metavar="T1,T2,...", group="save"))
+    save_every: float | None = option(None, Flag(
+        "--save-every", "a snapshot every DT", default="t = 0 and t_end only", parse=float,
+        metavar="DT", group="save"))
+    scheme: str | None = option(None, Flag(
+        "--scheme", "time stepper (biofilm run --list-schemes; on fig1 the Runge-Kutta and "
+        "Rosenbrock schemes took several times the CPU of sbdf2, none more accurately: "
+        "benchmarks/README.md, 'Full system: our default against solve_ivp')",
+        default=f"the preset's with adaptive steps on the front grid, else "
+        f"{GLOBAL_NUMERICS.scheme}", parse=str))
+    dt: float | Callable[[float], float] | None = option(None, Flag(
+        "--dt", "fixed step size (Python: also a callable t -> h on the front grid)",
+        default=f"adaptive steps on the front grid, {SINGLE_GRID_DT:g} on the single grid",
+        parse=float, group="step"))
+    graded: float | None = option(None, Flag(
+        "--graded", f"prescribed steps h = RATE t in [RATE/10, {H_MAX:g}] (front grid)",
+        default="adaptive steps, --rtol", parse=float, metavar="RATE", group="step"))
+    rtol: float | None = option(None, Flag(
+        "--rtol", "adaptive steps with this tolerance", default=f"on the front grid, error "
+        f"per step: the preset's rtol, else {GLOBAL_NUMERICS.rtol:g}; single grid: fixed dt "
+        f"{SINGLE_GRID_DT:g}", parse=float, group="step"))
+    atol: float | None = option(None, Flag(
+        "--atol", "absolute tolerance of adaptive steps", default="1e-3 rtol", parse=float))
+    error_fields: tuple[str, ...] | None = option(None, Flag(
+        "--error-fields", "fields whose local error steers adaptive steps (vx is "
+        "quasi-static)", default="phi,c for models 2 and 3, plus the stress for model 1",
+        parse=parse_names, metavar="F1,F2,..."))
+    error_control: str = option("step", Flag(
+        "--error-control", "adaptive steps hold the local error per step or per unit step "
+        "(scaled by t_end/h; on fig3/fig5 more accurate, on fig1 many more steps: "
+        "benchmarks/README.md, 'phi and c on fig1, fig3, fig5')", choices=ERROR_CONTROLS))
+    front_courant: float | None = option(None, Flag(
+        "--front-courant", "adaptive steps move the front by at most C node spacings (front "
+        "grid, full system; inf: no limit)", default=f"the preset's with the tau_n stress, "
+        f"else {GLOBAL_NUMERICS.front_courant:g}", parse=float, metavar="C"))
+    dt_max: float | None = option(None, programmatic=(
+        "the cap of adaptive steps; the default (H_MAX with the explicit stress rotation) is "
+        "the stability limit, a study changes it from Python"))
+    stress_rotation: str = option("explicit", Flag(
+        "--stress-rotation", "tau form: the shear part gdot G0 tau of the stress equations "
+        "explicit or implicit (no step limit from it, a smoother late-time stress; more CPU "
+        "per step, measured in docs/transient.md)", choices=STRESS_ROTATIONS))
+    stress_form: str | None = option(None, Flag(
+        "--stress-form", "the evolved stress: tau_n = phi tau in conservation form "
+        "(3.4)/(2.62), every stress term implicit, or tau, per unit biomass (4.3)/(4.6)",
+        default=f"{DEFAULT_STRESS_FORM}; docs/transient.md, 'Conservative stress'",
+        choices=STRESS_FORMS))
+    stress_rtol: float | None = option(None, Flag(
+        "--stress-rtol", "tolerance of the stress in adaptive steps, when it is in "
+        "--error-fields", default="--rtol", parse=float, metavar="RTOL"))
+    stress_coefficients: str = option("new", Flag(
+        "--stress-coefficients", "tau_n form: the coefficients of the stress equations "
+        "(transport, stretching, rotation, sources) from the phi, c, vx of the step itself "
+        "(new) or from the extrapolated state (extrapolated)", choices=STRESS_COEFFICIENTS))
+    stress_filter: float | None = option(None, Flag(
+        "--stress-filter", "tau_n form: the order of the exponential filter applied to the "
+        "stress after every step (0: off)", default=", ".join(
+            f"{v:g} on the {k} grid" for k, v in DEFAULT_STRESS_FILTER.items()),
+        parse=float, metavar="ORDER"))
+    subsystem: str = option("full", programmatic=(
+        "'phi_c' integrates the phi, c equations alone: a verification of the solver, not a "
+        "model"))
+    policy: AdaptationPolicy | None = option(None, programmatic=(
+        "an AdaptationPolicy object (Python: its fields as keywords of run())"))
+    transfer_history: bool = option(True, programmatic=(
+        "a study of the remap (keep the multistep history or restart it)"))
+    remap_schedule: tuple[tuple[float, float], ...] | None = option(None, programmatic=(
+        "the remaps of an earlier run, replayed (a study)"))
+    mapping: Map | None = option(None, programmatic="a map object (a fixed grid)")
+    preset: str | None = option(None, Flag(
+        "--preset", "the preset whose numerical defaults apply", parse=str,
+        declared_elsewhere=True))
 
     def __post_init__(self) -> None:
+        self._check_values()
+        if self.grid == "single":
+            self._check_single_grid()
+        self._resolve()
+
+    def _check_values(self) -> None:
+        """Each option on its own (and ``stress_rotation`` with the stress form); the lists
+        become tuples."""
         set_ = object.__setattr__
-        if self.grid not in GRIDS:
-            raise ValueError(f"grid = {self.grid!r} must be one of {', '.join(GRIDS)}")
+        _choice("grid", self.grid, GRIDS)
         if self.M is not None and (isinstance(self.M, bool)
                                    or not isinstance(self.M, (int, np.integer))
                                    or self.M < MIN_M):
-            raise ValueError(f"M = {self.M!r} must be an integer >= {MIN_M} (Chebyshev "
-                             f"intervals)")
+            raise OptionError("M", self.M, f"must be an integer >= {MIN_M} (Chebyshev "
+                              f"intervals)")
         if self.scheme is not None and not (isinstance(self.scheme, str) and self.scheme):
-            raise ValueError(f"scheme = {self.scheme!r} must be the name of a time stepper")
+            raise OptionError("scheme", self.scheme, "must be the name of a time stepper")
         if self.preset is not None and self.preset not in PRESETS:
-            raise ValueError(f"preset = {self.preset!r} unknown; choose one of "
-                             f"{', '.join(PRESETS)}")
+            raise OptionError("preset", self.preset, f"unknown; choose one of "
+                              f"{', '.join(PRESETS)}")
         if self.save_times is not None:
             set_(self, "save_times", tuple(float(t) for t in self.save_times))
         if self.remap_schedule is not None:
             set_(self, "remap_schedule", tuple((float(t), float(c))
                                                for t, c in self.remap_schedule))
         if self.error_fields is not None:
+            from spectral.biofilm.layout import FIELDS
+
             fields = tuple(self.error_fields)
             bad = [f for f in fields if f not in FIELDS]
             if bad or not fields:
-                raise ValueError(f"error_fields: unknown field {bad[0] if bad else '(none)'!r}; "
-                                 f"choose from {', '.join(FIELDS)}")
+                raise OptionError("error_fields", fields, f"{{error_fields}}: unknown field "
+                                  f"{bad[0] if bad else '(none)'!r}; choose from "
+                                  f"{', '.join(FIELDS)}", head=False)
             set_(self, "error_fields", fields)
         if self.t_end is not None and not (np.isfinite(self.t_end) and self.t_end > 0):
-            raise ValueError(f"t_end = {self.t_end!r} must be a positive number")
-        if self.stress_rotation not in ("explicit", "implicit"):
-            raise ValueError(f"stress_rotation must be 'explicit' or 'implicit', got "
-                             f"{self.stress_rotation!r}")
+            raise OptionError("t_end", self.t_end, "must be a positive number")
+        self._check_stress_options()
+        _choice("error_control", self.error_control, ERROR_CONTROLS)
+
+    def _check_stress_options(self) -> None:
+        """The stress options; ``stress_rotation`` (the ``tau`` form's) once, here."""
         if self.stress_form is not None and self.stress_form not in STRESS_FORMS:
-            raise ValueError(f"stress_form must be one of {', '.join(STRESS_FORMS)}, got "
-                             f"{self.stress_form!r}")
-        if self.stress_form == "tau_n" and self.stress_rotation != "explicit":
-            raise ValueError("stress_rotation applies to stress_form 'tau' only (give "
-                             "stress_form='tau'; with 'tau_n', the default of models 2 and 3, "
-                             "every stress term is implicit)")
+            raise OptionError("stress_form", self.stress_form, f"{{stress_form}} must be one "
+                              f"of {', '.join(STRESS_FORMS)}, got {self.stress_form!r}",
+                              head=False)
+        _choice("stress_rotation", self.stress_rotation, STRESS_ROTATIONS)
+        if (self.stress_form or DEFAULT_STRESS_FORM) == "tau_n" \
+                and self.stress_rotation != STRESS_ROTATIONS[0]:
+            raise OptionError("stress_rotation", self.stress_rotation, (
+                ": the place of the rotation is an option of the tau form; such options "
+                "apply to {stress_form} 'tau' only (give {stress_form='tau'}; with 'tau_n', "
+                "the default, every stress term is implicit)"))
         if self.stress_rtol is not None:
             _positive("stress_rtol", self.stress_rtol)
-        if self.stress_coefficients not in STRESS_COEFFICIENTS:
-            raise ValueError(f"stress_coefficients = {self.stress_coefficients!r} must be one "
-                             f"of {', '.join(STRESS_COEFFICIENTS)}")
+        _choice("stress_coefficients", self.stress_coefficients, STRESS_COEFFICIENTS)
         if self.stress_filter is not None:
             f = float(self.stress_filter)
             if not (np.isfinite(f) and (f == 0 or f >= 2)):
-                raise ValueError(f"stress_filter = {self.stress_filter!r} must be 0 (off) or "
-                                 f">= 2 (the order of the exponential filter)")
-        if self.error_control not in ("step", "unit-step"):
-            raise ValueError(f"error_control must be 'step' or 'unit-step', got "
-                             f"{self.error_control!r}")
-        if self.grid == "single":
-            self._check_single_grid()
+                raise OptionError("stress_filter", self.stress_filter, "must be 0 (off) or "
+                                  ">= 2 (the order of the exponential filter)")
+
+    def _resolve(self) -> None:
+        """The defaults that depend on the grid, the step control and the preset."""
+        set_ = object.__setattr__
         if self.policy is None and self.grid == "front":
+            from spectral.biofilm.front import AdaptationPolicy
+
             set_(self, "policy", AdaptationPolicy())
         dt = self._resolve_dt()
         set_(self, "resolved_dt", dt)
@@ -263,21 +353,23 @@ class RunOptions:
         if rtol is None:
             sources["rtol"] = "unused"
         if adaptive and not (rtol is not None and np.isfinite(rtol) and rtol > 0):
-            raise ValueError(f"adaptive steps (dt=None) need rtol > 0, got {rtol!r}")
+            raise OptionError("rtol", rtol, f"adaptive steps ({{no dt}}) need {{rtol}} > 0, "
+                              f"got {rtol!r}", head=False)
         if adaptive and not rtol < 1:
-            raise ValueError(f"rtol = {rtol!r} must be < 1 (a relative error per step)")
+            raise OptionError("rtol", rtol, "must be < 1 (a relative error per step)")
         atol = self.atol if self.atol is not None or rtol is None else 1e-3 * rtol
         if adaptive and not (np.isfinite(atol) and atol >= 0):
-            raise ValueError(f"atol = {atol!r} must be finite and >= 0")
+            raise OptionError("atol", atol, "must be finite and >= 0")
         set_(self, "resolved_rtol", rtol)
         set_(self, "resolved_atol", atol)
         if not adaptive:
             for name in ("front_courant", "error_fields", "dt_max"):
                 if getattr(self, name) is not None:
-                    raise ValueError(f"{name} needs adaptive steps (dt=None), got dt = {dt!r}")
+                    raise OptionError(name, getattr(self, name), f"{{{name}}} needs adaptive "
+                                      f"steps ({{no dt}}), got {{dt={dt!r}}}", head=False)
             if self.error_control != "step":
-                raise ValueError(f"error_control = {self.error_control!r} needs adaptive steps "
-                                 f"(dt=None), got dt = {dt!r}")
+                raise OptionError("error_control", self.error_control, f"needs adaptive steps "
+                                  f"({{no dt}}), got {{dt={dt!r}}}")
         if self.dt_max is None:  # the stability cap of the explicit stress rotation
             explicit = self.subsystem == "full" and self.stress_rotation == "explicit"
             h_cap = H_MAX if adaptive and explicit else np.inf
@@ -319,24 +411,26 @@ class RunOptions:
         if preset is None or preset == self.preset:
             return self
         if self.preset is not None:
-            raise ValueError(f"preset = {self.preset!r}: the options were made for preset "
-                             f"{self.preset!r}, the parameters are those of preset "
-                             f"{preset!r}")
+            raise OptionError("preset", self.preset, f": the options were made for preset "
+                              f"{self.preset!r}, the parameters are those of preset "
+                              f"{preset!r}")
         return self.replace(preset=preset)
 
     # ------------------------------------------------------------------ validation
     def _check_single_grid(self) -> None:
         for name in ("graded", "front_courant", "mapping", "remap_schedule", "policy"):
             if getattr(self, name) is not None:
-                raise ValueError(f"{name} needs the front grid (grid='front')")
+                raise OptionError(name, getattr(self, name), f"{{{name}}} needs the front "
+                                  f"grid ({{grid=front}})", head=False)
         if callable(self.dt):
-            raise ValueError("dt must be a number on the single grid (a callable step: use "
-                             "the front grid)")
+            raise OptionError("dt", self.dt, "{dt} must be a number on the single grid (a "
+                              "callable step: use the front grid)", head=False)
 
     def _resolve_dt(self) -> float | Callable[[float], float] | None:
         if self.graded is not None:
             if self.dt is not None or self.rtol is not None:
-                raise ValueError("give one of dt, graded, rtol")
+                raise OptionError("graded", self.graded, "give one of {dt}, {graded}, {rtol}",
+                                  head=False)
             return GradedStep.from_rate(self.graded)
         if self.dt is not None:
             if not callable(self.dt):
@@ -386,7 +480,8 @@ class RunOptions:
         """``t_end``, or the preset's end time of ``params``."""
         t_end = self.t_end if self.t_end is not None else getattr(params, "t_end", None)
         if t_end is None:
-            raise ValueError("t_end is required (no preset end time)")
+            raise OptionError("t_end", None, "{t_end} is required (no preset end time)",
+                              head=False)
         return float(t_end)
 
     @property
@@ -426,19 +521,21 @@ def save_schedule(
 ) -> np.ndarray:
     """The output times (always including 0 and ``t_end``), validated."""
     if not (np.isfinite(t_end) and t_end > 0):
-        raise ValueError(f"t_end = {t_end!r} must be a positive number")
+        raise OptionError("t_end", t_end, "must be a positive number")
     if save_times is not None and save_every is not None:
-        raise ValueError("give either save_times or save_every, not both")
+        raise OptionError("save_times", save_times, "give either {save_times} or "
+                          "{save_every}, not both", head=False)
     if save_every is not None:
         if not (np.isfinite(save_every) and save_every > 0):
-            raise ValueError(f"save_every = {save_every!r} must be > 0")
+            raise OptionError("save_every", save_every, "must be > 0")
         n = int(np.floor(t_end / save_every + 1e-9))
         times = save_every * np.arange(1, n + 1)
     elif save_times is not None:
         times = np.asarray(sorted(float(s) for s in save_times))
         bad = times[(times < 0) | (times > t_end) | ~np.isfinite(times)]
         if bad.size:
-            raise ValueError(f"save time {bad[0]:g} is outside [0, t_end = {t_end:g}]")
+            raise OptionError("save_times", float(bad[0]), f"is outside [0, {{t_end={t_end:g}}}]",
+                              shown=f"{bad[0]:g}")
     else:
         times = np.array([t_end])
     times = np.unique(np.concatenate([[0.0], np.minimum(times, t_end), [t_end]]))
