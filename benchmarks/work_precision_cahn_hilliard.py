@@ -110,19 +110,24 @@ def benchmark(M: int, T: float, quick: bool) -> tuple[list[Run], float]:
     cases: list[tuple[str, str, Callable[[], tuple[np.ndarray, int, int]]]] = []
     for r in rtols:
         cases += [
-            ("sbdf4 mixed", f"rtol={r:.0e}", ours(mixed, "sbdf4", rtol=r, atol=r)),
+            ("sbdf4 mixed", f"rtol={r:.0e}", ours(mixed, "sbdf4", rtol=r, atol=r,
+                                                   error_control="unit-step")),
             ("sbdf4 mixed, per-step ctrl", f"rtol={r:.0e}",
              ours(mixed, "sbdf4", rtol=r, atol=r, error_control="step")),
             ("sbdf4 mixed, reuse L", f"rtol={r:.0e}",
              ours(mixed, "sbdf4", rtol=r, atol=r, reuse_operator=True, error_control="step")),
-            ("sbdf3 mixed", f"rtol={r:.0e}", ours(mixed, "sbdf3", rtol=r, atol=r)),
-            ("sbdf4 u-form", f"rtol={r:.0e}", ours(u_form, "sbdf4", rtol=r, atol=r)),
+            ("sbdf3 mixed", f"rtol={r:.0e}", ours(mixed, "sbdf3", rtol=r, atol=r,
+                                                   error_control="unit-step")),
+            ("sbdf4 u-form", f"rtol={r:.0e}", ours(u_form, "sbdf4", rtol=r, atol=r,
+                                                   error_control="unit-step")),
             ("sbdf4 u-form, per-step ctrl", f"rtol={r:.0e}",
              ours(u_form, "sbdf4", rtol=r, atol=r, error_control="step")),
-            ("ark436 u-form", f"rtol={r:.0e}", ours(u_form, "ark436", rtol=r, atol=r)),
+            ("ark436 u-form", f"rtol={r:.0e}", ours(u_form, "ark436", rtol=r, atol=r,
+                                                   error_control="unit-step")),
             ("ark436 u-form, per-step ctrl", f"rtol={r:.0e}",
              ours(u_form, "ark436", rtol=r, atol=r, error_control="step")),
-            ("ark324 u-form", f"rtol={r:.0e}", ours(u_form, "ark324", rtol=r, atol=r)),
+            ("ark324 u-form", f"rtol={r:.0e}", ours(u_form, "ark324", rtol=r, atol=r,
+                                                   error_control="unit-step")),
         ]
     for N in (25, 50, 100, 200, 400, 800, 1600)[: 5 if quick else 7]:
         cases.append(("sbdf4 mixed, fixed dt", f"N={N}", ours(mixed, "sbdf4", dt=T / N)))

@@ -239,7 +239,7 @@ def test_adaptive_runs_follow_the_tolerance(cahn_hilliard: dict, name: str) -> N
     p, u0, T, ref = (cahn_hilliard[k] for k in ("problem", "u0", "T", "ref"))
     errors = []
     for tol in (1e-5, 1e-7, 1e-9) if name != "ros3p" else (1e-4, 1e-6, 1e-8):
-        r = integrate(p, u0, (0, T), name, rtol=tol, atol=tol)
+        r = integrate(p, u0, (0, T), name, rtol=tol, atol=tol, error_control="unit-step")
         errors.append(np.abs(r.X_final - ref).max())
         assert r.stats["jacobian_evaluations"] >= r.stats["steps"]
         assert r.stats["factorizations"] <= r.stats["steps"] + r.stats["rejected_steps"] + 4
@@ -254,7 +254,7 @@ def test_mass_is_conserved_to_rounding(name: str) -> None:
     rounding of the solves remains."""
     p = CahnHilliardProblem(ChebyshevGrid(32), kappa=1e-3, conserve=False)
     u0 = p.initial_condition()
-    r = integrate(p, u0, (0, 2.0), name, rtol=1e-8, atol=1e-8)
+    r = integrate(p, u0, (0, 2.0), name, rtol=1e-8, atol=1e-8, error_control="unit-step")
     assert r.stats["steps"] > 10
     assert abs(p.mass(r.X_final) - p.mass(u0)) < 1e-13
 
@@ -289,7 +289,8 @@ def test_a_structured_jacobian_is_factorised_by_itself(cahn_hilliard: dict) -> N
 
 def test_replace_problem_continues_without_history(cahn_hilliard: dict) -> None:
     p, u0 = cahn_hilliard["problem"], cahn_hilliard["u0"]
-    s = IMEXSolver(p, u0, 0.0, "rodas4", rtol=1e-7, atol=1e-7, t_bound=1.0)
+    s = IMEXSolver(p, u0, 0.0, "rodas4", rtol=1e-7, atol=1e-7, t_bound=1.0,
+                   error_control="unit-step")
     while s.t < 0.5:
         s.step()
     assert not s.replace_problem(CahnHilliardProblem(p.grid, kappa=p.kappa), s.X.copy())

@@ -261,7 +261,8 @@ def test_mixed_form_gives_the_same_solution(cahn_hilliard: dict) -> None:
 )
 def test_adaptive_error_within_tolerance(name: str, rtol: float, cahn_hilliard: dict) -> None:
     d = cahn_hilliard
-    r = integrate(d["problem"], d["u0"], (0, d["T"]), name, rtol=rtol, atol=rtol)
+    r = integrate(d["problem"], d["u0"], (0, d["T"]), name, rtol=rtol, atol=rtol,
+                  error_control="unit-step")
     err = np.abs(r.X_final - d["ref_rk"]).max()
     assert err < 10 * rtol
     assert err > 1e-4 * rtol  # not absurdly over-resolved either
@@ -273,7 +274,7 @@ def test_adaptive_error_within_tolerance_manufactured(
     name: str, manufactured: ManufacturedCahnHilliard
 ) -> None:
     p = manufactured
-    r = integrate(p, p.exact(0.0), (0, 1.0), name, rtol=1e-6, atol=1e-6)
+    r = integrate(p, p.exact(0.0), (0, 1.0), name, rtol=1e-6, atol=1e-6, error_control="unit-step")
     assert np.abs(r.X_final - p.exact(1.0)).max() < 1e-5
 
 
@@ -283,7 +284,8 @@ def test_adaptive_steps_grow_once_the_transient_has_decayed(name: str) -> None:
     g = ChebyshevGrid(24)
     p = CahnHilliardProblem(g, kappa=1e-2)
     u0 = p.initial_condition((0.1,)) + 0.02 * np.cos(12 * np.pi * g.y)
-    solver = IMEXSolver(p, u0, 0.0, name, rtol=1e-6, atol=1e-6, t_bound=5.0)
+    solver = IMEXSolver(p, u0, 0.0, name, rtol=1e-6, atol=1e-6, t_bound=5.0,
+                        error_control="unit-step")
     steps = []
     while solver.t < 5.0:
         steps.append(solver.step())
@@ -297,7 +299,7 @@ def test_lagged_operator_keeps_accuracy_with_few_assemblies(name: str, cahn_hill
     d = cahn_hilliard
     rtol = 1e-6
     r = integrate(d["problem"], d["u0"], (0, d["T"]), name, rtol=rtol, atol=rtol,
-                  reuse_operator=True)
+                  reuse_operator=True, error_control="unit-step")
     assert np.abs(r.X_final - d["ref_rk"]).max() < 10 * rtol
     assert r.stats["operator_assemblies"] < r.stats["steps"] / 5
     assert r.stats["factorizations"] < r.stats["steps"]
@@ -310,21 +312,24 @@ def test_lagged_operator_keeps_accuracy_with_few_assemblies(name: str, cahn_hill
 def test_max_norm_and_error_weights() -> None:
     """Excluded components do not steer the step; the max norm is stricter than the RMS."""
     p = ManufacturedCahnHilliard(ChebyshevGrid(12), kappa=1e-3)
-    base = integrate(p, p.exact(0.0), (0, 1.0), "sbdf3", rtol=1e-6)
-    maxn = integrate(p, p.exact(0.0), (0, 1.0), "sbdf3", rtol=1e-6, norm="max")
+    base = integrate(p, p.exact(0.0), (0, 1.0), "sbdf3", rtol=1e-6, error_control="unit-step")
+    maxn = integrate(p, p.exact(0.0), (0, 1.0), "sbdf3", rtol=1e-6, norm="max",
+                     error_control="unit-step")
     assert maxn.stats["steps"] >= base.stats["steps"]
     w = np.zeros(p.n)
     w[0] = 1.0  # only the wall value matters
-    few = integrate(p, p.exact(0.0), (0, 1.0), "sbdf3", rtol=1e-6, error_weights=w)
+    few = integrate(p, p.exact(0.0), (0, 1.0), "sbdf3", rtol=1e-6, error_weights=w,
+                    error_control="unit-step")
     assert few.stats["steps"] != base.stats["steps"]
     with pytest.raises(ValueError, match="error weights"):
-        integrate(p, p.exact(0.0), (0, 1.0), "sbdf3", error_weights=-w)
+        integrate(p, p.exact(0.0), (0, 1.0), "sbdf3", error_weights=-w, error_control="unit-step")
 
 
 def test_step_doubling_estimate_for_ars443() -> None:
     assert get_scheme("ars443").bh_E is None
     p = ManufacturedCahnHilliard(ChebyshevGrid(12), kappa=1e-3)
-    r = integrate(p, p.exact(0.0), (0, 1.0), "ars443", rtol=1e-6, atol=1e-6)
+    r = integrate(p, p.exact(0.0), (0, 1.0), "ars443", rtol=1e-6, atol=1e-6,
+                  error_control="unit-step")
     assert np.abs(r.X_final - p.exact(1.0)).max() < 1e-5
 
 
@@ -332,7 +337,7 @@ def test_step_doubling_estimate_for_ars443() -> None:
 def test_save_times_are_hit_exactly_and_steps_never_overshoot() -> None:
     p = ManufacturedCahnHilliard(ChebyshevGrid(12), kappa=1e-3)
     ts = [0.0, 0.1, 1 / 3, 0.7, 1.0]
-    for kw in ({"rtol": 1e-5}, {"dt": 0.03}):
+    for kw in ({"rtol": 1e-5, "error_control": "unit-step"}, {"dt": 0.03}):
         r = integrate(p, p.exact(0.0), (0, 1.0), "sbdf2", save_times=ts, **kw)
         np.testing.assert_array_equal(r.t, ts)
         assert r.t_final == 1.0 and r.status == "finished" and r.success
@@ -346,7 +351,7 @@ def test_save_times_are_hit_exactly_and_steps_never_overshoot() -> None:
 
 def test_statistics_are_reported() -> None:
     p = ManufacturedCahnHilliard(ChebyshevGrid(12), kappa=1e-3)
-    r = integrate(p, p.exact(0.0), (0, 1.0), "ark436", rtol=1e-6)
+    r = integrate(p, p.exact(0.0), (0, 1.0), "ark436", rtol=1e-6, error_control="unit-step")
     s = r.stats
     for key in ("steps", "rejected_steps", "factorizations", "rhs_evaluations", "wall_time"):
         assert key in s
@@ -466,21 +471,21 @@ def test_bad_arguments_raise_clear_errors() -> None:
     with pytest.raises(ValueError, match="dt must be a positive"):
         integrate(p, X0, (0, 1), "sbdf2", dt=-1e-3)
     with pytest.raises(ValueError, match="rtol must be a positive"):
-        integrate(p, X0, (0, 1), "sbdf2", rtol=0.0)
+        integrate(p, X0, (0, 1), "sbdf2", rtol=0.0, error_control="unit-step")
     with pytest.raises(ValueError, match="atol must be finite and >= 0"):
-        integrate(p, X0, (0, 1), "sbdf2", atol=-1.0)
+        integrate(p, X0, (0, 1), "sbdf2", atol=-1.0, error_control="unit-step")
     with pytest.raises(ValueError, match="t_span"):
-        integrate(p, X0, (1, 0), "sbdf2")
+        integrate(p, X0, (1, 0), "sbdf2", error_control="unit-step")
     with pytest.raises(ValueError, match="save_times"):
-        integrate(p, X0, (0, 1), "sbdf2", save_times=[2.0])
+        integrate(p, X0, (0, 1), "sbdf2", save_times=[2.0], error_control="unit-step")
     with pytest.raises(ValueError, match="mass_matrix.*length 5"):
-        integrate(p, np.zeros(5), (0, 1), "sbdf2")
+        integrate(p, np.zeros(5), (0, 1), "sbdf2", error_control="unit-step")
     with pytest.raises(ValueError, match="X0 contains non-finite"):
-        integrate(p, np.full(p.n, np.nan), (0, 1), "sbdf2")
+        integrate(p, np.full(p.n, np.nan), (0, 1), "sbdf2", error_control="unit-step")
     with pytest.raises(ValueError, match="unknown time-stepping scheme"):
-        integrate(p, X0, (0, 1), "euler")
+        integrate(p, X0, (0, 1), "euler", error_control="unit-step")
     with pytest.raises(TypeError, match="problem must implement mass_matrix"):
-        integrate(object(), X0, (0, 1), "sbdf2")  # type: ignore[arg-type]
+        integrate(object(), X0, (0, 1), "sbdf2", error_control="unit-step")  # type: ignore[arg-type]
 
 
 class SingularProblem(Problem):
@@ -519,7 +524,8 @@ class BlowUp(Problem):
 
 def test_step_size_underflow_raises_with_partial_result() -> None:
     with pytest.raises(StepSizeError, match="step size underflow") as info:
-        integrate(BlowUp(), np.ones(1), (0, 2.0), "ark324", rtol=1e-4, dt_min=1e-5)
+        integrate(BlowUp(), np.ones(1), (0, 2.0), "ark324", rtol=1e-4, dt_min=1e-5,
+                  error_control="unit-step")
     result = info.value.result
     assert result.status == "failed" and 0.9 < result.t_final < 1.0
 
@@ -564,7 +570,7 @@ def test_replace_problem_transfers_the_history_exactly(name: str, adaptive: bool
     grid = ChebyshevGrid(16)
     problem = CahnHilliardProblem(grid, kappa=1e-3)
     X0 = problem.initial_condition()
-    opts = {"rtol": 1e-5} if adaptive else {"dt": 0.01}
+    opts = {"rtol": 1e-5, "error_control": "unit-step"} if adaptive else {"dt": 0.01}
     a, b = (IMEXSolver(problem, X0, 0.0, name, t_bound=1.0, **opts) for _ in range(2))
     while a.t < 0.3:  # past the start-up ramp (the transfer skips the ramp)
         a.step()

@@ -29,7 +29,8 @@ def test_snapshots_at_requested_times_with_callback(problem: ManufacturedCahnHil
     written: list[tuple[float, np.ndarray]] = []
     times = [0.0, 0.125, 0.3, 0.9]
     snap = SnapshotTracker(times, callback=lambda t, X: written.append((t, X.copy())))
-    r = integrate(problem, problem.exact(0.0), (0, 1.0), "sbdf3", rtol=1e-5, trackers=[snap])
+    r = integrate(problem, problem.exact(0.0), (0, 1.0), "sbdf3", rtol=1e-5, trackers=[snap],
+                  error_control="unit-step")
     assert snap.times == times  # landed exactly on each time
     assert [t for t, _ in written] == times
     for (t, X), Xs in zip(written, snap.states, strict=True):
@@ -99,7 +100,8 @@ class Counting(Tracker):
 
 def test_custom_tracker_is_called_and_its_times_are_hit(problem: ManufacturedCahnHilliard) -> None:
     tr = Counting()
-    r = integrate(problem, problem.exact(0.0), (0, 1.0), "ark324", rtol=1e-5, trackers=[tr])
+    r = integrate(problem, problem.exact(0.0), (0, 1.0), "ark324", rtol=1e-5, trackers=[tr],
+                  error_control="unit-step")
     assert (tr.started, tr.finished) == (1, 1)
     assert tr.handled == r.stats["steps"]
     assert 0.37 in tr.seen

@@ -121,8 +121,8 @@ def our_cases(M: int, quick: bool) -> list[Case]:
     out = []
     for s in schemes:
         if get_scheme(s).has_error_estimate:
-            out += [Case("ours", f"{s} adaptive", f"rtol={r:.0e}", run(p, s, rtol=r, atol=r))
-                     for r in tols]
+            out += [Case("ours", f"{s} adaptive", f"rtol={r:.0e}",
+                         run(p, s, rtol=r, atol=r, error_control="unit-step")) for r in tols]
         out += [Case("ours", f"{s} fixed", f"n={n}", run(p, s, dt=T_END / n)) for n in steps]
         if s.startswith("sbdf"):
             out += [Case("ours", f"{s} fixed, S = f''(0.2)", f"n={n}",

@@ -28,9 +28,10 @@ from spectral.timestepping.registry import (
     get_scheme,
     register_scheme,
 )
-from spectral.timestepping.solver import IMEXSolver
+from spectral.timestepping.solver import ErrorControl, IMEXSolver, StepControl
 
 __all__ = [
+    "ErrorControl",
     "ErrorNorm",
     "IMEXSolver",
     "IntegrationError",
@@ -39,6 +40,7 @@ __all__ = [
     "Problem",
     "Scheme",
     "SingularSystemError",
+    "StepControl",
     "StepResult",
     "StepSizeError",
     "available_schemes",

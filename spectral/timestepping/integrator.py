@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike
 
 from spectral.timestepping.problem import Array, Problem
 from spectral.timestepping.registry import Scheme
-from spectral.timestepping.solver import IMEXSolver, StepSize
+from spectral.timestepping.solver import DEFAULT_SCHEME, IMEXSolver, StepSize
 from spectral.trackers import SnapshotTracker, StepInfo, Tracker
 
 
@@ -53,7 +53,7 @@ def integrate(
     problem: Problem,
     X0: ArrayLike,
     t_span: tuple[float, float],
-    scheme: str | type[Scheme] = "ark436",
+    scheme: str | type[Scheme] = DEFAULT_SCHEME,
     *,
     rtol: float = 1e-6,
     atol: float | ArrayLike = 1e-9,
@@ -66,8 +66,11 @@ def integrate(
 
     ``dt=None`` steps adaptively with ``rtol``/``atol``; a number (or a function ``t -> h``)
     prescribes the steps.  States are saved at ``save_times`` (default ``(t0, t1)``), which are
-    hit exactly.  Further keywords go to :class:`IMEXSolver` (``error_weights``, ``norm``,
-    ``first_step``, ``dt_min``, ``dt_max``, ``controller``).
+    hit exactly.  Further keywords go to :class:`IMEXSolver`: its groups ``step``
+    (:class:`~spectral.timestepping.solver.StepControl`) and ``error``
+    (:class:`~spectral.timestepping.solver.ErrorControl`), or their fields (``error_weights``,
+    ``norm``, ``error_control``, ``first_step``, ``dt_min``, ``dt_max``, ``controller``, ...);
+    the defaults are a biofilm run's (``sbdf2``, the error per step).
 
     If the run fails (step-size underflow, singular system, an exception from
     ``problem.check`` or a tracker) the exception propagates with the partial

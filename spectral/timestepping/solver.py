@@ -3,8 +3,10 @@ one accepted step, adaptively (error estimate + PI controller) or with prescribe
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -36,6 +38,95 @@ def _positive(name: str, value: Any) -> float:
     return v
 
 
+#: the defaults of :class:`IMEXSolver` and :func:`~spectral.timestepping.integrate`: those of a
+#: biofilm run (:class:`spectral.biofilm.options.RunOptions`; tests/test_solver_options.py
+#: holds them equal)
+DEFAULT_SCHEME = "sbdf2"
+ERROR_CONTROLS = ("step", "unit-step")
+
+
+@dataclass(frozen=True)
+class StepControl:
+    """How the steps are chosen.
+
+    ``dt``: ``None`` for adaptive steps; a positive number for fixed steps; or a function
+    ``t -> h`` prescribing a (variable) step sequence.  Fixed-step multistep schemes start
+    with the order-preserving ramp of :func:`~spectral.timestepping.multistep.startup_ramp`.
+    ``first_step``: initial step of an adaptive run (default: estimated, Hairer-Norsett-Wanner
+    I, sec. II.4, with the derivative taken from a tiny backward-Euler step).
+    ``dt_min``, ``dt_max``: bounds of the adaptive step; below ``dt_min`` a
+    :class:`StepSizeError` is raised (default ``dt_min = 1e-12 * time_scale``).
+    ``time_scale``: length of the run, used by the fixed-step start-up ramp, by error-per-unit-
+    step control and for the default ``dt_min``; default ``t_bound - t0`` (or 100 fixed steps,
+    or 100, without a ``t_bound``).
+    ``controller``: a :class:`PIController` (default ``PIController()``).
+    ``reuse_operator``: SBDF only, adaptive mode: keep an assembled and factorised ``L`` over
+    several steps, the difference to ``L(X*)`` explicit (order kept, eq. (4) of
+    :mod:`.multistep`).  ``L`` is refreshed after a rejection or when its share of the error
+    estimate exceeds 20 % of the tolerance; the step size is then only increased by factors
+    >= 1.25 (each change of ``h`` costs a factorisation).
+    """
+
+    dt: StepSize | None = None
+    first_step: float | None = None
+    dt_min: float | None = None
+    dt_max: float = np.inf
+    time_scale: float | None = None
+    controller: PIController | None = None
+    reuse_operator: bool = False
+
+
+@dataclass(frozen=True)
+class ErrorControl:
+    """How the local error of an adaptive step is measured.
+
+    ``rtol``, ``atol``: the tolerances; ``weights``: of the error norm (default: 1, with the
+    algebraic rows excluded); ``fieldwise``: groups of components (slices) whose error is
+    scaled by the group's largest magnitude instead of pointwise (:class:`.controller.
+    ErrorNorm`); ``norm``: ``"rms"`` or ``"max"`` (:mod:`.controller`).
+    ``per``: ``"step"`` (default): the usual error per step; ``"unit-step"``: the estimate is
+    divided by ``h / time_scale`` (error per unit step), so the *global* error follows the
+    tolerance (tolerance proportionality).  The lower-order start-up steps of multistep
+    schemes are always controlled per step, and the factor ``time_scale/h`` is capped at
+    :data:`UNIT_STEP_CAP` (steps shorter than ``time_scale/1000`` are controlled per step with
+    ``tol/1000``), which keeps the rounding noise of the estimate from being amplified without
+    bound.
+    """
+
+    rtol: float = 1e-6
+    atol: float | ArrayLike = 1e-9
+    weights: ArrayLike | None = None
+    fieldwise: Sequence[slice] = ()
+    norm: NormKind = "rms"
+    per: str = "step"
+
+    def __post_init__(self) -> None:
+        if self.per not in ERROR_CONTROLS:
+            raise ValueError(f"error_control must be 'unit-step' or 'step', got {self.per!r}")
+
+
+#: the keywords of :class:`IMEXSolver` and :func:`~spectral.timestepping.integrate` that
+#: fill :class:`ErrorControl` (keyword -> field); every other solver keyword but
+#: ``t_bound``, ``refine`` fills :class:`StepControl`
+ERROR_KEYWORDS = {"rtol": "rtol", "atol": "atol", "error_weights": "weights",
+                  "error_fieldwise": "fieldwise", "norm": "norm", "error_control": "per"}
+
+
+def solver_controls(step: StepControl | None = None, error: ErrorControl | None = None,
+                    **keywords: Any) -> tuple[StepControl, ErrorControl]:
+    """The step and error control from the groups and/or their fields as flat keywords
+    (``dt=0.1``, ``rtol=1e-3``, ``error_control="unit-step"``, ...: :data:`ERROR_KEYWORDS`,
+    the fields of :class:`StepControl`); a keyword overrides its group's field."""
+    err = {ERROR_KEYWORDS[k]: v for k, v in keywords.items() if k in ERROR_KEYWORDS}
+    stp = {k: v for k, v in keywords.items() if k not in ERROR_KEYWORDS}
+    unknown = sorted(set(stp) - set(StepControl.__dataclass_fields__))
+    if unknown:
+        raise TypeError(f"IMEXSolver() got an unexpected keyword argument {unknown[0]!r}")
+    step = dataclasses.replace(step or StepControl(), **stp)
+    error = dataclasses.replace(error or ErrorControl(), **err)
+    return step, error
+
+
 class IMEXSolver:
     """Integrate ``M dX/dt + L(X*) X = F(X, t)`` one step at a time.
 
@@ -43,38 +134,18 @@ class IMEXSolver:
     ----------
     problem : an object implementing :class:`~spectral.timestepping.problem.Problem`.
     X0, t0 : initial state and time.
-    scheme : registered name (see :func:`~spectral.timestepping.available_schemes`) or class.
-    dt : ``None`` for adaptive steps; a positive number for fixed steps; or a function
-        ``t -> h`` prescribing a (variable) step sequence.  Fixed-step multistep schemes start
-        with the order-preserving ramp of :func:`~spectral.timestepping.multistep.startup_ramp`.
-    rtol, atol : tolerances of the local error estimate (adaptive mode).
-    error_weights : weights of the error norm (default: 1, with the algebraic rows excluded).
-    error_fieldwise : groups of components (slices) whose error is scaled by the group's
-        largest magnitude instead of pointwise (:class:`.controller.ErrorNorm`).
-    norm : ``"rms"`` (default) or ``"max"``; see :mod:`.controller`.
-    first_step : initial step of an adaptive run (default: estimated, Hairer-Norsett-Wanner I,
-        sec. II.4, with the derivative taken from a tiny backward-Euler step).
-    dt_min, dt_max : bounds of the adaptive step; below ``dt_min`` a :class:`StepSizeError`
-        is raised (default ``dt_min = 1e-12 * time_scale``).
+    scheme : registered name (see :func:`~spectral.timestepping.available_schemes`) or class
+        (default :data:`DEFAULT_SCHEME`).
+    step : the :class:`StepControl` (``dt``, ``first_step``, ``dt_min``, ``dt_max``,
+        ``time_scale``, ``controller``, ``reuse_operator``).
+    error : the :class:`ErrorControl` (``rtol``, ``atol``, ``weights``, ``fieldwise``,
+        ``norm``, ``per``).
     t_bound : the solver never steps past this time.
-    time_scale : length of the run, used by the fixed-step start-up ramp, by error-per-unit-
-        step control and for the default ``dt_min``; default ``t_bound - t0`` (or 100 fixed
-        steps, or 100, without a ``t_bound``).
-    controller : a :class:`PIController` (default ``PIController()``).
-    reuse_operator : SBDF only, adaptive mode: keep an assembled and factorised ``L`` over
-        several steps, the difference to ``L(X*)`` explicit (order kept, eq. (4) of
-        :mod:`.multistep`).  ``L`` is refreshed after a rejection or when its share of the error
-        estimate exceeds 20 % of the tolerance; the step size is then only increased by
-        factors >= 1.25 (each change of ``h`` costs a factorisation).
     refine : one step of iterative refinement per implicit solve, with the residual from the
         problem's matrix-free ``apply_linear`` (default: on when the problem has it).
-    error_control : ``"unit-step"`` (default): the local error estimate is divided by
-        ``h / time_scale`` (error per unit step), so the *global* error follows the tolerance
-        (tolerance proportionality); ``"step"``: the usual error per step.  The lower-order
-        start-up steps of multistep schemes are always controlled per step, and the factor
-        ``time_scale/h`` is capped at :data:`UNIT_STEP_CAP` (steps shorter than
-        ``time_scale/1000`` are controlled per step with ``tol/1000``), which keeps the
-        rounding noise of the estimate from being amplified without bound.
+    **keywords : the fields of ``step`` and ``error`` as flat keywords (``dt=0.1``,
+        ``rtol=1e-3``, ``error_weights=...``, ``error_control="unit-step"``:
+        :func:`solver_controls`).
     """
 
     def __init__(
@@ -82,24 +153,18 @@ class IMEXSolver:
         problem: Problem,
         X0: ArrayLike,
         t0: float = 0.0,
-        scheme: str | type[Scheme] = "ark436",
+        scheme: str | type[Scheme] = DEFAULT_SCHEME,
         *,
-        dt: StepSize | None = None,
-        rtol: float = 1e-6,
-        atol: float | ArrayLike = 1e-9,
-        error_weights: ArrayLike | None = None,
-        error_fieldwise: Sequence[slice] = (),
-        norm: NormKind = "rms",
-        first_step: float | None = None,
-        dt_min: float | None = None,
-        dt_max: float = np.inf,
+        step: StepControl | None = None,
+        error: ErrorControl | None = None,
         t_bound: float = np.inf,
-        time_scale: float | None = None,
-        controller: PIController | None = None,
-        error_control: str = "unit-step",
-        reuse_operator: bool = False,
         refine: bool | None = None,
+        **keywords: Any,
     ) -> None:
+        step, error = solver_controls(step, error, **keywords)
+        self.step_control, self.error_control = step, error
+        dt, dt_min, dt_max, time_scale = step.dt, step.dt_min, step.dt_max, step.time_scale
+        first_step, reuse_operator = step.first_step, step.reuse_operator
         X = np.array(X0, dtype=float)
         if X.ndim != 1 or X.size == 0:
             raise ValueError(f"X0 must be a non-empty 1-D array, got shape {X.shape}")
@@ -139,17 +204,16 @@ class IMEXSolver:
         self.dt_min = (
             _positive("dt_min", dt_min) if dt_min is not None else 1e-12 * self.time_scale
         )
+        error_weights = error.weights
         if error_weights is None:
             error_weights = np.ones(X.size)
             error_weights[self.system.algebraic] = 0.0
             if not np.any(error_weights):
                 error_weights[:] = 1.0
-        self.error_norm = ErrorNorm(rtol, atol, X.size, error_weights, norm,
-                                    fieldwise=tuple(error_fieldwise))
-        self.controller = controller or PIController()
-        if error_control not in ("unit-step", "step"):
-            raise ValueError(f"error_control must be 'unit-step' or 'step', got {error_control!r}")
-        self.per_unit_step = error_control == "unit-step"
+        self.error_norm = ErrorNorm(error.rtol, error.atol, X.size, error_weights, error.norm,
+                                    fieldwise=tuple(error.fieldwise))
+        self.controller = step.controller or PIController()
+        self.per_unit_step = error.per == "unit-step"
         if reuse_operator:
             if not hasattr(self.scheme, "reuse_operator"):
                 raise ValueError(
