@@ -249,6 +249,7 @@ def _complex(text: str) -> complex:
 
 
 def cmd_eigs(args: argparse.Namespace) -> int:
+    # long: the checks of biofilm eigs in the order of its flags, then the call and its output
     import numpy as np
 
     from linear_stability.base_states import STATES

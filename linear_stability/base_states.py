@@ -379,6 +379,8 @@ def steady_profile(
     residual norm).  Returns ``phi``, ``mu0`` and diagnostics (iterations, residual, Chebyshev
     tail of ``phi``).
     """
+    # long: Newton's method with its initial guess and its damping in one place, as written in the
+    # docstring
     p = disc.params
     G1, G2, N, chi = (float(p[n]) for n in ("Gamma1", "Gamma2", "N", "chi"))
     y, D, D2 = disc.y, disc.D, disc.D2

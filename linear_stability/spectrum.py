@@ -519,6 +519,8 @@ def compute_spectrum(
     of the stress velocity and model 3's stress diffusion) where it is not (solvent, steady
     profiles with a dilute phase); the choice is ``info["regularisation"]``.
     """
+    # long: the steps of a spectrum in their order (discretisation, base state, matrices, solve,
+    # checks); the docstring is the reference of biofilm eigs
     spec = model_spec(model)
     if state not in STATES:
         raise ValueError(f"state = {state!r} is not one of {', '.join(STATES)}")

@@ -97,6 +97,7 @@ def plot_sweep(ds: Any, x: str, value: str, file: str | Path, y: str | None = No
     """Draw ``value`` over axis ``x`` (and ``y``) of a sweep (a Dataset or its directory)
     into ``file`` (PDF/PNG/SVG by extension), the other axes at the values ``sel``; the
     files written."""
+    # long: one figure, its data, axes and labels in the order they are drawn
     import numpy as np
 
     from figure_style import PALETTE, new_figure, save

@@ -398,6 +398,7 @@ def _equal(a: sp.Expr, b: sp.Expr) -> bool:
 
 @cache
 def _comparison() -> tuple[dict, ...]:
+    # long: a table, one row per branch of the paper's section 5 in its order
     k, phi0, c0 = S.k, S.phi0, S.c0
     rows: list[dict] = []
     br = {(m, st): branches(m, st) for m in (1, 2, 3) for st in STATES}

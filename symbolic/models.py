@@ -280,6 +280,8 @@ def model(
 
 @cache
 def _model(spec: ModelSpec, closure_modulus: str | None, regularised: bool) -> Model:
+    # long: the model's equations in the paper's order, one expression each; split, the parts
+    # would pass a dozen intermediate expressions
     F = field_functions()
     phi, c, vx = F["phi"], F["c"], F["vx"]
     G = fe.closure_modulus(closure_modulus)

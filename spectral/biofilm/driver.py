@@ -312,6 +312,9 @@ def run(
     before, the message says what it keeps) and :class:`RunInterrupted` (a
     :class:`KeyboardInterrupt`) on an interrupt (status ``interrupted``).
     """
+    # long: the run's steps in their order (options, schedule, grid, problem, initial data and its
+    # checks, file, integration), each a call; the docstring is the reference of the Python entry
+    # point
     opts = make_options(options, option_keywords, getattr(params, "preset", None))
     t_end = opts.end_time(params)
     if opts.dt is not None and not callable(opts.dt) and opts.dt > t_end:

@@ -5,8 +5,10 @@ nodes of ``y in [0, 1]`` (ascending; ``Q`` the growth integral).  The split foll
 docs/model.md section 8: every stiff term is in ``L``, with its coefficients evaluated at the
 extrapolated state ``X*`` supplied by the time stepper (order kept: ``L(X*) X - L(X) X =
 O(dt^k)`` for SBDF-k).  :class:`BiofilmProblem` holds the layout, the protected coefficients,
-the kinematics and the ``phi``, ``c``, ``vx`` equations; the stress slots and their equations
-belong to its stress form (:mod:`spectral.biofilm.stress`, chosen by ``stress_form``).
+the kinematics and the ``phi`` equation; the ``c`` and ``vx`` equations are its parts
+:mod:`spectral.biofilm.nutrient` and :mod:`spectral.biofilm.momentum` (base classes), its
+diagnostics :mod:`spectral.biofilm.diagnostics`; the stress slots and their equations belong
+to its stress form (:mod:`spectral.biofilm.stress`, chosen by ``stress_form``).
 
 * biomass (4.3)/(4.5): ``phi_t = d_y J + g_n`` with the flux
   ``J = Lambda [ -Gamma1 m phi_yyy + Gamma2 (phi h'') phi_y ] (+ Lambda m d_y C, model 1)``,
@@ -28,33 +30,51 @@ belong to its stress form (:mod:`spectral.biofilm.stress`, chosen by ``stress_fo
   (``"tau"``); both see the stress velocity ``ve_c = ve phi^2/(phi^2 + phi_v^2)`` (the
   cutoff of docs/model.md section 9).
 
-Equation -> method (``P`` = :class:`BiofilmProblem`; its ``stress_model`` is ``C`` =
-:class:`~spectral.biofilm.stress.conservative.ConservativeStress` in form ``tau_n``, ``T`` =
-:class:`~spectral.biofilm.stress.per_biomass.PerBiomassStress` in form ``tau``; ``Jac`` =
-:mod:`spectral.biofilm.jacobian`):
+Equation -> method (``P`` = :class:`BiofilmProblem`, with its parts ``Nu`` =
+:class:`~spectral.biofilm.nutrient.NutrientEquation`, ``Mo`` =
+:class:`~spectral.biofilm.momentum.MomentumEquation` and ``Dg`` =
+:class:`~spectral.biofilm.diagnostics.Diagnostics` (methods of ``P`` too); ``t`` =
+:mod:`spectral.biofilm.terms` (pointwise terms); its ``stress_model`` is ``C`` =
+:class:`~spectral.biofilm.stress.conservative.ConservativeStress` (module ``c``) in form
+``tau_n``, ``T`` = :class:`~spectral.biofilm.stress.per_biomass.PerBiomassStress` in form
+``tau``; ``Jac`` = :mod:`spectral.biofilm.jacobian`):
 
 ========================  ======================================================================
 equation                  method
 ========================  ======================================================================
-(4.4) free energy         ``P.free_energy``; ``b = phi h''`` in ``P.coefficients``
-(2.17) ``ve``, cutoff     ``P.kinematics`` (``J``, ``ve``, ``ve_c``, ``e``, ``gdot``)
-(3.3), (4.5) closure      ``P.kinematics`` (``C``); positivity:
-                          :func:`~spectral.biofilm.closure.check_closure`
-(4.3)/(4.5) biomass       ``P.flux_operator``, ``P.linear_operator``, ``P.apply_linear``,
-                          ``P.rhs`` (``g_n``, model 1's ``Lambda m d_y C``), ``P.growth_rate``
-(2.34) nutrient           ``P._consumption_rate``, ``P.linear_operator``, ``P.apply_linear``,
-                          ``P.rhs``
-(4.3), (6.8) momentum     ``P.momentum_operator``, ``P.momentum_force``, ``P.apply_linear``,
-                          ``P.project_explicit_stage``
+(4.4) free energy         ``Dg.free_energy``; ``t.free_energy_density``, ``t.mixing_energy``,
+                          ``t.dh``, ``t.d2h``; ``b = phi h''``: ``t.phi_d2h`` in
+                          ``P.coefficients``
+(2.17) ``ve``, cutoff     ``P.kinematics`` (``J``, ``ve``, ``ve_c``, ``e``, ``gdot``),
+                          ``P._implicit_state``; output: ``Dg.derived``
+(3.3), (4.5) closure      ``P.kinematics`` (``C``: ``t.closure_term``); positivity:
+                          :func:`~spectral.biofilm.closure.check_closure`,
+                          ``t.closure_determinant_factors``
+(4.3)/(4.5) biomass       ``P.coefficients`` (``m``), ``P.flux_operator``,
+                          ``P._flux_coefficients``, ``P.linear_operator``, ``P.apply_linear``,
+                          ``P.rhs`` (``g_n``: ``t.growth``; model 1's ``Lambda m d_y C``)
+mass budget of (4.3)      ``Dg.mass``, ``Dg.growth_rate``, ``P.enforce_invariants``
+(2.34) nutrient           ``Nu.nutrient_operator``, ``Nu._consumption_rate``,
+                          ``Nu.nutrient_product``, ``Nu.nutrient_force`` (``t.consumption``:
+                          its ``g_c``), via ``P.linear_operator``, ``P.apply_linear``, ``P.rhs``
+(4.3), (6.8) momentum     ``Mo.momentum_operator``, ``Mo.momentum_product``,
+                          ``Mo.momentum_force``, ``Mo.project_explicit_stage``; ``nu``:
+                          ``t.mixture_viscosity`` in ``P.coefficients``
 (4.7)-(4.17) walls        ``P.__init__`` (``Z``, ``DZ``, ``K``), ``P.algebraic_rows``,
-                          ``P.algebraic_rhs``
+                          ``P.algebraic_rhs``; the wall rows of every block
 (3.4), (2.62) ``tau_n``   ``C.linear_operator``, ``C.operator``, ``C.parts``,
-                          ``C.source_operators``, ``C.apply_linear``, ``C.rhs``, ``C.stress``
+                          ``C.velocity_coefficients``, ``C.source_operators``,
+                          ``C.apply_linear``, ``C.rhs``, ``C.stress`` (``c.reconstruction``,
+                          ``t.regularised_inverse``), ``c.coupling``, ``c.component_block``,
+                          ``c.coupled_block``; filter: ``C.filter``
 (4.3) ``tau``             ``T.linear_operator``, ``T.apply_linear``, ``T.rhs``
-(4.6) model 3             ``C.parts`` (flux ``phi d_y(r tau_n)``), ``T.drift_weight``
-``a phi tau_xy`` (4.3)    ``P.momentum_force`` with ``C.network_xy`` / ``T.network_xy``
+                          (``t.stress_source``, ``t.rotation_matrix``)
+(4.6) model 3             ``C.parts`` (flux ``phi d_y(r tau_n)``: ``c.diffusion_operator``),
+                          ``T.drift_weight``
+``a phi tau_xy`` (4.3)    ``Mo.momentum_force`` with ``C.network_xy`` / ``T.network_xy``
 ``df/dX`` of all          ``P.jacobian``: ``Jac._biomass_rows``, ``Jac._nutrient_rows``,
-                          ``Jac._momentum_rows``, ``C.jacobian_rows``, ``T.jacobian_rows``
+                          ``Jac._momentum_rows``, ``C.jacobian_rows``, ``T.jacobian_rows``,
+                          ``C.force_jacobian``, ``C.closure_chain`` (and ``T``'s)
 ========================  ======================================================================
 """
 
@@ -69,7 +89,10 @@ from numpy.typing import NDArray
 from spectral.biofilm import terms
 from spectral.biofilm.blocks import BlockDiagonalOperator
 from spectral.biofilm.closure import check_closure
+from spectral.biofilm.diagnostics import Diagnostics
 from spectral.biofilm.layout import ERROR_FIELDS, FIELDS, SUBSYSTEMS, StateLayout
+from spectral.biofilm.momentum import MomentumEquation
+from spectral.biofilm.nutrient import NutrientEquation
 from spectral.biofilm.safeguards import Safeguards, output_ve
 from spectral.biofilm.stress import (
     STRESS,
@@ -88,7 +111,8 @@ __all__ = ["ERROR_FIELDS", "FIELDS", "STRESS", "STRESS_COEFFICIENTS", "STRESS_FO
            "SUBSYSTEMS", "BiofilmProblem", "Safeguards", "output_ve"]
 
 
-class BiofilmProblem(StateLayout, Problem):
+class BiofilmProblem(StateLayout, NutrientEquation, MomentumEquation, Diagnostics,
+                     Problem):
     """Model ``model`` (1, 2, 3 or a :class:`~symbolic.models.ModelSpec`) on ``M + 1``
     Chebyshev nodes, in the stepper's form (``model``: the number, ``spec``: the switches).
 
@@ -208,12 +232,6 @@ class BiofilmProblem(StateLayout, Problem):
         p = self.params
         return -p["Lambda"] * p["Gamma1"] * coef["m"], p["Lambda"] * p["Gamma2"] * coef["b"]
 
-    def _consumption_rate(self, coef: dict[str, Array]) -> Array:
-        """``k_c = A phi / ((K_0 + c) (1 - phi))``: the implicit nutrient consumption of
-        (2.34)."""
-        p = self.params
-        return p["A"] * coef["phi_c"] / ((p["K_0"] + coef["c_pos"]) * coef["s"])
-
     def kinematics(self, X: Array) -> dict[str, Array]:
         """``J`` ((4.3)/(4.5)), ``ve = -Lambda d_y mu`` (2.17), the cut-off ``ve_c`` (docs/model.md
         section 9), ``gdot = d_y vx``, ``e = d_y ve_c`` and model 1's closure ``C`` ((3.3),
@@ -248,8 +266,9 @@ class BiofilmProblem(StateLayout, Problem):
 
     def _implicit_state(self, X_star: Array) -> tuple[dict[str, Array] | None,
                                                       dict[str, Array]]:
-        """The kinematics at ``X*`` if the stress form's blocks need them (full system), and
-        the coefficients."""
+        """The kinematics at ``X*`` (``ve_c`` of (2.17), ``gdot``, ``e`` for the stress
+        equations (3.4)/(4.3)) if the stress form's blocks need them (full system), and the
+        coefficients of the ``phi``, ``c``, ``vx`` blocks ((4.3)/(4.5), (2.34), (6.8))."""
         full = self.subsystem == "full"
         kin = self.kinematics(X_star) if full and self.stress_model.needs_kinematics else None
         return kin, kin["coef"] if kin is not None else self.coefficients(X_star)
@@ -267,21 +286,11 @@ class BiofilmProblem(StateLayout, Problem):
         1/Re_ps ~ 4e8 overdamps the elastic coupling, whose explicit rate is at most ``a Re_ps
         / (Lambda1 Re_n) << 1``).
         """
-        p = self.params
         if self.spec.closure:
             check_closure(self, X_star, t, where=" at the extrapolated state X* of a step")
         kin, coef = self._implicit_state(X_star)
         # biomass: phi_t = D Z J_op phi  ->  L = -D Z J_op
-        blocks = [self._minus_DZ @ self.flux_operator(coef)]
-        # nutrient: c_t = D_s/s D (s D c) - k_c c  ->  L = -D_s diag(1/s) D diag(s) D + diag(k_c)
-        s = coef["s"]
-        k_c = self._consumption_rate(coef)
-        Lc = (-p["D_s"] / s)[:, None] * (self.D @ (s[:, None] * self.D))
-        Lc.reshape(-1)[:: self.n + 1] += k_c
-        Lc[0, :] = self.D[0, :]  # c_y(0) = 0
-        Lc[-1, :] = 0.0
-        Lc[-1, -1] = 1.0  # c(1) = c_star
-        blocks.append(Lc)
+        blocks = [self._minus_DZ @ self.flux_operator(coef), self.nutrient_operator(coef)]
         if self.subsystem != "full":
             return BlockDiagonalOperator([*blocks, np.zeros(1)])  # Q' = int g_n: explicit
         blocks.append(self.momentum_operator(coef))
@@ -295,7 +304,6 @@ class BiofilmProblem(StateLayout, Problem):
         ``L(X_{n+1}) X_{n+1}`` of the SBDF error estimate, where it replaces an assembly (~20 %
         of an adaptive step at M = 128).  Equal to ``linear_operator(X_star) @ X`` to rounding
         (tested); unlike it, it does not check model 1's closure at ``X_star``."""
-        p = self.params
         D = self.D
         kin, coef = self._implicit_state(X_star)
         f = self.split(X)
@@ -303,64 +311,16 @@ class BiofilmProblem(StateLayout, Problem):
         phi = f["phi"]
         a_DK, a_D = self._flux_coefficients(coef)
         out["phi"] = self._minus_DZ @ (a_DK * (self.DK @ phi) + a_D * (D @ phi))
-        s_, c = coef["s"], f["c"]
-        Lc = (-p["D_s"] / s_) * (D @ (s_ * (D @ c))) + self._consumption_rate(coef) * c
-        Lc[0] = D[0] @ c
-        Lc[-1] = c[-1]
-        out["c"] = Lc
+        out["c"] = self.nutrient_product(coef, f["c"])
         if self.subsystem == "full":
-            v = f["vx"]
-            Lv = (-1.0 / p["rho"]) * (D @ (coef["nu"] * (D @ v)))
-            Lv[0], Lv[-1] = v[0], v[-1]
-            out["vx"] = Lv
+            out["vx"] = self.momentum_product(coef, f["vx"])
             self.stress_model.apply_linear(X_star, kin, coef, f, out)
         return self.join(out, Q=0.0)
 
-    def momentum_operator(self, coef: dict[str, Array]) -> Array:
-        """The ``vx`` block of ``L``: ``rho vx_t = d_y(nu d_y vx) + ...`` (4.3), so
-        ``L_v = -(1/rho) D diag(nu) D``, with the rows of ``vx(0) = 0``, ``vx(1) = v_shear``
-        (4.7)."""
-        Lv = (self.D * (-1.0 / self.params["rho"])) @ (coef["nu"][:, None] * self.D)
-        Lv[0, :] = 0.0
-        Lv[0, 0] = 1.0
-        Lv[-1, :] = 0.0
-        Lv[-1, -1] = 1.0
-        return Lv
-
-    def momentum_force(self, stress_xy: Array, coef: dict[str, Array]) -> Array:
-        """The ``vx`` rows of ``F``: the network force ``(a/rho) d_y(phi tau_xy)`` of (4.3),
-        (6.8), and the boundary values ``0``, ``v_shear`` on the boundary rows (4.7).
-        ``stress_xy``: the state's ``tau_xy`` slot (``phi tau_xy`` from it:
-        :meth:`~spectral.biofilm.stress.base.StressForm.network_xy`)."""
-        p = self.params
-        network = self.stress_model.network_xy(stress_xy, coef)
-        Fv = (p["a"] / p["rho"]) * (self.D @ network)
-        Fv[0] = 0.0
-        Fv[-1] = p["v_shear"]
-        return Fv
-
-    def project_explicit_stage(self, X: Array, t: float = 0.0) -> Array:
-        """``X`` with ``vx`` replaced by the quasi-static solution of its momentum balance
-        ((4.3), (6.8)), ``L_v(X) vx = F_v(X)`` (the time-stepper hook of
-        :mod:`spectral.timestepping.problem`, used on the explicit stages of ARK324/ARK436).
-
-        The momentum equation is a stiff relaxation: ``rho / nu`` is ~1e-13 in the biofilm
-        (``nu ~ phi / Re_ps``) and ~1e-3 in the solvent (``1/Re_s``), against stress and
-        biomass time scales of order 1, so ``vx`` follows the stress and the lid
-        instantaneously.  The explicit RK stages extrapolate it otherwise, unstably at any
-        step (measured: ARK436 blew up within ~7 steps on the full system at h = 1/16 ...
-        1/64; with this projection it converges at its order).  Full system only."""
-        if "vx" not in self.slices:
-            return X
-        coef = self.coefficients(X)
-        f = self.split(X)
-        out = np.array(X, dtype=float)
-        out[self.slices["vx"]] = np.linalg.solve(self.momentum_operator(coef),
-                                                 self.momentum_force(f["tau_xy"], coef))
-        return out
-
     def jacobian(self, X: Array, t: float = 0.0) -> Array:
-        """The exact ``df/dX`` of ``f = F(X) - L(X) X`` (the time-stepper hook, dense):
+        """The exact ``df/dX`` of ``f = F(X) - L(X) X`` (the time-stepper hook, dense) of every
+        equation: biomass (4.3)/(4.5), nutrient (2.34), momentum (4.3), (6.8), the stress
+        (3.4)/(2.62) or (4.3)/(4.6):
         :func:`spectral.biofilm.jacobian.jacobian`, where the derivation, the non-smooth points
         and the block structure are documented (the rows of every equation; the stress rows:
         :meth:`~spectral.biofilm.stress.base.StressForm.jacobian_rows`)."""
@@ -395,31 +355,11 @@ class BiofilmProblem(StateLayout, Problem):
             # the closure part of the flux, Lambda m d_y C, explicit (its J part is in kin["J"])
             F_phi += self.DZ @ (p["Lambda"] * coef["m"] * (self.D @ kin["C"]))
         out["phi"] = F_phi
-        Fc = (f["c"] * g_n - kin["J"] * (self.D @ f["c"])) / coef["s"]
-        Fc[0] = 0.0
-        Fc[-1] = p["c_star"]
-        out["c"] = Fc
+        out["c"] = self.nutrient_force(f["c"], g_n, kin["J"], coef)
         if self.subsystem == "full":
             out["vx"] = self.momentum_force(f["tau_xy"], coef)
             self.stress_model.rhs(f, kin, out)
         return self.join(out, Q=float(self.weights @ g_n))
-
-    # ----------------------------------------------------------------------------------------
-    # diagnostics
-    # ----------------------------------------------------------------------------------------
-
-    def derived(self, X: Array) -> dict[str, Array]:
-        """Fields written next to the state: ``ve`` of (2.17) (masked, NaN, where ``phi <
-        phi_v``: :func:`output_ve`), the stress-kinematics ``ve_c``, the flux ``J`` of
-        (4.3)/(4.5), the per-biomass stress ``tau_*`` (:meth:`stress`) and ``phi_tau_*``
-        (:meth:`network_stress`, (3.4))."""
-        kin = self.kinematics(X)
-        ve = output_ve(kin["ve"], X[self.slices["phi"]], self.safeguards.phi_v)
-        out = {"ve": ve, "ve_c": kin["ve_c"], "J": kin["J"]}
-        if self.subsystem == "full":
-            out.update(self.stress(X))
-            out.update({f"phi_{k}": v for k, v in self.network_stress(X).items()})
-        return out
 
     def enforce_invariants(self, X: Array, X_ref: Array) -> Array:
         """After every step: the stress filter, then, with ``conserve_mass``, the mass budget.
@@ -446,29 +386,8 @@ class BiofilmProblem(StateLayout, Problem):
 
     @property
     def filters_stress(self) -> bool:
-        """Whether :meth:`enforce_invariants` filters the stress: the full system, when its
-        stress form filters (:attr:`~spectral.biofilm.stress.base.StressForm.filters`: the
-        ``tau_n`` form with ``stress_filter_order > 0``)."""
+        """Whether :meth:`enforce_invariants` filters the stress ((3.4)'s slots): the full
+        system, when its stress form filters
+        (:attr:`~spectral.biofilm.stress.base.StressForm.filters`: the ``tau_n`` form with
+        ``stress_filter_order > 0``)."""
         return self.subsystem == "full" and self.stress_model.filters
-
-    def mass(self, X: Array) -> float:
-        """Total biomass ``int phi dy`` (Clenshaw-Curtis; (4.3)/(4.5) change it only by
-        growth)."""
-        return float(self.weights @ X[self.slices["phi"]])
-
-    def growth_rate(self, X: Array) -> float:
-        """``int g_n dy``: the source of the mass budget ``d/dt int phi = int g_n`` (the
-        growth of (4.3)/(4.5))."""
-        p = self.params
-        phi_c = np.clip(X[self.slices["phi"]], 0.0, 1.0)
-        c = np.maximum(X[self.slices["c"]], 0.0)
-        return float(self.weights @ terms.growth(phi_c, c, p["mu_r"], p["K_c"]))
-
-    def free_energy(self, X: Array) -> float:
-        """``int f dy`` with ``f`` of (4.4); ``phi`` clipped into [0, 1) inside ``h``."""
-        p = self.params
-        phi = X[self.slices["phi"]]
-        phi_c = np.clip(phi, 0.0, 1.0 - self.safeguards.solvent_floor)
-        f = terms.free_energy_density(phi_c, self.D @ phi, p["Gamma1"], p["Gamma2"], p["N"],
-                                      p["chi"])
-        return float(self.weights @ f)

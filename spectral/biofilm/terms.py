@@ -34,7 +34,9 @@ def free_energy_density(phi: Array, phi_y: Array, Gamma1: float, Gamma2: float, 
 
 
 def dh(phi: Array, N: float, chi: float) -> Array:
-    """``h'(phi) = (ln phi + 1)/N - ln(1 - phi) - 1 + chi (1 - 2 phi)``, for ``0 < phi < 1``."""
+    """``h'(phi) = (ln phi + 1)/N - ln(1 - phi) - 1 + chi (1 - 2 phi)``, for ``0 < phi < 1``:
+    the derivative of the mixing energy ``h`` of (4.4), the bulk part of the chemical
+    potential of (3.3)."""
     return (np.log(phi) + 1.0) / N - np.log1p(-phi) - 1.0 + chi * (1.0 - 2.0 * phi)
 
 
@@ -44,16 +46,19 @@ def d2h(phi: Array, N: float, chi: float) -> Array:
 
 
 def phi_d2h(phi: Array, N: float, chi: float) -> Array:
-    """``phi h''(phi) = 1/N + phi/(1 - phi) - 2 chi phi``: regular at ``phi = 0``.
+    """``phi h''(phi) = 1/N + phi/(1 - phi) - 2 chi phi`` (``h`` of (4.4)): regular at
+    ``phi = 0``.
 
-    This is the coefficient of the bulk part of the flux, ``Lambda Gamma2 phi h'' phi_y``;
+    This is the coefficient of the bulk part of the flux of (4.3)/(4.5),
+    ``Lambda Gamma2 phi h'' phi_y``;
     at ``phi -> 0`` it leaves the linear diffusion ``Lambda Gamma2 phi_y / N`` (docs/model.md s. 3).
     """
     return 1.0 / N + phi / (1.0 - phi) - 2.0 * chi * phi
 
 
 def regularised_inverse(phi: NDArray, phi_v: float) -> NDArray:
-    """The regularised ``1/phi`` of the stress equations, ``phi/(phi^2 + phi_v^2)``
+    """The regularised ``1/phi`` of the stress equations (``tau = tau_n/phi`` of (3.4), the
+    ``Lambda3/phi_n`` of (4.6)), ``phi/(phi^2 + phi_v^2)``
     (:func:`symbolic.kinematics.regularised_inverse`, the one definition; docs/model.md s. 9).
 
     For ``phi_v = 0``: ``1/phi`` where ``Re phi > 0`` and 0 elsewhere (the model as printed
@@ -129,7 +134,8 @@ def rotation_matrix(a: float) -> Array:
 def closure_determinant_factors(
     tau_xx: Array, tau_xy: Array, tau_yy: Array, tau_zz: Array, G: float
 ) -> tuple[Array, Array, Array]:
-    """Leading principal minors of ``tau + G I`` (with ``tau_xz = tau_yz = 0``).
+    """Leading principal minors of ``tau + G I`` (with ``tau_xz = tau_yz = 0``): model 1's
+    closure ``ln det(tau + G I)`` of (3.3), (4.5) exists only where all three are positive.
 
     ``tau + G I`` is positive definite iff all three are positive; then
     ``det(tau + G I) = (tau_zz + G) [(tau_xx + G)(tau_yy + G) - tau_xy^2]``.

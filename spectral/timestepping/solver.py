@@ -204,25 +204,10 @@ class IMEXSolver:
         self.dt_min = (
             _positive("dt_min", dt_min) if dt_min is not None else 1e-12 * self.time_scale
         )
-        error_weights = error.weights
-        if error_weights is None:
-            error_weights = np.ones(X.size)
-            error_weights[self.system.algebraic] = 0.0
-            if not np.any(error_weights):
-                error_weights[:] = 1.0
-        self.error_norm = ErrorNorm(error.rtol, error.atol, X.size, error_weights, error.norm,
-                                    fieldwise=tuple(error.fieldwise))
+        self.error_norm = self._error_norm(error, X.size)
         self.controller = step.controller or PIController()
         self.per_unit_step = error.per == "unit-step"
-        if reuse_operator:
-            if not hasattr(self.scheme, "reuse_operator"):
-                raise ValueError(
-                    f"reuse_operator is available for the SBDF schemes, not {cls.name!r}"
-                )
-            if not self.adaptive:
-                raise ValueError("reuse_operator needs adaptive steps (its error is estimated)")
-            self.scheme.reuse_operator = True
-        self.reuse_operator = bool(reuse_operator) and not self.system.constant
+        self._set_reuse(reuse_operator, cls.name)
         self._h = _positive("first_step", first_step) if first_step is not None else None
         self._enforce = (problem.enforce_invariants if problem.implements("enforce_invariants")
                          else None)
@@ -233,6 +218,29 @@ class IMEXSolver:
         self.last_dt = np.nan
         self.wall_time = 0.0
         self.scheme.start(self.t, self.X)
+
+    def _error_norm(self, error: ErrorControl, n: int) -> ErrorNorm:
+        """The norm of :class:`ErrorControl` (default weights: 1, the algebraic rows 0)."""
+        weights = error.weights
+        if weights is None:
+            weights = np.ones(n)
+            weights[self.system.algebraic] = 0.0
+            if not np.any(weights):
+                weights[:] = 1.0
+        return ErrorNorm(error.rtol, error.atol, n, weights, error.norm,
+                         fieldwise=tuple(error.fieldwise))
+
+    def _set_reuse(self, reuse_operator: bool, name: str) -> None:
+        """:attr:`StepControl.reuse_operator`: SBDF with adaptive steps only."""
+        if reuse_operator:
+            if not hasattr(self.scheme, "reuse_operator"):
+                raise ValueError(
+                    f"reuse_operator is available for the SBDF schemes, not {name!r}"
+                )
+            if not self.adaptive:
+                raise ValueError("reuse_operator needs adaptive steps (its error is estimated)")
+            self.scheme.reuse_operator = True
+        self.reuse_operator = bool(reuse_operator) and not self.system.constant
 
     # ------------------------------------------------------------------ public
     @property

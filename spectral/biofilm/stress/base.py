@@ -87,11 +87,12 @@ class StressForm(ABC):
 
     @abstractmethod
     def stress(self, f: dict[str, Array]) -> dict[str, Array]:
-        """The per-biomass stress ``tau_ij`` of the state."""
+        """The per-biomass stress ``tau_ij`` of (4.3) of the state (``tau_n/phi`` of (3.4)
+        in form ``tau_n``)."""
 
     @abstractmethod
     def network_stress(self, f: dict[str, Array]) -> dict[str, Array]:
-        """``phi tau_ij`` of the state (the paper's plotted stress)."""
+        """``phi tau_ij`` of the state (``tau_n`` of (3.4), the paper's plotted stress)."""
 
     @abstractmethod
     def network_xy(self, slot_xy: Array, coef: dict[str, Array]) -> Array:
@@ -109,7 +110,8 @@ class StressForm(ABC):
     @abstractmethod
     def linear_operator(self, X_star: Array, kin: dict[str, Array] | None,
                         coef: dict[str, Array], blocks: list[Array], t: float = 0.0) -> Any:
-        """``L(X*)`` of the full system: the stress blocks and their couplings added to the
+        """``L(X*)`` of the full system: the stress blocks ((3.4)/(2.62) or (4.3)/(4.6)) and
+        their couplings added to the
         problem's ``blocks`` (``phi``, ``c``, ``vx``) and the growth integral's zero block;
         an operator of :mod:`spectral.biofilm.blocks`."""
 
@@ -117,27 +119,31 @@ class StressForm(ABC):
     def apply_linear(self, X_star: Array, kin: dict[str, Array] | None,
                      coef: dict[str, Array], f: dict[str, Array], out: dict[str, Array]
                      ) -> None:
-        """The stress rows of ``L(X*) X`` into ``out`` (``f``: the fields of ``X``)."""
+        """The stress rows ((3.4)/(2.62) or (4.3)/(4.6)) of ``L(X*) X`` into ``out`` (``f``:
+        the fields of ``X``)."""
 
     @abstractmethod
     def rhs(self, f: dict[str, Array], kin: dict[str, Array], out: dict[str, Array]) -> None:
-        """The stress rows of ``F(X)`` into ``out`` (``kin`` at ``X``)."""
+        """The stress rows ((3.4)/(2.62) or (4.3)/(4.6)) of ``F(X)`` into ``out`` (``kin`` at
+        ``X``)."""
 
     # the Jacobian (spectral.biofilm.jacobian) --------------------------------------------
 
     @abstractmethod
     def jacobian_rows(self, st: JacobianState, out: JacobianBlocks) -> None:
-        """The stress rows of ``df/dX`` of ``f = F(X) - L(X) X`` into ``out``."""
+        """The stress rows ((3.4)/(2.62) or (4.3)/(4.6)) of ``df/dX`` of ``f = F(X) - L(X) X``
+        into ``out``."""
 
     @abstractmethod
     def force_jacobian(self, st: JacobianState, scale: Array) -> dict[str, Array]:
         """``d/d(col)`` of ``scale phi tau_xy`` (``scale = (a/rho) D``): the blocks of the
-        elastic force in the ``vx`` rows, by column field."""
+        elastic force of (4.3), (6.8) in the ``vx`` rows, by column field."""
 
     @abstractmethod
     def closure_chain(self, f: dict[str, Array], dC: dict[str, Array]
                       ) -> tuple[Array, dict[str, Array]]:
-        """Model 1's ``(dC/dphi, dC/d(slot))``, pointwise, from ``dC/dtau`` (the derivative
+        """Model 1's ``(dC/dphi, dC/d(slot))`` of the closure (3.3), (4.5), pointwise, from
+        ``dC/dtau`` (the derivative
         by the per-biomass stress of :meth:`stress`)."""
 
     # after a step, output -----------------------------------------------------------------

@@ -133,7 +133,8 @@ def component_block(D: Array, DZ: Array, ve_c: Array, e: Array, rate: Array,
 
 
 def coupled_block(B: Array, P: Array) -> Array:
-    """``I_3 (x) B - P`` on ``(tau_xx, tau_xy, tau_yy)`` stacked: the ``3n x 3n`` block of ``L``."""
+    """``I_3 (x) B - P`` on ``(tau_xx, tau_xy, tau_yy)`` stacked: the ``3n x 3n`` block of ``L``
+    of (3.4)/(2.62) (transport ``B``, rotation and stretching ``P``)."""
     n = B.shape[0]
     L3 = np.zeros((3 * n, 3 * n))
     idx = np.arange(n)
@@ -146,8 +147,8 @@ def coupled_block(B: Array, P: Array) -> Array:
 
 
 def apply_coupled(B: Array, P: Array, x: Array) -> Array:
-    """``(I_3 (x) B - P) x`` (:func:`coupled_block`'s matrix, not assembled), for ``x`` of
-    ``3n`` rows (a vector or a matrix of columns)."""
+    """``(I_3 (x) B - P) x`` (:func:`coupled_block`'s matrix of (3.4)/(2.62), not assembled),
+    for ``x`` of ``3n`` rows (a vector or a matrix of columns)."""
     n = B.shape[0]
     parts = [x[c * n:(c + 1) * n] for c in range(3)]
     out = [B @ xc for xc in parts]
@@ -218,7 +219,8 @@ class CoupledFactorization:
 
 def apply_component(D: Array, DZ: Array, ve_c: Array, e: Array, rate: Array,
                     diffusion: Diffusion | None, tau: Array) -> Array:
-    """``B tau`` without assembling ``B`` (:func:`component_block`)."""
+    """``B tau`` without assembling ``B`` (:func:`component_block`: transport, relaxation
+    and model 3's diffusion of (3.4)/(2.62))."""
     out = ve_c * (D @ tau) + (e + rate) * tau
     if diffusion is not None:
         kappa, q, r = diffusion
@@ -227,7 +229,7 @@ def apply_component(D: Array, DZ: Array, ve_c: Array, e: Array, rate: Array,
 
 
 def apply_coupling(P: Array, taus: list[Array]) -> list[Array]:
-    """``(P tau)_c = sum_d P[c, d] tau_d``."""
+    """``(P tau)_c = sum_d P[c, d] tau_d``: the rotation and stretching of (3.4)."""
     return [sum(P[c, d] * taus[d] for d in range(3)) for c in range(3)]
 
 

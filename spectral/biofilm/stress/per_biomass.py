@@ -131,7 +131,8 @@ class PerBiomassStress(StressForm):
         return (pb.D @ phi) * terms.regularised_inverse(phi, pb.safeguards.phi_v) * pb.Z
 
     def _gdot(self, X_star: Array, kin: dict[str, Array] | None) -> Array:
-        """``gdot = d_y vx`` at ``X*`` (from ``kin`` if there)."""
+        """``gdot = d_y vx`` at ``X*`` (from ``kin`` if there): the shear rate of the
+        rotation and stretching of (4.3)."""
         pb = self.problem
         return kin["gdot"] if kin is not None else pb.D @ X_star[pb.slices["vx"]]
 
