@@ -75,9 +75,12 @@ def run(model: int, preset: str | None = None, *, overrides: Mapping[str, Any] |
 
 
 def _options_doc() -> str:
-    """The options of :func:`run`: the fields of ``RunOptions``, with their defaults."""
+    """The options of :func:`run`: the fields of ``RunOptions``, with their defaults and what
+    they do (the help of their flag, from the field's metadata; or why Python only)."""
     import dataclasses
+    import textwrap
 
+    from spectral.biofilm.option_fields import help_text
     from spectral.biofilm.options import RunOptions
 
     rows = []
@@ -87,7 +90,12 @@ def _options_doc() -> str:
         default = (f.default if f.default is not dataclasses.MISSING else
                    f.default_factory() if f.default_factory is not dataclasses.MISSING
                    else "required")
+        flag = f.metadata.get("flag")
+        what = (f"{help_text(flag, default)}; ``{flag.flag}``" if flag is not None
+                else f"Python only: {f.metadata.get('programmatic', '')}")
         rows.append(f"    ``{f.name}`` = ``{default!r}``")
+        rows += textwrap.wrap(what, width=88, initial_indent=" " * 8,
+                              subsequent_indent=" " * 8)
     return "\n".join(rows)
 
 

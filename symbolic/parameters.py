@@ -40,6 +40,7 @@ __all__ = [
     "ParameterError",
     "Parameters",
     "Preset",
+    "as_parameters",
     "closure_modulus_of",
     "closure_modulus_value",
     "make_parameters",
@@ -485,25 +486,28 @@ def closure_modulus_value(params: Mapping[str, Any]) -> float:
     )
 
 
-def closure_modulus_of(params: Mapping[str, Any]) -> float:
-    """The closure modulus ``G`` of any parameter mapping, NaN where it is undefined (as
-    :attr:`Parameters.G`).
-
-    The one conversion at the boundary of the solvers (the linear-stability operators, the
-    normal-mode matrix, the sheared state, :class:`~spectral.biofilm.problem.BiofilmProblem`):
-    a :class:`Parameters` gives its ``G``; a plain mapping (e.g. ``dict(make_parameters(
-    "fig6"))``, which keeps ``closure_modulus``) gives :func:`closure_modulus_value` of its own
-    ``closure_modulus``, the default (the paper's ``Gamma2/N``) where it has none.  Before
-    this helper a plain mapping always got ``Gamma2/N`` (16.73 instead of 434.78 on fig6).
-    """
+def as_parameters(params: Mapping[str, Any]) -> Parameters:
+    """``params`` as a :class:`Parameters`: itself if it is one; a plain mapping (e.g.
+    ``dict(make_parameters("fig6"))``, or the few values a test needs) holds exactly its own
+    values, nothing derived again or checked (``sources`` ``"given"``, no preset), with the
+    default ``closure_modulus`` (the paper's ``Gamma2/N``) where it has none.  The one
+    conversion, at the public boundary of the solvers (:func:`spectral.biofilm.driver.run`,
+    :class:`~spectral.biofilm.problem.BiofilmProblem`)."""
     if isinstance(params, Parameters):
-        return params.G
+        return params
     data = dict(params)
     data.setdefault("closure_modulus", NUMERICAL["closure_modulus"].default)
-    try:
-        return closure_modulus_value(data)
-    except ParameterError:
-        return math.nan
+    return Parameters(data=data, sources={k: "given" for k in data})
+
+
+def closure_modulus_of(params: Mapping[str, Any]) -> float:
+    """The closure modulus ``G`` of any parameter mapping, NaN where it is undefined:
+    :attr:`Parameters.G` of :func:`as_parameters` ``(params)`` (a plain mapping gives the
+    modulus of its own ``closure_modulus``, the default ``Gamma2/N`` where it has none; before
+    this helper a plain mapping always got ``Gamma2/N``, 16.73 instead of 434.78 on fig6).
+    For the solvers that take a mapping (the linear-stability operators, the normal-mode
+    matrix, the sheared state)."""
+    return as_parameters(params).G
 
 
 # ---------------------------------------------------------------------------------------------

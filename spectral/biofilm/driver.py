@@ -67,6 +67,7 @@ from spectral.chebyshev import ChebyshevGrid
 from spectral.mapped_grid import MappedGrid
 from spectral.timestepping import integrate
 from spectral.timestepping.exceptions import IntegrationError
+from symbolic.parameters import Parameters, as_parameters
 
 #: Variables written per snapshot (docs/model.md names; ``ve_c`` is what the stress equation
 #: sees).
@@ -151,7 +152,7 @@ def _grid(opts: RunOptions, params: Any, profiles) -> tuple[MappedGrid | None, f
             "mapped Chebyshev-Gauss-Lobatto (SinhMap) following the biofilm front" + suffix)
 
 
-def run_attributes(model: int, params: Any, problem: BiofilmProblem, opts: RunOptions, *,
+def run_attributes(model: int, params: Parameters, problem: BiofilmProblem, opts: RunOptions, *,
                    grid: str, t_end: float, initial_data: str, initial_tail: float,
                    command_line: str | None) -> dict[str, Any]:
     """The metadata every run records: parameters, model, grid, options, safeguards, initial
@@ -165,7 +166,7 @@ def run_attributes(model: int, params: Any, problem: BiofilmProblem, opts: RunOp
     attrs.update(stress)
     attrs.update(t_end=t_end, initial_data=initial_data, initial_tail_phi=initial_tail,
                  version=version(), command_line=command_line or " ".join(sys.argv),
-                 notes=" | ".join(getattr(params, "notes", ())),
+                 notes=" | ".join(params.notes),
                  created=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
     attrs.update(global_attrs(str(attrs["model_name"]), attrs["version"],
                               attrs["command_line"], attrs["created"]))
@@ -281,7 +282,7 @@ def _output_path(out: Path | None) -> Iterator[Path]:
 
 def run(
     model: int,
-    params: Any,
+    params: Mapping[str, Any],
     options: RunOptions | None = None,
     *,
     out: str | Path | None = None,
@@ -295,6 +296,8 @@ def run(
 ) -> xr.Dataset:
     """Integrate model ``model`` from the initial data to ``t_end``; return the snapshots.
 
+    ``params``: a :class:`~symbolic.parameters.Parameters` (a plain mapping becomes one, with
+    its own values: :func:`~symbolic.parameters.as_parameters`).
     ``options`` (a :class:`~spectral.biofilm.options.RunOptions`) or its fields as keywords
     (``M=96, grid="single", rtol=1e-3, ...``; fields of
     :class:`~spectral.biofilm.front.AdaptationPolicy` such as ``width`` build the policy).
@@ -315,7 +318,8 @@ def run(
     # long: the run's steps in their order (options, schedule, grid, problem, initial data and its
     # checks, file, integration), each a call; the docstring is the reference of the Python entry
     # point
-    opts = make_options(options, option_keywords, getattr(params, "preset", None))
+    params = as_parameters(params)  # (a plain mapping: its own values, nothing derived)
+    opts = make_options(options, option_keywords, params.preset)
     t_end = opts.end_time(params)
     if opts.dt is not None and not callable(opts.dt) and opts.dt > t_end:
         # a larger step would be cut to t_end while the file records dt: refused, not altered

@@ -1,7 +1,11 @@
 """The options of a transient run, validated once: :class:`RunOptions`.
 
-``biofilm run`` fills a :class:`RunOptions` one flag to one field; the Python entry point
-(:func:`spectral.biofilm.driver.run`) takes the same fields as keywords.  The defaults that
+Each field declares its command-line flag (help, choices, parser, the default as shown) in
+its metadata, or why it has none (:mod:`spectral.biofilm.option_fields`): ``biofilm run``
+builds its parser from them and fills a :class:`RunOptions` one flag to one field; the Python
+entry point (:func:`spectral.biofilm.driver.run`) takes the same fields as keywords.  A bad
+value raises :class:`~spectral.biofilm.option_fields.OptionError` (field, value, what is
+allowed), which the command line renders with the flags.  The defaults that
 depend on the grid live here, not in the command line: the front-following grid steps
 adaptively (:data:`DEFAULT_RTOL`, error per step, the front step limit
 :data:`FRONT_COURANT`, the cap :data:`H_MAX`), the single grid takes the fixed step

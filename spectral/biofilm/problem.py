@@ -103,7 +103,7 @@ from spectral.biofilm.stress import (
 )
 from spectral.timestepping.problem import Problem
 from symbolic.models import ModelSpec, check_parameters, model_spec
-from symbolic.parameters import closure_modulus_of
+from symbolic.parameters import as_parameters
 
 Array = NDArray[np.float64]
 
@@ -163,7 +163,9 @@ class BiofilmProblem(StateLayout, NutrientEquation, MomentumEquation, Diagnostic
             raise ValueError("subsystem 'phi_c' exists for models 2 and 3 only (model 1 couples "
                              "phi to tau through the closure)")
         self.set_layout(M, subsystem, grid, error_fields, stress_weight)
-        self.params = params
+        #: the parameters, a :class:`~symbolic.parameters.Parameters` (a plain mapping
+        #: becomes one here: :func:`~symbolic.parameters.as_parameters`)
+        self.params = params = as_parameters(params)
         self.stress_form = stress_form
         #: the stress form: the stress slots' equations (:mod:`spectral.biofilm.stress`)
         self.stress_model: StressForm = make_stress_form(
@@ -186,9 +188,8 @@ class BiofilmProblem(StateLayout, NutrientEquation, MomentumEquation, Diagnostic
         self.K = self.DZ @ D
         self.DK = D @ self.K
         self._minus_DZ = -self.DZ
-        #: model 1's closure modulus (a plain mapping's own ``closure_modulus``, as a
-        #: :class:`~symbolic.parameters.Parameters`'s)
-        self.G = closure_modulus_of(params)
+        #: model 1's closure modulus (of the parameters' own ``closure_modulus``)
+        self.G = params.G
 
     def stress(self, X: Array) -> dict[str, Array]:
         """The per-biomass stress ``tau_ij`` of (4.3) at the state (its stress form's
