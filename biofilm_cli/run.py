@@ -1,5 +1,8 @@
-"""``biofilm run``: argument parsing for the transient solver; the flags fill a
-:class:`~spectral.biofilm.options.RunOptions` one to one, the driver is
+"""``biofilm run``: argument parsing for the transient solver.  The flags of the run options
+are built from the metadata of the :class:`~spectral.biofilm.options.RunOptions` fields
+(:func:`add_run_options`: flag, help with the default, choices, parser) and fill them one to
+one; a bad value is the options' :class:`~spectral.biofilm.option_fields.OptionError`,
+rendered with the flags (:func:`flag_name`).  The driver is
 :func:`spectral.biofilm.driver.run`."""
 
 from __future__ import annotations
