@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import pickle
 import re
 
 import pytest
@@ -133,6 +134,9 @@ def test_a_bad_option_is_one_structured_error(kwargs, python: str, cli: str) -> 
     assert isinstance(err, ValueError) and err.field in kwargs
     assert err.value == kwargs[err.field] or err.field == "rtol"
     assert str(err).startswith(python) and err.render(flag_name).startswith(cli)
+    back = pickle.loads(pickle.dumps(err))  # (a sweep worker's error reaches the client)
+    assert (back.field, back.value, str(back)) == (err.field, err.value, str(err))
+    assert back.render(flag_name) == err.render(flag_name)
 
 
 @pytest.mark.parametrize("name", sorted(n for n in RUN_FLAGS if "_" in n))

@@ -44,6 +44,9 @@ class OptionError(ValueError):
         self.shown = repr(value) if shown is None else shown
         super().__init__(self.render())
 
+    def __reduce__(self) -> tuple[Any, ...]:  # pickled by value (e.g. from a sweep worker)
+        return (_option_error, (self.field, self.value, self.allowed, self.shown, self.head))
+
     def render(self, flag: Callable[[str], str] | None = None) -> str:
         """The message with every option named by ``flag(name)`` (the command line's flag;
         ``None``: the Python names)."""
@@ -64,6 +67,10 @@ class OptionError(ValueError):
             return text
         sep = "" if text[:1] in (":", ";", ",") else " "
         return f"{assigned(self.field, self.shown)}{sep}{text}"
+
+
+def _option_error(field: str, value: Any, allowed: str, shown: str, head: bool) -> OptionError:
+    return OptionError(field, value, allowed, shown=shown, head=head)
 
 
 @dataclass(frozen=True)
