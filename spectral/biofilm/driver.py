@@ -39,6 +39,7 @@ from spectral.biofilm.cf import global_attrs
 from spectral.biofilm.front import AdaptationPolicy, Landing, detect_front
 from spectral.biofilm.initial import Profile, initial_state
 from spectral.biofilm.monitors import RunStoppedError, check_state, distinct
+from spectral.biofilm.option_fields import OptionError
 from spectral.biofilm.options import (
     RunOptions,
     default_error_fields,
@@ -66,6 +67,7 @@ from spectral.chebyshev import ChebyshevGrid
 from spectral.mapped_grid import MappedGrid
 from spectral.timestepping import integrate
 from spectral.timestepping.exceptions import IntegrationError
+from symbolic.parameters import Parameters, as_parameters
 
 #: Variables written per snapshot (docs/model.md names; ``ve_c`` is what the stress equation
 #: sees).
@@ -150,7 +152,7 @@ def _grid(opts: RunOptions, params: Any, profiles) -> tuple[MappedGrid | None, f
             "mapped Chebyshev-Gauss-Lobatto (SinhMap) following the biofilm front" + suffix)
 
 
-def run_attributes(model: int, params: Any, problem: BiofilmProblem, opts: RunOptions, *,
+def run_attributes(model: int, params: Parameters, problem: BiofilmProblem, opts: RunOptions, *,
                    grid: str, t_end: float, initial_data: str, initial_tail: float,
                    command_line: str | None) -> dict[str, Any]:
     """The metadata every run records: parameters, model, grid, options, safeguards, initial
@@ -164,7 +166,7 @@ def run_attributes(model: int, params: Any, problem: BiofilmProblem, opts: RunOp
     attrs.update(stress)
     attrs.update(t_end=t_end, initial_data=initial_data, initial_tail_phi=initial_tail,
                  version=version(), command_line=command_line or " ".join(sys.argv),
-                 notes=" | ".join(getattr(params, "notes", ())),
+                 notes=" | ".join(params.notes),
                  created=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
     attrs.update(global_attrs(str(attrs["model_name"]), attrs["version"],
                               attrs["command_line"], attrs["created"]))
@@ -224,20 +226,20 @@ def smallest_resolving_M(opts: RunOptions, params: Any, profiles=None,
 
 
 def _too_small_message(opts: RunOptions, params: Any, profiles, tail0: float) -> str:
-    """Why ``opts.resolved_M`` cannot hold the initial data, what sets the limit (the
-    interface width ``w`` and the grid) and the ``M`` that would (the
-    minimum 16 of the options is not the real one)."""
+    """The :class:`OptionError` text after ``M = ...``: why ``opts.resolved_M`` cannot hold
+    the initial data, what sets the limit (the interface width ``w`` and the grid) and the
+    ``M`` that would (the minimum 16 of the options is not the real one)."""
     tail_s, limit_s = distinct(tail0, INITIAL_TAIL_LIMIT)
     what = ("the given initial phi" if "phi" in (profiles or {}) else
             f"the initial interface width w = {params['w']:g}")
     grid = ("the front grid (Chebyshev nodes mapped around the front)" if opts.grid == "front"
             else "the single grid (plain Chebyshev nodes)")
     M_min = smallest_resolving_M(opts, params, profiles)
-    need = (f"M = {M_min} and above resolve it here" if M_min is not None
-            else f"none up to M = {RESOLVING_M_MAX} resolves it here")
-    return (f"M = {opts.resolved_M} is too small for {what} on {grid}: the Chebyshev tail of "
-            f"phi(y, 0) is {tail_s} > {limit_s}; the interface width and the grid set how "
-            f"many intervals it needs: {need}; increase M or w")
+    need = (f"{{M={M_min}}} and above resolve it here" if M_min is not None
+            else f"none up to {{M={RESOLVING_M_MAX}}} resolves it here")
+    return (f"is too small for {what} on {grid}: the Chebyshev tail of phi(y, 0) is {tail_s} "
+            f"> {limit_s}; the interface width and the grid set how many intervals it needs: "
+            f"{need}; increase {{M}} or w")
 
 
 #: the initial ``phi`` below this somewhere is a contact line (a biofilm front on bare
@@ -280,7 +282,7 @@ def _output_path(out: Path | None) -> Iterator[Path]:
 
 def run(
     model: int,
-    params: Any,
+    params: Mapping[str, Any],
     options: RunOptions | None = None,
     *,
     out: str | Path | None = None,
@@ -294,6 +296,8 @@ def run(
 ) -> xr.Dataset:
     """Integrate model ``model`` from the initial data to ``t_end``; return the snapshots.
 
+    ``params``: a :class:`~symbolic.parameters.Parameters` (a plain mapping becomes one, with
+    its own values: :func:`~symbolic.parameters.as_parameters`).
     ``options`` (a :class:`~spectral.biofilm.options.RunOptions`) or its fields as keywords
     (``M=96, grid="single", rtol=1e-3, ...``; fields of
     :class:`~spectral.biofilm.front.AdaptationPolicy` such as ``width`` build the policy).
@@ -311,12 +315,17 @@ def run(
     before, the message says what it keeps) and :class:`RunInterrupted` (a
     :class:`KeyboardInterrupt`) on an interrupt (status ``interrupted``).
     """
-    opts = make_options(options, option_keywords, getattr(params, "preset", None))
+    # long: the run's steps in their order (options, schedule, grid, problem, initial data and its
+    # checks, file, integration), each a call; the docstring is the reference of the Python entry
+    # point
+    params = as_parameters(params)  # (a plain mapping: its own values, nothing derived)
+    opts = make_options(options, option_keywords, params.preset)
     t_end = opts.end_time(params)
     if opts.dt is not None and not callable(opts.dt) and opts.dt > t_end:
         # a larger step would be cut to t_end while the file records dt: refused, not altered
         dt_s, t_s = distinct(float(opts.dt), t_end)
-        raise ValueError(f"dt = {dt_s} is larger than t_end = {t_s}; give dt <= t_end")
+        raise OptionError("dt", opts.dt, f"is larger than {{t_end={t_s}}}; give {{dt}} <= "
+                          "{t_end}", shown=dt_s)
     times = save_schedule(t_end, opts.save_times, opts.save_every)
     out = check_writable(out, overwrite) if out is not None else None
     grid, center, grid_desc = _grid(opts, params, profiles)
@@ -344,7 +353,8 @@ def run(
             fields0[name] = fields0["phi"] * fields0[name]
     tail0 = problem.grid.tail(fields0["phi"])
     if tail0 > INITIAL_TAIL_LIMIT:
-        raise ValueError(_too_small_message(opts, params, profiles, tail0))
+        raise OptionError("M", opts.resolved_M, _too_small_message(opts, params, profiles,
+                                                                     tail0))
     _check_cutoff(safeguards, opts, fields0["phi"])
     X0 = problem.join(fields0)
     attrs = run_attributes(model, params, problem, opts, grid=grid_desc, t_end=t_end,
