@@ -199,3 +199,40 @@ def test_model_3_does_not_collapse_at_fixed_Lambda3(viscous_runs):
     d = [_difference(r[(2, L1)], r[(3, L1)], "phi_tau_xy") for L1 in L1s]
     assert abs(_slope(L1s, d)) < 0.2, d
     assert min(d) > 1e-3
+
+
+_G_FIXED = 435.0  # fig9's consistent modulus, held fixed: Re_n = 1/(a G Lambda1)
+
+
+@pytest.fixture(scope="module", params=[
+    pytest.param(_L1S_FAST, id="fast"),
+    pytest.param(_L1S_SLOW, id="three", marks=pytest.mark.slow)])
+def modulus_runs(request):
+    """As :func:`_final_states`, with the modulus ``G`` fixed instead of ``Re_n``."""
+    from spectral.biofilm.driver import run
+
+    out = {}
+    for L1 in request.param:
+        p = make_parameters("fig3", overrides={
+            "Lambda1": L1, "Re_n": 1.0 / (0.92 * _G_FIXED * L1), "closure_modulus": "consistent"})
+        for m in (1, 2, 3):
+            ds = run(m, p, M=128, grid="single", t_end=0.5, dt=0.01)
+            assert ds.attrs["status"] == "completed"
+            out[(m, L1)] = ds.isel(t=-1)
+    return request.param, out
+
+
+def test_at_fixed_modulus_the_three_models_collapse(modulus_runs):
+    """Fixed modulus (:func:`symbolic.limits.viscous_expansion` ``"modulus"``): the network
+    stress itself is ``O(Lambda1)`` (order 1 in ``max |phi tau_xy|``), model 1's closure is
+    ``O(Lambda1^2)`` (order 2 in ``max |phi_1 - phi_2|``) and model 3's diffusion enters at
+    ``O(Lambda1^2)`` in the stress (order > 1.3 in ``max |(phi tau_xy)_2 - (phi tau_xy)_3|``,
+    approaching 2: 1.5, 1.7 between the three values)."""
+    L1s, r = modulus_runs
+    size = [float(np.max(np.abs(r[(2, L1)].phi * r[(2, L1)].tau_xy))) for L1 in L1s]
+    assert _slope(L1s, size) == pytest.approx(1.0, abs=0.1), size
+    d12 = [_difference(r[(1, L1)], r[(2, L1)], "phi") for L1 in L1s]
+    assert d12[-1] > 1e-13
+    assert _slope(L1s, d12) == pytest.approx(2.0, abs=0.15), d12
+    d23 = [_difference(r[(2, L1)], r[(3, L1)], "phi_tau_xy") for L1 in L1s]
+    assert _slope(L1s, d23) > 1.3, d23
