@@ -28,6 +28,8 @@ import numpy as np
 #: the initial-data axes of the sweep (the other axis is ``model``)
 AXES = ("phi_b", "y_i", "w")
 N_HEIGHTS = 2001
+#: a common time at which every pair is compared as well (model 1 may stop later)
+T_EARLY = 20.0
 
 
 def pair_facts(file1: str | Path, file2: str | Path) -> dict[str, Any]:
@@ -40,13 +42,17 @@ def pair_facts(file1: str | Path, file2: str | Path) -> dict[str, Any]:
     t1, t2 = d1.t.values, d2.t.values
     common = [t for t in t1 if np.any(np.abs(t2 - t) <= 1e-9 * max(1.0, t))]
     tc = float(max(common))
-    k1 = int(np.argmin(np.abs(t1 - tc)))
-    k2 = int(np.argmin(np.abs(t2 - tc)))
     y = uniform_grid(N_HEIGHTS)
-    p1 = on_heights(d1, k1, y, ("phi",))["phi"]
-    p2 = on_heights(d2, k2, y, ("phi",))["phi"]
-    diff = np.abs(p1 - p2)
+
+    def difference(t: float) -> np.ndarray:
+        k1, k2 = int(np.argmin(np.abs(t1 - t))), int(np.argmin(np.abs(t2 - t)))
+        return np.abs(on_heights(d1, k1, y, ("phi",))["phi"]
+                      - on_heights(d2, k2, y, ("phi",))["phi"])
+
+    diff = difference(tc)
     j = int(np.argmax(diff))
+    early = (float(np.max(difference(T_EARLY))) if any(abs(t - T_EARLY) < 1e-9 for t in common)
+             else math.nan)
     end = d2.sizes["t"] - 1
     status = str(d1.attrs.get("status", ""))
     stop = float(d1.t.values[-1]) if status != "completed" else math.nan
@@ -58,7 +64,7 @@ def pair_facts(file1: str | Path, file2: str | Path) -> dict[str, Any]:
     a = d2.attrs
     return {**{k: float(a[f"param_{k}"]) for k in (*AXES, "phi_v")}, "M": int(a["M"]),
             "t_end": float(d2.t.values[-1]), "t_common": tc,
-            "dphi_12": float(diff[j]), "y_dphi_12": float(y[j]),
+            "dphi_12": float(diff[j]), "y_dphi_12": float(y[j]), "dphi_12_early": early,
             "model1_status": "completed" if status == "completed" else "stopped",
             "model1_stop": stop,
             "y_half": interface(y, on_heights(d2, end, y, ("phi",))["phi"])["y_half"],
@@ -86,15 +92,16 @@ def collect(sweep_dir: str | Path) -> list[dict[str, Any]]:
 
 def table(rows: Sequence[dict[str, Any]], extra: Sequence[tuple[str, dict[str, Any]]] = ()) -> str:
     """The Markdown table of the rows (and of the extra comparisons, labelled)."""
-    head = ("| case | `phi_b` | `y_i` | `w` | `phi_v` | M | `max abs(phi_1 - phi_2)` | at t "
-            "| at y | model 1 | `y_half` (model 2) | `y_front` (model 2) |")
-    lines = [head, "|" + "---|" * 12]
+    head = ("| case | `phi_b` | `y_i` | `w` | `phi_v` | M | `max abs(phi_1 - phi_2)` at "
+            f"t = {T_EARLY:g} | at the last common t | t | at y | model 1 | `y_half` (model 2) "
+            "| `y_front` (model 2) |")
+    lines = [head, "|" + "---|" * 13]
 
     def line(label: str, f: dict[str, Any], pb: Any, yi: Any, w: Any) -> str:
         st = ("completed" if f["model1_status"] == "completed"
               else f"stopped at t = {f['model1_stop']:.3g}")
         return (f"| {label} | {pb:g} | {yi:g} | {w:g} | {f['phi_v']:g} | {f['M']} | "
-                f"{f['dphi_12']:.2e} | {f['t_common']:g} | "
+                f"{f['dphi_12_early']:.2e} | {f['dphi_12']:.2e} | {f['t_common']:g} | "
                 f"{f['y_dphi_12']:.3f} | {st} | {f['y_half']:.4f} | {f['y_front']:.4f} |")
 
     for r in sorted(rows, key=lambda r: tuple(r[a] for a in AXES)):
