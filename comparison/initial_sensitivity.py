@@ -28,6 +28,8 @@ import numpy as np
 #: the initial-data axes of the sweep (the other axis is ``model``)
 AXES = ("phi_b", "y_i", "w")
 N_HEIGHTS = 2001
+#: the paper's ``max |phi_1 - phi_2|`` on fig1 at t = 200 (its fig. 2: "in the order of 1e-5")
+PAPER_DPHI_12 = 1e-5
 #: a common time at which every pair is compared as well (model 1 may stop later)
 T_EARLY = 20.0
 
@@ -133,6 +135,7 @@ def figure(rows: Sequence[dict[str, Any]], file: str | Path) -> list[Path]:
                 ax1.annotate(f"stop t={r['model1_stop']:.3g}", (r["phi_b"], r["dphi_12"]),
                              fontsize=5, xytext=(2, 2), textcoords="offset points")
             ax2.plot(r["phi_b"], r["y_front"], "o", ms=3, color=col)
+    ax1.axhline(PAPER_DPHI_12, color="0.4", ls=":", lw=0.8, label="paper (fig. 2)")
     ax1.set_yscale("log")
     ax1.set_xlabel(r"initial biofilm level $\phi_b$")
     ax1.set_ylabel(r"$\max_y |\phi_1 - \phi_2|$ at the end")
@@ -160,7 +163,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         ap.error(f"sweep_dir: no finished compare point in {args.sweep_dir}")
     extra = []
     for item in args.extra:
-        label, sep, paths = item.partition("=")
+        label, sep, paths = item.rpartition("=")
         pair = paths.split(",")
         if not sep or len(pair) != 2:
             ap.error(f"--extra must be LABEL=MODEL1.nc,MODEL2.nc, got {item!r}")
