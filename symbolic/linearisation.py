@@ -52,6 +52,7 @@ __all__ = [
     "amplitude",
     "base_state",
     "excess_velocity_at_zero_biomass",
+    "forward_derivative",
     "linear_part",
     "linearise",
     "modes",
@@ -220,6 +221,15 @@ def _forward(
             raise ArithmeticError(f"the residual is singular at the base state, at {expr}")
     memo[expr] = out
     return out
+
+
+def forward_derivative(
+    expr: sp.Expr, jet_base: dict[sp.Expr, sp.Expr], jet_delta: dict[sp.Expr, sp.Expr]
+) -> tuple[sp.Expr, sp.Expr]:
+    """``(value, Gateaux derivative)`` of ``expr`` at the base values ``jet_base`` of its jet
+    atoms, in the direction ``jet_delta`` (the forward mode of :func:`linear_part`; used by
+    :mod:`symbolic.lateral` with y-dependent bases)."""
+    return _forward(expr, jet_base, jet_delta, {})
 
 
 def linear_part(
