@@ -24,6 +24,9 @@ def add_derive(sub: Any) -> None:
                    help="one model (default: all three)")
     p.add_argument("--format", choices=["text", "latex", "markdown"], default="text",
                    help="output format (default: text)")
+    p.add_argument("--lateral", action="store_true",
+                   help="the 2-D shear cell (x, y) and its linearisation about y-dependent "
+                   "states, with the kx = 0 reduction check (models 2, 3; about a minute)")
     p.set_defaults(handler=cmd_derive)
 
 
@@ -80,7 +83,10 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 
 def cmd_derive(args: argparse.Namespace) -> int:
-    from symbolic.report import derivation
+    from symbolic.report import derivation, lateral_derivation
 
+    if args.lateral:
+        print(lateral_derivation(args.model, args.format))
+        return 0
     print(derivation(args.model, args.format))
     return 0

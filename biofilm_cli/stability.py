@@ -273,6 +273,8 @@ def cmd_eigs(args: argparse.Namespace) -> int:
         raise CLIError(f"--workers {workers} is outside the allowed range [1, inf)")
     target = None if args.target is None else _complex(args.target)
     neigs = args.neigs if args.neigs is not None else (10 if target is not None else None)
+    if args.kx is not None:
+        return _lateral_eigs(args, params, target, neigs, workers)
     try:
         spec = compute_spectrum(args.model, args.state, params, args.n, phi0=args.phi0,
                                 c0=args.c0, target=target, neigs=neigs,
@@ -339,6 +341,90 @@ def cmd_eigs(args: argparse.Namespace) -> int:
     elif target is None and len(shown) < len(spec.eigenvalues):
         print(f"({len(spec.eigenvalues) - len(shown)} eigenvalues that are not converged are "
               "not shown; --json lists every eigenvalue)")
+    return 0
+
+
+#: most lateral wavenumbers of one ``biofilm eigs --kx``
+NKX_MAX = 512
+
+
+def kx_values(text: str) -> list[float]:
+    """``--kx``: ``K1,K2,...`` or ``KMIN:KMAX:NK`` (``NK`` evenly spaced values)."""
+    import numpy as np
+
+    from linear_stability.lateral import KX_MAX
+
+    if ":" in text:
+        parts = text.split(":")
+        if len(parts) != 3:
+            raise CLIError(f"--kx '{text}': a range is KMIN:KMAX:NK")
+        lo, hi = float_list(parts[0], "--kx")[0:1], float_list(parts[1], "--kx")[0:1]
+        try:
+            nk = int(parts[2])
+        except ValueError:
+            raise CLIError(f"--kx '{text}': NK must be an integer in [1, {NKX_MAX}]") from None
+        if not lo or not hi:
+            raise CLIError(f"--kx '{text}': a range is KMIN:KMAX:NK")
+        if not 1 <= nk <= NKX_MAX:
+            raise CLIError(f"--kx '{text}': NK = {nk} is outside the allowed range "
+                           f"[1, {NKX_MAX}]")
+        ks = np.linspace(lo[0], hi[0], nk).tolist()
+    else:
+        ks = float_list(text, "--kx")
+    if not ks:
+        raise CLIError("--kx needs at least one wavenumber")
+    if len(ks) > NKX_MAX:
+        raise CLIError(f"--kx has {len(ks)} values, more than the allowed {NKX_MAX}")
+    for k in ks:
+        if not 0.0 <= k <= KX_MAX:
+            raise CLIError(f"--kx {k:g} is outside the allowed range [0, {KX_MAX:g}]")
+    return ks
+
+
+def _lateral_eigs(args: argparse.Namespace, params: Any, target: complex | None,
+                  neigs: int | None, workers: int) -> int:
+    """``biofilm eigs --kx``: the spectrum at every lateral wavenumber."""
+    from linear_stability.lateral import LATERAL_MODELS, lateral_json, lateral_spectra
+
+    kxs = kx_values(args.kx)
+    if args.model not in LATERAL_MODELS:
+        raise CLIError(f"--model {args.model}: --kx is available for models "
+                       f"{', '.join(map(str, LATERAL_MODELS))} (model 1's closure is not derived "
+                       "in 2-D)")
+    if args.state == "solvent":
+        raise CLIError("--state solvent: --kx needs a base state with biomass (uniform, "
+                       "shear, steady)")
+    try:
+        spectra = lateral_spectra(args.model, args.state, params, kxs, workers=workers,
+                                  M=args.n, phi0=args.phi0, target=target,
+                                  neigs=neigs or 10, regularisation=args.regularisation)
+    except ValueError as exc:
+        msg = str(exc)
+        for name, flag in (("phi0 = ", "--phi0 "), ("kx = ", "--kx ")):
+            if msg.startswith(name):
+                msg = flag + msg[len(name):]
+        raise CLIError(msg) from None
+    out = lateral_json(spectra, params)
+    if args.plot:
+        from linear_stability.plots import plot_lateral
+
+        plot_lateral(out, args.plot)
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"model {out['model']}, state {out['state']}, n = {out['n']}: lateral spectra at "
+          f"{len(kxs)} kx (perturbations X(y) exp(i kx x + lambda t); converged: drift <= "
+          f"{out['drift_check']['rtol']:g}/{out['drift_check']['safety']:g})")
+    print(f"{'kx':>10} {'max re (conv.)':>16} {'im':>12} {'branch':>12} {'mode':>5} "
+          f"{'converged':>10}")
+    for row in out["lateral"]:
+        lead = row["leading"]
+        if lead is None:
+            print(f"{row['kx']:10.5g} {'-':>16}")
+            continue
+        print(f"{row['kx']:10.5g} {lead['re']:16.9e} {lead['im']:12.4e} {lead['branch']:>12} "
+              f"{lead['mode'] if lead['mode'] is not None else '':>5} "
+              f"{row['n_converged']:>5}/{row['n_eigenvalues']}")
     return 0
 
 
@@ -415,7 +501,12 @@ def add_eigs(sub: Any) -> None:
     p.add_argument("--json", action="store_true",
                    help="machine-readable output: every finite eigenvalue")
     p.add_argument("--plot", default=None, metavar="FILE",
-                   help="spectrum figure (PDF/PNG; default: none)")
+                   help="spectrum figure (PDF/PNG; default: none); with --kx: the growth "
+                   "rate against kx")
+    p.add_argument("--kx", default=None, metavar="K1,K2,...|KMIN:KMAX:NK",
+                   help="lateral wavenumbers (in [0, 1e4]): the 2-D perturbations "
+                   "X(y) exp(i kx x + lambda t), one eigenvalue problem per kx (models 2, 3; "
+                   "states uniform, shear, steady); a range KMIN:KMAX:NK samples NK values")
     p.set_defaults(handler=cmd_eigs)
 
 

@@ -54,15 +54,13 @@ import numpy as np
 import scipy.linalg as sla
 import sympy as sp
 from numpy.typing import NDArray
-from scipy.sparse import csgraph
-from scipy.sparse import csr_matrix
+from scipy.sparse import csgraph, csr_matrix
 from threadpoolctl import threadpool_limits
 
 from linear_stability import analytic
 from linear_stability.base_states import BaseState, make_base_state
 from linear_stability.eigs import (
     RawSpectrum,
-    _arnoldi,
     _pencil_eigs,
     _qz_block,
     equilibrate,
@@ -76,7 +74,7 @@ from linear_stability.spectrum import (
     _drift,
     mode_basis,
 )
-from symbolic.lateral import KX, MAX_ORDER, UNKNOWNS_MIXED, bar, hat, linearise_lateral
+from symbolic.lateral import KX, MAX_ORDER, UNKNOWNS_MIXED, bar, linearise_lateral
 from symbolic.models import ModelSpec, model_spec
 from symbolic.notation import PARAMETER_NAMES, P
 from symbolic.parameters import closure_modulus_of
@@ -167,20 +165,20 @@ def chebyshev_jets(grid: Any, values: Array, order: int = MAX_ORDER,
                    chop: float = JET_CHOP) -> list[Array]:
     """``[f, f_y, ..., d^order f]`` on the nodes of ``grid`` (Chebyshev coefficients of the
     interpolant, those below ``chop`` times the largest set to 0, differentiated exactly)."""
-    from numpy.polynomial import chebyshev as C
+    from numpy.polynomial import chebyshev as cheb
 
     y = np.asarray(grid.y)
     y0, y1 = float(y[0]), float(y[-1])
     xi = (2.0 * y - (y0 + y1)) / (y1 - y0)
-    coef = C.chebfit(xi, values, y.size - 1)
+    coef = cheb.chebfit(xi, values, y.size - 1)
     big = np.max(np.abs(coef)) if coef.size else 0.0
     coef[np.abs(coef) <= chop * big] = 0.0
     out = [np.array(values, dtype=float, copy=True)]
     if np.ptp(values) <= chop * max(np.max(np.abs(values)), 1e-300):
         out[0] = np.full_like(out[0], float(np.mean(values)))
     for m in range(1, order + 1):
-        d = C.chebder(coef, m) * (2.0 / (y1 - y0)) ** m
-        out.append(C.chebval(xi, d) if d.size else np.zeros_like(y))
+        d = cheb.chebder(coef, m) * (2.0 / (y1 - y0)) ** m
+        out.append(cheb.chebval(xi, d) if d.size else np.zeros_like(y))
     return out
 
 
@@ -363,7 +361,7 @@ def solve_pencil(A: CArray, B: Array, sl: dict[str, slice], names: tuple[str, ..
                 V[sel[order], np.arange(order.size)] = 1.0
                 c = np.ones(idx.size)
             else:
-                lam, V, c = _arnoldi(Ab, Bb, complex(target), kb, tol)
+                lam, V, c = _arnoldi_complex(Ab, Bb, complex(target), kb, tol)
         vals.append(np.asarray(lam, dtype=complex))
         blk.append(np.full(np.size(lam), ib))
         if vectors and V is not None:
@@ -386,6 +384,28 @@ def solve_pencil(A: CArray, B: Array, sl: dict[str, slice], names: tuple[str, ..
     return RawSpectrum(values=values, vectors=V, scaled_vectors=SV, block=block,
                        blocks=groups, n_infinite=n_inf_total,
                        parity=np.zeros(values.size, dtype=int))
+
+
+def _arnoldi_complex(Ab: CArray, Bb: Array, sigma: complex, k: int, tol: float
+                     ) -> tuple[CArray, CArray, Array]:
+    """:func:`linear_stability.eigs._arnoldi` in complex arithmetic for any shift (the
+    lateral pencil is complex: ``i kx``)."""
+    import scipy.sparse.linalg as spla
+
+    r, c = equilibrate(np.abs(Ab), np.abs(Bb))
+    As = Ab * r[:, None] * c[None, :]
+    bdiag = np.diag(Bb) * r * c
+    lu = sla.lu_factor(As - sigma * np.diag(bdiag), check_finite=False)
+
+    def matvec(v: NDArray) -> NDArray:
+        return sla.lu_solve(lu, (bdiag * v).astype(complex), check_finite=False)
+
+    n = As.shape[0]
+    op = spla.LinearOperator(As.shape, matvec=matvec, dtype=complex)
+    v0 = np.random.default_rng(0).standard_normal(n).astype(complex)
+    theta, V = spla.eigs(op, k=k, which="LM", tol=tol, ncv=min(n - 1, max(2 * k + 1, 40)),
+                         v0=v0)
+    return sigma + 1.0 / theta, V, c
 
 
 # ---------------------------------------------------------------------------------------------
@@ -502,7 +522,9 @@ def lateral_spectrum(model: int | ModelSpec, state: str, params: Mapping[str, An
                             "safety": check.safety, "floor_rtol": check.floor_rtol,
                             "floors": results[0][4]},
             "blocks": raw0.blocks, "n_infinite": raw0.n_infinite,
-            "regularised": op0.regularised}
+            "regularised": op0.regularised,
+            "regularisation": op0.base.info.get("regularisation"),
+            "base": op0.base.info}
     return LateralSpectrum(spec.number, state, kx, M, labels, info)
 
 
@@ -553,3 +575,33 @@ def solve_dense(A: CArray, B: Array, n_inf: int) -> CArray:
     ratio = np.abs(beta) / np.maximum(np.abs(alpha), 1e-300)
     keep = np.sort(np.argsort(ratio)[n_inf:])
     return alpha[keep] / beta[keep]
+
+
+def lateral_json(spectra: Sequence[LateralSpectrum], params: Any) -> dict[str, Any]:
+    """The ``biofilm eigs --kx`` JSON: the keys of :meth:`linear_stability.spectrum.Spectrum.
+    to_json` (``eigenvalues`` of every ``kx``, each with its ``kx``) and ``kx`` (the list),
+    ``growth_rate`` (the largest converged real part at each ``kx``) and ``lateral`` (one record
+    per ``kx``)."""
+    from linear_stability.spectrum import _jsonable
+
+    first = spectra[0]
+    pars = params.to_attrs() if hasattr(params, "to_attrs") else {
+        k: (v if isinstance(v, str) else float(v)) for k, v in params.items()}
+    eig, rows, rate = [], [], []
+    for s in spectra:
+        for e in s.eigenvalues:
+            d = e.to_json()
+            d["kx"] = s.kx
+            eig.append(d)
+        lead = s.leading()
+        rate.append(None if lead is None else float(lead.value.real))
+        rows.append({"kx": s.kx, "leading": None if lead is None else lead.to_json(),
+                     "n_converged": sum(e.converged for e in s.eigenvalues),
+                     "n_eigenvalues": len(s.eigenvalues)})
+    return {"model": first.model, "state": first.state, "parameters": pars, "n": first.M,
+            "eigenvalues": eig, "drift_check": _jsonable(first.info["drift_check"]),
+            "regularisation": _jsonable(first.info.get("regularisation")),
+            "base_state": _jsonable(first.info.get("base", {})),
+            "kx": [s.kx for s in spectra], "growth_rate": rate, "lateral": rows,
+            "method": "Chebyshev collocation in y of the 2-D linearisation (symbolic.lateral), "
+                      "pressure on the interior nodes (P_M - P_(M-2)); docs/lateral.md"}

@@ -138,3 +138,38 @@ def plot_spectrum(spectrum: Any, file: str | Path | None = None, ax: Any = None)
     if file is not None:
         save(fig, file)
     return fig
+
+
+def plot_lateral(data: Mapping[str, Any], file: str | Path | None = None,
+                 closed: Mapping[str, Sequence[float]] | None = None, ax: Any = None) -> Any:
+    """The growth rate against the lateral wavenumber (``biofilm eigs --kx ... --plot``): for
+    every branch its largest converged ``Re lambda`` at each ``kx`` (``data``: the JSON of
+    :func:`linear_stability.lateral.lateral_json`); ``closed``: optional curves
+    ``{label: rates}`` at the same ``kx`` (e.g. the phase branch in closed form)."""
+    fig = None
+    if ax is None:
+        fig, ax = new_figure(height=2.6)
+    kx = np.asarray(data["kx"], dtype=float)
+    best: dict[str, list[float]] = {}
+    for e in data["eigenvalues"]:
+        if not e["converged"]:
+            continue
+        row = best.setdefault(e["branch"], [np.nan] * kx.size)
+        i = int(np.argmin(np.abs(kx - e["kx"])))
+        if not row[i] >= e["re"]:
+            row[i] = e["re"]
+    for i, (name, vals) in enumerate(sorted(best.items())):
+        ax.plot(kx, vals, marker=MARKERS[i % len(MARKERS)], ms=3, color=PALETTE[i % 7],
+                lw=0.8, label=BRANCH_LABELS.get(name, name))
+    for j, (label, vals) in enumerate((closed or {}).items()):
+        ax.plot(kx, vals, color="0.3", ls=("--", ":", "-.")[j % 3], lw=0.8, label=label)
+    ax.axhline(0.0, color="0.6", lw=0.5)
+    ax.set_yscale("symlog", linthresh=1e-8)
+    ax.set_xlabel(r"lateral wavenumber $k_x$")
+    ax.set_ylabel(r"largest converged $\mathrm{Re}\,\lambda$")
+    ax.set_title(f"model {data['model']}, {data['state']}, M = {data['n']}")
+    ax.legend(loc="best", fontsize=6)
+    fig = fig or ax.figure
+    if file is not None:
+        save(fig, file)
+    return fig

@@ -729,3 +729,84 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":  # pragma: no cover
     raise SystemExit(main())
+
+
+# ---------------------------------------------------------------------------------------------
+# The 2-D shear cell (biofilm derive --lateral)
+# ---------------------------------------------------------------------------------------------
+
+
+def _pw2(expr: sp.Basic) -> sp.Basic:
+    """2-D field functions and their derivatives as plain symbols (``phi_xy``, ``vx_t``)."""
+    repl: dict[sp.Basic, sp.Basic] = {}
+    for d in expr.atoms(sp.Derivative):
+        if isinstance(d.expr, sp.core.function.AppliedUndef):
+            suffix = "".join(str(v) * cnt for v, cnt in d.variable_count)
+            repl[d] = sp.Symbol(f"{d.expr.func.__name__}_{suffix}")
+    for f in expr.atoms(sp.core.function.AppliedUndef):
+        repl[f] = sp.Symbol(f.func.__name__)
+    return expr.xreplace(repl)
+
+
+def _lateral_blocks(spec: md.ModelSpec) -> list:
+    from . import lateral as lt
+
+    sysm = lt.lateral_system(spec, mixed=False)
+    lin = lt.linearise_lateral(spec, mixed=False)
+    blocks: list = [
+        _Heading(2, f"Model {spec.number}: the 2-D shear cell (x, y)"),
+        _Para("Periodic in $x$, walls at $y = 0, 1$; unknowns $\\phi, c, v_x, v_y, p, "
+              "\\tau_{xx}, \\tau_{xy}, \\tau_{yy}, \\tau_{zz}$ (symbolic.lateral, from (4.3)-(4.6) "
+              "with the 3-D tensors; $\\nabla\\cdot v = 0$ used to write the transport in "
+              "advective form)."),
+        _Eq(sp.Symbol("mu"), _pw2(sysm.chemical_potential), "(4.4) by Euler-Lagrange in (x, y)"),
+        _Eq(sp.Symbol("J_x"), _pw2(sysm.biomass_flux[0]), "-Lambda phi d_x mu, regular"),
+        _Eq(sp.Symbol("J_y"), _pw2(sysm.biomass_flux[1]), "-Lambda phi d_y mu, regular"),
+        _Eq(sp.Symbol("0"), _pw2(sysm.constraints["continuity"]), "continuity (4.3)"),
+        _Eq(sp.Symbol("phi_t"), _pw2(sysm.rhs["phi"]), "(4.3)"),
+        _Para("Momentum (4.3): $\\rho(v_t + v\\cdot\\nabla v) = \\nabla\\cdot\\sigma - \\nabla p$ "
+              "with $\\sigma = \\phi(a\\tau + 2 D_n/Re_{ps}) + (1-\\phi) 2 D_s/Re_s - \\Gamma_1 "
+              "\\nabla\\phi\\nabla\\phi$, $v_n = v - \\Lambda\\nabla\\mu$, $v_s = v + \\Lambda"
+              "\\phi/(1-\\phi)\\nabla\\mu$; its components:"),
+    ]
+    for (i, j), nm in (((0, 0), "xx"), ((0, 1), "xy"), ((1, 1), "yy")):
+        blocks.append(_Eq(sp.Symbol(f"sigma_{nm}"), _pw2(sysm.stress_tensor[i, j]), ""))
+    blocks.append(_Para("Linearisation about a y-dependent 1-D base (bar jets) with "
+                        "$X = \\bar X(y) + \\epsilon \\hat X(y) e^{i k_x x + \\lambda t}$: "
+                        "number of terms per row:"))
+    rows = [[r, str(len(lin.coefficients(r)))] for r in lin.A]
+    blocks.append(_Table(["row", "terms (field, y-order)"], rows))
+    red = lt.kx0_reduction(spec)
+    ok = all(v == 0 for v in red.values())
+    blocks.append(_Para("At $k_x = 0$ continuity and the walls give $\\hat v_y = 0$; every row "
+                        "minus the linearisation of the 1-D system of section 4 about the same "
+                        "base, simplified: " + ("0 for each of " + ", ".join(red) + " (verified)."
+                                                if ok else "NOT zero.")))
+    force = lt.uniform_gradient_force(spec)
+    grad = force["residual_x"] == 0 and force["residual_y"] == 0
+    blocks.append(_Para("At the uniform state the force that $\\phi$ and $\\mu$ exert on the "
+                        "flow (excess viscous stresses) is the gradient of a potential: "
+                        + ("verified" if grad else "NOT verified")
+                        + "; it goes into the pressure, so the biomass branch does not see the "
+                        "flow. The branches that decouple, with the wall mode $k$ "
+                        "($k = n\\pi$; nutrient $k = (n + 1/2)\\pi$):"))
+    for name, expr in lt.uniform_branches(spec).items():
+        blocks.append(_Eq(sp.Symbol(f"s_{name}"), expr, "k^2 -> k^2 + k_x^2"))
+    return blocks
+
+
+def lateral_derivation(model: int | md.ModelSpec | None = None, fmt: str = "text") -> str:
+    """The 2-D system and its linearisation (``biofilm derive --lateral``) for models 2 and 3
+    (or one of them), as ``fmt``."""
+    if fmt not in FORMATS:
+        raise ParameterError(f"format must be one of {', '.join(FORMATS)}, got {fmt!r}")
+    specs = [md.model_spec(m) for m in ((2, 3) if model is None else (model,))]
+    blocks: list = [_Heading(1, "Lateral stability: the 2-D shear cell")]
+    for spec in specs:
+        if spec.closure:
+            blocks.append(_Para(f"Model {spec.number}: its closure term is not derived in 2-D "
+                                "(the linearisation of ln det(tau + G I) through the momentum "
+                                "is too slow); see docs/lateral.md."))
+            continue
+        blocks += _lateral_blocks(spec)
+    return _render(blocks, fmt)
