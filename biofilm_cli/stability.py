@@ -258,7 +258,16 @@ def cmd_eigs(args: argparse.Namespace) -> int:
         raise CLIError(f"--model = {args.model!r} is not one of 1, 2, 3")
     args.model = int(args.model)
     check_eigs_size(args.n)
-    if args.state not in STATES:
+    if args.from_run is not None or args.t is not None:
+        if args.from_run is None or args.t is None:
+            raise CLIError("--from-run FILE.nc and --t T go together")
+        if args.state is not None:
+            raise CLIError("--from-run gives the base state: leave out --state")
+        args.state = "snapshot"
+        args.kx = args.kx if args.kx is not None else "0"
+    elif args.state is None:
+        raise CLIError("--state is required (or --from-run FILE.nc --t T)")
+    elif args.state not in STATES:
         raise CLIError(f"--state = {args.state!r} is not one of {', '.join(STATES)}")
     params = parameters(args)
     if args.neigs is not None and args.target is None:
@@ -395,12 +404,21 @@ def _lateral_eigs(args: argparse.Namespace, params: Any, target: complex | None,
         raise CLIError("--state solvent: --kx needs a base state with biomass (uniform, "
                        "shear, steady)")
     try:
+        bases = None
+        if args.from_run is not None:
+            from linear_stability.snapshot import snapshot_base
+
+            bases = [snapshot_base(args.from_run, args.t, Mx, model=args.model)
+                     for Mx in (args.n, int(round(1.5 * args.n)), int(round(1.25 * args.n)))]
+            params = bases[0].params
         spectra = lateral_spectra(args.model, args.state, params, kxs, workers=workers,
                                   M=args.n, phi0=args.phi0, target=target,
-                                  neigs=neigs or 10, regularisation=args.regularisation)
+                                  neigs=neigs or 10, regularisation=args.regularisation,
+                                  bases=bases)
     except ValueError as exc:
         msg = str(exc)
-        for name, flag in (("phi0 = ", "--phi0 "), ("kx = ", "--kx ")):
+        for name, flag in (("phi0 = ", "--phi0 "), ("kx = ", "--kx "), ("t = ", "--t "),
+                           ("model = ", "--model ")):
             if msg.startswith(name):
                 msg = flag + msg[len(name):]
         raise CLIError(msg) from None
@@ -415,6 +433,11 @@ def _lateral_eigs(args: argparse.Namespace, params: Any, target: complex | None,
     print(f"model {out['model']}, state {out['state']}, n = {out['n']}: lateral spectra at "
           f"{len(kxs)} kx (perturbations X(y) exp(i kx x + lambda t); converged: drift <= "
           f"{out['drift_check']['rtol']:g}/{out['drift_check']['safety']:g})")
+    base = out.get("base_state") or {}
+    if "rate_of_change" in base:
+        print(f"base state: snapshot {base['snapshot']} at t = {base['t']:g}: {base['note']}")
+        print("base state's own rate of change ||dX/dt||/||X||: " + ", ".join(
+            f"{k} {v:.3g}" for k, v in base["rate_of_change"].items()))
     print(f"{'kx':>10} {'max re (conv.)':>16} {'im':>12} {'branch':>12} {'mode':>5} "
           f"{'converged':>10}")
     for row in out["lateral"]:
@@ -473,9 +496,10 @@ def add_eigs(sub: Any) -> None:
     p = sub.add_parser(
         "eigs", help="Chebyshev eigenvalues of the linearised system, labelled by branch")
     p.add_argument("--model", required=True, metavar="{1,2,3}", help="the model (required)")
-    p.add_argument("--state", required=True, metavar="{uniform,solvent,steady,shear}",
+    p.add_argument("--state", default=None, metavar="{uniform,solvent,steady,shear}",
                    help="(a) uniform phi0, (b) solvent phi = 0, c = c0, (c) non-uniform steady "
-                   "biomass profile of mean phi0, (d) steady Couette shear at v_shear")
+                   "biomass profile of mean phi0, (d) steady Couette shear at v_shear "
+                   "(required unless --from-run)")
     p.add_argument("--phi0", type=float, default=None,
                    help="biomass fraction (mean for 'steady'), in (0, 1); default 0.2")
     p.add_argument("--c0", type=float, default=None,
@@ -507,6 +531,11 @@ def add_eigs(sub: Any) -> None:
                    help="lateral wavenumbers (in [0, 1e4]): the 2-D perturbations "
                    "X(y) exp(i kx x + lambda t), one eigenvalue problem per kx (models 2, 3; "
                    "states uniform, shear, steady); a range KMIN:KMAX:NK samples NK values")
+    p.add_argument("--from-run", default=None, metavar="FILE.nc",
+                   help="base state: the snapshot of a biofilm run at --t (frozen-time growth "
+                   "rates; the model and parameters are the run's; with --kx, default kx = 0)")
+    p.add_argument("--t", type=float, default=None, metavar="T",
+                   help="time of the snapshot (with --from-run): the stored time nearest T")
     p.set_defaults(handler=cmd_eigs)
 
 

@@ -543,7 +543,8 @@ def lateral_spectra(model: int | ModelSpec, state: str, params: Mapping[str, Any
     jobs = [((spec, state, params, k), kw) for k in kxs]
     if workers == 1 or len(jobs) == 1 or not sys.platform.startswith("linux"):
         return [_one(j) for j in jobs]
-    _compiled(spec, False)  # compile before forking: the children inherit it
+    bases = kw.get("bases")
+    _compiled(spec, bool(bases) and float(bases[0].params["phi_v"]) > 0.0)  # before forking
     with ProcessPoolExecutor(max_workers=min(workers, len(jobs)),
                              mp_context=multiprocessing.get_context("fork")) as pool:
         return list(pool.map(_one, jobs))

@@ -191,7 +191,7 @@ def test_uniform_state_matches_the_closed_forms_at_kx(fig5, model: int) -> None:
     from linear_stability.lateral import lateral_spectrum, uniform_closed_forms
 
     kx = 0.7
-    s = lateral_spectrum(model, "uniform", fig5, kx, M=24, phi0=0.2)
+    s = lateral_spectrum(model, "uniform", fig5, kx, M=32, phi0=0.2)
     lam = s.values()
     conv = np.array([e.converged for e in s.eigenvalues])
     for name, vals in uniform_closed_forms(model, fig5, 0.2, kx).items():
