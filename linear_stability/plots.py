@@ -173,3 +173,34 @@ def plot_lateral(data: Mapping[str, Any], file: str | Path | None = None,
     if file is not None:
         save(fig, file)
     return fig
+
+
+def plot_lateral_modes(data: Mapping[str, Any], curves: Mapping[int, Sequence[float]],
+                       kx_fine: Sequence[float], file: str | Path | None = None,
+                       branch: str = "phase", modes: Sequence[int] = (0, 1, 2)) -> Any:
+    """One branch's wall modes ``n`` against ``kx``: the EVP (markers; filled where the drift
+    check calls them converged) and closed forms ``curves[n]`` at ``kx_fine`` (lines); the
+    long-wave instability is the ``n = 0`` mode at small ``kx``."""
+    fig, ax = new_figure(height=2.6)
+    kx = np.asarray(data["kx"], dtype=float)
+    for i, n in enumerate(modes):
+        col = PALETTE[i % len(PALETTE)]
+        ax.plot(kx_fine, np.asarray(curves[n]), color=col, lw=0.8,
+                label=f"$n = {n}$: (5.4), $k^2 = k_x^2 + (n\\pi)^2$")
+        for conv in (True, False):
+            pts = [(e["kx"], e["re"]) for e in data["eigenvalues"]
+                   if e["branch"] == branch and e["mode"] == n and e["converged"] == conv]
+            if pts:
+                a = np.array(pts)
+                ax.plot(a[:, 0], a[:, 1], ls="none", marker=MARKERS[i % len(MARKERS)], ms=3,
+                        color=col, mfc=col if conv else "none")
+    ax.axhline(0.0, color="0.6", lw=0.5)
+    ax.set_xlabel(r"lateral wavenumber $k_x$")
+    ax.set_ylabel(r"$\mathrm{Re}\,\lambda$ (%s)" % branch)
+    ax.set_title(f"model {data['model']}, {data['state']}, M = {data['n']}: EVP (markers, "
+                 "open: not converged)", fontsize=7)
+    ax.legend(loc="lower left", fontsize=6)
+    ax.set_xlim(0, float(kx.max()))
+    if file is not None:
+        save(fig, file, both=True)
+    return fig
