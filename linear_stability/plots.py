@@ -196,7 +196,7 @@ def plot_lateral_modes(data: Mapping[str, Any], curves: Mapping[int, Sequence[fl
                         color=col, mfc=col if conv else "none")
     ax.axhline(0.0, color="0.6", lw=0.5)
     ax.set_xlabel(r"lateral wavenumber $k_x$")
-    ax.set_ylabel(r"$\mathrm{Re}\,\lambda$ (%s)" % branch)
+    ax.set_ylabel(r"$\mathrm{Re}\,\lambda$ " + f"({branch})")
     ax.set_title(f"model {data['model']}, {data['state']}, M = {data['n']}: EVP (markers, "
                  "open: not converged)", fontsize=7)
     ax.legend(loc="lower left", fontsize=6)

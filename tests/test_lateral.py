@@ -227,3 +227,61 @@ def test_parallel_kx_equals_serial_and_json(fig5, capsys: pytest.CaptureFixture)
     assert all("kx" in e for e in d["eigenvalues"])
     lead = [x.leading().value.real for x in a]
     assert d["growth_rate"] == pytest.approx(lead, rel=1e-12)
+
+
+# ---------------------------------------------------------------------------------------------
+# a run's snapshot as the base state
+# ---------------------------------------------------------------------------------------------
+
+
+def _fake_run(path, phi: float = 0.2) -> None:
+    """A run file of the uniform state (what `biofilm run` writes, the variables used)."""
+    import xarray as xr
+
+    s = np.linspace(0.0, 1.0, 41)
+    t = np.array([0.0, 1.0])
+    shape = (t.size, s.size)
+    data = {f: (("t", "s"), np.zeros(shape)) for f in
+            ("c", "vx", "tau_xx", "tau_xy", "tau_yy", "tau_zz")}
+    data["phi"] = (("t", "s"), np.full(shape, phi))
+    data["y"] = (("t", "s"), np.tile(s, (t.size, 1)))
+    ds = xr.Dataset(data, coords={"t": t, "s": s},
+                    attrs={"model": 2, "param_preset": "fig5", "param_overridden": "phi_v",
+                           "param_phi_v": 0.0})
+    ds.to_netcdf(path)
+
+
+def test_snapshot_bad_input(tmp_path) -> None:
+    from linear_stability.snapshot import snapshot_base
+
+    f = tmp_path / "run.nc"
+    _fake_run(f)
+    with pytest.raises(ValueError, match=r"t = 5 is outside the allowed range \[0, 1\]"):
+        snapshot_base(f, 5.0, 16)
+    with pytest.raises(ValueError, match="differs from the run's model 2"):
+        snapshot_base(f, 0.0, 16, model=3)
+    with pytest.raises(ValueError, match="no such file"):
+        snapshot_base(tmp_path / "absent.nc", 0.0, 16)
+    base = snapshot_base(f, 0.6, 16)
+    assert base.info["t"] == 1.0 and "frozen-time" in base.info["note"]
+    # the uniform state is steady: its own rate of change is rounding
+    assert base.info["rate_of_change"]["max"] < 1e-9
+
+
+@pytest.mark.slow
+def test_snapshot_of_the_uniform_state_has_its_spectrum(tmp_path, fig5) -> None:
+    from linear_stability.lateral import lateral_spectrum
+    from linear_stability.snapshot import snapshot_base
+
+    f = tmp_path / "run.nc"
+    _fake_run(f)
+    M = 16
+    bases = [snapshot_base(f, 0.0, Mx) for Mx in (M, 24, 20)]
+    snap = lateral_spectrum(2, "snapshot", bases[0].params, 0.7, M=M, bases=bases)
+    ref = lateral_spectrum(2, "uniform", fig5, 0.7, M=M, phi0=0.2)
+    a = np.array([e.value for e in ref.eigenvalues if e.converged])
+    b = np.array([e.value for e in snap.eigenvalues if e.converged])
+    assert a.size == b.size > 30
+    # the converged rates claim 1e-8 (drift rtol); the snapshot's fields come through the
+    # interpolation and differ from the uniform state's in the last bits
+    assert max(np.min(np.abs(b - v)) / abs(v) for v in a if v != 0) < 1e-9
