@@ -606,3 +606,51 @@ def lateral_json(spectra: Sequence[LateralSpectrum], params: Any) -> dict[str, A
             "kx": [s.kx for s in spectra], "growth_rate": rate, "lateral": rows,
             "method": "Chebyshev collocation in y of the 2-D linearisation (symbolic.lateral), "
                       "pressure on the interior nodes (P_M - P_(M-2)); docs/lateral.md"}
+
+
+def stokes_eigenvalues(kx: float, nmax: int = 6) -> Array:
+    """The first ``nmax`` eigenvalues ``K`` of the Stokes operator of the channel at ``kx > 0``:
+    ``-Laplacian v + grad p = K v``, ``div v = 0``, ``v = 0`` at ``y = 0, 1``.
+
+    With ``vy = A cos(q s) + B cosh(kx s)`` (even about ``s = y - 1/2``) or ``A sin(q s) + B
+    sinh(kx s)`` (odd), ``q^2 = K - kx^2``, the wall conditions ``vy = vy' = 0`` give
+    ``q tan(q/2) = -kx tanh(kx/2)`` (even) and ``q cot(q/2) = kx coth(kx/2)`` (odd); one root
+    of each in every interval ``(m pi, (m + 1) pi)`` of ``q/2``... found by bracketing."""
+    from scipy.optimize import brentq
+
+    if not kx > 0:
+        raise ValueError(f"kx = {kx} is outside the allowed range (0, inf) of the Stokes modes")
+    th, ct = np.tanh(kx / 2), 1.0 / np.tanh(kx / 2)
+
+    def even(q: float) -> float:
+        return q * np.sin(q / 2) + kx * th * np.cos(q / 2)
+
+    def odd(q: float) -> float:
+        return q * np.cos(q / 2) - kx * ct * np.sin(q / 2)
+
+    roots: list[float] = []
+    grid = np.linspace(1e-6, 2 * np.pi * (nmax + 2), 4000 * (nmax + 2))
+    for f in (even, odd):
+        v = np.array([f(q) for q in grid])
+        for i in np.flatnonzero(np.sign(v[:-1]) * np.sign(v[1:]) < 0):
+            roots.append(brentq(f, grid[i], grid[i + 1], xtol=1e-15, rtol=1e-15))
+    q = np.sort(np.array(roots))[:nmax]
+    return q**2 + kx**2
+
+
+def uniform_flow_rates(params: Mapping[str, Any], phi0: float, K: Array) -> CArray:
+    """Both roots ``lambda`` of ``rho lambda (1 + Lambda1 lambda) = -(nu (1 + Lambda1 lambda)
+    + a phi0/Re_n) K`` for each Stokes eigenvalue ``K`` (:func:`stokes_eigenvalues`): the flow
+    of the uniform state of model 2, where the network stress is ``tau = 2 D/(Re_n (1 +
+    Lambda1 lambda))`` and ``nu = phi0/Re_ps + (1 - phi0)/Re_s`` (the mixture viscosity).
+    Shape ``(K.size, 2)``: the viscous root first."""
+    rho, L1 = float(params["rho"]), float(params["Lambda1"])
+    nu = phi0 / float(params["Re_ps"]) + (1 - phi0) / float(params["Re_s"])
+    g = float(params["a"]) * phi0 / float(params["Re_n"])
+    out = np.zeros((np.size(K), 2), dtype=complex)
+    for i, k in enumerate(np.atleast_1d(K)):
+        a2, a1, a0 = rho * L1, rho + nu * L1 * k, (nu + g) * k
+        disc = np.sqrt(complex(a1 * a1 - 4 * a2 * a0))
+        r1 = (-a1 - disc) / (2 * a2)
+        out[i] = (r1, a0 / (a2 * r1))  # the small root without cancellation
+    return out

@@ -285,3 +285,42 @@ def test_snapshot_of_the_uniform_state_has_its_spectrum(tmp_path, fig5) -> None:
     # the converged rates claim 1e-8 (drift rtol); the snapshot's fields come through the
     # interpolation and differ from the uniform state's in the last bits
     assert max(np.min(np.abs(b - v)) / abs(v) for v in a if v != 0) < 1e-9
+
+
+def test_stokes_eigenvalues_of_the_channel() -> None:
+    """The roots satisfy the wall conditions of the even and odd modes, increase, and the
+    slowest lies above ``kx^2 + pi^2`` (no-slip for both components confines more than the
+    1-D ``sin(pi y)``)."""
+    from linear_stability.lateral import stokes_eigenvalues
+
+    kx = 1.3
+    K = stokes_eigenvalues(kx, 6)
+    q = np.sqrt(K - kx**2)
+    even = q[0::2] * np.tan(q[0::2] / 2) + kx * np.tanh(kx / 2)
+    odd = q[1::2] / np.tan(q[1::2] / 2) - kx / np.tanh(kx / 2)
+    assert np.max(np.abs(even)) < 1e-9 and np.max(np.abs(odd)) < 1e-9
+    assert np.all(np.diff(K) > 0) and K[0] > kx**2 + np.pi**2
+    with pytest.raises(ValueError, match=r"\(0, inf\)"):
+        stokes_eigenvalues(0.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kx", [0.7, 2.0])
+def test_uniform_flow_modes_are_the_stokes_modes(fig5, kx: float) -> None:
+    """Model 2 at the uniform state: the flow block is Stokes flow with the viscoelastic
+    viscosity ``nu + a phi0/(Re_n (1 + Lambda1 lambda))``; its viscous roots at the channel's
+    Stokes eigenvalues."""
+    from linear_stability.lateral import (
+        lateral_spectrum,
+        stokes_eigenvalues,
+        uniform_flow_rates,
+    )
+
+    s = lateral_spectrum(2, "uniform", fig5, kx, M=24, phi0=0.2)
+    lam = s.values()
+    conv = np.array([e.converged for e in s.eigenvalues])
+    ref = uniform_flow_rates(fig5, 0.2, stokes_eigenvalues(kx, 4))
+    for v in ref[:, 0]:
+        j = int(np.argmin(np.abs(lam - v)))
+        assert abs(lam[j] - v) <= 1e-10 * abs(v) and conv[j]
+    assert np.all(np.abs(ref[:, 1] + 1 / float(fig5["Lambda1"])) < 1e-6)  # elastic roots
