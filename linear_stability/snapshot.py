@@ -2,7 +2,9 @@
 
 ``biofilm eigs --from-run FILE.nc --t T`` reads the 1-D fields of a ``biofilm run`` output at the
 stored time nearest ``T`` (:func:`snapshot_base`), interpolates them to the Chebyshev nodes of
-the eigenvalue problem (monotone cubic, PCHIP: no new extrema, so ``phi`` stays positive) and
+the eigenvalue problem (spectrally, on the snapshot's own grid:
+:func:`spectral.biofilm.front.grid_at`, as ``biofilm_kinetics.at_height``; a file without that
+grid information falls back to monotone cubic interpolation, PCHIP) and
 uses them as the base state.  The snapshot is not a steady state: the eigenvalues are
 *frozen-time* growth rates, meaningful where they are fast compared with the base state's own
 rate of change, which :func:`base_rate_of_change` gives (``||R(X)|| / ||X||`` over the evolved
@@ -73,11 +75,20 @@ def snapshot_base(path: str | Path, t: float, M: int, model: int | None = None
         params = run_parameters(dict(ds.attrs))
         yk = np.asarray(ds["y"].values[k] if ds["y"].ndim == 2 else ds["y"].values, float)
         data = {f: np.asarray(ds[f].values[k], dtype=float) for f in FIELDS}
-    disc = Discretisation(run_model, params, M)
-    fields = {f: PchipInterpolator(yk, data[f])(disc.y) for f in FIELDS}
+        disc = Discretisation(run_model, params, M)
+        try:
+            from spectral.biofilm.front import grid_at
+
+            Pm = grid_at(ds, k).interpolation_matrix(np.asarray(disc.y))
+            fields = {f: Pm @ data[f] for f in FIELDS}
+            how = "spectral, on the snapshot's grid"
+        except Exception:  # noqa: BLE001 - a file without the grid attributes
+            fields = {f: PchipInterpolator(yk, data[f])(disc.y) for f in FIELDS}
+            how = "monotone cubic (PCHIP): the file has no grid information"
+
     X = disc.join(fields)
     info = {"snapshot": str(p.name), "t": float(times[k]), "t_requested": float(t),
-            "note": FROZEN_NOTE, "min_phi": float(fields["phi"].min()),
+            "note": FROZEN_NOTE, "interpolation": how, "min_phi": float(fields["phi"].min()),
             "mass": float(np.asarray(disc.grid.integrate(fields["phi"]))),
             "regularisation": {"mode": "run", "phi_v": float(params["phi_v"]),
                                "reason": "the run's phi_v (a biofilm has a solvent region)"}}
