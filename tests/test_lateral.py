@@ -90,11 +90,11 @@ def test_cli_kx_refuses_model_1_and_the_solvent(capsys: pytest.CaptureFixture) -
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("model", [2, 3])
-def test_kx0_reduces_to_the_1d_linearisation(model: int) -> None:
+@pytest.mark.parametrize("model, regularised", [(2, False), (3, False), (2, True), (3, True)])
+def test_kx0_reduces_to_the_1d_linearisation(model: int, regularised: bool) -> None:
     from symbolic.lateral import continuity_at_kx0, hat, kx0_reduction
 
-    red = kx0_reduction(model)
+    red = kx0_reduction(model, regularised=regularised)
     assert set(red) == {"phi", "c", "vx", "tau_xx", "tau_xy", "tau_yy", "tau_zz"}
     assert all(v == 0 for v in red.values()), red
     assert continuity_at_kx0() == hat("vy", 1)
