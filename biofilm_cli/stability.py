@@ -259,7 +259,16 @@ def cmd_eigs(args: argparse.Namespace) -> int:
         raise CLIError(f"--model = {args.model!r} is not one of 1, 2, 3")
     args.model = int(args.model)
     check_eigs_size(args.n)
-    if args.state not in STATES:
+    if args.from_run is not None or args.t is not None:
+        if args.from_run is None or args.t is None:
+            raise CLIError("--from-run FILE.nc and --t T go together")
+        if args.state is not None:
+            raise CLIError("--from-run gives the base state: leave out --state")
+        args.state = "snapshot"
+        args.kx = args.kx if args.kx is not None else "0"
+    elif args.state is None:
+        raise CLIError("--state is required (or --from-run FILE.nc --t T)")
+    elif args.state not in STATES:
         raise CLIError(f"--state = {args.state!r} is not one of {', '.join(STATES)}")
     params = parameters(args)
     if args.neigs is not None and args.target is None:
@@ -274,6 +283,8 @@ def cmd_eigs(args: argparse.Namespace) -> int:
         raise CLIError(f"--workers {workers} is outside the allowed range [1, inf)")
     target = None if args.target is None else _complex(args.target)
     neigs = args.neigs if args.neigs is not None else (10 if target is not None else None)
+    if args.kx is not None:
+        return _lateral_eigs(args, params, target, neigs, workers)
     try:
         spec = compute_spectrum(args.model, args.state, params, args.n, phi0=args.phi0,
                                 c0=args.c0, target=target, neigs=neigs,
@@ -343,6 +354,104 @@ def cmd_eigs(args: argparse.Namespace) -> int:
     return 0
 
 
+#: most lateral wavenumbers of one ``biofilm eigs --kx``
+NKX_MAX = 512
+
+
+def kx_values(text: str) -> list[float]:
+    """``--kx``: ``K1,K2,...`` or ``KMIN:KMAX:NK`` (``NK`` evenly spaced values)."""
+    import numpy as np
+
+    from linear_stability.lateral import KX_MAX
+
+    if ":" in text:
+        parts = text.split(":")
+        if len(parts) != 3:
+            raise CLIError(f"--kx '{text}': a range is KMIN:KMAX:NK")
+        lo, hi = float_list(parts[0], "--kx")[0:1], float_list(parts[1], "--kx")[0:1]
+        try:
+            nk = int(parts[2])
+        except ValueError:
+            raise CLIError(f"--kx '{text}': NK must be an integer in [1, {NKX_MAX}]") from None
+        if not lo or not hi:
+            raise CLIError(f"--kx '{text}': a range is KMIN:KMAX:NK")
+        if not 1 <= nk <= NKX_MAX:
+            raise CLIError(f"--kx '{text}': NK = {nk} is outside the allowed range "
+                           f"[1, {NKX_MAX}]")
+        ks = np.linspace(lo[0], hi[0], nk).tolist()
+    else:
+        ks = float_list(text, "--kx")
+    if not ks:
+        raise CLIError("--kx needs at least one wavenumber")
+    if len(ks) > NKX_MAX:
+        raise CLIError(f"--kx has {len(ks)} values, more than the allowed {NKX_MAX}")
+    for k in ks:
+        if not 0.0 <= k <= KX_MAX:
+            raise CLIError(f"--kx {k:g} is outside the allowed range [0, {KX_MAX:g}]")
+    return ks
+
+
+def _lateral_eigs(args: argparse.Namespace, params: Any, target: complex | None,
+                  neigs: int | None, workers: int) -> int:
+    """``biofilm eigs --kx``: the spectrum at every lateral wavenumber."""
+    from linear_stability.lateral import LATERAL_MODELS, lateral_json, lateral_spectra
+
+    kxs = kx_values(args.kx)
+    if args.model not in LATERAL_MODELS:
+        raise CLIError(f"--model {args.model}: --kx is available for models "
+                       f"{', '.join(map(str, LATERAL_MODELS))} (model 1's closure is not derived "
+                       "in 2-D)")
+    if args.state == "solvent":
+        raise CLIError("--state solvent: --kx needs a base state with biomass (uniform, "
+                       "shear, steady)")
+    try:
+        bases = None
+        if args.from_run is not None:
+            from linear_stability.snapshot import snapshot_base
+
+            bases = [snapshot_base(args.from_run, args.t, Mx, model=args.model)
+                     for Mx in (args.n, int(round(1.5 * args.n)), int(round(1.25 * args.n)))]
+            params = bases[0].params
+        spectra = lateral_spectra(args.model, args.state, params, kxs, workers=workers,
+                                  M=args.n, phi0=args.phi0, target=target,
+                                  neigs=neigs or 10, regularisation=args.regularisation,
+                                  bases=bases)
+    except ValueError as exc:
+        msg = str(exc)
+        for name, flag in (("phi0 = ", "--phi0 "), ("kx = ", "--kx "), ("t = ", "--t "),
+                           ("model = ", "--model ")):
+            if msg.startswith(name):
+                msg = flag + msg[len(name):]
+        raise CLIError(msg) from None
+    out = lateral_json(spectra, params)
+    if args.plot:
+        from linear_stability.plots import plot_lateral
+
+        plot_lateral(out, args.plot)
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"model {out['model']}, state {out['state']}, n = {out['n']}: lateral spectra at "
+          f"{len(kxs)} kx (perturbations X(y) exp(i kx x + lambda t); converged: drift <= "
+          f"{out['drift_check']['rtol']:g}/{out['drift_check']['safety']:g})")
+    base = out.get("base_state") or {}
+    if "rate_of_change" in base:
+        print(f"base state: snapshot {base['snapshot']} at t = {base['t']:g}: {base['note']}")
+        print("base state's own rate of change ||dX/dt||/||X||: " + ", ".join(
+            f"{k} {v:.3g}" for k, v in base["rate_of_change"].items()))
+    print(f"{'kx':>10} {'max re (conv.)':>16} {'im':>12} {'branch':>12} {'mode':>5} "
+          f"{'converged':>10}")
+    for row in out["lateral"]:
+        lead = row["leading"]
+        if lead is None:
+            print(f"{row['kx']:10.5g} {'-':>16}")
+            continue
+        print(f"{row['kx']:10.5g} {lead['re']:16.9e} {lead['im']:12.4e} {lead['branch']:>12} "
+              f"{lead['mode'] if lead['mode'] is not None else '':>5} "
+              f"{row['n_converged']:>5}/{row['n_eigenvalues']}")
+    return 0
+
+
 #: eigenvalues closer than this, relative, are one degenerate mode in the text output of eigs
 DEGENERATE_RTOL = 1e-10
 
@@ -388,9 +497,10 @@ def add_eigs(sub: Any) -> None:
     p = sub.add_parser(
         "eigs", help="Chebyshev eigenvalues of the linearised system, labelled by branch")
     p.add_argument("--model", required=True, metavar="{1,2,3}", help="the model (required)")
-    p.add_argument("--state", required=True, metavar="{uniform,solvent,steady,shear}",
+    p.add_argument("--state", default=None, metavar="{uniform,solvent,steady,shear}",
                    help="(a) uniform phi0, (b) solvent phi = 0, c = c0, (c) non-uniform steady "
-                   "biomass profile of mean phi0, (d) steady Couette shear at v_shear")
+                   "biomass profile of mean phi0, (d) steady Couette shear at v_shear "
+                   "(required unless --from-run)")
     p.add_argument("--phi0", type=float, default=None,
                    help="biomass fraction (mean for 'steady'), in (0, 1); default 0.2")
     p.add_argument("--c0", type=float, default=None,
@@ -416,7 +526,17 @@ def add_eigs(sub: Any) -> None:
     p.add_argument("--json", action="store_true",
                    help="machine-readable output: every finite eigenvalue")
     p.add_argument("--plot", default=None, metavar="FILE",
-                   help="spectrum figure (PDF/PNG; default: none)")
+                   help="spectrum figure (PDF/PNG; default: none); with --kx: the growth "
+                   "rate against kx")
+    p.add_argument("--kx", default=None, metavar="K1,K2,...|KMIN:KMAX:NK",
+                   help="lateral wavenumbers (in [0, 1e4]): the 2-D perturbations "
+                   "X(y) exp(i kx x + lambda t), one eigenvalue problem per kx (models 2, 3; "
+                   "states uniform, shear, steady); a range KMIN:KMAX:NK samples NK values")
+    p.add_argument("--from-run", default=None, metavar="FILE.nc",
+                   help="base state: the snapshot of a biofilm run at --t (frozen-time growth "
+                   "rates; the model and parameters are the run's; with --kx, default kx = 0)")
+    p.add_argument("--t", type=float, default=None, metavar="T",
+                   help="time of the snapshot (with --from-run): the stored time nearest T")
     p.set_defaults(handler=cmd_eigs)
 
 
