@@ -256,7 +256,7 @@ class Discretisation:
         ``D F(X_star + delta) := D F(X_star) + D (F(X_star + delta) - F(X_star))``, where the
         derivative of a constant base quantity is set to exactly 0.
 
-        This is ``R`` itself, without the rounding of ``D @ const`` (~1e-16 M^2 |F|, e.g.
+        This is ``R`` itself, without the rounding of ``D @ const`` (~1e-16 M^2 ``|F|``, e.g.
         ``Gamma1 D2 phi0 ~ 1e-8`` at M = 64), which would otherwise swamp a 1e-8 perturbation.
         """
         rec: dict[str, NDArray] = {}

@@ -76,8 +76,8 @@ class Eigenvalue:
     analytic: complex | None = None
     rel_error: float | None = None
     converged: bool = False
-    drift: float = math.inf  #: |lambda_M - lambda_M2| / |lambda_M| (see DriftCheck)
-    drift_abs: float = math.inf  #: |lambda_M - lambda_M2|
+    drift: float = math.inf  #: ``|lambda_M - lambda_M2| / |lambda_M|`` (see DriftCheck)
+    drift_abs: float = math.inf  #: ``|lambda_M - lambda_M2|``
     inverse_drift: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
@@ -190,7 +190,7 @@ class Spectrum:
 
 
 def mode_basis(family: str, y: NDArray, nmax: int) -> NDArray:
-    """Columns ``b_n(y)``, ``n = 0 .. nmax``: ``cos(n pi y)``, ``sin(n pi y)`` or
+    """Columns ``b_n(y)``, ``n = 0, ..., nmax``: ``cos(n pi y)``, ``sin(n pi y)`` or
     ``cos((n + 1/2) pi y)``."""
     n = np.arange(nmax + 1)
     if family == "sin":
@@ -513,8 +513,8 @@ def compute_spectrum(
     shift-invert one.  Same results as ``workers = 1`` (in sequence, the default: safe under
     any scheduler); the gain is in ``benchmarks/eigs_benchmark.py --targets``.
 
-    ``regularisation`` (``auto``, ``on``, ``off``; :data:`~linear_stability.base_states.
-    REGULARISATION`): by default the model as printed (``phi_v = 0``) about states whose
+    ``regularisation`` (``auto``, ``on``, ``off``;
+    :data:`~linear_stability.base_states.REGULARISATION`): by default the model as printed (``phi_v = 0``) about states whose
     biomass is far from 0, ``params.phi_v`` (the regularised ``1/phi -> phi/(phi^2 + phi_v^2)``
     of the stress velocity and model 3's stress diffusion) where it is not (solvent, steady
     profiles with a dilute phase); the choice is ``info["regularisation"]``.

@@ -13,8 +13,8 @@ the relative error and the tolerance it must meet:
    this package's Radau IIA integration of the collocation residual (amplitude 1e-8), once with
    the project's transient solver (``spectral.biofilm`` + SBDF4, amplitude 1e-4) -- and at the
    sheared state (d), where the reference is the EVP (and the 30-digit normal-mode value);
-4. *drift filter*: every eigenvalue the drift test of :class:`~linear_stability.spectrum.
-   DriftCheck` calls ``converged`` against the nearest exact value of *all* modes
+4. *drift filter*: every eigenvalue the drift test of
+   :class:`~linear_stability.spectrum.DriftCheck` calls ``converged`` against the nearest exact value of *all* modes
    (:func:`drift_audit`; models 1, 2, 3, states uniform, solvent and shear; tolerance 1e-8):
    a spurious eigenvalue let through shows as a large error;
 5. *sheared closed forms*: ``biofilm dispersion --state shear`` against the EVP at the sheared
@@ -166,7 +166,7 @@ def transient_checks(params: Mapping[str, Any], phi0: float = 0.2, M: int = 32) 
 
 
 def reference_values(spec: Any, nmax: int | None = None) -> dict[str, NDArray]:
-    """Exact eigenvalues of every mode ``n = 0 ... nmax`` (default ``M + 2``) of the state of
+    """Exact eigenvalues of every mode ``n = 0, ..., nmax`` (default ``M + 2``) of the state of
     ``spec``, keyed by the field that dominates their eigenvectors.
 
     States uniform and solvent: the closed-form branches at their admissible wavenumbers (each

@@ -8,7 +8,7 @@ checks every identity below).
 **The local part is a conformation equation.**  Along the characteristics of the stress
 velocity ``v_c = (vx, ve_c, 0)`` (a material point of the biomass) the stress equations of all
 three models read ``D tau/Dt = F(tau; gdot, e)`` (:func:`symbolic.kinematics.stress_source`,
-``e = d_y ve_c``), plus model 3's diffusion.  With ``tau = G (C - I)``,
+``e = d_y ve_c``), plus model 3's diffusion.  With ``tau = G (C - I)``::
 
     G DC/Dt = F(G (C - I)),   DC/Dt = L_a C + C L_a^T - (C - I)/Lambda1 + R,
     L_a = W + a D,   R = 2 a (G_c/G - 1) D,   G_c = 1/(a Re_n Lambda1)      (1)
@@ -21,7 +21,7 @@ Johnson-Segalman fluid.
 **Positive definiteness is kept** (:func:`determinant_rate_at_singular`).  ``det C = det C_2
 C_zz`` with ``C_2`` the ``(x, y)`` block and ``DC_zz/Dt = -(C_zz - 1)/Lambda1`` (``C_zz -> 1``).
 At a state where ``C_2`` is positive semi-definite and singular, ``C_2 = w w^T``, its adjugate is
-``n n^T`` with ``n = (w_y, -w_x)`` (``C_2 n = 0``), and
+``n n^T`` with ``n = (w_y, -w_x)`` (``C_2 n = 0``), and::
 
     D det C_2/Dt = tr(adj(C_2) DC_2/Dt) = |n|^2/Lambda1 + n^T R n                        (2)
 
@@ -42,6 +42,7 @@ regularised ``phi_y r``) vanishes.  The walls (``tau_y = 0``) do not change this
 principle argument, not a sympy identity: documented, not derived here.)
 
 **Where it fails.**
+
 * With the paper's ``G = Gamma2/N != G_c``, ``R = 2 a (G_c/G - 1) D`` is indefinite (the shear
   part of ``D`` has eigenvalues ``+-gdot/2``), and (2) is negative for shear rates above
   :func:`critical_shear_rate`: ``tau + G I`` is then not a conformation tensor and nothing

@@ -8,18 +8,18 @@ splitting it into its strongly coupled blocks (the fields that feed each other);
 triangular, so its eigenvalues are those of the diagonal blocks -- 1x1 (a rate) or 2x2 (the
 ``vx``-``tau_xy`` shear block, a quadratic). Branch names:
 
-========== ============================= ====================================================
-name       fields                        mode, wavenumber
-========== ============================= ====================================================
-phase      phi (the biomass mode, both   ``cos(k y)``, ``k = n pi``, n >= 0 (``uniform``, n = 0:
-           states)                       mass, s = 0; ``solvent``: growth minus diffusion)
-nutrient   c                             ``cos(k y)`` with ``k = (n + 1/2) pi``, n >= 0
-shear_plus vx, tau_xy (``uniform``)      ``vx ~ sin(k y)``, ``tau_xy ~ cos(k y)``, n >= 1;
-shear_minus                              ``(J11 + J22)/2 +- sqrt(((J11 - J22)/2)^2 + J12 J21)``
-velocity   vx (``solvent``: no coupling) ``sin(k y)``, ``k = n pi``, n >= 1
-stress     tau_xx, tau_yy, tau_zz (and   ``cos(k y)``, ``k = n pi``; models 1, 2: any profile
-           tau_xy at ``solvent``)        (the rate does not depend on k)
-========== ============================= ====================================================
+=========== ============================= ====================================================
+name        fields                        mode, wavenumber
+=========== ============================= ====================================================
+phase       phi (the biomass mode, both   ``cos(k y)``, ``k = n pi``, n >= 0 (``uniform``, n = 0:
+            states)                       mass, s = 0; ``solvent``: growth minus diffusion)
+nutrient    c                             ``cos(k y)`` with ``k = (n + 1/2) pi``, n >= 0
+shear_plus  vx, tau_xy (``uniform``)      ``vx ~ sin(k y)``, ``tau_xy ~ cos(k y)``, n >= 1;
+shear_minus                               ``(J11 + J22)/2 +- sqrt(((J11 - J22)/2)^2 + J12 J21)``
+velocity    vx (``solvent``: no coupling) ``sin(k y)``, ``k = n pi``, n >= 1
+stress      tau_xx, tau_yy, tau_zz (and   ``cos(k y)``, ``k = n pi``; models 1, 2: any profile
+            tau_xy at ``solvent``)        (the rate does not depend on k)
+=========== ============================= ====================================================
 
 The solvent state's ``phase`` branch was called ``growth`` in 0.1.0; :data:`ALIASES` lists the
 old names that ``biofilm dispersion --json`` still writes (for one release).

@@ -61,7 +61,7 @@ PARAMETER_NAMES: tuple[str, ...] = (
     "Lambda3", "rho", "D_s", "K_c", "K_0", "A", "mu_r", "phi_v",
 )
 #: Base-state values of ``M(k)``: uniform ``phi0, c0``, shear rate ``gdot0``, uniform stress
-#: ``txx0 ... tzz0`` and model 1's closure modulus ``G``.
+#: ``txx0, ..., tzz0`` and model 1's closure modulus ``G``.
 BASE_NAMES: tuple[str, ...] = ("phi0", "c0", "gdot0", "txx0", "txy0", "tyy0", "tzz0", "G")
 #: The shear rate of the base state.
 GDOT = sp.Symbol("gdot0")

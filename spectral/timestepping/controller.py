@@ -2,7 +2,7 @@
 
 Error norm (weighted RMS by default, max norm on request): with the local error estimate
 ``e``, the scale ``sc_i = atol_i + rtol max(|X_n,i|, |X_{n+1},i|)`` and weights ``w_i >= 0``
-(0 excludes a component: boundary rows, tau unknowns, a field that should not steer the step),
+(0 excludes a component: boundary rows, tau unknowns, a field that should not steer the step)::
 
     rms:  ||e|| = sqrt( sum_i w_i (e_i/sc_i)^2 / sum_i w_i ),      max:  max_{w_i > 0} |e_i|/sc_i.
 

@@ -32,10 +32,12 @@ test checks that this list, the base class and this docstring agree.
     return ``X`` with the linear invariants of ``X_ref`` restored (e.g. the mass of a
     conservative problem), called on every new step value.  The schemes conserve such
     invariants exactly in exact arithmetic; this removes the rounding drift only.
+
 Structured operators: ``linear_operator`` may return an object with ``shape``, ``@`` (matvec),
 row selection ``L[rows]`` (dense rows) and ``factorize(a, mass_diagonal, h)`` returning an
 object with ``solve(b)``; with a diagonal ``M`` the schemes then use its own factorisation of
 ``a M + h L`` (e.g. a block-diagonal operator factorised block by block).
+
 ``algebraic_rhs(X, t) -> array``
     ``F(X, t)`` on the algebraic rows only (in the order of the zero rows of ``M``): the
     boundary values, without evaluating the whole right-hand side (the schemes need them at

@@ -3,7 +3,7 @@
 They integrate the full ODE of :mod:`.problem`, ``M dX/dt = f(X, t)`` with
 ``f = F(X, t) - L(X, t) X`` (``L`` is not frozen or extrapolated: its state dependence enters
 through the Jacobian ``J = df/dX``, the problem's ``jacobian`` hook).  Classical form
-(Hairer & Wanner, *Solving ODEs II*, sec. IV.7, eq. (7.4); for ``M y' = f`` sec. VI.4):
+(Hairer & Wanner, *Solving ODEs II*, sec. IV.7, eq. (7.4); for ``M y' = f`` sec. VI.4)::
 
     (M - h gamma J) k_i = h f(t + alpha_i h, y + sum_{j<i} alpha_ij k_j)
                           + h J sum_{j<i} gamma_ij k_j + gamma_i h^2 f_t,                 (1)
@@ -11,7 +11,7 @@ through the Jacobian ``J = df/dX``, the problem's ``jacobian`` hook).  Classical
 
 with ``alpha_i = sum_j alpha_ij``, ``gamma_i = sum_{j<=i} gamma_ij`` and ``gamma_ii = gamma``.
 The schemes use the transformed form without products with ``J`` (HW IV.7, eq. (7.18); the
-form of Hairer's ``rodas.f``), with ``u_i = sum_{j<=i} gamma_ij k_j``:
+form of Hairer's ``rodas.f``), with ``u_i = sum_{j<=i} gamma_ij k_j``::
 
     (M/(h gamma) - J) u_i = f(t + alpha_i h, y + sum_{j<i} a_ij u_j)
                             + M sum_{j<i} (c_ij / h) u_j + gamma_i h f_t,                 (2)
@@ -95,7 +95,7 @@ def _size(tree: Tree) -> int:
 def order_condition_residuals(
     alpha: Array, beta: Array, b: Array, order: int
 ) -> list[tuple[Tree, float]]:
-    """Residuals ``b . Phi(t) - 1/gamma(t)`` of the Rosenbrock order conditions for all
+    """Residuals ``b^T Phi(t) - 1/gamma(t)`` of the Rosenbrock order conditions for all
     rooted trees with at most ``order`` vertices (module docstring; HW IV.7, Table 7.1)."""
 
     def phi(tree: Tree) -> Array:

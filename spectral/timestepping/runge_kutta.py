@@ -274,7 +274,7 @@ def _density(tree: Tree) -> int:
 def order_condition_residuals(
     A: dict[str, Array], b: dict[str, Array], order: int
 ) -> list[tuple[Tree, float]]:
-    """Residuals ``b^{root} . Psi(t) - 1/gamma(t)`` of the additive RK order conditions.
+    """Residuals ``(b^{root})^T Psi(t) - 1/gamma(t)`` of the additive RK order conditions.
 
     ``A``, ``b`` map colours (e.g. ``"E"``, ``"I"``) to tableaux; the conditions for order
     ``order`` are those of all coloured trees with at most ``order`` vertices (Araujo, Murua &
