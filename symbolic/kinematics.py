@@ -73,7 +73,7 @@ def vorticity(L: sp.Matrix) -> sp.Matrix:
 
 
 def material_derivative(tau: sp.Matrix, v: sp.Matrix, coords=COORDS, time=t) -> sp.Matrix:
-    """``d_t tau + (v . grad) tau``, component-wise (the material derivative)."""
+    """``d_t tau + (v.grad) tau``, component-wise."""
     return tau.applyfunc(
         lambda c: sp.diff(c, time) + sum(v[j] * sp.diff(c, coords[j]) for j in range(3))
     )
