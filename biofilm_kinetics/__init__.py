@@ -134,7 +134,8 @@ def dispersion(model: int, state: str, k: Sequence[float] | np.ndarray, *,
     dispersion``): states ``uniform``, ``solvent`` (closed forms, :mod:`symbolic.dispersion`)
     and ``shear`` (uniform ``phi0`` in Couette flow at the shear rate ``gdot``, default
     ``v_shear``: the branches ``SHEAR_NAMES`` of
-    :func:`linear_stability.shear.shear_dispersion`, eigenvalues of the 7x7 normal-mode system in 30 digits, complex arrays
+    :func:`linear_stability.shear.shear_dispersion`, eigenvalues of the 7x7 normal-mode system in
+    30 digits, complex arrays
     where a branch is complex, ``shear_minus`` NaN at ``k = 0``)."""
     k = np.asarray(k, dtype=float)
     if k.ndim != 1 or not np.all(np.isfinite(k)) or np.any(k < 0):

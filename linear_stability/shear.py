@@ -50,7 +50,8 @@ def shear_parameters(model: int | ModelSpec, params: Mapping[str, Any], phi0: fl
                      ) -> tuple[Any, float, float, dict[str, Any]]:
     """``(params, phi0, gdot, regularisation)`` of the sheared state: the parameters with the
     shear rate as ``v_shear``, ``c_star = 0`` and ``phi_v`` as
-    :func:`~linear_stability.base_states.regularisation_choice` decides (the dict it returns); ``ValueError`` on bad input."""
+    :func:`~linear_stability.base_states.regularisation_choice` decides (the dict it returns);
+    ``ValueError`` on bad input."""
     phi0 = check_phi0(0.2 if phi0 is None else phi0)
     g = check_sheared_state(model, params, params["v_shear"] if gdot is None else gdot)
     reg = regularisation_choice("shear", params, phi0, regularisation,

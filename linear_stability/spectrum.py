@@ -514,7 +514,8 @@ def compute_spectrum(
     any scheduler); the gain is in ``benchmarks/eigs_benchmark.py --targets``.
 
     ``regularisation`` (``auto``, ``on``, ``off``;
-    :data:`~linear_stability.base_states.REGULARISATION`): by default the model as printed (``phi_v = 0``) about states whose
+    :data:`~linear_stability.base_states.REGULARISATION`): by default the model as printed (``phi_v
+    = 0``) about states whose
     biomass is far from 0, ``params.phi_v`` (the regularised ``1/phi -> phi/(phi^2 + phi_v^2)``
     of the stress velocity and model 3's stress diffusion) where it is not (solvent, steady
     profiles with a dilute phase); the choice is ``info["regularisation"]``.

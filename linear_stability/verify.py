@@ -14,7 +14,8 @@ the relative error and the tolerance it must meet:
    the project's transient solver (``spectral.biofilm`` + SBDF4, amplitude 1e-4) -- and at the
    sheared state (d), where the reference is the EVP (and the 30-digit normal-mode value);
 4. *drift filter*: every eigenvalue the drift test of
-   :class:`~linear_stability.spectrum.DriftCheck` calls ``converged`` against the nearest exact value of *all* modes
+   :class:`~linear_stability.spectrum.DriftCheck` calls ``converged`` against the nearest exact
+   value of *all* modes
    (:func:`drift_audit`; models 1, 2, 3, states uniform, solvent and shear; tolerance 1e-8):
    a spurious eigenvalue let through shows as a large error;
 5. *sheared closed forms*: ``biofilm dispersion --state shear`` against the EVP at the sheared

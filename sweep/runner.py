@@ -54,10 +54,10 @@ WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THRE
 #: dask's nanny starts its workers with ``MALLOC_TRIM_THRESHOLD_=65536`` by default
 #: (``distributed.nanny.pre-spawn-environ``), and writes it into this process's environment.
 #: Setting it at all switches off glibc's dynamic mmap threshold, so that every large numpy
-#: temporary is mapped and unmapped again: measured 2026-12-22, a ``run`` point of
-#: benchmarks/sweep_scaling.py took 3.3-4.7 s with it against 2.4-2.7 s without (4 points,
-#: 4 repeats each, one process).  Our own LocalCluster leaves it unset (unless the user's
-#: environment sets it); a cluster of the user's is the user's (README, "Sweeps").
+#: temporary is mapped and unmapped again, and a ``run`` point is much slower with it
+#: (benchmarks/README.md, "Measured by hand").  Our own LocalCluster leaves it unset (unless the
+#: user's
+#: environment sets it); a cluster of the user's is the user's (docs/sweeps.md).
 UNSET_PRE_SPAWN = ("MALLOC_TRIM_THRESHOLD_",)
 
 #: More distinct parameter sets than this are built on the cluster (validation before any
