@@ -25,9 +25,9 @@ FLAGS = {
     "stress_filter": "--stress-filter", "scheme": "--scheme", "grid": "--grid", "M": "--n",
 }
 
-#: dense (M+1) x (M+1) matrices of a run, measured: the peak memory of a single-grid run grew
-#: by 25 x 8 (M+1)^2 bytes (M = 1024: 217 MB, M = 2048: 797 MB); 30 with a margin, twice that
-#: on the front grid (the old and the new problem at a remap)
+#: dense (M+1) x (M+1) matrices of a run: the peak memory of a single-grid run, with a margin
+#: (benchmarks/README.md, "Measured by hand"), twice that on the front grid (the old and the
+#: new problem at a remap)
 DENSE_MATRICES = {"single": 30, "front": 60}
 
 

@@ -91,7 +91,7 @@ def stress_unconverged(ds: xr.Dataset) -> bool:
 
     Established (benchmarks/README.md, "Stress convergence"; docs/transient.md,
     "Conservative stress"): the ``tau_n`` default of every model (coefficients from the new
-    ``phi, c, vx``, the stress filter; measured on fig1 for models 1-3 and fig6 for models 2
+    ``phi, c, vx``, the stress filter; established on fig1 for models 1-3 and fig6 for models 2
     and 3), and model 3's ``tau`` form (its stress diffusion).  Not established: the ``tau``
     form of models 1 and 2, and a ``tau_n`` run with ``--stress-coefficients extrapolated``
     or without the filter."""

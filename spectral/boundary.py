@@ -461,9 +461,9 @@ def mixed_cahn_hilliard_operator(
 
     Eliminating ``mu`` gives back ``u_t + L_4 u = ...`` with the fourth-order operator of
     :func:`cahn_hilliard_operator`, so the semi-discretisation is the same; but ``a M + h L``
-    only contains second-order blocks (entries ``~M^4``, not ``~M^8``).  Measured at M = 128,
-    ``kappa = 1e-3``, ``h = 1e-3``: condition number 1.7e7 instead of 9e8, mass change per
-    backward-Euler step 4e-16 instead of 3e-10 (rounding of the LU solves).  Both walls
+    only contains second-order blocks (entries ``~M^4``, not ``~M^8``), so its condition
+    number and the rounding of the LU solves are far smaller (benchmarks/README.md, "Measured
+    by hand").  Both walls
     conditions are built in as in the fourth-order form.  Requires ``M >= 8``.
     """
     check_M(grid.M, MIN_M_FOURTH_ORDER, "a fourth-order (Cahn-Hilliard) operator")

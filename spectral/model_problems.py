@@ -59,8 +59,8 @@ class CahnHilliardProblem(Problem):
 
     ``conserve``: the semi-discretisation conserves the mass and the ``T_M`` coefficient
     exactly (:meth:`invariants`), but rounding errors of plain LU solves make both
-    random-walk (measured at M = 64 over 8000 SBDF4 steps: mass 5e-11, ``a_M`` 4e-9, which
-    is then the attainable accuracy); ``enforce_invariants`` removes that drift.  The
+    random-walk, which limits the attainable accuracy (benchmarks/README.md, "Measured by
+    hand"); ``enforce_invariants`` removes that drift.  The
     refinement of the solves (``refine``, on by default because this class has
     ``apply_linear``) removes it as well.
     """

@@ -77,7 +77,7 @@ class PresetNumerics:
 
 
 #: the global defaults: runs without a preset, of a preset absent from :data:`PRESET_NUMERICS`,
-#: and where a preset's value does not apply (single grid, prescribed steps); measured on fig1,
+#: and where a preset's value does not apply (single grid, prescribed steps); chosen on fig1,
 #: model 2, M = 128 (docs/transient.md, "Adaptive steps")
 GLOBAL_NUMERICS = PresetNumerics(
     M=128, scheme="sbdf2", rtol=3e-3, front_courant=0.15,

@@ -39,24 +39,8 @@ SKIP_PARTS = {"out", "build", "dist", "_build", "generated", "auto_examples", "n
 
 #: the files not yet cleaned, with how many dates / "measured" numbers they hold
 KNOWN: dict[str, int] = {
-    "biofilm_cli/run.py": 1,
-    "comparison/figures.py": 1,
     "docs/model.md": 3,
     "docs/transient.md": 32,
-    "spectral/biofilm/blocks.py": 1,
-    "spectral/biofilm/front.py": 2,
-    "spectral/biofilm/layout.py": 2,
-    "spectral/biofilm/options.py": 1,
-    "spectral/biofilm/output.py": 1,
-    "spectral/biofilm/problem.py": 2,
-    "spectral/biofilm/run_trackers.py": 1,
-    "spectral/biofilm/stress/per_biomass.py": 1,
-    "spectral/boundary.py": 1,
-    "spectral/model_problems.py": 1,
-    "spectral/timestepping/problem.py": 1,
-    "spectral/timestepping/rosenbrock.py": 1,
-    "spectral/timestepping/system.py": 1,
-    "symbolic/preset_numerics.py": 1,
     "tests/MUTATIONS.md": 1,
 }
 

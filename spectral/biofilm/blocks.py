@@ -382,7 +382,8 @@ class TriangularCoupledOperator:
         #: ``initial() -> (blocks, couplings)``: the late blocks as they are before any solve,
         #: built only if a product or a row is asked for first (until then ``base`` holds
         #: placeholders of their shape; the solves never read them).  Saves assembling the
-        #: blocks twice per step: ~10 % of a fig1 step (the profile of 2026-12-22).
+        #: blocks twice per step (its share of a fig1 step: benchmarks/README.md, "Measured
+        #: by hand").
         self._initial = initial
         self._check(self.couplings)
 

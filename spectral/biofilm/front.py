@@ -61,10 +61,9 @@ def _first_crossing(grid: Any, phi: Array, level: float, start: int = 0) -> floa
     the computational coordinate ``s`` on a mapped grid, where the interpolant is a
     polynomial) and keep the first sub-interval where it crosses ``level``; the crossing is
     then the root of the inverse cubic interpolant through the four points around that
-    bracket, 1/1600 of the node spacing wide (measured: within 1e-15 of Brent's root on the
-    interpolant; one round of 128 left errors up to 1e-10).  Two vectorised evaluations
-    instead of the ~10 scalar ones of a Brent iteration (the detection was 13 % of a fig1
-    run at M = 80)."""
+    bracket, 1/1600 of the node spacing wide (its error against Brent's root, and the cost
+    it saved: benchmarks/README.md, "Measured by hand").  Two vectorised evaluations
+    instead of the ~10 scalar ones of a Brent iteration."""
     below = np.flatnonzero(phi[start:] < level)
     if below.size == 0:
         return None
@@ -286,11 +285,8 @@ def front_step_limit(y: np.ndarray, y_front: float | None, speed: float, courant
     crosses nodes, ``phi`` is not smooth in time (the clipped mobility switches on), so the
     extrapolated ``e = d_y ve_c`` (four derivatives of ``phi``) and the stretching ``e tau`` are
     wrong there at O(1) once the front moves by about a node spacing per step; the stress takes
-    the kick.  Measured on fig1, model 2, M = 128: prescribed steps ``h = 0.01 t`` (about one
-    spacing per step at t ~ 3) let ``max |phi tau|`` grow to ~3e3 by t = 6, ``h = 0.02 t``
-    overflowed by t = 3.5, ``h = 0.0025 t`` kept it at ~2; the local error of ``phi`` and ``c``
-    stays within rtol = 3e-3 at ~3x larger steps, so their error control alone does not see
-    it."""
+    the kick, and the error control of ``phi`` and ``c`` alone does not see it (the runs that
+    show it: benchmarks/README.md, "Measured by hand")."""
     if y_front is None or not np.isfinite(speed) or speed == 0.0:
         return h_max
     k = int(np.clip(np.searchsorted(y, y_front), 1, y.size - 1))

@@ -28,9 +28,8 @@ SUBSYSTEMS: dict[str, tuple[str, ...]] = {"full": FIELDS, "phi_c": ("phi", "c")}
 #: ``vx`` is left out: the momentum equation is a stiff relaxation (``rho/nu`` ~ 1e-13 in the
 #: biofilm), so ``vx`` is slaved to ``phi`` and ``tau`` (quasi-static, like the algebraic
 #: variable of an index-1 DAE, whose local errors do not accumulate) and its error estimate
-#: only echoes theirs.  Measured on fig1, model 2, M = 128, SBDF2, rtol = 1e-3: with ``vx`` in
-#: the norm it carried 97 % of the estimate (at the front) and the run took 163693 steps to
-#: t = 2 (docs/transient.md, "Adaptive steps").
+#: only echoes theirs, and with it in the norm the run takes far more steps
+#: (benchmarks/README.md, "Measured by hand"; docs/transient.md, "Adaptive steps").
 ERROR_FIELDS: tuple[str, ...] = ("phi", "c") + STRESS
 
 
@@ -112,9 +111,8 @@ class StateLayout:
         """The stress fields, scaled by their own largest magnitude in the error norm
         (:class:`~spectral.timestepping.controller.ErrorNorm`).  Pointwise, the scale
         ``atol + rtol |tau|`` asks for relative accuracy where ``tau`` crosses zero and at the
-        contact line, where the stress steepens without bound (docs/transient.md, "Stress"):
-        measured on fig1, model 2, SBDF2, rtol = 1e-3, 39224 steps to t = 2 (stress 96 % of
-        the estimate); field-wise, 2.6-4k steps to t = 200."""
+        contact line, where the stress steepens without bound (docs/transient.md, "Stress";
+        the step counts of both scalings: benchmarks/README.md, "Measured by hand")."""
         return [self.slices[f] for f in STRESS if f in self.slices]
 
     def _build_mass(self) -> sps.csc_matrix:

@@ -110,10 +110,10 @@ GRADED_DT = GradedStep(0.0025, 2.5e-4, H_MAX)
 def default_stress_form(model: int | ModelSpec) -> str:
     """The evolved stress by default: the conservative ``tau_n`` for every model
     (docs/transient.md, "Conservative stress": behind the front it converges in M and in the
-    step, the ``tau`` form is 28 % off on fig1).  Model 1 too since 2026-12-22: with the
+    step, the ``tau`` form is far off on fig1).  Model 1 too: with the
     coefficients from the new state and the stress filter its closure holds to t = 200 on
-    fig1, fig3, fig5 and fig9, where the ``tau`` form lost it at t = 25, 31, 31 and 16
-    (fig6, ``Lambda1 = 50``: both forms stop, at 0.72 and 0.15)."""
+    fig1, fig3, fig5 and fig9, where the ``tau`` form lost it (fig6, ``Lambda1 = 50``: both
+    forms stop; the times: benchmarks/README.md, "Measured by hand")."""
     model_spec(model)  # validates the model
     return DEFAULT_STRESS_FORM
 

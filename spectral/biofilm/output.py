@@ -11,12 +11,12 @@ warning and refused by :func:`~spectral.biofilm.front.grid_at`.
 A write that fails (a full disk, an I/O error) raises :class:`OutputError`, which stops the
 run.  The writer keeps a copy of every snapshot in memory (the driver loads the whole file at
 the end anyway) and then writes the file again, with the snapshots before the failure and
-``status = failed: ...``.  Measured with netCDF4 (HDF5) on a full 200 kB tmpfs: after the
-first ``NetCDF: HDF error`` the file on disk no longer opens in another process, closing it
-fails too, and HDF5 keeps its descriptor open, so the space of the broken file is freed only
-once that descriptor is released (:func:`release_descriptors`).  Rewritten in one go, the
-snapshots before the failure took 202.8 kB where the broken file had held 205.1 kB; but the
-rewrite did not always fit (19 of 20 snapshots kept, in the test of
+``status = failed: ...``.  With netCDF4 (HDF5), after the first ``NetCDF: HDF error`` the
+file on disk no longer opens in another process, closing it fails too, and HDF5 keeps its
+descriptor open, so the space of the broken file is freed only once that descriptor is
+released (:func:`release_descriptors`).  Rewritten in one go, the snapshots before the
+failure take about the space the broken file had held (benchmarks/README.md, "Measured by
+hand"); but the rewrite did not always fit (19 of 20 snapshots kept, in the test of
 tests/test_reliability.py), so the writer holds a reserve of disk space (:class:`DiskReserve`,
 :data:`RESERVE_SNAPSHOTS` snapshots plus :data:`RESERVE_BYTES`) from the start of the run, and
 gives it back before the rewrite.

@@ -348,8 +348,8 @@ class BiofilmProblem(StateLayout, Problem):
         (``nu ~ phi / Re_ps``) and ~1e-3 in the solvent (``1/Re_s``), against stress and
         biomass time scales of order 1, so ``vx`` follows the stress and the lid
         instantaneously.  The explicit RK stages extrapolate it otherwise, unstably at any
-        step (measured: ARK436 blew up within ~7 steps on the full system at h = 1/16 ...
-        1/64; with this projection it converges at its order).  Full system only."""
+        step (ARK436 without this projection: benchmarks/README.md, "Measured by hand"; with
+        it, it converges at its order).  Full system only."""
         if "vx" not in self.slices:
             return X
         coef = self.coefficients(X)
@@ -429,8 +429,8 @@ class BiofilmProblem(StateLayout, Problem):
         * With ``conserve_mass``: ``X`` with the budget ``int phi dy - Q`` of ``X_ref`` (the
           integral of (4.3)/(4.5): ``d/dt int phi = int g_n``)
           restored by a constant shift of ``phi`` (the schemes keep it exactly in exact
-          arithmetic; the LU solve of the stiff biomass block does not: measured on the single
-          grid, fig1 with growth off, M = 96, dt = 0.01, a drift of 7e-10 relative by t = 5).
+          arithmetic; the LU solve of the stiff biomass block does not: benchmarks/README.md,
+          "Measured by hand", the mass budget of the single grid).
           A constant keeps both boundary conditions of ``phi`` and changes no flux."""
         if not (self.conserve_mass or self.filters_stress):
             return X

@@ -76,9 +76,9 @@ class StateChecks(Tracker):
     accepted (or outside any attempt).  One in an attempt that the adaptive step control
     rejected (its solution was not finite, or its error too large) is part of that control:
     the run goes on, and the count is kept (``fp_recovered``; output ``stats_fp_recovered``).
-    Measured: RODASP on fig1 overflowed in a rejected stage at t = 4.6 and stopped the run
-    there; with the rejected attempt discarded it runs on (benchmarks/README.md, "Full system:
-    our default against solve_ivp")."""
+    RODASP on fig1 once overflowed in a rejected stage and stopped the run there; with the
+    rejected attempt discarded it runs on (benchmarks/README.md, "Measured by hand" and "Full
+    system: our default against solve_ivp")."""
 
     RESOLUTION_EVERY = 20
 

@@ -49,9 +49,9 @@ object with ``solve(b)``; with a diagonal ``M`` the schemes then use its own fac
     the solution of their balance ``g(x^E, y) = 0``.  For such a component the explicit
     tableau extrapolates stage derivatives that encode the implicit solution (they are
     ``O(1/(h a_ii))``), and the extrapolation is amplified at every stage independently of
-    ``h``: measured on the biofilm momentum equation (``rho / nu ~ 1e-13 ... 1e-4``), ARK436
-    blew up within ~7 steps at every ``h``.  The balance is the stiff limit of the component,
-    so the change is ``O(eps)``; the implicit stages are not touched.
+    ``h``: on the biofilm momentum equation (``rho / nu ~ 1e-13 ... 1e-4``) ARK436 blew up
+    at every ``h`` (benchmarks/README.md, "Measured by hand").  The balance is the stiff limit
+    of the component, so the change is ``O(eps)``; the implicit stages are not touched.
 
 ``jacobian(X, t) -> matrix``
     ``J = df/dX`` of the full right-hand side ``f(X, t) = F(X, t) - L(X, t) X`` of the ODE (1)

@@ -30,11 +30,11 @@ result of the last stage and satisfies the linearised constraints.  Their DAE or
 ``order`` if the extra index-1 conditions hold (the order-3 one is checked for RODAS4, RODASP
 and RODAS5 in the tests).
 
-Measured (tests/test_rosenbrock.py): on the stiff Cahn-Hilliard problem (``h |lambda| >> 1``)
-ROS3P and RODASP show their order, RODAS4 ~3.85 and RODAS5 ~3.4 (the order reduction of
-Rosenbrock methods on stiff parabolic problems, which RODASP's extra conditions avoid);
-with time-dependent Dirichlet rows (ManufacturedDiffusion, M = 16) all lose order: measured
-slopes 1.3-1.8 (RODAS5) to 2.3-3.2 (RODASP), as for the IMEX RK schemes.
+Orders (tests/test_rosenbrock.py; the slopes: benchmarks/README.md, "Measured by hand"): on
+the stiff Cahn-Hilliard problem (``h |lambda| >> 1``) ROS3P and RODASP show their order,
+RODAS4 and RODAS5 less (the order reduction of Rosenbrock methods on stiff parabolic
+problems, which RODASP's extra conditions avoid); with time-dependent Dirichlet rows
+(ManufacturedDiffusion, M = 16) all lose order, as the IMEX RK schemes do.
 
 Order conditions (:func:`order_condition_residuals`): for every rooted tree ``t`` with at
 most ``p`` vertices, ``sum_j b_j Phi_j(t) = 1/gamma(t)``, where a vertex with one child

@@ -199,8 +199,8 @@ class ImplicitSystem:
         With :attr:`refine`, one step of iterative refinement follows, its residual computed
         with the problem's matrix-free ``apply_linear(L.X_star, X)`` (Skeel 1980: one step in
         working precision makes the solve componentwise backward stable when the residual is
-        accurate).  Measured on the fourth-order Cahn-Hilliard u-form at M = 128: the rounding
-        floor of a run drops from ~2e-8 to ~1e-11.
+        accurate).  It lowers the rounding floor of a run by orders of magnitude
+        (benchmarks/README.md, "Measured by hand").
         """
         key = (a, h, L.generation)
 

@@ -67,8 +67,8 @@ class PerBiomassStress(StressForm):
     one dense block, one LU per step) or in ``F`` (``"explicit"``).  Explicit, it has a CFL
     limit ``h |ve_c| < ~dy`` that the graded steps of a long run violate on the fine front
     grid (``h = 0.0025 t`` reaches 0.5 at t = 200 where the node spacing at the front is
-    ~6e-4 at M = 128): measured on fig1, model 2, t = 200, max ``|phi tau_xy|`` grew with M
-    (0.07, 0.08, 0.96, 5e3 at M = 96, 128, 192, 256).
+    ~6e-4 at M = 128), and the stress then grows with M (benchmarks/README.md, "Measured by
+    hand").
 
     ``stress_rotation``: the shear part ``gdot G0 (tau_xx, tau_xy, tau_yy)`` of (4.3)
     (:func:`~spectral.biofilm.terms.rotation_matrix`, eigenvalues ``0, +-i gdot sqrt(1 -
