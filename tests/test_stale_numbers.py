@@ -41,7 +41,6 @@ SKIP_PARTS = {"out", "build", "dist", "_build", "generated", "auto_examples", "n
 KNOWN: dict[str, int] = {
     "docs/model.md": 3,
     "docs/transient.md": 32,
-    "tests/MUTATIONS.md": 1,
 }
 
 DATE = re.compile(r"\b20\d\d-[01]\d-[0-3]\d\b")
