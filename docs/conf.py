@@ -45,9 +45,9 @@ exclude_patterns = ["_build", "auto_examples/*.ipynb", "auto_examples/*.py",
                     "auto_examples/*.zip", "auto_examples/*.md5", "auto_examples/*.json"]
 templates_path = ["_templates"]
 
-# every cross-reference must resolve (-W turns a missing one into an error); what cannot be
-# resolved offline (objects of numpy, xarray, ... : no intersphinx, the CI machine has no
-# network) is listed in nitpick_ignore_regex below
+# not nitpicky: Python cross-references that do not resolve are rendered as text, not
+# reported (objects of numpy, sympy, xarray, ... cannot resolve offline: no intersphinx, the CI
+# machine has no network; docs/index.md says what is and is not checked)
 nitpicky = False
 # "more than one target found" for an unqualified name that two modules define (``Problem``
 # is spectral.timestepping.Problem and its re-export): the first is right, and the ambiguity
