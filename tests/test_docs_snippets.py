@@ -79,8 +79,15 @@ ALL = [s for p in documents() for s in snippets(p)]
 
 
 def _params(kinds: set[str]) -> list:
-    return [pytest.param(s, id=s.id, marks=[pytest.mark.slow] if s.kind == "slow" else [])
-            for s in ALL if s.kind in kinds]
+    """One test per distinct block (the same command in two pages runs once)."""
+    seen: set[str] = set()
+    out = []
+    for s in ALL:
+        if s.kind in kinds and s.code not in seen:
+            seen.add(s.code)
+            out.append(pytest.param(s, id=s.id,
+                                    marks=[pytest.mark.slow] if s.kind == "slow" else []))
+    return out
 
 
 def test_every_block_is_marked() -> None:
