@@ -72,8 +72,8 @@ class MomentumEquation:
         (``nu ~ phi / Re_ps``) and ~1e-3 in the solvent (``1/Re_s``), against stress and
         biomass time scales of order 1, so ``vx`` follows the stress and the lid
         instantaneously.  The explicit RK stages extrapolate it otherwise, unstably at any
-        step (measured: ARK436 blew up within ~7 steps on the full system at h = 1/16 ...
-        1/64; with this projection it converges at its order).  Full system only."""
+        step (ARK436 without this projection: benchmarks/README.md, "Measured by hand"; with
+        it, it converges at its order).  Full system only."""
         if "vx" not in self.slices:
             return X
         coef = self.coefficients(X)

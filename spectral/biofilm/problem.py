@@ -370,8 +370,8 @@ class BiofilmProblem(StateLayout, NutrientEquation, MomentumEquation, Diagnostic
         * With ``conserve_mass``: ``X`` with the budget ``int phi dy - Q`` of ``X_ref`` (the
           integral of (4.3)/(4.5): ``d/dt int phi = int g_n``)
           restored by a constant shift of ``phi`` (the schemes keep it exactly in exact
-          arithmetic; the LU solve of the stiff biomass block does not: measured on the single
-          grid, fig1 with growth off, M = 96, dt = 0.01, a drift of 7e-10 relative by t = 5).
+          arithmetic; the LU solve of the stiff biomass block does not: benchmarks/README.md,
+          "Measured by hand", the mass budget of the single grid).
           A constant keeps both boundary conditions of ``phi`` and changes no flux."""
         if not (self.conserve_mass or self.filters_stress):
             return X

@@ -32,10 +32,12 @@ test checks that this list, the base class and this docstring agree.
     return ``X`` with the linear invariants of ``X_ref`` restored (e.g. the mass of a
     conservative problem), called on every new step value.  The schemes conserve such
     invariants exactly in exact arithmetic; this removes the rounding drift only.
+
 Structured operators: ``linear_operator`` may return an object with ``shape``, ``@`` (matvec),
 row selection ``L[rows]`` (dense rows) and ``factorize(a, mass_diagonal, h)`` returning an
 object with ``solve(b)``; with a diagonal ``M`` the schemes then use its own factorisation of
 ``a M + h L`` (e.g. a block-diagonal operator factorised block by block).
+
 ``algebraic_rhs(X, t) -> array``
     ``F(X, t)`` on the algebraic rows only (in the order of the zero rows of ``M``): the
     boundary values, without evaluating the whole right-hand side (the schemes need them at
@@ -47,9 +49,9 @@ object with ``solve(b)``; with a diagonal ``M`` the schemes then use its own fac
     the solution of their balance ``g(x^E, y) = 0``.  For such a component the explicit
     tableau extrapolates stage derivatives that encode the implicit solution (they are
     ``O(1/(h a_ii))``), and the extrapolation is amplified at every stage independently of
-    ``h``: measured on the biofilm momentum equation (``rho / nu ~ 1e-13 ... 1e-4``), ARK436
-    blew up within ~7 steps at every ``h``.  The balance is the stiff limit of the component,
-    so the change is ``O(eps)``; the implicit stages are not touched.
+    ``h``: on the biofilm momentum equation (``rho / nu ~ 1e-13 ... 1e-4``) ARK436 blew up
+    at every ``h`` (benchmarks/README.md, "Measured by hand").  The balance is the stiff limit
+    of the component, so the change is ``O(eps)``; the implicit stages are not touched.
 
 ``jacobian(X, t) -> matrix``
     ``J = df/dX`` of the full right-hand side ``f(X, t) = F(X, t) - L(X, t) X`` of the ODE (1)

@@ -3,7 +3,7 @@
 They integrate the full ODE of :mod:`.problem`, ``M dX/dt = f(X, t)`` with
 ``f = F(X, t) - L(X, t) X`` (``L`` is not frozen or extrapolated: its state dependence enters
 through the Jacobian ``J = df/dX``, the problem's ``jacobian`` hook).  Classical form
-(Hairer & Wanner, *Solving ODEs II*, sec. IV.7, eq. (7.4); for ``M y' = f`` sec. VI.4):
+(Hairer & Wanner, *Solving ODEs II*, sec. IV.7, eq. (7.4); for ``M y' = f`` sec. VI.4)::
 
     (M - h gamma J) k_i = h f(t + alpha_i h, y + sum_{j<i} alpha_ij k_j)
                           + h J sum_{j<i} gamma_ij k_j + gamma_i h^2 f_t,                 (1)
@@ -11,7 +11,7 @@ through the Jacobian ``J = df/dX``, the problem's ``jacobian`` hook).  Classical
 
 with ``alpha_i = sum_j alpha_ij``, ``gamma_i = sum_{j<=i} gamma_ij`` and ``gamma_ii = gamma``.
 The schemes use the transformed form without products with ``J`` (HW IV.7, eq. (7.18); the
-form of Hairer's ``rodas.f``), with ``u_i = sum_{j<=i} gamma_ij k_j``:
+form of Hairer's ``rodas.f``), with ``u_i = sum_{j<=i} gamma_ij k_j``::
 
     (M/(h gamma) - J) u_i = f(t + alpha_i h, y + sum_{j<i} a_ij u_j)
                             + M sum_{j<i} (c_ij / h) u_j + gamma_i h f_t,                 (2)
@@ -30,11 +30,11 @@ result of the last stage and satisfies the linearised constraints.  Their DAE or
 ``order`` if the extra index-1 conditions hold (the order-3 one is checked for RODAS4, RODASP
 and RODAS5 in the tests).
 
-Measured (tests/test_rosenbrock.py): on the stiff Cahn-Hilliard problem (``h |lambda| >> 1``)
-ROS3P and RODASP show their order, RODAS4 ~3.85 and RODAS5 ~3.4 (the order reduction of
-Rosenbrock methods on stiff parabolic problems, which RODASP's extra conditions avoid);
-with time-dependent Dirichlet rows (ManufacturedDiffusion, M = 16) all lose order: measured
-slopes 1.3-1.8 (RODAS5) to 2.3-3.2 (RODASP), as for the IMEX RK schemes.
+Orders (tests/test_rosenbrock.py; the slopes: benchmarks/README.md, "Measured by hand"): on
+the stiff Cahn-Hilliard problem (``h |lambda| >> 1``) ROS3P and RODASP show their order,
+RODAS4 and RODAS5 less (the order reduction of Rosenbrock methods on stiff parabolic
+problems, which RODASP's extra conditions avoid); with time-dependent Dirichlet rows
+(ManufacturedDiffusion, M = 16) all lose order, as the IMEX RK schemes do.
 
 Order conditions (:func:`order_condition_residuals`): for every rooted tree ``t`` with at
 most ``p`` vertices, ``sum_j b_j Phi_j(t) = 1/gamma(t)``, where a vertex with one child
@@ -95,7 +95,7 @@ def _size(tree: Tree) -> int:
 def order_condition_residuals(
     alpha: Array, beta: Array, b: Array, order: int
 ) -> list[tuple[Tree, float]]:
-    """Residuals ``b . Phi(t) - 1/gamma(t)`` of the Rosenbrock order conditions for all
+    """Residuals ``b^T Phi(t) - 1/gamma(t)`` of the Rosenbrock order conditions for all
     rooted trees with at most ``order`` vertices (module docstring; HW IV.7, Table 7.1)."""
 
     def phi(tree: Tree) -> Array:
