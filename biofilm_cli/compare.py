@@ -60,9 +60,9 @@ def add_figures(sub: Any) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    from biofilm_cli.options import parameter_overrides
     from comparison.compare import compare
     from comparison.runs import print_reporter
-    from symbolic.parameters import parse_assignments
 
     if args.jobs < 1:
         raise CLIError(f"--jobs must be >= 1, got {args.jobs}")
@@ -79,7 +79,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                      f"{args.jobs} runs x {DENSE_MATRICES['front']} dense (n+1)^2 matrices "
                      "of 8 bytes")
     try:
-        res = compare(args.preset, parse_assignments(args.assignments), args.out_dir, M=args.n,
+        res = compare(args.preset, parameter_overrides(args), args.out_dir, M=args.n,
                       t_end=args.t_end, jobs=args.jobs, variants=not args.no_variants,
                       command_line="biofilm " + " ".join(args.argv),
                       report=print_reporter(args.quiet))

@@ -15,11 +15,13 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from typing import Any
 
 from symbolic.parameters import (
     PRESETS,
     ParameterError,
     Parameters,
+    RateReading,
     make_parameters,
     parse_assignments,
 )
@@ -36,12 +38,17 @@ USER_ERRORS: tuple[type[Exception], ...] = (ParameterError, CLIError, ValueError
 PRESET_HELP = "a figure of the paper's section 7 (sets Lambda, chi, Lambda1 and the end time)"
 SET_HELP = ("override one parameter (dimensionless name, or si.NAME for a Table-1 input); "
             "repeatable")
+RATES_HELP = ("the reading of the rates A, mu_r of (4.2) (docs/model.md section 6): ours "
+              "(A = 4000, mu_r = 5.6e-5), printed (A = 4, mu_r = 0.056) or mixed (A = 4000, "
+              "mu_r = 0.056); --set A / mu_r still wins (default: ours; parameter 'rates')")
 
 
 def add_parameter_options(p: argparse.ArgumentParser, *, preset_help: str = PRESET_HELP,
                           set_help: str = SET_HELP) -> None:
-    """Add ``--preset`` and ``--set NAME=VALUE`` (into ``args.assignments``) to ``p``."""
+    """Add ``--preset``, ``--rates`` and ``--set NAME=VALUE`` (into ``args.assignments``) to
+    ``p``."""
     p.add_argument("--preset", choices=sorted(PRESETS), default=None, help=preset_help)
+    p.add_argument("--rates", choices=RateReading.CHOICES, default=None, help=RATES_HELP)
     p.add_argument("--set", dest="assignments", action="append", metavar="NAME=VALUE",
                    default=[], help=set_help)
 
@@ -52,11 +59,24 @@ def parameters(args: argparse.Namespace) -> Parameters:
     the model uses must be valid, one it does not use is not checked)."""
     from symbolic.models import check_parameters
 
-    params = make_parameters(args.preset, parse_assignments(args.assignments))
+    params = make_parameters(args.preset, parameter_overrides(args))
     model = getattr(args, "model", None)
     if str(model) in ("1", "2", "3"):
         check_parameters(params, int(model))
     return params
+
+
+def parameter_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """``--set`` as a dict, with ``--rates NAME`` as parameter ``rates`` (given both ways:
+    refused)."""
+    out = parse_assignments(args.assignments)
+    rates = getattr(args, "rates", None)
+    if rates is not None:
+        if "rates" in out:
+            raise CLIError(f"--rates {rates} and --set rates={out['rates']} both given; give "
+                           f"one")
+        out = {"rates": rates, **out}
+    return out
 
 
 def float_list(text: str, name: str) -> list[float]:

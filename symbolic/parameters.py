@@ -33,6 +33,7 @@ import sympy as sp
 __all__ = [
     "BOLTZMANN",
     "ClosureModulus",
+    "RateReading",
     "DIMENSIONAL",
     "DIMENSIONLESS",
     "NUMERICAL",
@@ -366,7 +367,7 @@ _DIMENSIONLESS_LIST = [
         formula=_si("A") * _si("t0") / _si("c0"),
         formula_text="A t0 / c0",
         source="docs/model.md section 6 (units)",
-        note="the paper prints A t0 (= 4): use --set A=4 for that reading",
+        note="the paper prints A t0 (= 4): --rates printed (or --set A=4) for that reading",
     ),
     DimensionlessParameter(
         "mu_r",
@@ -376,7 +377,8 @@ _DIMENSIONLESS_LIST = [
         formula=_si("mu") * _si("t0") / _si("rho_n"),
         formula_text="mu t0 / rho_n",
         source="docs/model.md section 6 (units)",
-        note="the paper prints mu t0 (= 0.056): use --set mu_r=0.056 for that reading",
+        note="the paper prints mu t0 (= 0.056): --rates printed or mixed (or --set "
+        "mu_r=0.056) for that reading",
     ),
     DimensionlessParameter(
         "c_star",
@@ -428,6 +430,31 @@ class ClosureModulus:
     CHOICES = (PAPER, CONSISTENT)
 
 
+class RateReading:
+    """The readings of the rates ``A``, ``mu_r`` of (4.2) (parameter ``rates``, CLI
+    ``--rates``; docs/model.md section 6): each gives both from Table 1.
+
+    * ``ours``: the units, ``A = A t0/c0`` (4000) and ``mu_r = mu t0/rho_n`` (5.6e-5);
+    * ``printed``: (4.2) as printed, ``A = A t0`` (4) and ``mu_r = mu t0`` (0.056);
+    * ``mixed``: ``A = A t0/c0`` (4000) and ``mu_r = mu t0`` (0.056), the "maximum growth
+      rate" of the text after (2.15).
+
+    ``--set A=...`` or ``--set mu_r=...`` still wins over the reading.
+    """
+
+    OURS = "ours"
+    PRINTED = "printed"
+    MIXED = "mixed"
+    CHOICES = (OURS, PRINTED, MIXED)
+    DEFAULT = OURS
+    #: ``(formula, text)`` of ``A`` and ``mu_r`` in the readings that differ from the units
+    #: (``ours``: the formulas of :data:`DIMENSIONLESS`)
+    FORMULAS: dict[str, dict[str, tuple[Any, str]]] = {
+        PRINTED: {"A": (_si("A") * _si("t0"), "A t0"), "mu_r": (_si("mu") * _si("t0"), "mu t0")},
+        MIXED: {"mu_r": (_si("mu") * _si("t0"), "mu t0")},
+    }
+
+
 NUMERICAL: dict[str, NumericalParameter] = {
     p.name: p
     for p in [
@@ -435,7 +462,28 @@ NUMERICAL: dict[str, NumericalParameter] = {
             "phi_b", 0.2, "biomass volume fraction of the initial biofilm", UNIT_OPEN
         ),
         NumericalParameter("y_i", 0.25, "initial interface height", UNIT_OPEN),
-        NumericalParameter("w", 0.02, "width of the smoothed initial step (tanh)", POSITIVE),
+        NumericalParameter("w", 0.02, "width of the smoothed initial step", POSITIVE),
+        NumericalParameter(
+            "initial_step",
+            "compact",
+            "shape of the smoothed initial step: 'compact' (C-infinity, exactly 0 above "
+            "y_i + 2 w and phi_b below y_i - 2 w) or 'tanh' (phi_b (1 - tanh((y - y_i)/w))/2)",
+            ("compact", "tanh"),
+        ),
+        NumericalParameter(
+            "rates",
+            RateReading.DEFAULT,
+            "reading of the rates A, mu_r of (4.2): 'ours' (A t0/c0, mu t0/rho_n), 'printed' "
+            "(A t0, mu t0) or 'mixed' (A t0/c0, mu t0); --set A / mu_r still wins",
+            RateReading.CHOICES,
+        ),
+        NumericalParameter(
+            "phi_trace",
+            1e-5,
+            "trace-biomass level: where phi <= phi_trace the growth, the consumption and the "
+            "viscosity of the transient solver see no biomass (1 above 2 phi_trace; 0: off)",
+            NONNEGATIVE,
+        ),
         NumericalParameter(
             "phi_v",
             1e-3,
@@ -611,7 +659,11 @@ class Parameters(Mapping[str, Any]):
     def describe(self) -> list[dict[str, Any]]:
         """One record per parameter: name, value, formula, inputs, source, note."""
         rows: list[dict[str, Any]] = []
+        reading = RateReading.FORMULAS.get(self.data.get("rates", RateReading.DEFAULT), {})
         for name, p in DIMENSIONLESS.items():
+            formula_text = p.formula_text or None
+            if name in reading and self.sources[name].startswith("rates"):
+                formula_text = reading[name][1]
             inputs = {f"si.{d}": self.data[f"si.{d}"] for d in p.dimensional_inputs()}
             inputs.update({d: self.data[d] for d in p.dimensionless_inputs()})
             if p.formula is not None and any(
@@ -622,7 +674,7 @@ class Parameters(Mapping[str, Any]):
                 {
                     "name": name,
                     "value": self.data[name],
-                    "formula": p.formula_text or None,
+                    "formula": formula_text,
                     "inputs": inputs,
                     "description": p.description,
                     "source": self.sources[name],
@@ -799,6 +851,10 @@ def _make_parameters(
         values[key] = v
         sources.setdefault(key, "Table 1" if name not in ("rho0",) else "(4.1), Bi = 1")
         subs[d.symbol] = v
+    reading = merged.get("rates", RateReading.DEFAULT)
+    if reading not in RateReading.CHOICES:
+        raise ParameterError(f"parameter 'rates' = {reading!r} is not one of "
+                             f"{', '.join(RateReading.CHOICES)}")
     # dimensionless: first layer (from SI or defaults), then second layer
     first = [p for p in DIMENSIONLESS.values() if not p.dimensionless_inputs()]
     second = [p for p in DIMENSIONLESS.values() if p.dimensionless_inputs()]
@@ -806,6 +862,10 @@ def _make_parameters(
         for p in group:
             if p.name in merged:
                 v = merged[p.name]
+            elif p.name in RateReading.FORMULAS.get(reading, {}):
+                formula, text = RateReading.FORMULAS[reading][p.name]
+                v = float(formula.subs(subs))
+                sources.setdefault(p.name, f"rates = {reading}: {text}")
             elif p.formula is not None:
                 v = _evaluate(p, subs, values)
                 sources.setdefault(p.name, p.source)

@@ -325,7 +325,8 @@ def run(
 
     if safeguards is None:  # (given ones keep their filter unless stress_filter is given)
         safeguards = Safeguards(phi_v=float(params["phi_v"]),
-                                stress_filter_order=opts.resolved_stress_filter)
+                                stress_filter_order=opts.resolved_stress_filter,
+                                phi_trace=float(params.get("phi_trace", 0.0)))
     elif opts.stress_filter is not None:
         safeguards = dataclasses.replace(safeguards, stress_filter_order=opts.stress_filter)
 

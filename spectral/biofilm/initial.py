@@ -1,7 +1,15 @@
 """Initial data (docs/model.md sections 4 and 6): smoothed step, uniform nutrient, zero stress.
 
-The paper's step cannot be represented by a Chebyshev interpolant; the default is the smoothed
-step ``phi(y, 0) = phi_b (1 - tanh((y - y_i)/w))/2`` and the output's metadata says so.
+The paper's step cannot be represented by a Chebyshev interpolant; it is smoothed over the
+width ``w`` (parameter ``initial_step``, recorded in the output's ``initial_data``):
+
+* ``compact`` (default): :func:`compact_step`, a C-infinity step that is exactly ``phi_b``
+  below ``y_i - 2 w`` and exactly 0 above ``y_i + 2 w`` (the solvent holds no biomass);
+* ``tanh``: :func:`smoothed_step`, ``phi_b (1 - tanh((y - y_i)/w))/2``, whose tail leaves
+  ``phi ~ phi_b exp(-2 d/w)`` at a distance ``d`` above the front (3.6e-7 at ``d = 0.05``),
+  biomass that grows where there is nutrient (docs/model.md section 6).
+
+Both have the value ``phi_b/2`` and the slope ``-phi_b/(2 w)`` at ``y_i``.
 """
 
 from __future__ import annotations
@@ -21,18 +29,59 @@ def smoothed_step(y: np.ndarray, phi_b: float, y_i: float, w: float) -> np.ndarr
     return 0.5 * phi_b * (1.0 - np.tanh((y - y_i) / w))
 
 
+#: half-width of :func:`compact_step`'s support in units of ``w``: with it the step's slope at
+#: ``y_i`` is the tanh step's, ``-phi_b/(2 w)``
+COMPACT_HALF_WIDTH = 2.0
+
+#: the values of parameter ``initial_step``
+STEP_SHAPES = ("compact", "tanh")
+
+
+def compact_step(y: np.ndarray, phi_b: float, y_i: float, w: float) -> np.ndarray:
+    """``phi_b S((y_i + 2 w - y)/(4 w))`` with the C-infinity transition
+    ``S(x) = e^{-1/x} / (e^{-1/x} + e^{-1/(1-x)})`` on ``0 < x < 1`` (0 below, 1 above).
+
+    Exactly 0 for ``y >= y_i + 2 w``, exactly ``phi_b`` for ``y <= y_i - 2 w``; every
+    derivative vanishes at both ends.  ``S(1/2) = 1/2`` and ``S'(1/2) = 2``, so the value and
+    the slope at ``y_i`` are those of :func:`smoothed_step`."""
+    x = (y_i + COMPACT_HALF_WIDTH * w - np.asarray(y, dtype=float)) / (
+        2.0 * COMPACT_HALF_WIDTH * w)
+    inside = (x > 0.0) & (x < 1.0)
+    xi = np.where(inside, x, 0.5)
+    # S = 1/(1 + exp(1/x - 1/(1-x))), written without overflow
+    u = 1.0 / xi - 1.0 / (1.0 - xi)
+    with np.errstate(over="ignore"):
+        s = np.where(u > 0, np.exp(-u) / (1.0 + np.exp(-u)), 1.0 / (1.0 + np.exp(u)))
+    return phi_b * np.where(inside, s, np.where(x >= 1.0, 1.0, 0.0))
+
+
+def step(params: Mapping[str, Any]) -> Callable[..., np.ndarray]:
+    """The smoothed step of parameter ``initial_step`` (:data:`STEP_SHAPES`)."""
+    shape = params.get("initial_step", "compact")
+    if shape not in STEP_SHAPES:
+        raise ValueError(f"parameter 'initial_step' = {shape!r} must be one of "
+                         f"{', '.join(STEP_SHAPES)}")
+    return compact_step if shape == "compact" else smoothed_step
+
+
 def default_initial_data(y: np.ndarray, params: Mapping[str, Any]) -> dict[str, np.ndarray]:
     """docs/model.md section 6: smoothed step, ``c = c_star``, ``tau = 0``, ``vx = v_shear y^2``."""
     out = {f: np.zeros_like(y) for f in FIELDS}
-    out["phi"] = smoothed_step(y, params["phi_b"], params["y_i"], params["w"])
+    out["phi"] = step(params)(y, params["phi_b"], params["y_i"], params["w"])
     out["c"] = np.full_like(y, params["c_star"])
     out["vx"] = params["v_shear"] * y**2
     return out
 
 
 def describe_default(params: Mapping[str, Any]) -> str:
+    if step(params) is compact_step:
+        shape = ("phi = phi_b S((y_i + 2 w - y)/(4 w)), S(x) = 1/(1 + exp(1/x - 1/(1 - x))) "
+                 "on (0, 1), exactly 0 above y_i + 2 w and phi_b below y_i - 2 w "
+                 "(initial_step = compact)")
+    else:
+        shape = "phi = phi_b (1 - tanh((y - y_i)/w))/2 (initial_step = tanh)"
     return (
-        f"phi = phi_b (1 - tanh((y - y_i)/w))/2 with phi_b={params['phi_b']:g}, "
+        f"{shape} with phi_b={params['phi_b']:g}, "
         f"y_i={params['y_i']:g}, w={params['w']:g} (smoothed step; the paper's step cannot be "
         f"represented on a Chebyshev grid); c = c_star = {params['c_star']:g}; tau = 0; "
         f"vx = v_shear y^2 with v_shear = {params['v_shear']:g}"

@@ -148,6 +148,7 @@ class State:
     g_c: Array
     C_phi: Array | None            # model 1: dC/dphi (pointwise; tau_n form only nonzero)
     C_slot: dict[str, Array]       # model 1: dC/d(slot), pointwise
+    dphi_r: Array                  # d phi_r / d phi (phi_r = phi_c S(phi_c/phi_trace))
     # set by :func:`_velocity_derivatives`: dJ/dphi, dJ/d(slot), d ve_c/dphi, d ve_c/d(slot)
     J_phi: Array = field(default_factory=lambda: np.zeros((0, 0)))
     J_slot: dict[str, Array] = field(default_factory=dict)
@@ -166,11 +167,14 @@ def _state(pb: BiofilmProblem, X: Array) -> State:
     db = (1.0 / (1.0 - phi_c) ** 2 - 2.0 * p["chi"]) * dphi_c
     dcp = (f["c"] > 0.0).astype(float)
     sat = cp / (p["K_c"] + cp)
-    g_n = terms.growth(phi_c, cp, p["mu_r"], p["K_c"])
-    g_phi = p["mu_r"] * sat * dphi_c
-    g_c = p["mu_r"] * phi_c * p["K_c"] / (p["K_c"] + cp) ** 2 * dcp
+    phi_r = coef["phi_r"]
+    dphi_r = (terms.trace_switch(phi_c, sg.phi_trace)
+              + phi_c * terms.trace_switch_derivative(phi_c, sg.phi_trace)) * dphi_c
+    g_n = terms.growth(phi_r, cp, p["mu_r"], p["K_c"])
+    g_phi = p["mu_r"] * sat * dphi_r
+    g_c = p["mu_r"] * phi_r * p["K_c"] / (p["K_c"] + cp) ** 2 * dcp
     C_phi, C_slot = _closure_derivatives(pb, f) if pb.spec.closure else (None, {})
-    st = State(f, coef, kin, dphi_c, dm, db, dcp, g_n, g_phi, g_c, C_phi, C_slot)
+    st = State(f, coef, kin, dphi_c, dm, db, dcp, g_n, g_phi, g_c, C_phi, C_slot, dphi_r)
     _velocity_derivatives(pb, st)
     return st
 
@@ -292,12 +296,12 @@ def _nutrient_rows(pb: BiofilmProblem, st: State, out: JacobianBlocks) -> None:
     the boundary rows ``-c_y(0)``, ``c_star - c(1)``."""
     p, D = pb.params, pb.D
     c, J = st.f["c"], st.kin["J"]
-    s, phi_c, cp = st.coef["s"], st.coef["phi_c"], st.coef["c_pos"]
+    s, phi_r, cp = st.coef["s"], st.coef["phi_r"], st.coef["c_pos"]
     Dc = D @ c
     A, K0, Ds = p["A"], p["K_0"], p["D_s"]
-    k_c = A * phi_c / ((K0 + cp) * s)
-    kc_c = -A * phi_c / ((K0 + cp) ** 2 * s) * st.dcp
-    kc_phi = A * st.dphi_c / ((K0 + cp) * s**2)
+    k_c = A * phi_r / ((K0 + cp) * s)
+    kc_c = -A * phi_r / ((K0 + cp) ** 2 * s) * st.dcp
+    kc_phi = A / (K0 + cp) * (st.dphi_r / s + phi_r * st.dphi_c / s**2)
     diffusion = scale_rows(Ds / s, D @ scale_rows(s, D))
     Jcc = diffusion - scale_rows(J / s, D)
     Jcc[np.diag_indices_from(Jcc)] += st.g_n / s + c * st.g_c / s - k_c - c * kc_c
@@ -324,7 +328,7 @@ def _momentum_rows(pb: BiofilmProblem, st: State, out: JacobianBlocks) -> None:
     rho, a = p["rho"], p["a"]
     v = st.f["vx"]
     nu = st.coef["nu"]
-    dnu = (1.0 / p["Re_ps"] - 1.0 / p["Re_s"]) * st.dphi_c
+    dnu = (1.0 / p["Re_ps"] - 1.0 / p["Re_s"]) * st.dphi_r
     Jvv = (D / rho) @ scale_rows(nu, D)
     Jvp = scale_cols(D / rho, dnu * (D @ v))
     force = pb.stress_model.force_jacobian(st, D * (a / rho))  # the columns of phi tau_xy

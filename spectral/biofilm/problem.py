@@ -181,7 +181,8 @@ class BiofilmProblem(StateLayout, Problem):
         """Protected coefficients evaluated at a state (used at ``X*`` for ``L``): ``phi_c``
         (``phi`` clipped into ``[0, 1 - solvent_floor]``), the mobility ``m`` of (4.3)/(4.5),
         ``b = phi h''`` of (4.4), the solvent fraction ``s`` of (2.34), the viscosity ``nu`` of
-        (6.8) and ``c_pos = max(c, 0)``."""
+        (6.8) and ``c_pos = max(c, 0)``; ``phi_r = phi_c S(phi_c/phi_trace)``, the biomass of
+        the growth, the consumption and ``nu`` (:attr:`Safeguards.phi_trace`)."""
         p = self.params
         sg = self.safeguards
         phi = X[self.slices["phi"]]
@@ -190,8 +191,10 @@ class BiofilmProblem(StateLayout, Problem):
         m = np.maximum(phi, sg.mobility_floor)
         b = terms.phi_d2h(phi_c, p["N"], p["chi"])
         s = 1.0 - phi_c
-        nu = terms.mixture_viscosity(phi_c, p["Re_ps"], p["Re_s"])
-        return {"phi_c": phi_c, "m": m, "b": b, "s": s, "nu": nu, "c_pos": np.maximum(c, 0.0)}
+        phi_r = phi_c * terms.trace_switch(phi_c, sg.phi_trace)
+        nu = terms.mixture_viscosity(phi_r, p["Re_ps"], p["Re_s"])
+        return {"phi_c": phi_c, "phi_r": phi_r, "m": m, "b": b, "s": s, "nu": nu,
+                "c_pos": np.maximum(c, 0.0)}
 
     def flux_operator(self, coef: dict[str, Array]) -> Array:
         """The matrix ``J_op`` with ``J = J_op phi``, the biomass flux of (4.3)/(4.5) (models 2,
@@ -212,7 +215,7 @@ class BiofilmProblem(StateLayout, Problem):
         """``k_c = A phi / ((K_0 + c) (1 - phi))``: the implicit nutrient consumption of
         (2.34)."""
         p = self.params
-        return p["A"] * coef["phi_c"] / ((p["K_0"] + coef["c_pos"]) * coef["s"])
+        return p["A"] * coef["phi_r"] / ((p["K_0"] + coef["c_pos"]) * coef["s"])
 
     def kinematics(self, X: Array) -> dict[str, Array]:
         """``J`` ((4.3)/(4.5)), ``ve = -Lambda d_y mu`` (2.17), the cut-off ``ve_c`` (docs/model.md
@@ -389,7 +392,7 @@ class BiofilmProblem(StateLayout, Problem):
         coef = kin["coef"]
         out = {name: np.zeros(self.n) for name in self.fields}
         c_pos = coef["c_pos"]
-        g_n = terms.growth(coef["phi_c"], c_pos, p["mu_r"], p["K_c"])
+        g_n = terms.growth(coef["phi_r"], c_pos, p["mu_r"], p["K_c"])
         F_phi = g_n.copy()
         if self.spec.closure:
             # the closure part of the flux, Lambda m d_y C, explicit (its J part is in kin["J"])
@@ -461,8 +464,9 @@ class BiofilmProblem(StateLayout, Problem):
         growth of (4.3)/(4.5))."""
         p = self.params
         phi_c = np.clip(X[self.slices["phi"]], 0.0, 1.0)
+        phi_r = phi_c * terms.trace_switch(phi_c, self.safeguards.phi_trace)
         c = np.maximum(X[self.slices["c"]], 0.0)
-        return float(self.weights @ terms.growth(phi_c, c, p["mu_r"], p["K_c"]))
+        return float(self.weights @ terms.growth(phi_r, c, p["mu_r"], p["K_c"]))
 
     def free_energy(self, X: Array) -> float:
         """``int f dy`` with ``f`` of (4.4); ``phi`` clipped into [0, 1) inside ``h``."""

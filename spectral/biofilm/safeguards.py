@@ -61,6 +61,20 @@ class Safeguards:
       changes the modes below ``M/2`` by less than ``1e-8`` per step; ``phi`` and ``c`` of
       models 2 and 3 do not depend on it (the steps are those of ``phi, c``), ``vx`` only
       through the stress force.
+    * ``phi_trace``: trace biomass.  Where ``phi <= phi_trace`` the reaction and viscosity
+      coefficients of (4.3) see no biomass: growth ``g_n``, consumption ``g_c`` and the
+      mixture viscosity ``phi/Re_ps + (1 - phi)/Re_s`` take ``phi_r = phi S(phi/phi_trace)``
+      (:func:`~spectral.biofilm.terms.trace_switch`: 0 below ``phi_trace``, 1 above ``2
+      phi_trace``, C^2; 0: off, the default here; the driver takes parameter ``phi_trace``).
+      The Chebyshev solution carries ``|phi|`` up to ~1e-6 above the front, the collocation
+      error of the contact line (docs/model.md sections 6 and 9) even from initial data that
+      are exactly 0 there.  With growth on (``mu_r = 0.056``) that biomass grows like
+      ``exp(mu_r t)`` where ``c ~ 1``, and since ``1/Re_ps = 4.3e5/Re_s``, ``phi = 1e-6``
+      adds 43 % to the solvent's viscosity: the shear rate above the front becomes a
+      staircase.  Where ``phi >= 2 phi_trace`` nothing changes; the biomass flux, the
+      chemical potential and the stress do not see it.  The growth integral of the mass
+      budget uses the same ``g_n`` (the budget stays exact); what the threshold withholds is
+      measured in figures/README.md ("Trace biomass").
     """
 
     mobility_floor: float = 0.0
@@ -69,9 +83,10 @@ class Safeguards:
     phi_tol: float = 1e-3
     tail_limit: float = 1e-2
     stress_filter_order: float = 0.0
+    phi_trace: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("mobility_floor", "phi_v"):
+        for name in ("mobility_floor", "phi_v", "phi_trace"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"safeguard '{name}' = {v:g} must be >= 0")

@@ -76,6 +76,27 @@ def growth(phi: Array, c: Array, mu_r: float, K_c: float) -> Array:
     return mu_r * phi * c / (K_c + c)
 
 
+def trace_switch(phi: Array, phi_trace: float) -> Array:
+    """``S(phi/phi_trace)``, the safeguard
+    :attr:`~spectral.biofilm.safeguards.Safeguards.phi_trace`: 0 for ``phi <= phi_trace``,
+    1 for ``phi >= 2 phi_trace``, ``S(1 + x) = 10 x^3 - 15 x^4 + 6 x^5`` between (C^2); 1
+    everywhere for ``phi_trace = 0``."""
+    phi = np.asarray(phi, dtype=float)
+    if phi_trace <= 0:
+        return np.ones_like(phi)
+    x = np.clip(phi / phi_trace - 1.0, 0.0, 1.0)
+    return x**3 * (10.0 - 15.0 * x + 6.0 * x**2)
+
+
+def trace_switch_derivative(phi: Array, phi_trace: float) -> Array:
+    """``d S(phi/phi_trace) / d phi`` of :func:`trace_switch`: ``30 x^2 (1 - x)^2/phi_trace``."""
+    phi = np.asarray(phi, dtype=float)
+    if phi_trace <= 0:
+        return np.zeros_like(phi)
+    x = np.clip(phi / phi_trace - 1.0, 0.0, 1.0)
+    return 30.0 * x**2 * (1.0 - x) ** 2 / phi_trace
+
+
 def consumption(phi: Array, c: Array, A: float, K_0: float) -> Array:
     """Nutrient consumption ``g_c = A phi c / (K_0 + c)`` (4.3)."""
     return A * phi * c / (K_0 + c)
