@@ -48,7 +48,9 @@ def fig1_state() -> dict:
     SBDF2, rtol 3e-3, front step limit 0.15) on an M = 48 front grid.  (The state of fig1's own
     step defaults, rtol 1e-3 and limit 0.5, passes the Taylor tests too; there the central
     differences of the ``tau`` form's ``tau_xx``-``phi`` block miss RTOL by a factor ~2.)"""
-    params = make_parameters("fig1")
+    # the tanh step: the state the tolerances were calibrated on (from the compact step the
+    # central differences of model 1's tau_yy-phi block miss RTOL by a factor ~2)
+    params = make_parameters("fig1", {"initial_step": "tanh"})
     ds = run(2, params, M=96, grid="front", t_end=1.0, save_times=[0.0, 1.0], scheme="sbdf2",
              rtol=3e-3, front_courant=0.15)
     old = grid_at(ds, -1)
@@ -195,12 +197,14 @@ def test_phi_c_subsystem(fig1_state):
 
 @pytest.mark.parametrize("safeguards", [Safeguards(phi_v=0.0),
                                         Safeguards(phi_v=1e-3, mobility_floor=1e-3),
-                                        Safeguards(phi_v=0.05)],
-                         ids=["phi_v=0", "mobility_floor", "phi_v=0.05"])
+                                        Safeguards(phi_v=0.05),
+                                        Safeguards(phi_trace=0.1)],
+                         ids=["phi_v=0", "mobility_floor", "phi_v=0.05", "phi_trace"])
 @pytest.mark.parametrize("model, form", [(1, "tau_n"), (1, "tau"), (3, "tau_n"), (3, "tau")])
 def test_other_safeguards_on_a_smooth_state(safeguards, model, form):
     """The branches the fig1 state does not reach (``phi_v = 0``: ``ve_c = -J/m``, ``r =
-    1/phi``; a mobility floor), on a smooth state with ``0 < phi < 1`` (the single grid)."""
+    1/phi``; a mobility floor; the trace switch of ``phi_trace``, here 0.1 so that ``phi``
+    crosses its ramp ``[0.1, 0.2]``), on a smooth state with ``0 < phi < 1`` (the single grid)."""
     pb = BiofilmProblem(model, make_parameters("fig1"), 24, safeguards=safeguards,
                         stress_form=form)
     y = pb.y

@@ -50,8 +50,8 @@ def compact_step(y: np.ndarray, phi_b: float, y_i: float, w: float) -> np.ndarra
     xi = np.where(inside, x, 0.5)
     # S = 1/(1 + exp(1/x - 1/(1-x))), written without overflow
     u = 1.0 / xi - 1.0 / (1.0 - xi)
-    with np.errstate(over="ignore"):
-        s = np.where(u > 0, np.exp(-u) / (1.0 + np.exp(-u)), 1.0 / (1.0 + np.exp(u)))
+    e = np.exp(-np.abs(u))
+    s = np.where(u > 0, e / (1.0 + e), 1.0 / (1.0 + e))
     return phi_b * np.where(inside, s, np.where(x >= 1.0, 1.0, 0.0))
 
 
