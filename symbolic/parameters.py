@@ -467,7 +467,7 @@ NUMERICAL: dict[str, NumericalParameter] = {
             "initial_step",
             "compact",
             "shape of the smoothed initial step: 'compact' (C-infinity, exactly 0 above "
-            "y_i + 2 w and phi_b below y_i - 2 w) or 'tanh' (phi_b (1 - tanh((y - y_i)/w))/2)",
+            "y_i + 4 w and phi_b below y_i - 4 w) or 'tanh' (phi_b (1 - tanh((y - y_i)/w))/2)",
             ("compact", "tanh"),
         ),
         NumericalParameter(

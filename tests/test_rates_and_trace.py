@@ -86,8 +86,8 @@ def test_cli_rates_flag(capsys):
 
 
 def test_compact_step_support_value_and_slope():
-    """Exactly 0 above ``y_i + 2 w``, exactly ``phi_b`` below ``y_i - 2 w``; at ``y_i`` the
-    value ``phi_b/2`` and the slope ``-phi_b/(2 w)`` of the tanh step; monotone."""
+    """Exactly 0 above ``y_i + L``, exactly ``phi_b`` below ``y_i - L`` (``L = 4 w``); at
+    ``y_i`` the value ``phi_b/2`` and the slope ``-phi_b/L`` (``S'(1/2) = 2``); monotone."""
     phi_b, y_i, w = 0.2, 0.25, 0.02
     L = COMPACT_HALF_WIDTH * w
     y = np.linspace(0.0, 1.0, 20001)
@@ -96,20 +96,20 @@ def test_compact_step_support_value_and_slope():
     assert np.all(s[(y > y_i - 0.9 * L) & (y < y_i + 0.9 * L)] > 0)  # (nearer: underflow)
     assert np.all(np.diff(s) <= 0)
     assert compact_step(np.array([y_i]), phi_b, y_i, w)[0] == pytest.approx(phi_b / 2, rel=1e-14)
-    for h in (1e-4, 5e-5):  # central differences, error O(h^2)
-        def slope(f, h=h):
-            return (f(np.array([y_i + h]), phi_b, y_i, w) - f(np.array([y_i - h]), phi_b,
-                                                               y_i, w))[0] / (2 * h)
-        assert slope(compact_step) == pytest.approx(slope(smoothed_step), rel=1e-5)
-    assert slope(compact_step) == pytest.approx(-phi_b / (2 * w), rel=1e-6)
+    errs = []
+    for h in (1e-3, 5e-4):  # central differences, error O(h^2)
+        d = (compact_step(np.array([y_i + h]), phi_b, y_i, w)
+             - compact_step(np.array([y_i - h]), phi_b, y_i, w))[0] / (2 * h)
+        errs.append(abs(d + phi_b / L))
+    assert errs[1] < 0.3 * errs[0] and errs[1] < 1e-4 * phi_b / L
 
 
 def test_compact_step_is_flat_at_the_ends():
-    """C-infinity: at a distance ``d`` inside either end the step differs from its end value
-    by ``~exp(-4 w/d)``, faster than any power of ``d``."""
+    """C-infinity: at a distance ``d`` inside the top end the step is ``~exp(-2 L/d)``,
+    faster than any power of ``d``."""
     phi_b, y_i, w = 0.2, 0.25, 0.02
     top = y_i + COMPACT_HALF_WIDTH * w
-    d = np.array([1e-2, 5e-3, 2.5e-3])
+    d = np.array([2e-2, 1e-2, 5e-3])
     vals = compact_step(top - d, phi_b, y_i, w)
     # log(value) ~ -4w/d: halving d squares (about) the value's decay
     ratio = np.log(vals[1:]) / np.log(vals[:-1])
@@ -122,7 +122,7 @@ def test_initial_step_is_recorded_and_chosen():
     description names the shape (it goes into the output's ``initial_data``)."""
     y = np.linspace(0, 1, 101)
     f, desc = initial_state(y, make_parameters())
-    assert "initial_step = compact" in desc and np.all(f["phi"][y >= 0.29] == 0.0)
+    assert "initial_step = compact" in desc and np.all(f["phi"][y >= 0.33] == 0.0)
     f, desc = initial_state(y, make_parameters(None, {"initial_step": "tanh"}))
     assert "initial_step = tanh" in desc
     np.testing.assert_array_equal(f["phi"], smoothed_step(y, 0.2, 0.25, 0.02))
@@ -178,3 +178,37 @@ def test_trace_safeguard_is_harmless_where_there_is_biomass():
     g_on = on.rhs(X)[on.slices["phi"]]
     np.testing.assert_array_equal(g_on[trace], 0.0)
     assert on.growth_rate(X) < off.growth_rate(X)
+
+
+# --------------------------------------------------------------------------------------------
+# fig5: the mixing instability cannot act by t = 200
+# --------------------------------------------------------------------------------------------
+
+
+def test_fig5_spinodal_e_folding_time():
+    """(5.4) at fig5's values (``phi0 = phi_b = 0.2`` inside the spinodal of ``chi = 0.65``):
+    the symbolic phase branch equals the numeric one; its largest rate, at ``k* =
+    sqrt(-Gamma2 h''/(2 Gamma1))``, is ``Lambda phi0 Gamma2^2 h''^2/(4 Gamma1)``, an e-folding
+    time above 5e5 (independent of the rate reading): by t = 200 a mode grows by < 0.1 %."""
+    from linear_stability import analytic as an
+
+    p = make_parameters("fig5")
+    phi0 = p["phi_b"]
+    h2 = float(an.h2(phi0, p["N"], p["chi"]))
+    assert h2 < 0  # inside the spinodal
+    k_star = float(an.fastest_wavenumber(p, phi0))
+    assert k_star == pytest.approx(np.sqrt(-p["Gamma2"] * h2 / (2 * p["Gamma1"])), rel=1e-12)
+    rate = float(an.phase_rate(p, k_star, phi0))
+    assert rate == pytest.approx(p["Lambda"] * phi0 * p["Gamma2"] ** 2 * h2**2
+                                 / (4 * p["Gamma1"]), rel=1e-12)
+    sym = an.symbolic_branch_functions(2, "uniform")["phase"]
+    k = np.array([k_star, np.pi, 2 * np.pi])
+    values = {n: p[n] for n in ("Gamma1", "Gamma2", "Lambda", "N", "chi")}
+    np.testing.assert_allclose(sym(k, phi0=phi0, **values), an.phase_rate(p, k, phi0),
+                               rtol=1e-12)
+    ks = np.linspace(1e-3, 50, 20001)
+    assert np.max(an.phase_rate(p, ks, phi0)) <= rate * (1 + 1e-12)
+    assert 1.0 / rate > 5e5 and np.exp(200 * rate) - 1 < 1e-3
+    for reading in RateReading.CHOICES:  # (5.4) holds no rate
+        q = make_parameters("fig5", {"rates": reading})
+        assert float(an.phase_rate(q, k_star, phi0)) == rate

@@ -4,12 +4,13 @@ The paper's step cannot be represented by a Chebyshev interpolant; it is smoothe
 width ``w`` (parameter ``initial_step``, recorded in the output's ``initial_data``):
 
 * ``compact`` (default): :func:`compact_step`, a C-infinity step that is exactly ``phi_b``
-  below ``y_i - 2 w`` and exactly 0 above ``y_i + 2 w`` (the solvent holds no biomass);
+  below ``y_i - 4 w`` and exactly 0 above ``y_i + 4 w`` (the solvent holds no biomass);
 * ``tanh``: :func:`smoothed_step`, ``phi_b (1 - tanh((y - y_i)/w))/2``, whose tail leaves
   ``phi ~ phi_b exp(-2 d/w)`` at a distance ``d`` above the front (3.6e-7 at ``d = 0.05``),
   biomass that grows where there is nutrient (docs/model.md section 6).
 
-Both have the value ``phi_b/2`` and the slope ``-phi_b/(2 w)`` at ``y_i``.
+Both have the value ``phi_b/2`` at ``y_i``; the slope there is ``-phi_b/(4 w)`` (compact) and
+``-phi_b/(2 w)`` (tanh).
 """
 
 from __future__ import annotations
@@ -29,21 +30,24 @@ def smoothed_step(y: np.ndarray, phi_b: float, y_i: float, w: float) -> np.ndarr
     return 0.5 * phi_b * (1.0 - np.tanh((y - y_i) / w))
 
 
-#: half-width of :func:`compact_step`'s support in units of ``w``: with it the step's slope at
-#: ``y_i`` is the tanh step's, ``-phi_b/(2 w)``
-COMPACT_HALF_WIDTH = 2.0
+#: half-width of :func:`compact_step`'s support in units of ``w``.  The grid needs to resolve
+#: the step (the initial Chebyshev tail at most 1e-4): at half-width 2 w (the tanh step's
+#: slope at ``y_i``) that takes M >= 161 on the single grid, at 4 w every M >= 96 on the single
+#: and >= 80 on the front grid, what the tanh step needs (docs/model.md section 6)
+COMPACT_HALF_WIDTH = 4.0
 
 #: the values of parameter ``initial_step``
 STEP_SHAPES = ("compact", "tanh")
 
 
 def compact_step(y: np.ndarray, phi_b: float, y_i: float, w: float) -> np.ndarray:
-    """``phi_b S((y_i + 2 w - y)/(4 w))`` with the C-infinity transition
-    ``S(x) = e^{-1/x} / (e^{-1/x} + e^{-1/(1-x)})`` on ``0 < x < 1`` (0 below, 1 above).
+    """``phi_b S((y_i + L - y)/(2 L))``, ``L = 4 w`` (:data:`COMPACT_HALF_WIDTH`), with the
+    C-infinity transition ``S(x) = e^{-1/x} / (e^{-1/x} + e^{-1/(1-x)})`` on ``0 < x < 1``
+    (0 below, 1 above).
 
-    Exactly 0 for ``y >= y_i + 2 w``, exactly ``phi_b`` for ``y <= y_i - 2 w``; every
-    derivative vanishes at both ends.  ``S(1/2) = 1/2`` and ``S'(1/2) = 2``, so the value and
-    the slope at ``y_i`` are those of :func:`smoothed_step`."""
+    Exactly 0 for ``y >= y_i + L``, exactly ``phi_b`` for ``y <= y_i - L``; every derivative
+    vanishes at both ends.  ``S(1/2) = 1/2`` and ``S'(1/2) = 2``: the value ``phi_b/2`` and the
+    slope ``-phi_b/L`` at ``y_i``."""
     x = (y_i + COMPACT_HALF_WIDTH * w - np.asarray(y, dtype=float)) / (
         2.0 * COMPACT_HALF_WIDTH * w)
     inside = (x > 0.0) & (x < 1.0)
@@ -75,8 +79,8 @@ def default_initial_data(y: np.ndarray, params: Mapping[str, Any]) -> dict[str, 
 
 def describe_default(params: Mapping[str, Any]) -> str:
     if step(params) is compact_step:
-        shape = ("phi = phi_b S((y_i + 2 w - y)/(4 w)), S(x) = 1/(1 + exp(1/x - 1/(1 - x))) "
-                 "on (0, 1), exactly 0 above y_i + 2 w and phi_b below y_i - 2 w "
+        shape = ("phi = phi_b S((y_i + 4 w - y)/(8 w)), S(x) = 1/(1 + exp(1/x - 1/(1 - x))) "
+                 "on (0, 1), exactly 0 above y_i + 4 w and phi_b below y_i - 4 w "
                  "(initial_step = compact)")
     else:
         shape = "phi = phi_b (1 - tanh((y - y_i)/w))/2 (initial_step = tanh)"
