@@ -66,7 +66,8 @@ def test_the_fuzz_failure_of_model_1_exits_3_naming_time_place_and_quantity(tmp_
     out = tmp_path / "m1.nc"
     code = main(["run", "--model", "1", "--preset", "fig1", "--set", "w=0.05", "--n", "48",
                  "--t-end", "0.5", "--grid", "single", "--set", "Lambda=2.5e-5", "--set",
-                 "Lambda1=500", "--quiet", "--out", str(out)])
+                 "Lambda1=500", "--set", "initial_step=tanh",  # the fuzz's initial data
+                 "--quiet", "--out", str(out)])
     line = _one_line(capsys)
     assert code == 3, line
     assert line.startswith("biofilm: run stopped: t = 0.00848528 at y = 0.278856: tau + G I "
@@ -263,8 +264,9 @@ def test_a_dt_larger_than_t_end_is_refused_not_recorded(tmp_path, capsys):
 def test_a_too_small_n_names_what_sets_the_limit_and_the_smallest_n(tmp_path, capsys, grid, n,
                                                                      smallest):
     out = tmp_path / "n.nc"
-    assert main(RUN + ["--grid", grid, "--n", str(n), "--t-end", "0.1", "--out",
-                       str(out)]) == 2
+    # the tanh step, whose limits the help and the README quote (the compact step: 80, 99)
+    assert main(RUN + ["--set", "initial_step=tanh", "--grid", grid, "--n", str(n),
+                       "--t-end", "0.1", "--out", str(out)]) == 2
     line = _one_line(capsys)
     where = ("the front grid (Chebyshev nodes mapped around the front)" if grid == "front"
              else "the single grid (plain Chebyshev nodes)")
@@ -282,7 +284,7 @@ def test_the_smallest_n_is_the_real_one():
     from spectral.biofilm.options import RunOptions
     from symbolic.parameters import make_parameters
 
-    p = make_parameters("fig1")
+    p = make_parameters("fig1", {"initial_step": "tanh"})  # the limits the help quotes
     for grid, expected in (("front", 80), ("single", 110)):
         opts = RunOptions(grid=grid, M=16, preset="fig1")
         assert smallest_resolving_M(opts, p) == expected

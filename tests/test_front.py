@@ -173,7 +173,8 @@ def test_grid_history_rebuilds_the_grids_and_replay_reproduces():
     r = resample(ds, yy)
     assert r.phi.shape == (ds.sizes["t"], yy.size)
     assert np.array_equal(r.phi.values[1], grid_at(ds, 1).interpolate(ds.phi.values[1], yy))
-    assert np.abs(r.phi.values[0] - 0.5 * 0.2 * (1 - np.tanh((yy - 0.25) / 0.02))).max() < 1e-4
+    phi0 = initial_state(yy, params())[0]["phi"]
+    assert np.abs(r.phi.values[0] - phi0).max() < 1e-4
     sched = list(zip(ds.remap_t.values, ds.remap_center.values, strict=True))
     again = _run(t_end=0.3, save_times=[0.1, 0.2, 0.3], remap_schedule=sched)
     assert np.array_equal(again.map_center.values, ds.map_center.values)
@@ -185,7 +186,9 @@ def test_a_snapshot_on_the_step_of_a_remap_holds_the_remapped_state():
     fig1's own differ) remaps on the step that lands on t = 60: the snapshot written there
     must be the state on the new grid (its mass budget closes to rounding), not the state of
     the old grid read on the new one (a regression of the run-driver rewrite)."""
-    ds = run_front_resolved(2, make_parameters("fig1"), save_times=(20.0, 60.0, 200.0),
+    # (the tanh step: with it the step landing on t = 60 remaps)
+    ds = run_front_resolved(2, make_parameters("fig1", {"initial_step": "tanh"}),
+                            save_times=(20.0, 60.0, 200.0),
                             M=128, scheme="sbdf2", rtol=3e-3, front_courant=0.15)
     k = list(ds.t.values).index(60.0)
     assert 60.0 in set(ds.remap_t.values)  # the situation this test is about
