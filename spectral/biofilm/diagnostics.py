@@ -54,8 +54,9 @@ class Diagnostics:
         growth of (4.3)/(4.5))."""
         p = self.params
         phi_c = np.clip(X[self.slices["phi"]], 0.0, 1.0)
+        phi_r = phi_c * terms.trace_switch(phi_c, self.safeguards.phi_trace)
         c = np.maximum(X[self.slices["c"]], 0.0)
-        return float(self.weights @ terms.growth(phi_c, c, p["mu_r"], p["K_c"]))
+        return float(self.weights @ terms.growth(phi_r, c, p["mu_r"], p["K_c"]))
 
     def free_energy(self, X: Array) -> float:
         """``int f dy`` with ``f`` of (4.4); ``phi`` clipped into [0, 1) inside ``h``."""

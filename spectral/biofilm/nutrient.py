@@ -34,7 +34,7 @@ class NutrientEquation:
         """``k_c = A phi / ((K_0 + c) (1 - phi))``: the implicit nutrient consumption of
         (2.34)."""
         p = self.params
-        return p["A"] * coef["phi_c"] / ((p["K_0"] + coef["c_pos"]) * coef["s"])
+        return p["A"] * coef["phi_r"] / ((p["K_0"] + coef["c_pos"]) * coef["s"])
 
     def nutrient_operator(self, coef: dict[str, Array]) -> Array:
         """The ``c`` block of ``L`` (2.34): ``c_t = D_s/s D (s D c) - k_c c``, so ``L_c =

@@ -206,7 +206,8 @@ class BiofilmProblem(StateLayout, NutrientEquation, MomentumEquation, Diagnostic
         """Protected coefficients evaluated at a state (used at ``X*`` for ``L``): ``phi_c``
         (``phi`` clipped into ``[0, 1 - solvent_floor]``), the mobility ``m`` of (4.3)/(4.5),
         ``b = phi h''`` of (4.4), the solvent fraction ``s`` of (2.34), the viscosity ``nu`` of
-        (6.8) and ``c_pos = max(c, 0)``."""
+        (6.8) and ``c_pos = max(c, 0)``; ``phi_r = phi_c S(phi_c/phi_trace)``, the biomass of
+        the growth, the consumption and ``nu`` (:attr:`Safeguards.phi_trace`)."""
         p = self.params
         sg = self.safeguards
         phi = X[self.slices["phi"]]
@@ -215,8 +216,10 @@ class BiofilmProblem(StateLayout, NutrientEquation, MomentumEquation, Diagnostic
         m = np.maximum(phi, sg.mobility_floor)
         b = terms.phi_d2h(phi_c, p["N"], p["chi"])
         s = 1.0 - phi_c
-        nu = terms.mixture_viscosity(phi_c, p["Re_ps"], p["Re_s"])
-        return {"phi_c": phi_c, "m": m, "b": b, "s": s, "nu": nu, "c_pos": np.maximum(c, 0.0)}
+        phi_r = phi_c * terms.trace_switch(phi_c, sg.phi_trace)
+        nu = terms.mixture_viscosity(phi_r, p["Re_ps"], p["Re_s"])
+        return {"phi_c": phi_c, "phi_r": phi_r, "m": m, "b": b, "s": s, "nu": nu,
+                "c_pos": np.maximum(c, 0.0)}
 
     def flux_operator(self, coef: dict[str, Array]) -> Array:
         """The matrix ``J_op`` with ``J = J_op phi``, the biomass flux of (4.3)/(4.5) (models 2,
@@ -350,7 +353,7 @@ class BiofilmProblem(StateLayout, NutrientEquation, MomentumEquation, Diagnostic
         coef = kin["coef"]
         out = {name: np.zeros(self.n) for name in self.fields}
         c_pos = coef["c_pos"]
-        g_n = terms.growth(coef["phi_c"], c_pos, p["mu_r"], p["K_c"])
+        g_n = terms.growth(coef["phi_r"], c_pos, p["mu_r"], p["K_c"])
         F_phi = g_n.copy()
         if self.spec.closure:
             # the closure part of the flux, Lambda m d_y C, explicit (its J part is in kin["J"])
