@@ -7,8 +7,6 @@ from typing import Any
 
 import numpy as np
 
-from spectral.biofilm import terms
-
 
 class RunStoppedError(RuntimeError):
     """The run cannot continue: ``reason`` names the quantity, ``t`` and ``y`` where."""
@@ -23,11 +21,7 @@ def check_closure(problem: Any, X: np.ndarray, t: float, where: str = "") -> Non
     """Model 1: raise :class:`RunStoppedError` unless ``tau + G I`` is positive definite at
     every node (the closure (4.5) ``ln det(tau + G I)`` exists only then).  ``where`` tells
     which state failed (e.g. the extrapolated state of a step)."""
-    f = problem.stress(X)
-    d1, d2, d3 = terms.closure_determinant_factors(
-        f["tau_xx"], f["tau_xy"], f["tau_yy"], f["tau_zz"], problem.G
-    )
-    worst = np.minimum(np.minimum(d1, d2 / problem.G), d3)
+    worst = problem.stress_model.conformation_margin(problem.split(X))
     j = int(np.argmin(worst))
     if not worst[j] > 0.0:
         modulus = problem.params["closure_modulus"]

@@ -339,9 +339,9 @@ def run(
 
     problem = make_problem(grid)
     fields0, init_desc = initial_state(problem.y, params, profiles)
-    if stress_form == "tau_n" and opts.subsystem == "full":  # the slots hold phi tau
-        for name in STRESS:
-            fields0[name] = fields0["phi"] * fields0[name]
+    if opts.subsystem == "full":  # what the slots hold (tau_n: phi tau)
+        fields0.update(problem.stress_model.slots_from_stress(
+            fields0["phi"], {name: fields0[name] for name in STRESS}))
     tail0 = problem.grid.tail(fields0["phi"])
     if tail0 > INITIAL_TAIL_LIMIT:
         raise ValueError(_too_small_message(opts, params, profiles, tail0))

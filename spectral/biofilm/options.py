@@ -308,7 +308,7 @@ class RunOptions:
         applies = {"M"}
         if adaptive and self.error_control == "step":
             applies |= {"scheme", "rtol"}
-            if self.subsystem == "full" and self.stress_form in (None, "tau_n"):
+            if self.subsystem == "full" and self.stress_form != "tau":
                 applies.add("front_courant")
         return {k: v for k, v in values.items() if k in applies}
 

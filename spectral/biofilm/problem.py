@@ -228,9 +228,7 @@ class BiofilmProblem(StateLayout, Problem):
         dC = np.zeros(self.n)
         C = np.zeros(self.n)
         if self.spec.closure:
-            st = self.stress(X)
-            C = terms.closure_term(st["tau_xx"], st["tau_xy"], st["tau_yy"], st["tau_zz"],
-                                   self.G)
+            C = self.stress_model.closure(f)
             dC = self.D @ C
         # d_y mu without the singular 1/phi: d_y mu = -Gamma1 phi_yyy + Gamma2 h'' phi_y + dC
         # J = Lambda m d_y mu, ve = -Lambda d_y mu; ve_c = ve m^2 / (m^2 + phi_v^2) is regular
@@ -327,13 +325,13 @@ class BiofilmProblem(StateLayout, Problem):
         Lv[-1, -1] = 1.0
         return Lv
 
-    def momentum_force(self, stress_xy: Array, coef: dict[str, Array]) -> Array:
+    def momentum_force(self, f: dict[str, Array], coef: dict[str, Array]) -> Array:
         """The ``vx`` rows of ``F``: the network force ``(a/rho) d_y(phi tau_xy)`` of (4.3),
         (6.8), and the boundary values ``0``, ``v_shear`` on the boundary rows (4.7).
-        ``stress_xy``: the state's ``tau_xy`` slot (``phi tau_xy`` from it:
-        :meth:`~spectral.biofilm.stress.base.StressForm.network_xy`)."""
+        ``f``: the fields of the state (``phi tau_xy`` from its slots:
+        :meth:`~spectral.biofilm.stress.base.StressForm.network_force`)."""
         p = self.params
-        network = self.stress_model.network_xy(stress_xy, coef)
+        network = self.stress_model.network_force(f, coef)
         Fv = (p["a"] / p["rho"]) * (self.D @ network)
         Fv[0] = 0.0
         Fv[-1] = p["v_shear"]
@@ -356,7 +354,7 @@ class BiofilmProblem(StateLayout, Problem):
         f = self.split(X)
         out = np.array(X, dtype=float)
         out[self.slices["vx"]] = np.linalg.solve(self.momentum_operator(coef),
-                                                 self.momentum_force(f["tau_xy"], coef))
+                                                 self.momentum_force(f, coef))
         return out
 
     def jacobian(self, X: Array, t: float = 0.0) -> Array:
@@ -400,7 +398,7 @@ class BiofilmProblem(StateLayout, Problem):
         Fc[-1] = p["c_star"]
         out["c"] = Fc
         if self.subsystem == "full":
-            out["vx"] = self.momentum_force(f["tau_xy"], coef)
+            out["vx"] = self.momentum_force(f, coef)
             self.stress_model.rhs(f, kin, out)
         return self.join(out, Q=float(self.weights @ g_n))
 

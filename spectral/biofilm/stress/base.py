@@ -25,6 +25,10 @@ method                             what it gives the problem
 :meth:`stress`                     the per-biomass ``tau`` (output; model 1's closure)
 :meth:`network_stress`             ``phi tau`` (the paper's plotted stress)
 :meth:`network_xy`                 ``phi tau_xy`` of the elastic force ``a d_y(phi tau_xy)``
+:meth:`network_force`              the same from all the slots (default: :meth:`network_xy`)
+:meth:`slots_from_stress`          the slots of a per-biomass ``tau`` (the initial state)
+:meth:`closure`                    model 1's closure ``C`` (3.3), (4.5)
+:meth:`conformation_margin`        > 0 where ``tau + G I`` is positive definite
 :attr:`needs_kinematics`           whether ``L`` needs the kinematics at ``X*``
 :meth:`linear_operator`            ``L(X*)``, from the problem's ``phi``, ``c``, ``vx`` blocks
 :meth:`apply_linear`               the stress rows of ``L(X*) X``, not assembled
@@ -97,6 +101,36 @@ class StressForm(ABC):
     def network_xy(self, slot_xy: Array, coef: dict[str, Array]) -> Array:
         """``phi tau_xy`` of the elastic force ``a d_y(phi tau_xy)`` of (4.3), (6.8), from the
         ``tau_xy`` slot and the coefficients of the same state."""
+
+    def network_force(self, f: dict[str, Array], coef: dict[str, Array]) -> Array:
+        """``phi tau_xy`` of the elastic force from the slots ``f`` (default: :meth:`network_xy`
+        of the ``tau_xy`` slot; a form whose ``tau_xy`` needs every slot overrides it)."""
+        return self.network_xy(f["tau_xy"], coef)
+
+    def slots_from_stress(self, phi: Array, tau: dict[str, Array]) -> dict[str, Array]:
+        """The slots that hold the per-biomass stress ``tau`` (default: ``tau`` itself)."""
+        return {name: tau[name] for name in STRESS}
+
+    def closure(self, f: dict[str, Array]) -> Array:
+        """Model 1's closure ``C = 1/2 [tr tau - G ln det(tau + G I)]`` (3.3), (4.5)
+        (:func:`~spectral.biofilm.terms.closure_term` of :meth:`stress`)."""
+        from spectral.biofilm import terms
+
+        st = self.stress(f)
+        return terms.closure_term(st["tau_xx"], st["tau_xy"], st["tau_yy"], st["tau_zz"],
+                                  self.problem.G)
+
+    def conformation_margin(self, f: dict[str, Array]) -> Array:
+        """Positive exactly where ``tau + G I`` is positive definite: the smallest of its
+        leading principal minors ``d1``, ``d2/G``, ``d3``
+        (:func:`~spectral.biofilm.terms.closure_determinant_factors`)."""
+        from spectral.biofilm import terms
+
+        st = self.stress(f)
+        G = self.problem.G
+        d1, d2, d3 = terms.closure_determinant_factors(st["tau_xx"], st["tau_xy"],
+                                                       st["tau_yy"], st["tau_zz"], G)
+        return np.minimum(np.minimum(d1, d2 / G), d3)
 
     # the split M dX/dt + L(X*) X = F(X) -------------------------------------------------
 

@@ -282,6 +282,10 @@ class ConservativeStress(StressForm):
         """``phi tau_ij = tau_n,ij`` (3.4): the slots themselves."""
         return {name: f[name] for name in STRESS}
 
+    def slots_from_stress(self, phi: Array, tau: dict[str, Array]) -> dict[str, Array]:
+        """``tau_n = phi tau`` (3.4)."""
+        return {name: phi * tau[name] for name in STRESS}
+
     def network_xy(self, slot_xy: Array, coef: dict[str, Array]) -> Array:
         """``tau_n,xy``, the slot itself (the force of (4.3), (6.8))."""
         return slot_xy
