@@ -26,7 +26,8 @@ FORMS: dict[str, type[StressForm]] = {cls.name: cls for cls in (
 STRESS_FORMS: tuple[str, ...] = tuple(FORMS)
 
 __all__ = ["FORMS", "ROTATED", "STRESS", "STRESS_COEFFICIENTS", "STRESS_FORMS",
-           "ConservativeStress", "LogConformationStress", "PerBiomassStress", "StressForm", "make_stress_form"]
+           "ConservativeStress", "LogConformationStress", "PerBiomassStress", "StressForm",
+           "make_stress_form"]
 
 
 def make_stress_form(stress_form: str, problem: Any, **options: Any) -> StressForm:

@@ -98,6 +98,8 @@ from spectral.chebyshev import exponential_filter
 from symbolic.parameters import closure_modulus_of
 
 Eig2 = tuple[Array, Array, Array, Array]
+NO_JACOBIAN = ("stress_form 'log-conformation' has no exact Jacobian: use an SBDF scheme "
+               "(sbdf2, sbdf4), not a Rosenbrock one")
 
 
 def eig2(xx: Array, xy: Array, yy: Array) -> Eig2:
@@ -133,8 +135,9 @@ def log_from_conformation(C: dict[str, Array]) -> dict[str, Array]:
     mean, r, cos2, sin2 = eig2(C["tau_xx"], C["tau_xy"], C["tau_yy"])
     lo = mean - r
     if not (np.all(lo > 0) and np.all(C["tau_zz"] > 0)):
+        worst = float(np.min(np.minimum(lo, C["tau_zz"])))
         raise ValueError("tau + G I must be positive definite for the log-conformation form "
-                         f"(smallest eigenvalue of C: {float(np.min(np.minimum(lo, C['tau_zz']))):.3g})")
+                         f"(smallest eigenvalue of C: {worst:.3g})")
     # log(mean +- r) without cancellation for r << mean
     l1, l2 = np.log(mean + r), np.log(lo)
     xx, xy, yy = from_eig2(l1, l2, cos2, sin2)
@@ -349,15 +352,14 @@ class LogConformationStress(StressForm):
     # the Jacobian ---------------------------------------------------------------------------
 
     def jacobian_rows(self, st: JacobianState, out: JacobianBlocks) -> None:
-        raise NotImplementedError("stress_form 'log-conformation' has no exact Jacobian: use an "
-                                  "SBDF scheme (sbdf2, sbdf4), not a Rosenbrock one")
+        raise NotImplementedError(NO_JACOBIAN)
 
     def force_jacobian(self, st: JacobianState, scale: Array) -> dict[str, Array]:
-        raise NotImplementedError("stress_form 'log-conformation' has no exact Jacobian")
+        raise NotImplementedError(NO_JACOBIAN)
 
     def closure_chain(self, f: dict[str, Array], dC: dict[str, Array]
                       ) -> tuple[Array, dict[str, Array]]:
-        raise NotImplementedError("stress_form 'log-conformation' has no exact Jacobian")
+        raise NotImplementedError(NO_JACOBIAN)
 
     # after a step, output -----------------------------------------------------------------
 
