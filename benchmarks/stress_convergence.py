@@ -9,6 +9,8 @@ stress filter of order 32, steps from ``phi, c``):
 * "half step" at M = 128 and M = 256: every step limit halved (``rtol / 4`` for SBDF2's
   second order, ``front_courant / 2``, ``dt_max / 2``);
 * a candidate default, M = 160, ``rtol = 1e-3``, ``front_courant = 0.5`` (``CANDIDATE``);
+* fig1, model 1 in the log-conformation form, consistent modulus (case ``m1log``,
+  :data:`LOG_CASES`): ``M = 96 ... 256`` and the half steps;
 * fig1, model 2, M = 128 and 256, the 2026-12-18 default (``--stress-coefficients
   extrapolated --stress-filter 0``), for comparison.
 
@@ -71,6 +73,10 @@ TARGET_OWN, TARGET_INTEGRAL = 1e-2, 1e-3
 #: the models studied per preset: model 1 (the paper's closure modulus) only on fig1, where it
 #: runs to t = 200; on fig6 (``Lambda1 = 50``) it stops before t = 1 with either modulus
 MODELS = {"fig1": (1, 2, 3), "fig6": (2, 3)}
+#: model 1 in the log-conformation form with the consistent modulus (case ``m1log``; it
+#: keeps ``tau + G I`` positive definite by construction, spectral/biofilm/stress/
+#: log_conformation.py): the parameters and options of its runs
+LOG_CASES = {"fig1": ({"closure_modulus": "consistent"}, {"stress_form": "log-conformation"})}
 
 
 def runs() -> dict[str, tuple[str, int, int, dict[str, Any]]]:
@@ -83,6 +89,11 @@ def runs() -> dict[str, tuple[str, int, int, dict[str, Any]]]:
             for M in (128, 256):
                 out[f"{preset}_m{model}_M{M}_half"] = (preset, model, M, HALF)
             out[f"{preset}_m{model}_candidate"] = (preset, model, CANDIDATE_M, CANDIDATE)
+    for preset, (_, opts) in LOG_CASES.items():
+        for M in (96, 128, 192, 256):
+            out[f"{preset}_m1log_M{M}"] = (preset, 1, M, opts)
+        for M in (128, 256):
+            out[f"{preset}_m1log_M{M}_half"] = (preset, 1, M, {**HALF, **opts})
     for M in (128, 256):
         out[f"fig1_m2_M{M}_old"] = ("fig1", 2, M, OLD)
     for k in QUARTER_CASES:
@@ -94,16 +105,16 @@ def runs() -> dict[str, tuple[str, int, int, dict[str, Any]]]:
 def pairs() -> list[tuple[str, str, str]]:
     """(label, a, b)."""
     out = []
-    for preset, models in MODELS.items():
-        for model in models:
-            k = f"{preset}_m{model}"
-            out += [("M 96 vs 128", f"{k}_M96", f"{k}_M128"),
-                    ("M 128 vs 192", f"{k}_M128", f"{k}_M192"),
-                    ("M 192 vs 256", f"{k}_M192", f"{k}_M256"),
-                    ("default vs M 256 half", f"{k}_M128", f"{k}_M256_half"),
-                    ("M 128: step halved", f"{k}_M128", f"{k}_M128_half"),
-                    ("M 256: step halved", f"{k}_M256", f"{k}_M256_half"),
-                    (CANDIDATE_LABEL, f"{k}_candidate", f"{k}_M256_half")]
+    cases = [f"{preset}_m{model}" for preset, models in MODELS.items() for model in models]
+    cases += [f"{preset}_m1log" for preset in LOG_CASES]
+    for k in cases:
+        out += [("M 96 vs 128", f"{k}_M96", f"{k}_M128"),
+                ("M 128 vs 192", f"{k}_M128", f"{k}_M192"),
+                ("M 192 vs 256", f"{k}_M192", f"{k}_M256"),
+                ("default vs M 256 half", f"{k}_M128", f"{k}_M256_half"),
+                ("M 128: step halved", f"{k}_M128", f"{k}_M128_half"),
+                ("M 256: step halved", f"{k}_M256", f"{k}_M256_half"),
+                (CANDIDATE_LABEL, f"{k}_candidate", f"{k}_M256_half")]
     for k in QUARTER_CASES:
         out += [("M 256: half vs quarter step", f"{k}_M256_half", f"{k}_M256_quarter"),
                 ("preset default vs M 256 quarter", f"{k}_candidate", f"{k}_M256_quarter")]
@@ -117,8 +128,9 @@ def one_run(name: str, cache: Path) -> Path:
     if not path.exists():
         preset, model, M, options = runs()[name]
         t0 = time.process_time()
+        over = LOG_CASES[preset][0] if "_m1log_" in name else None
         try:
-            run(model, make_parameters(preset), M=M, t_end=TIMES[-1], save_times=TIMES,
+            run(model, make_parameters(preset, over), M=M, t_end=TIMES[-1], save_times=TIMES,
                 out=path, quiet=True, **{**BASE, **options})
         except Exception as exc:  # a stop is a result: the file keeps what it wrote
             print(f"{name}: {exc}")
