@@ -7,10 +7,12 @@ recorded
 
 * at the extrapolated state ``X*`` of every step (``check``: where the run stops);
 * at the state with the step's new ``phi`` (the coefficients of the stress blocks);
-* at every solved state, before and after the stress filter (``solved``, ``filtered``);
+* at every candidate of a step (rejected ones included), before and after the stress filter
+  (``candidate``, ``filtered candidate``), and at every accepted state (``accepted``, the
+  run's own check after a step);
 * before and after every remap of the front grid.
 
-At the last solved state before the stop, at its worst node, the rate ``d l_min/dt = n^T (dC/dt)
+At the last accepted state before the stop, at its worst node, the rate ``d l_min/dt = n^T (dC/dt)
 n`` (``n`` the eigenvector of ``l_min``) is split into the terms of the per-biomass equation
 (4.3) (transport, rotation, stretching, source, relaxation), and compared with the
 sizes that decide a sign change: ``l_min`` itself, ``h |d l_min/dt|`` (one step of the
@@ -36,6 +38,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 import spectral.biofilm.front as front_mod  # noqa: E402
+import spectral.biofilm.monitors as monitors_mod  # noqa: E402
 import spectral.biofilm.problem as problem_mod  # noqa: E402
 import spectral.biofilm.run_trackers as trackers_mod  # noqa: E402
 import spectral.biofilm.stress.conservative as conservative_mod  # noqa: E402
@@ -80,18 +83,21 @@ def instrument(rec: Recorder) -> list[tuple[Any, str, Any]]:
 
     def checked(problem: Any, X: np.ndarray, t: float, where: str = "") -> None:
         rec.t = t
-        rec.add("X*" if "extrapolated" in where else "new phi", problem, X, t)
+        kind = ("X*" if "extrapolated" in where else "new phi" if where else "accepted")
+        rec.add(kind, problem, X, t)
+        if kind == "accepted":
+            rec.last_solved = (problem, np.array(X), t)
         check_closure(problem, X, t, where)
 
     patch(problem_mod, "check_closure", checked)
     patch(conservative_mod, "check_closure", checked)
+    patch(monitors_mod, "check_closure", checked)
     enforce = BiofilmProblem.enforce_invariants
 
     def enforced(self: BiofilmProblem, X: np.ndarray, X_ref: np.ndarray) -> np.ndarray:
-        rec.add("solved", self, X)
+        rec.add("candidate", self, X)
         out = enforce(self, X, X_ref)
-        rec.add("filtered", self, out)
-        rec.last_solved = (self, out, rec.t)
+        rec.add("filtered candidate", self, out)
         return out
 
     patch(BiofilmProblem, "enforce_invariants", enforced)
@@ -168,7 +174,8 @@ def study(preset: str, modulus: str, M: int | None, t_end: float, form: str) -> 
     print(f"\n### {preset}, closure_modulus = {modulus}, stress_form = {form}, M = {M or 'preset'}"
           f" (CPU {cpu:.0f} s)")
     print(f"stop: {stop}" if stop else f"ran to t = {t_end}")
-    kinds = ("X*", "new phi", "solved", "filtered", "before remap", "after remap")
+    kinds = ("X*", "new phi", "candidate", "filtered candidate", "accepted", "before remap",
+             "after remap")
     print("\n| state | first t with l_min <= 0 | y | phi | min l_min (t) |")
     print("|---|---|---|---|---|")
     for kind in kinds:
@@ -180,7 +187,7 @@ def study(preset: str, modulus: str, M: int | None, t_end: float, form: str) -> 
         print(f"| {kind} | " + (f"{bad[1]:.4g} | {bad[3]:.4f} | {bad[4]:.3g}" if bad else
                                 "never | - | -") + f" | {worst[2]:.3g} ({worst[1]:.4g}) |")
     # the effect of each operation on l_min: the largest drop it made
-    pairs = (("solved", "filtered", "the stress filter"),
+    pairs = (("candidate", "filtered candidate", "the stress filter"),
              ("before remap", "after remap", "the remap"))
     for a_, b_, what in pairs:
         drops = [(ra[2] - rb[2], ra[1]) for ra, rb in zip(rec.rows, rec.rows[1:], strict=False)
@@ -196,7 +203,7 @@ def study(preset: str, modulus: str, M: int | None, t_end: float, form: str) -> 
         tail = pb.grid.tail(pb.stress(X)["tau_yy"] / pb.G)
         total = sum(rates[k] for k in ("transport", "rotation", "stretching", "source",
                                        "relaxation"))
-        print(f"\nlast solved state t = {t:.5g}: l_min = {lam:.3g} at y = {pb.y[j]:.4f} "
+        print(f"\nlast accepted state t = {t:.5g}: l_min = {lam:.3g} at y = {pb.y[j]:.4f} "
               f"(phi = {X[pb.slices['phi']][j]:.3g}, e = {rates['e']:.3g}, gdot = "
               f"{rates['gdot']:.3g}); last steps h = {', '.join(f'{x:.3g}' for x in h)}")
         print("\n| term of d l_min/dt | value |")

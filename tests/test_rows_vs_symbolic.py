@@ -79,12 +79,24 @@ def nodal(state, pb):
 
 
 def stored_state(pb, state, form):
-    """``X`` of the analytic state; in the ``tau_n`` form the stress slots hold ``phi tau``."""
+    """``X`` of the analytic state; in the ``tau_n`` form the stress slots hold ``phi tau``, in
+    the log-conformation form ``log((tau + G I)/G)`` (the form's ``slots_from_stress``)."""
     v = nodal(state, pb)
-    if form == "tau_n":
-        for name in STRESS:
-            v[name] = v["phi"] * v[name]
+    v.update(pb.stress_model.slots_from_stress(v["phi"], {name: v[name] for name in STRESS}))
     return pb.join(v)
+
+
+def log_derivative(C: np.ndarray, H: np.ndarray) -> np.ndarray:
+    """``d/de log(C + e H)`` at 0 for a symmetric positive definite ``C`` (Daleckii-Krein, in
+    the eigenbasis of numpy's ``eigh``: ``H~_ij (ln l_i - ln l_j)/(l_i - l_j)``, ``1/l_i`` on
+    the diagonal); independent of the solver's closed-form ``2 x 2`` functions."""
+    lam, V = np.linalg.eigh(C)
+    Ht = V.T @ H @ V
+    li, lj = np.meshgrid(lam, lam, indexing="ij")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gamma = np.where(np.isclose(li, lj, rtol=1e-12, atol=0), 1.0 / li,
+                         (np.log(li) - np.log(lj)) / (li - lj))
+    return V @ (Ht * gamma) @ V.T
 
 
 def solver_time_derivative(pb, X):
@@ -96,18 +108,34 @@ def symbolic_time_derivatives(model, state, nodes):
     return sr.evaluate_all(sr.time_derivatives(model), state, nodes)
 
 
-def expected_stress_rows(form, dt, state, nodes):
+def expected_stress_rows(form, dt, state, nodes, G=None):
     """The expected time derivative of what the solver stores in the stress slots.
 
     ``tau``: the symbolic stress equations themselves.  ``tau_n = phi tau`` (conservation
     form, (2.62)): the product rule on the symbolic right-hand sides,
-    ``d_t tau_n = phi d_t tau + tau d_t phi``."""
+    ``d_t tau_n = phi d_t tau + tau d_t phi``.  ``log-conformation``: ``d_t log C =
+    dlog_C[d_t tau/G]`` with ``C = I + tau/G`` (:func:`log_derivative`)."""
     if form == "tau":
         return {name: dt[name] for name in STRESS}
+    v = {f: np.asarray(sp.lambdify(y, state[f], "numpy")(nodes), dtype=float)
+         * np.ones(nodes.shape) for f in ("phi",) + STRESS}
     if form == "tau_n":
-        v = {f: np.asarray(sp.lambdify(y, state[f], "numpy")(nodes), dtype=float)
-             * np.ones(nodes.shape) for f in ("phi",) + STRESS}
         return {name: v["phi"] * dt[name] + v[name] * dt["phi"] for name in STRESS}
+    if form == "log-conformation":
+        out = {name: np.zeros(nodes.shape) for name in STRESS}
+        idx = {"tau_xx": (0, 0), "tau_xy": (0, 1), "tau_yy": (1, 1), "tau_zz": (2, 2)}
+
+        def tensor(f, j):
+            T = np.zeros((3, 3))
+            for name, (a, b) in idx.items():
+                T[a, b] = T[b, a] = f[name][j]
+            return T
+
+        for j in range(nodes.size):
+            d = log_derivative(np.eye(3) + tensor(v, j) / G, tensor(dt, j) / G)
+            for name, (a, b) in idx.items():
+                out[name][j] = d[a, b]
+        return out
     raise NotImplementedError(form)
 
 
@@ -150,6 +178,8 @@ def state():
 def test_rows_equal_the_symbolic_equations(model, form, state):
     """``F - L X`` row by row equals ``d_t field`` of the symbolic model (phi, c, vx, stress),
     and the growth-integral row equals ``int g_n dy`` (Gauss-Legendre of the symbolic g_n)."""
+    if form == "log-conformation" and model == 3:
+        pytest.skip("the log-conformation form is for models 1 and 2 (refused for model 3)")
     pb = problem(model, form)
     X = stored_state(pb, state, form)
     dX = solver_time_derivative(pb, X)
@@ -157,7 +187,7 @@ def test_rows_equal_the_symbolic_equations(model, form, state):
     interior = slice(1, -1)
     checks = {"phi": (dt["phi"], slice(None)), "c": (dt["c"], interior),
               "vx": (dt["vx"], interior)}
-    for name, exp in expected_stress_rows(form, dt, state, pb.y).items():
+    for name, exp in expected_stress_rows(form, dt, state, pb.y, pb.G).items():
         checks[name] = (exp, slice(None))
     for name, (exp, rows) in checks.items():
         got = dX[pb.slices[name]][rows]
