@@ -7,8 +7,6 @@ log-conformation [extra]``, the preset's own numerics, front grid), written to `
 
 * consistent modulus on fig1, fig6 (= fig8's parameters), fig9; ``Gamma2/N`` on fig1, fig3,
   fig5, fig9;
-* fig1 and fig6, consistent, with the steps steered by ``phi, c`` only (``--error-fields
-  phi,c``, model 2's default);
 * fig1 with ``Gamma2/N`` in the default ``tau_n`` form (which also runs there): the two forms
   behind the front at t = 200.
 
@@ -21,8 +19,10 @@ Usage::
     OPENBLAS_NUM_THREADS=1 python -m benchmarks.log_conformation_runs --cache DIR [--table]
         [--only NAME,...]
 
-(~1-2 min CPU per fig1/fig3/fig5/fig9 run; fig6 with the stress in the error norm takes steps
-of ~3e-4 and is not in the list.)
+(~1-2 min CPU per run.  Not in the list: fig6/fig8 (consistent ``G``) takes steps of ~3e-4
+with the stress in the error norm (t = 0.27 in 8 s CPU), and its steps collapse without it;
+fig9 with the consistent ``G`` takes steps of ~2e-3 at t = 12: both beyond this study's
+time.)
 """
 
 from __future__ import annotations
@@ -42,7 +42,6 @@ from spectral.biofilm.front import resample  # noqa: E402
 from spectral.biofilm.output import open_run  # noqa: E402
 
 LOG = ["--stress-form", "log-conformation"]
-PHI_C = ["--error-fields", "phi,c"]
 #: name -> (preset, closure_modulus, extra options)
 RUNS: dict[str, tuple[str, str, list[str]]] = {
     "fig1_consistent": ("fig1", "consistent", LOG),
@@ -51,13 +50,10 @@ RUNS: dict[str, tuple[str, str, list[str]]] = {
     "fig3_G2N": ("fig3", "Gamma2/N", LOG),
     "fig5_G2N": ("fig5", "Gamma2/N", LOG),
     "fig9_G2N": ("fig9", "Gamma2/N", LOG),
-    "fig1_consistent_phic": ("fig1", "consistent", LOG + PHI_C),
-    "fig6_consistent_phic": ("fig6", "consistent", LOG + PHI_C),
     "fig1_G2N_taun": ("fig1", "Gamma2/N", []),
 }
 #: the pairs compared behind the front at their common last time
-PAIRS = (("fig1_G2N", "fig1_G2N_taun", "log vs tau_n, Gamma2/N"),
-         ("fig1_consistent_phic", "fig1_consistent", "steps from phi, c vs default steps"))
+PAIRS = (("fig1_G2N", "fig1_G2N_taun", "log vs tau_n, Gamma2/N"),)
 Y = np.linspace(0.0, 1.0, 2001)
 COMPONENTS = ("phi_tau_xy", "phi_tau_yy")
 
@@ -87,8 +83,10 @@ def row(name: str, cache: Path) -> str:
     r = resample(ds, Y, fields=COMPONENTS)
     behind = Y < float(ds.y_front.values[k]) - 0.1
     peaks = [float(np.max(np.abs(r[c].values[k][behind]))) for c in COMPONENTS]
-    return (f"| {name} | {float(ds.t.values[k]):g} | {status} | {int(ds.attrs['stats_steps'])} "
-            f"| {float(ds.attrs['stats_cpu_time']):.0f} | {smallest_eigenvalue(ds, k):.3g} | "
+    steps, cpu = ds.attrs.get("stats_steps"), ds.attrs.get("stats_cpu_time")
+    return (f"| {name} | {float(ds.t.values[k]):g} | {status} | "
+            f"{'-' if steps is None else int(steps)} | "
+            f"{'-' if cpu is None else f'{float(cpu):.0f}'} | {smallest_eigenvalue(ds, k):.3g} | "
             f"{peaks[0]:.4g} | {peaks[1]:.4g} |")
 
 
