@@ -176,6 +176,12 @@ def test_closure_is_the_trace_of_psi():
     assert np.allclose(pb.stress_model.closure(f), ref, rtol=1e-10, atol=1e-10 * pb.G)
 
 
+def test_model_3_is_refused_with_a_message():
+    params = make_parameters("fig1")
+    with pytest.raises(ValueError, match="models 1 and 2"):
+        BiofilmProblem(3, params, 32, stress_form="log-conformation")
+
+
 def test_rosenbrock_jacobian_is_refused_with_a_message():
     pb, X = _problem()
     with pytest.raises(NotImplementedError, match="SBDF"):

@@ -140,6 +140,7 @@ class BiofilmProblem(StateLayout, Problem):
                              "phi to tau through the closure)")
         self.set_layout(M, subsystem, grid, error_fields, stress_weight)
         self.params = params
+        self.spec = spec  # (the stress form may check the model)
         self.stress_form = stress_form
         #: the stress form: the stress slots' equations (:mod:`spectral.biofilm.stress`)
         self.stress_model: StressForm = make_stress_form(

@@ -234,6 +234,7 @@ class LogConformationStress(StressForm):
             raise ValueError("stress_advection and stress_rotation apply to stress_form 'tau' "
                              "only (with 'log-conformation' the transport and the relaxation "
                              "are implicit, the source explicit)")
+        self._check_model()
         p = problem.params
         #: the modulus of ``C = (tau + G I)/G`` and ``G_c/G - 1`` of (1)
         self.G = float(closure_modulus_of(p))
