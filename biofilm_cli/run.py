@@ -165,11 +165,13 @@ def add_run(sub: Any) -> None:
                    help="the shear part gdot G0 tau of the stress equations: explicit (default) "
                    "or implicit (no step limit from it, a smoother late-time stress; more CPU per "
                    "step, measured in docs/transient.md)")
-    p.add_argument("--stress-form", choices=["tau", "tau_n", "log-conformation"], default=None,
+    p.add_argument("--stress-form", default=None,
+                   choices=["tau", "tau_n", "log-conformation", "network-log-conformation"],
                    help="the evolved stress: tau_n = phi tau in conservation form "
                    "(3.4)/(2.62), every stress term implicit, or tau, per unit biomass "
                    "(4.3)/(4.6), or log-conformation, log((tau + G I)/G) (models 1 and 2; "
-                   "tau + G I positive definite by construction; docs/model.md section 10) "
+                   "tau + G I positive definite by construction; docs/model.md section 10), "
+                   "or network-log-conformation, phi log((tau + G I)/G) carried like tau_n "
                    "(default: tau_n; docs/transient.md, 'Conservative stress')")
     p.add_argument("--stress-rtol", type=float, default=None, metavar="RTOL",
                    help="tolerance of the stress in adaptive steps, when it is in "

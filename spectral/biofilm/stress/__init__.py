@@ -14,19 +14,23 @@ from typing import Any
 
 from spectral.biofilm.stress.base import ROTATED, STRESS, StressForm
 from spectral.biofilm.stress.conservative import STRESS_COEFFICIENTS, ConservativeStress
-from spectral.biofilm.stress.log_conformation import LogConformationStress
+from spectral.biofilm.stress.log_conformation import (
+    LogConformationStress,
+    NetworkLogConformationStress,
+)
 from spectral.biofilm.stress.per_biomass import PerBiomassStress
 
 #: ``stress_form`` -> its class; the first is the default
 FORMS: dict[str, type[StressForm]] = {cls.name: cls for cls in (
-    ConservativeStress, PerBiomassStress, LogConformationStress)}
+    ConservativeStress, PerBiomassStress, LogConformationStress, NetworkLogConformationStress)}
 #: the evolved forms of the network stress: ``tau_n`` (``phi tau``, conservation form (3.4),
 #: (2.62)), ``tau`` (per unit biomass, (4.3)/(4.6)) or ``log-conformation`` (``log((tau + G
 #: I)/G)``, models 1 and 2)
 STRESS_FORMS: tuple[str, ...] = tuple(FORMS)
 
 __all__ = ["FORMS", "ROTATED", "STRESS", "STRESS_COEFFICIENTS", "STRESS_FORMS",
-           "ConservativeStress", "LogConformationStress", "PerBiomassStress", "StressForm",
+           "ConservativeStress", "LogConformationStress", "NetworkLogConformationStress",
+           "PerBiomassStress", "StressForm",
            "make_stress_form"]
 
 

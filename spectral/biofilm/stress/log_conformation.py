@@ -382,3 +382,105 @@ class LogConformationStress(StressForm):
                 "stress_rotation": "explicit", "stress_relaxation": "implicit",
                 "stress_filtered": int(self.problem.filters_stress),
                 "conformation_modulus": self.G}
+
+
+class NetworkLogConformationStress(LogConformationStress):
+    """The log-conformation form in conservation form (``stress_form =
+    "network-log-conformation"``): the slots hold ``Q = phi Psi``, carried like the ``tau_n``
+    form's ``phi tau`` ((3.4); :mod:`~spectral.biofilm.stress.conservative`), and ``Psi = r Q``
+    with the regularised ``r = phi/(phi^2 + phi_v^2)`` wherever the equations need it.
+
+    ``d_t Q = -d_y(ve_c Q) + gt Q + phi_c [dlog_C[L_a C + C L_a^T + R] + (exp(-Psi) -
+    I)/Lambda1]``: ``phi x`` (1) plus ``Psi x`` the biomass equation, as (3.4) is for
+    ``tau``.  The transport ``ve_c D Q + e Q`` and the growth ``-gt Q`` are the ``tau_n`` form's
+    block (:func:`~spectral.biofilm.stress.conservative.component_block`, implicit, from the
+    step's new ``phi``); the relaxation is implicit as ``-(k Q + Q k)/(2 Lambda1)``, ``k =
+    k(Psi*)`` (exact where ``phi_c r = 1``, i.e. ``phi >> phi_v``); the source is explicit.
+    ``C = exp(r Q)`` is positive definite for every ``Q``; where ``phi << phi_v``, ``Psi -> 0``
+    and ``tau -> 0`` as in the ``tau_n`` form, so the per-biomass stress of the pure solvent,
+    which no biomass carries, is not evolved."""
+
+    name = "network-log-conformation"
+
+    def log_c(self, f: dict[str, Array]) -> dict[str, Array]:
+        """``Psi = r Q`` (the reconstruction of (3.4))."""
+        from spectral.biofilm.stress.conservative import reconstruction
+
+        r = reconstruction(f["phi"], self.problem.safeguards.phi_v)
+        return {name: r * f[name] for name in STRESS}
+
+    def slots_from_stress(self, phi: Array, tau: dict[str, Array]) -> dict[str, Array]:
+        """``Q = phi log(I + tau/G)``."""
+        psi = super().slots_from_stress(phi, tau)
+        return {name: phi * psi[name] for name in STRESS}
+
+    def stress(self, f: dict[str, Array]) -> dict[str, Array]:
+        return super().stress(self.log_c(f))
+
+    def network_force(self, f: dict[str, Array], coef: dict[str, Array]) -> Array:
+        return super().network_force(self.log_c(f), coef)
+
+    def closure(self, f: dict[str, Array]) -> Array:
+        psi = self.log_c(f)
+        tau = LogConformationStress.stress(self, psi)
+        tr = tau["tau_xx"] + tau["tau_yy"] + tau["tau_zz"]
+        return 0.5 * (tr - self.G * (psi["tau_xx"] + psi["tau_yy"] + psi["tau_zz"]))
+
+    def conformation_margin(self, f: dict[str, Array]) -> Array:
+        return super().conformation_margin(self.log_c(f))
+
+    def operator(self, X: Array, kin: dict[str, Array]) -> tuple[
+            dict[int, Any], list, dict[int, Any]]:
+        """``I_3 (x) B - P`` and ``B + diag(k_zz/Lambda1)``, ``B = diag(ve_c) D + diag(e -
+        gt)`` (the ``tau_n`` block), ``P`` of :func:`relaxation_coupling` at ``Psi = r Q``."""
+        from spectral.biofilm.stress.conservative import component_block
+
+        pb = self.problem
+        p = pb.params
+        f = pb.split(X)
+        P, kzz = relaxation_coupling(self.log_c(f), p["Lambda1"])
+        cp = kin["coef"]["c_pos"]
+        gt = p["mu_r"] * cp / (p["K_c"] + cp)
+        B = component_block(pb.D, pb.DZ, kin["ve_c"], kin["e"], -gt)
+        Bzz = B.copy()
+        Bzz[np.diag_indices_from(Bzz)] += kzz
+        n3 = 3 * pb.n
+        L3 = LazyMatrix((n3, n3), lambda x: apply_coupled(B, P, x), lambda: coupled_block(B, P))
+        coupled, zz = STRESS_BLOCKS
+        return ({coupled: L3, zz: Bzz}, [],
+                {coupled: lambda m, h: CoupledFactorization(B, P, m, h)})
+
+    def apply_linear(self, X_star: Array, kin: dict[str, Array] | None,
+                     coef: dict[str, Array], f: dict[str, Array], out: dict[str, Array]
+                     ) -> None:
+        pb = self.problem
+        p = pb.params
+        P, kzz = relaxation_coupling(self.log_c(pb.split(X_star)), p["Lambda1"])
+        cp = kin["coef"]["c_pos"]
+        gt = p["mu_r"] * cp / (p["K_c"] + cp)
+        ve_c, e, D = kin["ve_c"], kin["e"], pb.D
+        for name in STRESS:
+            out[name] = ve_c * (D @ f[name]) + (e - gt) * f[name]
+        for c, name in enumerate(ROTATED):
+            out[name] = out[name] - sum(P[c, d] * f[other]
+                                        for d, other in enumerate(ROTATED))
+        out["tau_zz"] = out["tau_zz"] + kzz * f["tau_zz"]
+
+    def rhs(self, f: dict[str, Array], kin: dict[str, Array], out: dict[str, Array]) -> None:
+        """``phi_c dlog_C[...]`` of (1) at ``Psi = r Q``, and the relaxation's rest ``(phi_c r -
+        1) k Q/Lambda1``-part: ``phi_c (exp(-Psi) - I)/Lambda1 + (k Q + Q k)/(2 Lambda1)``."""
+        pb = self.problem
+        p = pb.params
+        psi = self.log_c(f)
+        phi_c = kin["coef"]["phi_c"]
+        rate = log_rate(psi, kin["gdot"], kin["e"], p["a"], self.residual)
+        relax = conformation_from_log({k: -v for k, v in psi.items()})
+        P, kzz = relaxation_coupling(psi, p["Lambda1"])
+        for c, name in enumerate(ROTATED):
+            implicit = -sum(P[c, d] * f[other] for d, other in enumerate(ROTATED))
+            out[name] = phi_c * (rate[name] + (relax[name] - (0.0 if name == "tau_xy" else 1.0))
+                                 / p["Lambda1"]) + implicit
+        out["tau_zz"] = phi_c * (relax["tau_zz"] - 1.0) / p["Lambda1"] + kzz * f["tau_zz"]
+
+    def network_stress(self, f: dict[str, Array]) -> dict[str, Array]:
+        return {name: f["phi"] * v for name, v in self.stress(f).items()}
