@@ -77,6 +77,9 @@ MODELS = {"fig1": (1, 2, 3), "fig6": (2, 3)}
 #: keeps ``tau + G I`` positive definite by construction, spectral/biofilm/stress/
 #: log_conformation.py): the parameters and options of its runs
 LOG_CASES = {"fig1": ({"closure_modulus": "consistent"}, {"stress_form": "log-conformation"})}
+#: the same in the conservation form (case ``m1netlog``: ``phi log C`` carried like ``tau_n``)
+NETLOG_CASES = {"fig1": ({"closure_modulus": "consistent"},
+                         {"stress_form": "network-log-conformation"})}
 
 
 def runs() -> dict[str, tuple[str, int, int, dict[str, Any]]]:
@@ -94,6 +97,11 @@ def runs() -> dict[str, tuple[str, int, int, dict[str, Any]]]:
             out[f"{preset}_m1log_M{M}"] = (preset, 1, M, opts)
         for M in (128, 256):
             out[f"{preset}_m1log_M{M}_half"] = (preset, 1, M, {**HALF, **opts})
+    for preset, (_, opts) in NETLOG_CASES.items():
+        for M in (96, 128, 192, 256):
+            out[f"{preset}_m1netlog_M{M}"] = (preset, 1, M, opts)
+        for M in (128, 256):
+            out[f"{preset}_m1netlog_M{M}_half"] = (preset, 1, M, {**HALF, **opts})
     for M in (128, 256):
         out[f"fig1_m2_M{M}_old"] = ("fig1", 2, M, OLD)
     for k in QUARTER_CASES:
@@ -107,6 +115,7 @@ def pairs() -> list[tuple[str, str, str]]:
     out = []
     cases = [f"{preset}_m{model}" for preset, models in MODELS.items() for model in models]
     cases += [f"{preset}_m1log" for preset in LOG_CASES]
+    cases += [f"{preset}_m1netlog" for preset in NETLOG_CASES]
     for k in cases:
         out += [("M 96 vs 128", f"{k}_M96", f"{k}_M128"),
                 ("M 128 vs 192", f"{k}_M128", f"{k}_M192"),
@@ -128,7 +137,8 @@ def one_run(name: str, cache: Path) -> Path:
     if not path.exists():
         preset, model, M, options = runs()[name]
         t0 = time.process_time()
-        over = LOG_CASES[preset][0] if "_m1log_" in name else None
+        over = (LOG_CASES[preset][0] if "_m1log_" in name else
+                NETLOG_CASES[preset][0] if "_m1netlog_" in name else None)
         try:
             run(model, make_parameters(preset, over), M=M, t_end=TIMES[-1], save_times=TIMES,
                 out=path, quiet=True, **{**BASE, **options})

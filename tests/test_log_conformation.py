@@ -33,8 +33,30 @@ def as3(f: dict[str, np.ndarray], j: int) -> np.ndarray:
                      [0.0, 0.0, f["tau_zz"][j]]])
 
 
-def test_the_form_is_registered():
+def test_the_forms_are_registered():
     assert FORMS["log-conformation"] is lc.LogConformationStress
+    assert FORMS["network-log-conformation"] is lc.NetworkLogConformationStress
+
+
+def test_network_form_round_trip_and_solvent():
+    """``Q = phi log C``: tau -> Q -> tau to rounding where ``phi >> phi_v``; where ``phi <<
+    phi_v`` the reconstructed ``log C = r Q`` goes to 0 (``tau -> 0``, as ``tau = r tau_n``)."""
+    params = make_parameters("fig1", {"closure_modulus": "consistent"})
+    pb = BiofilmProblem(1, params, 32, stress_form="network-log-conformation")
+    form = pb.stress_model
+    n = pb.n
+    phi = np.full(n, 0.3)
+    phi[-3:] = 1e-9
+    C = lc.conformation_from_log(random_psi(n, scale=1.0))
+    tau = {k: pb.G * (v - (0.0 if k == "tau_xy" else 1.0)) for k, v in C.items()}
+    f = {"phi": phi, **form.slots_from_stress(phi, tau)}
+    back = form.stress(f)
+    w = phi**2 / (phi**2 + pb.safeguards.phi_v**2)  # phi r = 1 - O((phi_v/phi)^2): |Psi| e^|Psi|
+    for name in STRESS:
+        bulk = slice(0, n - 3)
+        assert np.allclose(back[name][bulk], tau[name][bulk], rtol=50 * (1 - w[0]),
+                           atol=1e-9 * pb.G), name
+        assert np.all(np.abs(back[name][-3:]) < 1e-6 * pb.G), name
 
 
 def test_exp_and_log_are_scipys_and_inverse():
@@ -189,7 +211,8 @@ def test_rosenbrock_jacobian_is_refused_with_a_message():
 
 
 @pytest.mark.slow
-def test_positive_definite_at_every_node_and_step_where_tau_n_stops():
+@pytest.mark.parametrize("form", ["log-conformation", "network-log-conformation"])
+def test_positive_definite_at_every_node_and_step_where_tau_n_stops(form):
     """fig1, model 1, consistent modulus: the ``tau_n`` form stops (``tau + G I`` loses
     positive definiteness before t = 2); the log form runs past it with ``C`` positive definite
     (its smallest eigenvalue, by numpy's ``eigvalsh`` of ``(tau + G I)/G``) at every node of
@@ -198,14 +221,16 @@ def test_positive_definite_at_every_node_and_step_where_tau_n_stops():
     from spectral.biofilm.driver import run
 
     params = make_parameters("fig1", {"closure_modulus": "consistent"})
-    with pytest.raises(RunStoppedError, match="positive definiteness"):
-        run(1, params, t_end=2.0)
+    if form == "log-conformation":  # (once)
+        with pytest.raises(RunStoppedError, match="positive definiteness"):
+            run(1, params, t_end=2.0)
     seen: list[float] = []
     enforce = BiofilmProblem.enforce_invariants
 
     def record(self, X, X_ref):
         out = enforce(self, X, X_ref)
-        C = lc.conformation_from_log(self.split(out))
+        C = {k: v / self.G + (0.0 if k == "tau_xy" else 1.0)
+             for k, v in self.stress(out).items()}
         lam = min(np.linalg.eigvalsh(as3(C, j)).min() for j in range(self.n))
         seen.append(lam)
         return out
@@ -213,7 +238,7 @@ def test_positive_definite_at_every_node_and_step_where_tau_n_stops():
     mp = pytest.MonkeyPatch()
     mp.setattr(BiofilmProblem, "enforce_invariants", record)
     try:
-        ds = run(1, params, t_end=2.0, stress_form="log-conformation")
+        ds = run(1, params, t_end=2.0, stress_form=form)
     finally:
         mp.undo()
     assert float(ds.t[-1]) == pytest.approx(2.0)

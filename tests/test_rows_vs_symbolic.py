@@ -121,8 +121,9 @@ def expected_stress_rows(form, dt, state, nodes, G=None):
          * np.ones(nodes.shape) for f in ("phi",) + STRESS}
     if form == "tau_n":
         return {name: v["phi"] * dt[name] + v[name] * dt["phi"] for name in STRESS}
-    if form == "log-conformation":
+    if form in ("log-conformation", "network-log-conformation"):
         out = {name: np.zeros(nodes.shape) for name in STRESS}
+        psi = {name: np.zeros(nodes.shape) for name in STRESS}
         idx = {"tau_xx": (0, 0), "tau_xy": (0, 1), "tau_yy": (1, 1), "tau_zz": (2, 2)}
 
         def tensor(f, j):
@@ -132,9 +133,15 @@ def expected_stress_rows(form, dt, state, nodes, G=None):
             return T
 
         for j in range(nodes.size):
-            d = log_derivative(np.eye(3) + tensor(v, j) / G, tensor(dt, j) / G)
+            C = np.eye(3) + tensor(v, j) / G
+            d = log_derivative(C, tensor(dt, j) / G)
+            lam, V = np.linalg.eigh(C)
+            log_c = V @ np.diag(np.log(lam)) @ V.T
             for name, (a, b) in idx.items():
                 out[name][j] = d[a, b]
+                psi[name][j] = log_c[a, b]
+        if form == "network-log-conformation":  # d_t (phi Psi) = phi d_t Psi + Psi d_t phi
+            return {name: v["phi"] * out[name] + psi[name] * dt["phi"] for name in STRESS}
         return out
     raise NotImplementedError(form)
 
@@ -148,7 +155,7 @@ def derivative_order(expr):
 def row_tolerance(model, name, form="tau"):
     dt = sr.time_derivatives(model)
     order = derivative_order(dt[name])
-    if name in STRESS and form == "tau_n":  # d_t tau_n = phi d_t tau + tau d_t phi
+    if name in STRESS and form in ("tau_n", "network-log-conformation"):  # the product rule
         order = max(order, derivative_order(dt["phi"]))
     return RTOL[order]
 
@@ -178,7 +185,7 @@ def state():
 def test_rows_equal_the_symbolic_equations(model, form, state):
     """``F - L X`` row by row equals ``d_t field`` of the symbolic model (phi, c, vx, stress),
     and the growth-integral row equals ``int g_n dy`` (Gauss-Legendre of the symbolic g_n)."""
-    if form == "log-conformation" and model == 3:
+    if form.endswith("log-conformation") and model == 3:
         pytest.skip("the log-conformation form is for models 1 and 2 (refused for model 3)")
     pb = problem(model, form)
     X = stored_state(pb, state, form)
