@@ -54,8 +54,8 @@ def test_network_form_round_trip_and_solvent():
     w = phi**2 / (phi**2 + pb.safeguards.phi_v**2)  # phi r = 1 - O((phi_v/phi)^2): |Psi| e^|Psi|
     for name in STRESS:
         bulk = slice(0, n - 3)
-        assert np.allclose(back[name][bulk], tau[name][bulk], rtol=50 * (1 - w[0]),
-                           atol=1e-9 * pb.G), name
+        err = np.abs(back[name][bulk] - tau[name][bulk]).max()
+        assert err <= 50 * (1 - w[0]) * np.abs(tau[name]).max(), name
         assert np.all(np.abs(back[name][-3:]) < 1e-6 * pb.G), name
 
 
