@@ -52,14 +52,20 @@ substitution, as the ``tau_n`` form's ``stress_coefficients = "new"``:
 ``Psi`` (the stiff stretching of ``tau``, ``2 a e tau_yy``, is what the log removes).  The
 order of every SBDF-k scheme is kept (``L(X*) X - L(X) X = O(h^k)``).
 
-**Transport and the front grid.**  ``Psi`` is per biomass, carried by ``ve_c`` like the ``tau``
-form's ``tau`` (docs/model.md section 9).  The conservative transport (3.4) of ``tau_n = phi
-tau`` is not used: it conserves ``int tau_n`` because ``tau_n`` is additive, and ``Psi`` is not
-(``phi log C`` is not the log of anything conserved), so its conservation form would keep no
-invariant and would bring back the reconstruction ``tau = r tau_n`` that the front band
-(``phi ~ phi_v``) does not resolve.  In the solvent ``ve_c -> 0`` and ``Psi`` relaxes to 0
-(``C = I``).  The remap of the front grid and the stress filter interpolate or filter the
-slots, i.e. ``Psi``: any real symmetric ``Psi`` gives a positive definite ``C``, so neither can
+**Transport and the front grid.**  Two forms share the equations.
+:class:`LogConformationStress` (``"log-conformation"``) evolves ``Psi`` per biomass, carried by
+``ve_c`` like the ``tau`` form's ``tau``, with no reconstruction; in the solvent ``ve_c -> 0``
+and the per-biomass ``Psi`` of the pure solvent is evolved too.
+:class:`NetworkLogConformationStress` (``"network-log-conformation"``) evolves ``Q = phi Psi``
+in the conservation form (3.4) of the ``tau_n`` form, with its block for the transport and
+the growth, and ``Psi = r Q``. ``Q`` is not additive like ``tau_n`` (``phi log C`` is not the
+log of anything conserved), but the transport of a per-biomass quantity by the discrete
+biomass flux is what makes ``tau_n`` converge behind the front (docs/model.md section 9). It
+does the same here: measured on fig1, the per-biomass ``Psi`` leaves a node-to-node
+oscillation in ``phi tau_xy`` that ``Q`` does not (figures/README.md, "Model 1 in the
+log-conformation form"). The reconstruction ``r`` is harmless in the log: any ``Q`` gives a
+positive definite ``C``. The remap of the front grid and the stress filter interpolate or
+filter the slots: any real symmetric ``Psi`` gives a positive definite ``C``, so neither can
 lose positive definiteness (they could for ``tau``).
 
 Not provided: the exact Jacobian (:meth:`LogConformationStress.jacobian_rows`): the SBDF
