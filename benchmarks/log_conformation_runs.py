@@ -7,6 +7,8 @@ log-conformation [extra]``, the preset's own numerics, front grid), written to `
 
 * consistent modulus on fig1, fig6 (= fig8's parameters), fig9; ``Gamma2/N`` on fig1, fig3,
   fig5, fig9;
+* the network form (``network-log-conformation``, names ``net_*``): fig1 and fig6 consistent,
+  fig9 and fig1 ``Gamma2/N``;
 * fig1 with ``Gamma2/N`` in the default ``tau_n`` form (which also runs there): the two forms
   behind the front at t = 200.
 
@@ -42,6 +44,7 @@ from spectral.biofilm.front import resample  # noqa: E402
 from spectral.biofilm.output import open_run  # noqa: E402
 
 LOG = ["--stress-form", "log-conformation"]
+NET = ["--stress-form", "network-log-conformation"]
 #: name -> (preset, closure_modulus, extra options)
 RUNS: dict[str, tuple[str, str, list[str]]] = {
     "fig1_consistent": ("fig1", "consistent", LOG),
@@ -51,9 +54,15 @@ RUNS: dict[str, tuple[str, str, list[str]]] = {
     "fig5_G2N": ("fig5", "Gamma2/N", LOG),
     "fig9_G2N": ("fig9", "Gamma2/N", LOG),
     "fig1_G2N_taun": ("fig1", "Gamma2/N", []),
+    "net_fig1_consistent": ("fig1", "consistent", NET),
+    "net_fig6_consistent": ("fig6", "consistent", NET),
+    "net_fig9_G2N": ("fig9", "Gamma2/N", NET),
+    "net_fig1_G2N": ("fig1", "Gamma2/N", NET),
 }
 #: the pairs compared behind the front at their common last time
-PAIRS = (("fig1_G2N", "fig1_G2N_taun", "log vs tau_n, Gamma2/N"),)
+PAIRS = (("fig1_G2N", "fig1_G2N_taun", "log vs tau_n, Gamma2/N"),
+         ("net_fig1_G2N", "fig1_G2N_taun", "network log vs tau_n, Gamma2/N"),
+         ("net_fig1_consistent", "fig1_consistent", "network log vs log, consistent"))
 Y = np.linspace(0.0, 1.0, 2001)
 COMPONENTS = ("phi_tau_xy", "phi_tau_yy")
 
