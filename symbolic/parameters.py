@@ -820,6 +820,29 @@ def make_parameters(
     return out
 
 
+def _dimensional_inputs(merged: Mapping[str, Any], values: dict[str, Any],
+                        sources: dict[str, str]) -> dict[sp.Symbol, float]:
+    """Table 1's dimensional inputs (``si.NAME``), checked, into ``values``; their symbols'
+    values for the formulas of (4.2)."""
+    subs: dict[sp.Symbol, float] = {_kB: BOLTZMANN}
+    for name, d in DIMENSIONAL.items():
+        key = f"si.{name}"
+        v = _check(key, merged.get(key, d.value), d.allowed)
+        values[key] = v
+        sources.setdefault(key, "Table 1" if name not in ("rho0",) else "(4.1), Bi = 1")
+        subs[d.symbol] = v
+    return subs
+
+
+def _rate_reading(merged: Mapping[str, Any]) -> str:
+    """The reading of the rates ``A``, ``mu_r`` (:class:`RateReading`), checked."""
+    reading = merged.get("rates", RateReading.DEFAULT)
+    if reading not in RateReading.CHOICES:
+        raise ParameterError(f"parameter 'rates' = {reading!r} is not one of "
+                             f"{', '.join(RateReading.CHOICES)}")
+    return reading
+
+
 def _make_parameters(
     preset: str | None, overrides: Mapping[str, Any] | None
 ) -> Parameters:
@@ -847,18 +870,8 @@ def _make_parameters(
 
     values: dict[str, Any] = {}
     invalid: dict[str, str] = {}
-    # dimensional inputs
-    subs: dict[sp.Symbol, float] = {_kB: BOLTZMANN}
-    for name, d in DIMENSIONAL.items():
-        key = f"si.{name}"
-        v = _check(key, merged.get(key, d.value), d.allowed)
-        values[key] = v
-        sources.setdefault(key, "Table 1" if name not in ("rho0",) else "(4.1), Bi = 1")
-        subs[d.symbol] = v
-    reading = merged.get("rates", RateReading.DEFAULT)
-    if reading not in RateReading.CHOICES:
-        raise ParameterError(f"parameter 'rates' = {reading!r} is not one of "
-                             f"{', '.join(RateReading.CHOICES)}")
+    subs = _dimensional_inputs(merged, values, sources)
+    reading = _rate_reading(merged)
     # dimensionless: first layer (from SI or defaults), then second layer
     first = [p for p in DIMENSIONLESS.values() if not p.dimensionless_inputs()]
     second = [p for p in DIMENSIONLESS.values() if p.dimensionless_inputs()]

@@ -79,7 +79,7 @@ def test_the_run_parser_is_the_metadata() -> None:
         assert action.default == field.default
         assert action.choices == (list(flag.choices) if flag.choices else None)
     own = {a.dest for a in p._actions} - set(RUN_FLAGS)
-    assert own == {"help", "list_schemes", "model", "preset", "assignments", "out",
+    assert own == {"help", "list_schemes", "model", "preset", "rates", "assignments", "out",
                    "overwrite", "quiet", "force"}
 
 

@@ -51,13 +51,13 @@ class MomentumEquation:
         Lv[0], Lv[-1] = v[0], v[-1]
         return Lv
 
-    def momentum_force(self, stress_xy: Array, coef: dict[str, Array]) -> Array:
+    def momentum_force(self, f: dict[str, Array], coef: dict[str, Array]) -> Array:
         """The ``vx`` rows of ``F``: the network force ``(a/rho) d_y(phi tau_xy)`` of (4.3),
         (6.8), and the boundary values ``0``, ``v_shear`` on the boundary rows (4.7).
-        ``stress_xy``: the state's ``tau_xy`` slot (``phi tau_xy`` from it:
-        :meth:`~spectral.biofilm.stress.base.StressForm.network_xy`)."""
+        ``f``: the fields of the state (``phi tau_xy`` from its slots:
+        :meth:`~spectral.biofilm.stress.base.StressForm.network_force`)."""
         p = self.params
-        network = self.stress_model.network_xy(stress_xy, coef)
+        network = self.stress_model.network_force(f, coef)
         Fv = (p["a"] / p["rho"]) * (self.D @ network)
         Fv[0] = 0.0
         Fv[-1] = p["v_shear"]
@@ -80,5 +80,5 @@ class MomentumEquation:
         f = self.split(X)
         out = np.array(X, dtype=float)
         out[self.slices["vx"]] = np.linalg.solve(self.momentum_operator(coef),
-                                                 self.momentum_force(f["tau_xy"], coef))
+                                                 self.momentum_force(f, coef))
         return out

@@ -242,7 +242,10 @@ class RunOptions:
         "per step, measured in docs/transient.md)", choices=STRESS_ROTATIONS))
     stress_form: str | None = option(None, Flag(
         "--stress-form", "the evolved stress: tau_n = phi tau in conservation form "
-        "(3.4)/(2.62), every stress term implicit, or tau, per unit biomass (4.3)/(4.6)",
+        "(3.4)/(2.62), every stress term implicit; tau, per unit biomass (4.3)/(4.6); "
+        "log-conformation, log((tau + G I)/G) (models 1 and 2; tau + G I positive definite "
+        "by construction: docs/model.md section 10); or network-log-conformation, "
+        "phi log((tau + G I)/G) carried like tau_n",
         default=f"{DEFAULT_STRESS_FORM}; docs/transient.md, 'Conservative stress'",
         choices=STRESS_FORMS))
     stress_rtol: float | None = option(None, Flag(
@@ -404,7 +407,7 @@ class RunOptions:
         applies = {"M"}
         if adaptive and self.error_control == "step":
             applies |= {"scheme", "rtol"}
-            if self.subsystem == "full" and self.stress_form in (None, "tau_n"):
+            if self.subsystem == "full" and self.stress_form != "tau":
                 applies.add("front_courant")
         return {k: v for k, v in values.items() if k in applies}
 

@@ -166,6 +166,7 @@ class BiofilmProblem(StateLayout, NutrientEquation, MomentumEquation, Diagnostic
         #: the parameters, a :class:`~symbolic.parameters.Parameters` (a plain mapping
         #: becomes one here: :func:`~symbolic.parameters.as_parameters`)
         self.params = params = as_parameters(params)
+        self.spec = spec  # (the stress form may check the model)
         self.stress_form = stress_form
         #: the stress form: the stress slots' equations (:mod:`spectral.biofilm.stress`)
         self.stress_model: StressForm = make_stress_form(
@@ -174,7 +175,6 @@ class BiofilmProblem(StateLayout, NutrientEquation, MomentumEquation, Diagnostic
         #: restore the mass budget ``int phi - Q`` after every step (:meth:`enforce_invariants`)
         self.conserve_mass = bool(conserve_mass)
         check_parameters(params, spec)  # the derived parameters the model uses (Lambda3, G)
-        self.spec = spec
         self.model = spec.number
         self.safeguards = safeguards or Safeguards(phi_v=float(params["phi_v"]))
         n = self.n
@@ -250,9 +250,7 @@ class BiofilmProblem(StateLayout, NutrientEquation, MomentumEquation, Diagnostic
         dC = np.zeros(self.n)
         C = np.zeros(self.n)
         if self.spec.closure:
-            st = self.stress(X)
-            C = terms.closure_term(st["tau_xx"], st["tau_xy"], st["tau_yy"], st["tau_zz"],
-                                   self.G)
+            C = self.stress_model.closure(f)
             dC = self.D @ C
         # d_y mu without the singular 1/phi: d_y mu = -Gamma1 phi_yyy + Gamma2 h'' phi_y + dC
         # J = Lambda m d_y mu, ve = -Lambda d_y mu; ve_c = ve m^2 / (m^2 + phi_v^2) is regular
@@ -361,7 +359,7 @@ class BiofilmProblem(StateLayout, NutrientEquation, MomentumEquation, Diagnostic
         out["phi"] = F_phi
         out["c"] = self.nutrient_force(f["c"], g_n, kin["J"], coef)
         if self.subsystem == "full":
-            out["vx"] = self.momentum_force(f["tau_xy"], coef)
+            out["vx"] = self.momentum_force(f, coef)
             self.stress_model.rhs(f, kin, out)
         return self.join(out, Q=float(self.weights @ g_n))
 
