@@ -22,6 +22,9 @@ REFERENCES = ("Qi Wang and Tianyu Zhang, Kinetic theories for biofilms, Discrete
               "Dynamical Systems - Series B 17(3), 1027-1059 (2012), "
               "doi:10.3934/dcdsb.2012.17.1027")
 
+_E = "(in units of f0/h per unit area of the cell)"
+_R = "(in units of f0/(h t0) per unit area of the cell)"
+
 #: ``name -> long_name`` (all dimensionless: ``units = "1"``)
 LONG_NAMES: dict[str, str] = {
     "t": "time (in units of t0)",
@@ -52,6 +55,16 @@ LONG_NAMES: dict[str, str] = {
     "growth_integral": "produced biomass int_0^t int g_n dy dt",
     "mass_budget_error": "(mass - mass(0) - growth_integral)/mass(0)",
     "free_energy": "free energy int f dy of (4.4)",
+    "energy_kinetic": f"kinetic energy int rho/2 vx^2 dy {_E}",
+    "energy_mixing": f"mixing energy int f dy of (4.4), equal to free_energy {_E}",
+    "energy_elastic": ("elastic energy of the network int phi psi_G(tau) dy, psi_G = 1/2 "
+                       f"[tr tau - G ln det(I + tau/G)] {_E}"),
+    "energy_total": f"total energy energy_kinetic + energy_mixing + energy_elastic {_E}",
+    "dissipation": ("dissipation rate D = int (nu vx_y^2 + J^2/(Lambda phi) + relaxation "
+                    f"[+ stress diffusion]) dy {_R}"),
+    "power_input": f"power of the moving lid P = v_shear sigma_xy(y = 1) {_R}",
+    "power_residual": ("rest R of the energy law dE/dt = -D + P + R, not sign-definite: the "
+                       f"terms by which the model is not dissipative {_R}"),
     "tail_phi": "Chebyshev tail of phi (resolution indicator)",
     "tail_c": "Chebyshev tail of c (resolution indicator)",
     "tail_vx": "Chebyshev tail of vx (resolution indicator)",
@@ -77,6 +90,13 @@ COMMENTS: dict[str, str] = {
            "ve phi^2/(phi^2 + phi_v^2) instead; ve_c is written everywhere "
            "(spectral.biofilm.problem.output_ve)"),
 }
+
+_ENERGY_LAW = ("the energy law dE/dt = -D + P + R of symbolic.energy (docs/model.md section "
+               "11), with growth and consumption off; G is model 1's closure modulus, "
+               "1/(a Re_n Lambda1) for models 2 and 3; NaN where tau + G I is not positive "
+               "definite")
+for _name in ("energy_elastic", "energy_total", "dissipation", "power_input", "power_residual"):
+    COMMENTS[_name] = _ENERGY_LAW
 
 #: counters, written as integers
 INTEGER_VARIABLES = ("steps", "n_remaps")

@@ -2,7 +2,8 @@
 
 Monitors (written per snapshot): min/max of ``phi`` and where the minimum is, total biomass
 ``int phi``, the growth integral ``int_0^t int g_n`` for the mass budget, the free energy
-``int f`` of (4.4), and the Chebyshev-coefficient tail of each field (is the grid resolving?).
+``int f`` of (4.4), the energy law's terms (:mod:`spectral.biofilm.energy`), and the
+Chebyshev-coefficient tail of each field (is the grid resolving?).
 
 Checks (every accepted step): ``phi`` inside ``(-phi_tol, 1 - phi_tol)``; every value finite;
 for model 1, ``tau + G I`` positive definite (the closure (4.5) exists only then).  A failed
@@ -14,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from spectral.biofilm.closure import RunStoppedError, check_closure
+from spectral.biofilm.energy import energy_monitors
 from spectral.biofilm.problem import FIELDS, BiofilmProblem
 
 __all__ = ["RunStoppedError", "check_closure", "check_state", "monitors"]
@@ -106,6 +108,7 @@ def monitors(problem: BiofilmProblem, X: np.ndarray) -> dict[str, float]:
         "max_phi": float(phi.max()),
         "mass": problem.mass(X),
         "free_energy": problem.free_energy(X),
+        **energy_monitors(problem, X),
         "tail_phi": problem.grid.tail(phi),
         "tail_c": problem.grid.tail(f["c"]),
         "tail_vx": problem.grid.tail(f["vx"]),

@@ -39,6 +39,7 @@ import numpy as np
 import xarray as xr
 
 from spectral.biofilm.cf import INTEGER_VARIABLES, variable_attrs
+from spectral.biofilm.energy import ENERGY_MONITORS
 
 #: Per-time diagnostics written next to the fields.
 MONITORS: tuple[str, ...] = (
@@ -49,6 +50,7 @@ MONITORS: tuple[str, ...] = (
     "growth_integral",
     "mass_budget_error",
     "free_energy",
+    *ENERGY_MONITORS,
     "tail_phi",
     "tail_c",
     "tail_vx",
