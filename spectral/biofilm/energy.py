@@ -61,7 +61,7 @@ def energy_densities(problem: Any, X: Array) -> dict[str, Array]:
     D = problem.D
     zero = np.zeros(problem.n)
     m = coef["m"]
-    J = kin["J"]
+    J = -kin["J"]  # the biomass flux phi ve of symbolic.models (the solver's J is its negative)
     with np.errstate(divide="ignore", invalid="ignore"):
         d_mix = np.where(m > 0, J**2 / (p["Lambda"] * np.where(m > 0, m, 1.0)), 0.0)
     out: dict[str, Array] = {
