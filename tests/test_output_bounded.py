@@ -34,6 +34,10 @@ matplotlib.use("Agg")
 #: fig1, ~400 on fig6: the Lambda1 = 50 stress), ``phi_tau_yy`` (<= 43), ``free_energy`` (373),
 #: ``steps`` (a few hundred) and the grid's ``s`` and ``y`` (<= 1); ``ve`` was 1e289.
 BOUND = 1e6
+#: ... except the energy law's rates: the viscous dissipation of the initial velocity profile,
+#: sheared through the biofilm's viscosity 1/Re_ps = 4.3e8, is ~2e6 at t = 0 (physics, not
+#: garbage: a rate nu vx_y^2 with vx_y ~ 0.1)
+RATE_BOUND = {"dissipation": 1e9, "power_input": 1e9}
 
 #: Variables that may hold NaN besides ``dt`` (at the first snapshot: no step taken yet) and
 #: ``dt_limit`` (where no step limit is in force): ``ve``, its mask (``phi < phi_v`` or
@@ -76,7 +80,7 @@ def test_every_variable_is_finite_where_unmasked_and_bounded(runs, name: str) ->
             bad[:] = False
         fin = a[np.isfinite(a)]
         big = float(np.max(np.abs(fin))) if fin.size else 0.0
-        assert big < BOUND, f"{name}: max |{var}| = {big:.3g}"
+        assert big < RATE_BOUND.get(var, BOUND), f"{name}: max |{var}| = {big:.3g}"
         if var in MASKED:
             assert bad.any(), var  # every snapshot has nodes above the front
             assert np.all(np.isnan(a[bad])), f"{var}: masked entries must be NaN"
