@@ -31,7 +31,10 @@ Y = np.linspace(0.0, 1.0, 2001)
 
 
 def fig1():
-    return make_parameters("fig1")
+    """fig1 with the tanh initial step, the data these step-control cases were sized on (with
+    the compact step the front limit does not bind by t = 1, and the plain M = 96 grid of the
+    fixed-map case loses positivity at t ~ 0.47: figures/README.md, "Trace biomass")."""
+    return make_parameters("fig1", {"initial_step": "tanh"})
 
 
 def _run(model=2, **kw):
@@ -230,7 +233,7 @@ def test_progress_and_monitor_show_the_last_step_across_remaps(tmp_path, capsys)
 
     out = tmp_path / "p.nc"
     assert main(["run", "--model", "2", "--preset", "fig1", "--t-end", "0.5",
-                 "--save-every", "0.05", "--out", str(out)]) == 0
+                 "--set", "initial_step=tanh", "--save-every", "0.05", "--out", str(out)]) == 0
     err = capsys.readouterr().err
     ds = open_run(out)
     assert int(ds.n_remaps[-1]) >= 3

@@ -85,7 +85,8 @@ def trace_switch(phi: Array, phi_trace: float) -> Array:
     """``S(phi/phi_trace)``, the safeguard
     :attr:`~spectral.biofilm.safeguards.Safeguards.phi_trace`: 0 for ``phi <= phi_trace``,
     1 for ``phi >= 2 phi_trace``, ``S(1 + x) = 10 x^3 - 15 x^4 + 6 x^5`` between (C^2); 1
-    everywhere for ``phi_trace = 0``."""
+    everywhere for ``phi_trace = 0``.  ``phi_r = phi S`` is the biomass of the growth ``g_n``
+    of (4.3)/(4.5), the consumption ``g_c`` of (2.34) and the mixture viscosity of (6.8)."""
     phi = np.asarray(phi, dtype=float)
     if phi_trace <= 0:
         return np.ones_like(phi)
@@ -94,7 +95,9 @@ def trace_switch(phi: Array, phi_trace: float) -> Array:
 
 
 def trace_switch_derivative(phi: Array, phi_trace: float) -> Array:
-    """``d S(phi/phi_trace) / d phi`` of :func:`trace_switch`: ``30 x^2 (1 - x)^2/phi_trace``."""
+    """``d S(phi/phi_trace) / d phi`` of :func:`trace_switch`: ``30 x^2 (1 - x)^2/phi_trace``
+    (the derivative of ``phi_r`` in the growth (4.3)/(4.5), the consumption (2.34) and the
+    viscosity (6.8), for the Jacobian)."""
     phi = np.asarray(phi, dtype=float)
     if phi_trace <= 0:
         return np.zeros_like(phi)

@@ -104,12 +104,14 @@ class StressForm(ABC):
         ``tau_xy`` slot and the coefficients of the same state."""
 
     def network_force(self, f: dict[str, Array], coef: dict[str, Array]) -> Array:
-        """``phi tau_xy`` of the elastic force from the slots ``f`` (default: :meth:`network_xy`
+        """``phi tau_xy`` of the elastic force ``a d_y(phi tau_xy)`` of (4.3), (6.8) from the
+        slots ``f`` (default: :meth:`network_xy`
         of the ``tau_xy`` slot; a form whose ``tau_xy`` needs every slot overrides it)."""
         return self.network_xy(f["tau_xy"], coef)
 
     def slots_from_stress(self, phi: Array, tau: dict[str, Array]) -> dict[str, Array]:
-        """The slots that hold the per-biomass stress ``tau`` (default: ``tau`` itself)."""
+        """The slots that hold the per-biomass stress ``tau`` of (4.3)/(4.6) (default: ``tau``
+        itself)."""
         return {name: tau[name] for name in STRESS}
 
     def closure(self, f: dict[str, Array]) -> Array:
@@ -124,7 +126,8 @@ class StressForm(ABC):
     def conformation_margin(self, f: dict[str, Array]) -> Array:
         """Positive exactly where ``tau + G I`` is positive definite: the smallest of its
         leading principal minors ``d1``, ``d2/G``, ``d3``
-        (:func:`~spectral.biofilm.terms.closure_determinant_factors`)."""
+        (:func:`~spectral.biofilm.terms.closure_determinant_factors`), i.e. where model 1's
+        closure ``ln det(tau + G I)`` of (3.3), (4.5) exists."""
         from spectral.biofilm import terms
 
         st = self.stress(f)

@@ -111,7 +111,9 @@ NO_JACOBIAN = ("stress_form 'log-conformation' has no exact Jacobian: use an SBD
 def eig2(xx: Array, xy: Array, yy: Array) -> Eig2:
     """The symmetric ``[[xx, xy], [xy, yy]]`` as ``(mean, r, cos 2theta, sin 2theta)``: its
     eigenvalues are ``mean +- r`` (``r >= 0``), the eigenvector of ``mean + r`` is ``(cos theta,
-    sin theta)`` (``theta = 0`` where ``r = 0``)."""
+    sin theta)`` (``theta = 0`` where ``r = 0``).  Linear algebra for the log-conformation form
+    of the stress equation (4.3): the eigen-decomposition of ``C = (tau + G I)/G``, ``Psi``
+    and the rates of (1)."""
     mean = 0.5 * (xx + yy)
     d = 0.5 * (xx - yy)
     r = np.hypot(d, xy)
@@ -120,13 +122,16 @@ def eig2(xx: Array, xy: Array, yy: Array) -> Eig2:
 
 
 def from_eig2(f1: Array, f2: Array, cos2: Array, sin2: Array) -> tuple[Array, Array, Array]:
-    """``(xx, xy, yy)`` of ``f1 v1 v1^T + f2 v2 v2^T`` (the eigenvectors of :func:`eig2`)."""
+    """``(xx, xy, yy)`` of ``f1 v1 v1^T + f2 v2 v2^T`` (the eigenvectors of :func:`eig2`): a
+    function of ``C`` or ``Psi`` (``exp``, ``log``, the secant ``k``) in the log-conformation
+    form of (4.3)."""
     half_sum, half_diff = 0.5 * (f1 + f2), 0.5 * (f1 - f2)
     return half_sum + half_diff * cos2, half_diff * sin2, half_sum - half_diff * cos2
 
 
 def conformation_from_log(psi: dict[str, Array]) -> dict[str, Array]:
-    """``C = exp(Psi)`` by component (``xx, xy, yy`` the ``2 x 2`` block, ``zz`` alone)."""
+    """``C = exp(Psi)`` by component (``xx, xy, yy`` the ``2 x 2`` block, ``zz`` alone): the
+    per-biomass stress of (4.3) is ``tau = G (C - I)``."""
     mean, r, cos2, sin2 = eig2(psi["tau_xx"], psi["tau_xy"], psi["tau_yy"])
     em = np.exp(mean)
     # f1 +- f2 = e^mean (e^r +- e^-r): cosh and sinh, without cancellation for small r
@@ -136,8 +141,9 @@ def conformation_from_log(psi: dict[str, Array]) -> dict[str, Array]:
 
 
 def log_from_conformation(C: dict[str, Array]) -> dict[str, Array]:
-    """``Psi = log C`` by component; ``C`` must be positive definite at every node (else a
-    one-line :class:`ValueError`)."""
+    """``Psi = log C`` by component, ``C = (tau + G I)/G`` of the stress of (4.3); ``C`` must
+    be positive definite at every node (where model 1's ``ln det(tau + G I)`` of (3.3), (4.5)
+    exists; else a one-line :class:`ValueError`)."""
     mean, r, cos2, sin2 = eig2(C["tau_xx"], C["tau_xy"], C["tau_yy"])
     lo = mean - r
     if not (np.all(lo > 0) and np.all(C["tau_zz"] > 0)):
@@ -154,7 +160,9 @@ def gordon_schowalter_gradient(gdot: Array, e: Array, a: float) -> Array:
     """``L_a = W + a D`` of the 1-D shear flow ``(vx(y), ve_c(y))``, shape ``(n, 2, 2)``: ``W``
     and ``D`` the antisymmetric and symmetric parts of the velocity gradient ``(grad v)_ij = d
     v_i/d x_j`` (``d_y vx = gdot``, ``d_y ve_c = e``); tested against
-    :func:`symbolic.conformation.conformation`'s ``L_a``."""
+    :func:`symbolic.conformation.conformation`'s ``L_a``.  ``L_a C + C L_a^T`` is the
+    Gordon-Schowalter (upper-convected for ``a = 1``) part of the stress equation (4.3), the
+    same in (4.6)."""
     n = np.broadcast(gdot, e).shape
     La = np.zeros((*n, 2, 2))
     La[..., 0, 1] = 0.5 * (1.0 + a) * gdot
@@ -164,7 +172,8 @@ def gordon_schowalter_gradient(gdot: Array, e: Array, a: float) -> Array:
 
 
 def _rsinh(r: Array) -> Array:
-    """``r/sinh r`` (1 at ``r = 0``)."""
+    """``r/sinh r`` (1 at ``r = 0``): the bounded factor of the off-diagonal source of (1),
+    the log-conformation form of (4.3)'s rotation and stretching (:func:`log_rate`)."""
     safe = np.where(r > 1e-8, r, 1.0)
     return np.where(r > 1e-8, safe / np.sinh(safe), 1.0 - r**2 / 6.0)
 
@@ -173,7 +182,8 @@ def log_rate(psi: dict[str, Array], gdot: Array, e: Array, a: float,
              residual: float = 0.0) -> dict[str, Array]:
     """The source of (1) without the relaxation: ``dlog_C[L_a C + C L_a^T + R]`` with ``C =
     exp(Psi)``, ``R = residual * 2 a D`` (``residual = G_c/G - 1``, 0 for the consistent
-    modulus), by component (``zz``: 0)."""
+    modulus), by component (``zz``: 0): the rotation, stretching and source ``2 D/Re_n`` of the
+    stress equation (4.3) in the log variable."""
     mean, r, cos2, sin2 = eig2(psi["tau_xx"], psi["tau_xy"], psi["tau_yy"])
     # eigenvectors: v1 = (c, s), v2 = (-s, c), theta = half the angle of eig2
     theta = 0.5 * np.arctan2(sin2, cos2)
@@ -200,7 +210,8 @@ def log_rate(psi: dict[str, Array], gdot: Array, e: Array, a: float,
 
 
 def relaxation_secant(s: Array) -> Array:
-    """``k(s) = (1 - exp(-s))/s`` (1 at ``s = 0``): ``(exp(-s) - 1) = -k(s) s``."""
+    """``k(s) = (1 - exp(-s))/s`` (1 at ``s = 0``): ``(exp(-s) - 1) = -k(s) s``, the secant of
+    the relaxation ``tau/Lambda1`` of (4.3) in the log form (module docstring, "The split")."""
     s = np.asarray(s, dtype=float)
     safe = np.where(np.abs(s) > 1e-8, s, 1.0)
     return np.where(np.abs(s) > 1e-8, -np.expm1(-safe) / safe, 1.0 - 0.5 * s)
@@ -209,7 +220,8 @@ def relaxation_secant(s: Array) -> Array:
 def relaxation_coupling(psi: dict[str, Array], Lambda1: float) -> tuple[Array, Array]:
     """``P`` (shape ``(3, 3, n)``, zero corners) with ``(P x)_c`` the map ``x -> -(k x + x
     k)/(2 Lambda1)`` on ``(xx, xy, yy)``, ``k = k(Psi)`` the matrix secant
-    (:func:`relaxation_secant`), and ``zz``'s rate ``k(Psi_zz)/Lambda1``."""
+    (:func:`relaxation_secant`), and ``zz``'s rate ``k(Psi_zz)/Lambda1``: the relaxation of
+    (4.3) in the log form, implicit."""
     mean, r, cos2, sin2 = eig2(psi["tau_xx"], psi["tau_xy"], psi["tau_yy"])
     kxx, kxy, kyy = from_eig2(relaxation_secant(mean + r), relaxation_secant(mean - r),
                               cos2, sin2)
@@ -248,6 +260,8 @@ class LogConformationStress(StressForm):
         self.residual = G_c / self.G - 1.0
 
     def _check_model(self) -> None:
+        """Refuse model 3: its stress diffusion ``(Lambda3/phi_n) div(phi_n grad tau)`` of (4.6)
+        acts on ``tau``, not on ``Psi``."""
         if self.problem.spec.stress_diffusion:
             raise ValueError("stress_form 'log-conformation' is for models 1 and 2 (model 3's "
                              "stress diffusion acts on tau, not on log C)")
@@ -255,23 +269,26 @@ class LogConformationStress(StressForm):
     # what the slots hold ------------------------------------------------------------------
 
     def slots_from_stress(self, phi: Array, tau: dict[str, Array]) -> dict[str, Array]:
-        """``Psi = log(I + tau/G)`` (refused unless ``tau + G I`` is positive definite)."""
+        """``Psi = log(I + tau/G)`` of the per-biomass stress ``tau`` of (4.3) (refused unless
+        ``tau + G I`` is positive definite)."""
         C = {name: tau[name] / self.G for name in STRESS}
         for name in ("tau_xx", "tau_yy", "tau_zz"):
             C[name] = C[name] + 1.0
         return log_from_conformation(C)
 
     def stress(self, f: dict[str, Array]) -> dict[str, Array]:
-        """``tau = G (exp(Psi) - I)``."""
+        """``tau = G (exp(Psi) - I)``, the per-biomass stress of (4.3)."""
         C = conformation_from_log(f)
         return {name: self.G * (C[name] - (0.0 if name == "tau_xy" else 1.0))
                 for name in STRESS}
 
     def network_stress(self, f: dict[str, Array]) -> dict[str, Array]:
-        """``phi tau_ij``."""
+        """``phi tau_ij`` (``tau_n`` of (3.4), the paper's plotted stress)."""
         return {name: f["phi"] * v for name, v in self.stress(f).items()}
 
     def network_xy(self, slot_xy: Array, coef: dict[str, Array]) -> Array:
+        """Not provided: ``phi tau_xy`` of the force ``a d_y(phi tau_xy)`` of (4.3), (6.8)
+        needs every slot (:meth:`network_force`)."""
         raise NotImplementedError("the log-conformation force needs the whole Psi: "
                                   "use network_force")
 
@@ -289,7 +306,7 @@ class LogConformationStress(StressForm):
 
     def conformation_margin(self, f: dict[str, Array]) -> Array:
         """The smallest eigenvalue of ``C = exp(Psi)``: positive unless ``Psi`` is not finite
-        or underflows."""
+        or underflows (``ln det(tau + G I)`` of model 1's closure (3.3), (4.5) exists)."""
         mean, r, _, _ = eig2(f["tau_xx"], f["tau_xy"], f["tau_yy"])
         return np.minimum(np.exp(mean - r), np.exp(f["tau_zz"]))
 
@@ -303,7 +320,8 @@ class LogConformationStress(StressForm):
             dict[int, Any], list, dict[int, Any]]:
         """The blocks of ``L``: ``I_3 (x) diag(ve_c) D - P`` on ``(xx, xy, yy)``
         (:func:`relaxation_coupling`) and ``diag(ve_c) D + diag(k_zz/Lambda1)`` on ``zz``,
-        coefficients from ``X``; the coupled block factorised by block elimination."""
+        coefficients from ``X``; the coupled block factorised by block elimination: the
+        transport and relaxation of the stress equation (4.3) in the log form (1)."""
         pb = self.problem
         f = pb.split(X)
         P, kzz = relaxation_coupling(f, pb.params["Lambda1"])
@@ -318,7 +336,8 @@ class LogConformationStress(StressForm):
 
     def linear_operator(self, X_star: Array, kin: dict[str, Array] | None,
                         coef: dict[str, Array], blocks: list[Array], t: float = 0.0) -> Any:
-        """``L(X*)``: the stress blocks of :meth:`operator` built inside the solve from its new
+        """``L(X*)``: the stress blocks ((4.3) in the log form) of :meth:`operator` built
+        inside the solve from its new
         ``phi, c, vx`` and ``Psi*`` (:class:`~spectral.biofilm.blocks.TriangularCoupledOperator`'s
         late blocks; from ``X*`` if a product is asked for first)."""
         self._check_model()
@@ -339,7 +358,8 @@ class LogConformationStress(StressForm):
     def apply_linear(self, X_star: Array, kin: dict[str, Array] | None,
                      coef: dict[str, Array], f: dict[str, Array], out: dict[str, Array]
                      ) -> None:
-        """``L(X*) Psi`` with every coefficient from ``X*`` (:meth:`operator`)."""
+        """``L(X*) Psi``, the stress rows of (4.3) in the log form, with every coefficient from
+        ``X*`` (:meth:`operator`)."""
         pb = self.problem
         P, kzz = relaxation_coupling(pb.split(X_star), pb.params["Lambda1"])
         ve_c, D = kin["ve_c"], pb.D
@@ -352,20 +372,23 @@ class LogConformationStress(StressForm):
 
     def rhs(self, f: dict[str, Array], kin: dict[str, Array], out: dict[str, Array]) -> None:
         """The explicit source of (1), ``dlog_C[L_a C + C L_a^T + R]`` (:func:`log_rate`);
-        the relaxation is all in ``L``."""
+        the relaxation is all in ``L``: the rotation, stretching and source of (4.3)."""
         p = self.problem.params
         out.update(log_rate(f, kin["gdot"], kin["e"], p["a"], self.residual))
 
     # the Jacobian ---------------------------------------------------------------------------
 
     def jacobian_rows(self, st: JacobianState, out: JacobianBlocks) -> None:
+        """Not provided (:data:`NO_JACOBIAN`): the stress rows of (4.3) in ``df/dX``."""
         raise NotImplementedError(NO_JACOBIAN)
 
     def force_jacobian(self, st: JacobianState, scale: Array) -> dict[str, Array]:
+        """Not provided (:data:`NO_JACOBIAN`): the columns of the force of (4.3), (6.8)."""
         raise NotImplementedError(NO_JACOBIAN)
 
     def closure_chain(self, f: dict[str, Array], dC: dict[str, Array]
                       ) -> tuple[Array, dict[str, Array]]:
+        """Not provided (:data:`NO_JACOBIAN`): model 1's ``dC`` of the closure (3.3), (4.5)."""
         raise NotImplementedError(NO_JACOBIAN)
 
     # after a step, output -----------------------------------------------------------------
@@ -416,29 +439,35 @@ class NetworkLogConformationStress(LogConformationStress):
         return {name: r * f[name] for name in STRESS}
 
     def slots_from_stress(self, phi: Array, tau: dict[str, Array]) -> dict[str, Array]:
-        """``Q = phi log(I + tau/G)``."""
+        """``Q = phi log(I + tau/G)`` of the per-biomass ``tau`` of (4.3), as ``tau_n = phi tau``
+        of (3.4)."""
         psi = super().slots_from_stress(phi, tau)
         return {name: phi * psi[name] for name in STRESS}
 
     def stress(self, f: dict[str, Array]) -> dict[str, Array]:
+        """``tau = G (exp(r Q) - I)``, the per-biomass stress of (4.3) (``tau_n/phi`` of (3.4))."""
         return super().stress(self.log_c(f))
 
     def network_force(self, f: dict[str, Array], coef: dict[str, Array]) -> Array:
+        """``phi_c tau_xy`` of the elastic force (4.3), (6.8) at ``Psi = r Q``."""
         return super().network_force(self.log_c(f), coef)
 
     def closure(self, f: dict[str, Array]) -> Array:
+        """Model 1's closure (3.3), (4.5) at ``Psi = r Q`` (``ln det C = tr Psi``)."""
         psi = self.log_c(f)
         tau = LogConformationStress.stress(self, psi)
         tr = tau["tau_xx"] + tau["tau_yy"] + tau["tau_zz"]
         return 0.5 * (tr - self.G * (psi["tau_xx"] + psi["tau_yy"] + psi["tau_zz"]))
 
     def conformation_margin(self, f: dict[str, Array]) -> Array:
+        """The smallest eigenvalue of ``C = exp(r Q)`` (where (3.3), (4.5)'s log det exists)."""
         return super().conformation_margin(self.log_c(f))
 
     def operator(self, X: Array, kin: dict[str, Array]) -> tuple[
             dict[int, Any], list, dict[int, Any]]:
         """``I_3 (x) B - P`` and ``B + diag(k_zz/Lambda1)``, ``B = diag(ve_c) D + diag(e -
-        gt)`` (the ``tau_n`` block), ``P`` of :func:`relaxation_coupling` at ``Psi = r Q``."""
+        gt)`` (the ``tau_n`` block of (3.4)), ``P`` of :func:`relaxation_coupling` at ``Psi = r
+        Q``."""
         from spectral.biofilm.stress.conservative import component_block
 
         pb = self.problem
@@ -459,6 +488,8 @@ class NetworkLogConformationStress(LogConformationStress):
     def apply_linear(self, X_star: Array, kin: dict[str, Array] | None,
                      coef: dict[str, Array], f: dict[str, Array], out: dict[str, Array]
                      ) -> None:
+        """``L(X*) Q``, the stress rows of the conservation form (3.4), coefficients from ``X*``
+        (:meth:`operator`)."""
         pb = self.problem
         p = pb.params
         P, kzz = relaxation_coupling(self.log_c(pb.split(X_star)), p["Lambda1"])
@@ -474,7 +505,8 @@ class NetworkLogConformationStress(LogConformationStress):
 
     def rhs(self, f: dict[str, Array], kin: dict[str, Array], out: dict[str, Array]) -> None:
         """``phi_c dlog_C[...]`` of (1) at ``Psi = r Q``, and the relaxation's rest ``(phi_c r -
-        1) k Q/Lambda1``-part: ``phi_c (exp(-Psi) - I)/Lambda1 + (k Q + Q k)/(2 Lambda1)``."""
+        1) k Q/Lambda1``-part: ``phi_c (exp(-Psi) - I)/Lambda1 + (k Q + Q k)/(2 Lambda1)``; the
+        explicit rows of the conservation form (3.4)."""
         pb = self.problem
         p = pb.params
         psi = self.log_c(f)
@@ -489,4 +521,5 @@ class NetworkLogConformationStress(LogConformationStress):
         out["tau_zz"] = phi_c * (relax["tau_zz"] - 1.0) / p["Lambda1"] + kzz * f["tau_zz"]
 
     def network_stress(self, f: dict[str, Array]) -> dict[str, Array]:
+        """``phi tau_ij`` (``tau_n`` of (3.4)) at ``Psi = r Q``."""
         return {name: f["phi"] * v for name, v in self.stress(f).items()}
