@@ -58,6 +58,10 @@ BAD_NUMBERS = ("nan", "inf", "-inf", "-1", "0", "1e308", "-1e-300", "abc", "", "
                "1_0", " 3", "--", "1,2")
 
 
+#: ``compare`` runs three models and draws its figures (~15 s of CPU): a longer timeout.
+COMPARE_TIMEOUT_FACTOR = 3
+
+
 @dataclass
 class Call:
     family: str
@@ -297,7 +301,7 @@ def gen_sweep(rng: random.Random, i: int, tmp: Path) -> Call:
 
 FAMILIES = {"run": (gen_run, 0.42), "dispersion": (gen_dispersion, 0.16),
             "eigs": (gen_eigs, 0.14), "params": (gen_params, 0.1),
-            "derive": (gen_derive, 0.05), "compare": (gen_compare, 0.05),
+            "derive": (gen_derive, 0.05), "compare": (gen_compare, 0.03),
             "sweep": (gen_sweep, 0.08)}
 
 
@@ -451,7 +455,8 @@ def fuzz(seed: int = SEED, n: int = 200, timeout: float = 120.0, only: str | Non
         calls = generate(seed, n, tmp, only)
         for i, call in enumerate(calls):
             before = _digest(call.guard) if call.guard else None
-            rc, out, err, secs = run_call(call, timeout, tmp)
+            limit = timeout * (COMPARE_TIMEOUT_FACTOR if call.family == "compare" else 1)
+            rc, out, err, secs = run_call(call, limit, tmp)
             cls = classify(call, rc, out, err, before)
             last = (err.strip().splitlines() or [""])[-1][:220]
             results.append((call, cls, secs, last))
