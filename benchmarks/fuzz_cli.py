@@ -1,6 +1,9 @@
 """A seeded fuzz of the command line: random and adversarial calls of ``biofilm run``,
 ``compare``, ``dispersion``, ``eigs``, ``sweep``, ``params`` and ``derive``, each run in a
-subprocess (``python -m biofilm_cli``) with a timeout, and its outcome classified.
+subprocess (``python -m biofilm_cli``; ``sweep`` and ``compare``) or in this process
+(``biofilm_cli.main.main(argv)``, output captured, an alarm as the timeout; the others, to
+save the interpreter's start-up on a loaded machine, ``--subprocesses`` for all), and its
+outcome classified.
 
 Classes (``classify``):
 
@@ -302,7 +305,7 @@ def gen_sweep(rng: random.Random, i: int, tmp: Path) -> Call:
 FAMILIES = {"run": (gen_run, 0.42), "dispersion": (gen_dispersion, 0.16),
             "eigs": (gen_eigs, 0.14), "params": (gen_params, 0.1),
             "derive": (gen_derive, 0.05), "compare": (gen_compare, 0.03),
-            "sweep": (gen_sweep, 0.08)}
+            "sweep": (gen_sweep, 0.05)}
 
 
 def generate(seed: int, n: int, tmp: Path, only: str | None = None) -> list[Call]:
@@ -430,7 +433,53 @@ def classify(call: Call, rc: int | None, out: str, err: str, before: str | None)
     return f"defect:exit {rc}"
 
 
-def run_call(call: Call, timeout: float, cwd: Path) -> tuple[int | None, str, str, float]:
+class Timeout(BaseException):  # noqa: N818 - not an error of the call: the fuzz's alarm
+    """The alarm of an in-process call (a BaseException: ``main`` must not catch it)."""
+
+
+def run_in_process(call: Call, timeout: float, cwd: Path) -> tuple[int | None, str, str,
+                                                                     float]:
+    """``biofilm_cli.main.main(argv)`` in this process, in ``cwd``, its output captured; an
+    uncaught exception is printed as a traceback (as the console script would)."""
+    import contextlib
+    import io
+    import signal
+    import traceback
+
+    from biofilm_cli.main import main
+
+    out, err = io.StringIO(), io.StringIO()
+
+    def alarm(signum: int, frame: Any) -> None:
+        raise Timeout
+
+    previous = signal.signal(signal.SIGALRM, alarm)
+    here = os.getcwd()
+    t0 = time.monotonic()
+    rc: int | None
+    try:
+        os.chdir(cwd)
+        signal.setitimer(signal.ITIMER_REAL, timeout)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                rc = int(main(call.argv) or 0)
+            except SystemExit as exc:
+                rc = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+            except Timeout:
+                rc = None
+            except Exception:  # noqa: BLE001 - what the console script would print
+                traceback.print_exc()
+                rc = 1
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+        os.chdir(here)
+    return rc, out.getvalue(), err.getvalue(), time.monotonic() - t0
+
+
+def run_subprocess(call: Call, timeout: float, cwd: Path) -> tuple[int | None, str, str,
+                                                                     float]:
+    """``python -m biofilm_cli ARGV`` in ``cwd``."""
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
            "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get(
                "PYTHONPATH")])])}
@@ -446,8 +495,13 @@ def run_call(call: Call, timeout: float, cwd: Path) -> tuple[int | None, str, st
         return None, text(exc.stdout), text(exc.stderr), time.monotonic() - t0
 
 
+#: Families run in a subprocess of their own (a LocalCluster, figures); the others in this
+#: process (``main(argv)``: no interpreter start-up, ~1 s of imports a call).
+SUBPROCESS = ("sweep", "compare")
+
+
 def fuzz(seed: int = SEED, n: int = 200, timeout: float = 120.0, only: str | None = None,
-         verbose: bool = True) -> list[tuple[Call, str, float, str]]:
+         verbose: bool = True, subprocesses: bool = False) -> list[tuple[Call, str, float, str]]:
     """Generate and run ``n`` calls; ``(call, class, seconds, last stderr line)`` each."""
     results = []
     with tempfile.TemporaryDirectory(prefix="biofilm-fuzz-") as d:
@@ -456,7 +510,9 @@ def fuzz(seed: int = SEED, n: int = 200, timeout: float = 120.0, only: str | Non
         for i, call in enumerate(calls):
             before = _digest(call.guard) if call.guard else None
             limit = timeout * (COMPARE_TIMEOUT_FACTOR if call.family == "compare" else 1)
-            rc, out, err, secs = run_call(call, limit, tmp)
+            runner = run_subprocess if call.family in SUBPROCESS or subprocesses \
+                else run_in_process
+            rc, out, err, secs = runner(call, limit, tmp)
             cls = classify(call, rc, out, err, before)
             last = (err.strip().splitlines() or [""])[-1][:220]
             results.append((call, cls, secs, last))
@@ -496,8 +552,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--calls", type=int, default=200)
     ap.add_argument("--timeout", type=float, default=120.0)
     ap.add_argument("--only", choices=sorted(FAMILIES))
+    ap.add_argument("--subprocesses", action="store_true",
+                    help="every call in a subprocess of its own (default: only sweep and "
+                    "compare)")
     a = ap.parse_args(argv)
-    results = fuzz(a.seed, a.calls, a.timeout, a.only)
+    results = fuzz(a.seed, a.calls, a.timeout, a.only, subprocesses=a.subprocesses)
     print(f"\nseed {a.seed}, {a.calls} calls\n")
     print(table(results))
     return 1 if any(cls.startswith("defect") for _, cls, _, _ in results) else 0
