@@ -61,8 +61,9 @@ BAD_NUMBERS = ("nan", "inf", "-inf", "-1", "0", "1e308", "-1e-300", "abc", "", "
                "1_0", " 3", "--", "1,2")
 
 
-#: ``compare`` runs three models and draws its figures (~15 s of CPU): a longer timeout.
-COMPARE_TIMEOUT_FACTOR = 3
+#: ``compare`` runs three models and draws its figures (~15 s of CPU), ``sweep`` starts a
+#: LocalCluster (~7 s of CPU, 55 s on a machine with a load of 20): a longer timeout.
+LONG_TIMEOUT_FACTOR = 3
 
 
 @dataclass
@@ -509,7 +510,7 @@ def fuzz(seed: int = SEED, n: int = 200, timeout: float = 120.0, only: str | Non
         calls = generate(seed, n, tmp, only)
         for i, call in enumerate(calls):
             before = _digest(call.guard) if call.guard else None
-            limit = timeout * (COMPARE_TIMEOUT_FACTOR if call.family == "compare" else 1)
+            limit = timeout * (LONG_TIMEOUT_FACTOR if call.family in SUBPROCESS else 1)
             runner = run_subprocess if call.family in SUBPROCESS or subprocesses \
                 else run_in_process
             rc, out, err, secs = runner(call, limit, tmp)

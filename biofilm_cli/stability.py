@@ -104,6 +104,18 @@ def _wavenumbers(args: argparse.Namespace) -> Any:
     return np.linspace(0.0, args.kmax, args.nk)
 
 
+def check_state_flags(args: argparse.Namespace) -> None:
+    """``--phi0`` and ``--c0`` only with a state that has them: the solvent state has no
+    biomass (``phi = 0``) and the biomass states set no nutrient level, so the value would be
+    ignored (even one out of range; the fuzz found ``--state solvent --phi0 -0.1`` exit 0)."""
+    if args.phi0 is not None and args.state == "solvent":
+        raise CLIError(f"--phi0 {args.phi0:g}: the state solvent has no biomass (phi = 0); "
+                       f"--phi0 is for the other states, --c0 sets the solvent state")
+    if args.c0 is not None and args.state != "solvent":
+        raise CLIError(f"--c0 {args.c0:g}: the nutrient level of --state solvent, not of "
+                       f"--state {args.state}")
+
+
 def _shear_parameters(args: argparse.Namespace) -> Any:
     """The parameters, ``--gdot`` as ``v_shear`` (state 'shear' only)."""
     if args.gdot is not None:
@@ -125,6 +137,7 @@ def cmd_dispersion(args: argparse.Namespace) -> int:
         evaluate_branches,
     )
 
+    check_state_flags(args)
     params = _shear_parameters(args)
     k = _wavenumbers(args)
     if args.state == "shear":
@@ -260,6 +273,7 @@ def cmd_eigs(args: argparse.Namespace) -> int:
     check_eigs_size(args.n)
     if args.state not in STATES:
         raise CLIError(f"--state = {args.state!r} is not one of {', '.join(STATES)}")
+    check_state_flags(args)
     params = parameters(args)
     if args.neigs is not None and args.target is None:
         raise CLIError("--neigs needs --target S (the shift of the sparse solver)")

@@ -333,3 +333,41 @@ def test_a_linalg_error_of_any_command_is_exit_3_not_bad_input(monkeypatch, caps
     monkeypatch.setattr(params, "cmd_derive", fail)
     assert main(["derive"]) == 3
     assert _one_line(capsys) == "biofilm: failed: LinAlgError: singular matrix"
+
+
+# ---------------------------------------------------------------------------------------------
+# The independent 200-call fuzz (benchmarks/fuzz_cli.py; its table in benchmarks/README.md)
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("argv, message", [
+    # the fuzz's case: exit 0, the (out-of-range) phi0 ignored
+    (["dispersion", "--model", "3", "--state", "solvent", "--kmax", "1.83", "--nk", "18",
+      "--phi0", "-0.1"],
+     "biofilm: error: --phi0 -0.1: the state solvent has no biomass (phi = 0); --phi0 is for "
+     "the other states, --c0 sets the solvent state"),
+    (["dispersion", "--model", "2", "--state", "uniform", "--k", "1", "--c0", "2"],
+     "biofilm: error: --c0 2: the nutrient level of --state solvent, not of --state uniform"),
+    (["dispersion", "--model", "2", "--state", "shear", "--k", "1", "--c0", "0.5"],
+     "biofilm: error: --c0 0.5: the nutrient level of --state solvent, not of --state shear"),
+    (["eigs", "--model", "2", "--state", "solvent", "--n", "8", "--phi0", "0.3"],
+     "biofilm: error: --phi0 0.3: the state solvent has no biomass (phi = 0)"),
+    (["eigs", "--model", "2", "--state", "steady", "--n", "8", "--c0", "1"],
+     "biofilm: error: --c0 1: the nutrient level of --state solvent, not of --state steady"),
+])
+def test_a_base_state_value_the_state_does_not_have_is_refused(capsys, argv, message):
+    """``--phi0`` of the solvent state, ``--c0`` of a biomass state: ignored before (exit 0,
+    even out of range), as ``--gdot`` of a state without shear is refused."""
+    assert main(argv) == 2
+    assert _one_line(capsys).startswith(message)
+
+
+def test_the_base_state_values_of_their_own_states_still_work(capsys):
+    """The value given is the one used (the JSON records it)."""
+    import json
+
+    for state, flag, key in (("solvent", "--c0", "c0"), ("uniform", "--phi0", "phi0"),
+                             ("shear", "--phi0", "phi0")):
+        assert main(["dispersion", "--model", "2", "--state", state, "--k", "1", flag,
+                     "0.35", "--json"]) == 0
+        assert json.loads(capsys.readouterr().out)[key] == 0.35

@@ -132,6 +132,54 @@ class Cluster:
 
         return [k for ks in self.client.run(keys).values() for k in ks]
 
+    def executing(self) -> dict[str, list[str]]:
+        """Worker address -> the sweep's tasks it is running (not only assigned)."""
+        def keys(dask_worker):
+            return [str(ts.key) for ts in dask_worker.state.executing
+                    if str(ts.key).startswith("sweep-point")]
+
+        return {a: ks for a, ks in self.client.run(keys).items() if ks}
+
+    def kill_a_writing_worker(self, points: Path) -> bool:
+        """SIGKILL the first worker that has a temporary file of its own in ``points`` (it is
+        in the middle of a point: the check and the kill in the worker, at once)."""
+        def kill_if_writing(points, dask_worker):
+            import os
+            import signal
+            from pathlib import Path
+
+            if any(f".{os.getpid()}-" in p.name for p in Path(points).iterdir()
+                   if p.name.startswith(".")):
+                os.kill(os.getpid(), signal.SIGKILL)
+            return "alive"
+
+        for address in sorted(self.workers().values()):
+            answer = self.client.run(kill_if_writing, str(points), workers=[address],
+                                     on_error="return").get(address)
+            if answer != "alive":
+                return True
+        return False
+
+    def pause(self, paused: bool = True) -> None:
+        """Pause (or resume) every worker: a paused worker starts no task (the scheduler sends
+        it none), and finishes those it is running.  The memory monitor, which resumes a
+        worker paused for its memory, is told to leave the pause alone."""
+        def status(dask_worker, paused):
+            from distributed.core import Status
+
+            dask_worker.memory_manager.memory_pause_fraction = False
+            dask_worker.status = Status.paused if paused else Status.running
+            return str(dask_worker.status)
+
+        want = "Status.paused" if paused else "Status.running"
+        assert set(self.client.run(status, paused=paused).values()) == {want}
+
+        def seen() -> bool:  # the scheduler knows it (it sends a paused worker nothing)
+            info = self.client.scheduler_info(n_workers=-1)["workers"].values()
+            return all(w["status"] == want.split(".")[1] for w in info)
+
+        _until(seen, 30, f"the scheduler to see the workers {want}")
+
     def idle(self, timeout: float = 60) -> None:
         _until(lambda: not self.sweep_tasks() and not self.worker_tasks(), timeout,
                "the sweep's tasks to finish")
@@ -396,19 +444,28 @@ def test_a_stopped_client_leaves_no_queued_points(cluster, tmp_path, sig):
 # ---------------------------------------------------------------------------------------------
 
 
-@RACES_THE_WORKERS
+#: The recipe's sweep: 12 points of ~0.5-1.5 s (fewer than RUN_POINTS: the test pauses the
+#: workers instead of outrunning them).
+RECIPE_POINTS = {**RUN_POINTS, "fixed": {**RUN_POINTS["fixed"], "t-end": 0.4},
+                 "axes": {"mu_r": [round(1.0 + 0.03 * i, 2) for i in range(12)]}}
+
+
 def test_the_cluster_recipe(cluster):
     """docs/cluster.md's client command from another directory than the workers' (a relative
     spec and --out), a worker killed in the middle of a point (redone elsewhere), the client
     killed and the same command rerun at once (the old client's points still running beside
-    it): every point completed once, every file whole."""
+    it): every point completed once, every file whole.
+
+    Synchronised on the workers' state, not on timing: the workers are paused
+    (:meth:`Cluster.pause`) while a point is killed and while the client is killed, so that
+    points are still queued then however fast or slow the machine is."""
     from spectral.biofilm.output import open_run
 
     cluster.idle()
     tmp = cluster.tmp
     project = tmp / "project"
     (project / Path(RECIPE_SPEC).parent).mkdir(parents=True)
-    (project / RECIPE_SPEC).write_text(_toml(RUN_POINTS), encoding="utf-8")
+    (project / RECIPE_SPEC).write_text(_toml(RECIPE_POINTS), encoding="utf-8")
     client_cmds = [c for c in cluster.commands if c[0] != "dask"]
     assert client_cmds[0] == ["cd", SHARED[1]] and client_cmds[1][:2] == ["biofilm", "sweep"]
     cmd = localise(client_cmds[1], tmp)
@@ -416,26 +473,37 @@ def test_the_cluster_recipe(cluster):
     assert not Path(out_arg).is_absolute()
     out = project / out_arg
     points = out / "points"
+    n = len(RECIPE_POINTS["axes"]["mu_r"])
     logs = [open(tmp / f"client-{i}.log", "w") for i in range(2)]  # noqa: SIM115
     procs = []
     try:
         procs.append(subprocess.Popen(cmd, cwd=project, env=_env(), stdout=logs[0],
                                       stderr=subprocess.STDOUT))
-        # a worker killed in the middle of a point: its task is redone on another worker
-        running = _until(lambda: _writing(points) and _running(cluster), 120, "a point running")
-        address = running[0]
-        pid = cluster.client.run(os.getpid, workers=[address])[address]
-        os.kill(pid, signal.SIGKILL)
-        # the client killed once a point is indexed; the same command at once
+        # a worker killed in the middle of a point: the workers paused, so that no other point
+        # starts, and a worker that is writing a point kills itself (else resumed, again)
+        while True:
+            _until(lambda: _writing(points) and cluster.executing(), 120, "a point running")
+            cluster.pause()
+            if cluster.kill_a_writing_worker(points):
+                break
+            cluster.pause(False)
+        _until(lambda: len(cluster.workers()) == 2, 120, "the nanny's new worker")
+        cluster.pause(False)
+        # the client killed once a point is indexed, the workers paused (points queued); the
+        # same command at once, and the workers resumed beside the old client's last points
         _until(lambda: (out / "index.parquet").exists() or procs[0].poll() is not None, 120,
                "a first indexed point")
+        cluster.pause()
         assert procs[0].poll() is None, (tmp / "client-0.log").read_text()
+        assert cluster.sweep_tasks(), "no point left queued"
         procs[0].kill()
         procs[0].wait()
         procs.append(subprocess.Popen(cmd, cwd=project, env=_env(), stdout=logs[1],
                                       stderr=subprocess.STDOUT))
+        cluster.pause(False)
         assert procs[1].wait(timeout=180) == 0, (tmp / "client-1.log").read_text()
     finally:
+        cluster.pause(False)
         for p in procs:
             if p.poll() is None:
                 p.kill()
@@ -445,14 +513,13 @@ def test_the_cluster_recipe(cluster):
     log = (tmp / "client-1.log").read_text()
     assert "sweep: 2 workers" in log and "already done)" in log
     index = pd.read_parquet(out / "index.parquet")
-    n = len(RUN_POINTS["axes"]["mu_r"])
     assert len(index) == n and index.key.is_unique and set(index.status) == {"completed"}
     assert set(index.worker) <= {"node1-0", "node1-1"}
     cluster.idle()  # the killed client's last points finish beside the rerun's
     for row in index.itertuples():
         ds = open_run(out / row.output)
-        assert ds.attrs["status"] == "completed" and float(ds.t.values[-1]) == 0.8
+        assert ds.attrs["status"] == "completed" and float(ds.t.values[-1]) == 0.4
     # a temporary file is left only by the killed worker's point
-    assert len([p for p in points.iterdir() if p.name.startswith(".")]) <= 1
+    assert len([p for p in points.iterdir() if p.name.startswith(".")]) == 1
     assert _published(points) == {f"{k}.nc" for k in index.key}
     assert not (cluster.cwd / out_arg).exists()

@@ -197,7 +197,8 @@ def test_ctrl_c_cancels_the_points_and_a_rerun_completes_them_once(one_worker, t
     time.sleep(1.0)  # a cancelled point that still ran would write within a point's time
     assert _snapshot(points) == after
     published = {p for p in after if not p.startswith(".")}
-    assert len(index) <= len(published) <= len(index) + 1 < n  # the running one, at most
+    # at most the point running and one finished but not yet collected by the client
+    assert len(index) <= len(published) <= len(index) + 2 < n
     assert [p.name for p in _temporary(points)] == [foreign.name]
 
     # the rerun: every point without a row, once; the other process's file untouched
