@@ -352,10 +352,10 @@ def _names(argv: list[str]) -> set[str]:
     return {x for x in out if x}
 
 
-#: Variables of a run's file with documented fill values (NaN): ``ve`` where ``phi < phi_v``
-#: (its ``comment``); the step sizes at ``t = 0`` (no step yet).
-MASKED = ("ve",)
-NO_STEP_YET = ("dt", "dt_limit")
+#: Variables of a run's file with documented fill values (NaN, in their ``comment``): ``ve``
+#: where ``phi < phi_v``, ``dt_limit`` where no limit is in force; ``dt`` at ``t = 0``.
+MASKED = ("ve", "dt_limit")
+NO_STEP_YET = ("dt",)
 
 
 def _check_run(call: Call) -> str | None:

@@ -143,8 +143,9 @@ def add_run(sub: Any) -> None:
                    f"error per step: the preset's rtol, else {g0.rtol:g}; single grid: "
                    "default fixed dt 0.01)")
     s.add_argument("--dt", type=float, default=None,
-                   help="fixed step size (default: adaptive steps on the front grid, 0.01 on "
-                   "the single grid)")
+                   help="fixed step size: at most DT, shortened so that the steps land on "
+                   "the snapshot times (default: adaptive steps on the front grid, "
+                   "0.01 on the single grid)")
     s.add_argument("--graded", type=float, default=None, metavar="RATE",
                    help="prescribed steps h = RATE t in [RATE/10, 0.5] (front grid; "
                    "default: adaptive steps, --rtol)")

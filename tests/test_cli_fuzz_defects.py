@@ -371,3 +371,23 @@ def test_the_base_state_values_of_their_own_states_still_work(capsys):
         assert main(["dispersion", "--model", "2", "--state", state, "--k", "1", flag,
                      "0.35", "--json"]) == 0
         assert json.loads(capsys.readouterr().out)[key] == 0.35
+
+
+def test_the_fill_values_of_the_step_history_say_what_they_mean(tmp_path):
+    """The fuzz's "NaN in dt_limit" (a fixed-step run on the front grid) is no limit in force,
+    and its fixed steps were shortened to land on the snapshots: both now in the variables'
+    comments.  The steps land exactly on the snapshot times, each at most --dt."""
+    out = tmp_path / "fixed.nc"
+    assert main(["run", "--model", "2", "--preset", "fig1", "--set", "w=0.08", "--grid",
+                 "front", "--n", "80", "--t-end", "0.05", "--dt", "0.01", "--save-every",
+                 "0.0125", "--quiet", "--out", str(out)]) == 0
+    ds = open_run(out)
+    assert ds.attrs["dt"] == 0.01 and ds.attrs["step_control"] == "fixed"
+    assert np.all(np.isnan(ds.dt_limit.values))
+    assert ds.dt_limit.attrs["comment"].startswith("NaN where no limit is in force")
+    assert np.isnan(ds.dt.values[0]) and ds.dt.attrs["comment"].startswith("NaN at t = 0")
+    np.testing.assert_allclose(ds.t.values, 0.0125 * np.arange(5), rtol=0, atol=1e-15)
+    h = ds.dt.values[1:]  # the last step before each snapshot
+    assert np.all(h <= 0.01)
+    # after the start-up: 0.0125 in ceil(0.0125/0.01) = 2 even steps
+    np.testing.assert_allclose(h[1:], 0.0125 / 2, rtol=1e-12)

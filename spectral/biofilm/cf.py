@@ -76,6 +76,11 @@ COMMENTS: dict[str, str] = {
            "quantities (it reached 1e289 where phi <= 0), and the stress equations see ve_c = "
            "ve phi^2/(phi^2 + phi_v^2) instead; ve_c is written everywhere "
            "(spectral.biofilm.problem.output_ve)"),
+    "dt": ("NaN at t = 0 (no step yet); fixed steps (step_control fixed) are at most the "
+           "global attribute dt, shortened so that they land on the snapshot times "
+           "(spectral.biofilm.front.Landing)"),
+    "dt_limit": ("NaN where no limit is in force: at t = 0, with fixed or prescribed steps, "
+                 "and with an infinite dt_max"),
 }
 
 #: counters, written as integers
