@@ -401,8 +401,13 @@ def _arnoldi(Ab: Array, Bb: Array, sigma: complex, k: int, tol: float
         return sla.lu_solve(lu, bx.astype(dtype), check_finite=False)
 
     n = As.shape[0]
-    op = spla.LinearOperator(As.shape, matvec=matvec, dtype=dtype)
     ncv = min(n - 1, max(2 * k + 1, 40))
+    if k + 1 >= ncv:  # ARPACK needs k + 1 < ncv <= n: a block this small is solved densely
+        w, V = sla.eig(As, Bs)
+        finite = np.isfinite(w)
+        order = np.argsort(np.abs(w[finite] - sigma))[:k]
+        return w[finite][order], V[:, finite][:, order], c
+    op = spla.LinearOperator(As.shape, matvec=matvec, dtype=dtype)
     # a fixed start vector: ARPACK's own is drawn from a generator that persists between
     # calls, so the last digits would depend on what ran before (and in which thread)
     v0 = np.random.default_rng(0).standard_normal(n).astype(dtype)

@@ -391,3 +391,24 @@ def test_the_fill_values_of_the_step_history_say_what_they_mean(tmp_path):
     assert np.all(h <= 0.01)
     # after the start-up: 0.0125 in ceil(0.0125/0.01) = 2 even steps
     np.testing.assert_allclose(h[1:], 0.0125 / 2, rtol=1e-12)
+
+
+@pytest.mark.parametrize("n, target, neigs", [(8, 0.502, 2), (16, -0.0924, 4)])
+def test_a_shift_invert_solve_of_a_small_block_is_the_dense_one(capsys, n, target, neigs):
+    """The fuzz's "biofilm: error: ncv must be k+1<ncv<=n, ncv=3" (ARPACK's condition on a
+    block too small for the neigs asked, exit 2 naming no flag): such a block is now solved
+    densely.  The eigenvalues nearest the target are those of the dense solve of all finite
+    eigenvalues at the same n."""
+    import json
+
+    base = ["eigs", "--model", "2", "--state", "steady", "--n", str(n), "--workers", "1",
+            "--json"]
+    assert main(base + [f"--target={target}", "--neigs", str(neigs)]) == 0
+    near = [complex(e["re"], e["im"]) for e in json.loads(capsys.readouterr().out)["eigenvalues"]]
+    assert main(base) == 0
+    dense = np.array([complex(e["re"], e["im"])
+                      for e in json.loads(capsys.readouterr().out)["eigenvalues"]])
+    expected = dense[np.argsort(np.abs(dense - target))[:neigs]]
+    assert len(near) == neigs
+    np.testing.assert_allclose(sorted(near, key=lambda z: abs(z - target)), expected,
+                               rtol=1e-8, atol=1e-12)
