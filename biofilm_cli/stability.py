@@ -203,6 +203,10 @@ def _shear_dispersion(args: argparse.Namespace, params: Any, k: Any) -> int:
         used, _, gdot, reg = shear_parameters(args.model, params, args.phi0)
         values = shear_dispersion(args.model, params, k, phi0=args.phi0)
     except ValueError as exc:  # the library's names -> the flags
+        import numpy as np
+
+        if isinstance(exc, np.linalg.LinAlgError):  # a numerical failure: exit 3 (main)
+            raise
         msg = str(exc)
         for name, flag in (("phi0 = ", "--phi0 "), ("gdot = ", "--gdot ")):
             if msg.startswith(name):
@@ -292,6 +296,10 @@ def cmd_eigs(args: argparse.Namespace) -> int:
                                 c0=args.c0, target=target, neigs=neigs,
                                 regularisation=args.regularisation, workers=workers)
     except ValueError as exc:  # the library's names -> the flags
+        import numpy as np
+
+        if isinstance(exc, np.linalg.LinAlgError):  # a numerical failure: exit 3 (main)
+            raise
         msg = str(exc)
         for name, flag in (("neigs = ", "--neigs "), ("phi0 = ", "--phi0 "),
                            ("c0 = ", "--c0 ")):

@@ -173,6 +173,11 @@ def regularisation_choice(
             "phi_d_note": PHI_D_NOTE}
 
 
+class SteadyStateError(np.linalg.LinAlgError):
+    """Newton's method found no steady profile (state 'steady'): a failure of the numerics,
+    not bad input (``biofilm eigs`` exits 3); a ``ValueError`` like every ``LinAlgError``."""
+
+
 @dataclass
 class BaseState:
     """A steady state ``X`` of ``disc.residual`` (``disc.params`` are the adjusted parameters)."""
@@ -291,7 +296,7 @@ def _make_base_state(model: Any, state: str, params: Any, M: int, phi0: float | 
     disc = Discretisation(model, p, M)
     phi, mu0, info = steady_profile(disc, phi0, guess=guess)
     if not info["converged"]:
-        raise ValueError(
+        raise SteadyStateError(
             f"state 'steady': Newton's method did not converge (residual "
             f"{info['newton_residual']:.2g} after {info['newton_iterations']} iterations) for "
             f"N = {float(p['N']):g}, chi = {float(p['chi']):g}, phi0 = {phi0:g} on n = {M}; with "

@@ -412,3 +412,20 @@ def test_a_shift_invert_solve_of_a_small_block_is_the_dense_one(capsys, n, targe
     assert len(near) == neigs
     np.testing.assert_allclose(sorted(near, key=lambda z: abs(z - target)), expected,
                                rtol=1e-8, atol=1e-12)
+
+
+def test_a_steady_state_newton_cannot_find_is_a_numerical_failure_exit_3(capsys):
+    """The fuzz's ``eigs --state steady --preset fig9 --n 12``: Newton's method does not
+    converge (N = 1000, an unresolvable contact-line layer at n = 12); was exit 2, the status
+    of bad input.  A resolvable N on the same n converges (exit 0)."""
+    from linear_stability.base_states import SteadyStateError
+
+    argv = ["eigs", "--model", "2", "--state", "steady", "--n", "12", "--workers", "1",
+            "--preset", "fig9", "--json"]
+    assert main(argv) == 3
+    line = _one_line(capsys)
+    assert line.startswith("biofilm: failed: SteadyStateError: state 'steady': Newton's method "
+                           "did not converge (residual ")
+    assert "try a smaller N (e.g. --set N=200) or a larger n" in line
+    assert issubclass(SteadyStateError, ValueError)  # the library's callers catch it as before
+    assert main(argv + ["--set", "N=200"]) == 0
