@@ -141,6 +141,11 @@ def _temporary(points: Path) -> list[Path]:
     return [p for p in points.iterdir() if p.name.startswith(".")] if points.is_dir() else []
 
 
+def _published(points: Path) -> set[str]:
+    return {p.name for p in points.iterdir() if not p.name.startswith(".")} \
+        if points.is_dir() else set()
+
+
 def _snapshot(points: Path) -> dict[str, tuple[int, int]]:
     return {p.name: (p.stat().st_size, p.stat().st_mtime_ns) for p in points.iterdir()}
 
@@ -167,7 +172,9 @@ def test_ctrl_c_cancels_the_points_and_a_rerun_completes_them_once(one_worker, t
     proc = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        _until(lambda: _temporary(points) or proc.poll() is not None, 120, "a point running")
+        # a point done (published) and the next one running (its temporary file)
+        _until(lambda: (_temporary(points) and _published(points)) or proc.poll() is not None,
+               120, "a point done and one running")
         assert proc.poll() is None, proc.communicate()
         # another process's file: the temporary name of a point of this sweep
         foreign = points / f".{keys[-1]}.{os.getppid()}-0123456789ab.tmp.nc"
@@ -179,7 +186,10 @@ def test_ctrl_c_cancels_the_points_and_a_rerun_completes_them_once(one_worker, t
             proc.kill()
             proc.wait()
     assert proc.returncode == 130 and err == "biofilm: interrupted by SIGINT\n", err
-    index = pd.read_parquet(tmp_path / "out" / "index.parquet")  # written on the interrupt
+    # written on the interrupt, with the points collected so far (none: no file)
+    index_file = tmp_path / "out" / "index.parquet"
+    index = pd.read_parquet(index_file) if index_file.exists() else \
+        pd.DataFrame({"key": [], "status": [], "output": []})
     assert set(index.status) <= {"completed"}
 
     with Client(address, timeout=30) as c:
@@ -212,6 +222,5 @@ def test_ctrl_c_cancels_the_points_and_a_rerun_completes_them_once(one_worker, t
         {f"{k}.nc" for k in keys}
     assert foreign.read_bytes() == b"another process's point"
     assert [p.name for p in _temporary(points)] == [foreign.name]
-    old = index.set_index("key").output
-    for output in old.values():  # the interrupted client's rows kept, not run again
+    for output in index.output:  # the interrupted client's rows kept, not run again
         assert after[Path(output).name] == _snapshot(points)[Path(output).name]
