@@ -119,12 +119,12 @@ def test_a_point_that_kills_its_workers_is_an_error_row_and_is_run_again(one_wor
 # Ctrl-C of biofilm sweep: the futures cancelled, nothing written after, a rerun completes
 # ---------------------------------------------------------------------------------------------
 
-#: Points of ~0.5-3 s each (the fig1 initial data on the single grid, all complete): enough
-#: that most are still queued on the one worker when the first one starts.
+#: Points of ~0.3-1 s each (the fig1 initial data on the single grid, all complete): 4 are
+#: still queued on the one worker when the second one runs.
 RUN_POINTS = {"command": "run",
               "fixed": {"model": 2, "preset": "fig1", "w": 0.05, "A": 0.0, "n": 48,
-                        "t-end": 0.4, "grid": "single"},
-              "axes": {"mu_r": [round(1.0 + 0.05 * i, 2) for i in range(10)]}}
+                        "t-end": 0.3, "grid": "single"},
+              "axes": {"mu_r": [round(1.0 + 0.05 * i, 2) for i in range(6)]}}
 
 
 def _until(condition, timeout: float, what: str, step: float = 0.05):
