@@ -338,18 +338,14 @@ def _strict_json(text: str) -> Any:
 _NAN = re.compile(r"(?<![\w.])nan(?![\w])", re.IGNORECASE)
 
 
-def _names(argv: list[str]) -> set[str]:
-    """What an error message may name: the flags of the call, the names of its ``--set``s,
-    the spec's keys (a sweep)."""
-    out: set[str] = set()
-    for j, a in enumerate(argv):
-        if a.startswith("--"):
-            flag = a.split("=", 1)[0]
-            out |= {flag, flag[2:], flag[2:].replace("-", "_")}
-        if j > 0 and argv[j - 1] == "--set":
-            name = a.split("=", 1)[0]
-            out |= {name, "--set"} if name else {"--set"}
-    return {x for x in out if x}
+def names_something(msg: str, argv: list[str]) -> bool:
+    """Whether an error message names a flag of the call (with its dashes: ``--n``, not a
+    bare ``n``, which ARPACK's "ncv must be k+1<ncv<=n" would match) or, quoted, the name of
+    one of its ``--set``s (``parameter 'K_c' ...``)."""
+    flags = {a.split("=", 1)[0] for a in argv if a.startswith("--")}
+    sets = {argv[j + 1].split("=", 1)[0] for j, a in enumerate(argv[:-1]) if a == "--set"}
+    return any(re.search(rf"{re.escape(f)}(?![\w-])", msg) for f in flags) or \
+        any(f"'{x}'" in msg for x in sets if x)
 
 
 #: Variables of a run's file with documented fill values (NaN, in their ``comment``): ``ve``
@@ -426,8 +422,7 @@ def classify(call: Call, rc: int | None, out: str, err: str, before: str | None)
         if rc == 2:
             if not re.match(r"^biofilm( [\w-]+)?: error: ", msg):
                 return "defect:exit 2 without 'error:'"
-            if not any(re.search(rf"(?<![\w.-]){re.escape(n)}(?![\w-])", msg)
-                       for n in _names(call.argv)) and call.family != "sweep":
+            if call.family != "sweep" and not names_something(msg, call.argv):
                 return "defect:error names no flag of the call"
             return "usage"
         return "numerical"
