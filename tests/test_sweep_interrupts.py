@@ -36,8 +36,8 @@ DISPERSION = {"command": "dispersion",
               "fixed": {"model": 2, "state": "uniform", "k": [3.141592653589793]},
               "axes": {"phi0": [0.1, 0.2, 0.3]}}
 
-#: The point whose task kills its worker.
-DEADLY = 0.2
+#: The point whose task kills its worker (the last one submitted).
+DEADLY = 0.3
 
 
 def _toml(spec: dict) -> str:
@@ -50,6 +50,18 @@ def _toml(spec: dict) -> str:
 def _env() -> dict:
     return {**os.environ, "PYTHONPATH": os.pathsep.join(
         [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}
+
+
+@contextlib.contextmanager
+def _by_value():
+    """This module's functions pickled by value (the workers do not import the tests)."""
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    try:
+        yield
+    finally:
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
 
 
 def deadly_execute(job, points_dir):
@@ -66,38 +78,68 @@ def deadly_execute(job, points_dir):
 
 
 @pytest.fixture(scope="module")
-def one_worker():
-    """The LocalCluster of ``biofilm sweep --workers 1`` (:func:`sweep.runner.local_cluster`),
-    made once for the module, with ``allowed-failures`` 1 (a point is given up after its second
-    lost worker) and one task at a time on the worker (``worker-saturation`` 1: only the
-    deadly point is on the worker when it dies, so that no other point counts a lost
-    worker)."""
+def two_workers():
+    """The LocalCluster of ``biofilm sweep --workers 2`` (:func:`sweep.runner.local_cluster`),
+    with ``allowed-failures`` 1 (a point is given up after its second lost worker) and one task
+    at a time on a worker (``worker-saturation`` 1: only the deadly point is on a worker when
+    it dies, so that no other point counts a lost worker).  Two workers, and the deadly point
+    submitted last: its second death is on the other worker, which has been up for a while
+    (a worker killed while its nanny still starts it may not be restarted)."""
     import dask
 
     with dask.config.set({"distributed.scheduler.allowed-failures": 1,
                           "distributed.scheduler.worker-saturation": 1.0}), \
-            runner.local_cluster(1) as cluster:
+            runner.local_cluster(2) as cluster:
         yield cluster
 
 
-def test_a_point_that_kills_its_workers_is_an_error_row_and_is_run_again(one_worker, tmp_path,
-                                                                         monkeypatch, capsys):
-    import cloudpickle
+@pytest.fixture(scope="module")
+def one_worker():
+    """A LocalCluster of one worker process, a cluster that outlives its clients."""
+    with runner.local_cluster(1) as cluster:
+        yield cluster
 
-    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers do not import it
+
+def _bounded(fn, timeout: float = 300.0):
+    """``fn()`` in a thread that must end within ``timeout`` seconds (a test fails, never
+    hangs)."""
+    import threading
+
+    result: list = []
+
+    def target():
+        try:
+            result.append((True, fn()))
+        except BaseException as exc:  # noqa: BLE001 - raised again below
+            result.append((False, exc))
+
+    thread = threading.Thread(target=target, daemon=True)
+    thread.start()
+    thread.join(timeout)
+    assert not thread.is_alive(), f"still running after {timeout:g} s"
+    ok, value = result[0]
+    if not ok:
+        raise value
+    return value
+
+
+def test_a_point_that_kills_its_workers_is_an_error_row_and_is_run_again(two_workers, tmp_path,
+                                                                         monkeypatch, capsys):
     monkeypatch.setattr(runner, "local_cluster", lambda *a, **k: contextlib.nullcontext(
-        one_worker))
+        two_workers))
     monkeypatch.chdir(tmp_path)
     (tmp_path / "spec.toml").write_text(_toml(DISPERSION), encoding="utf-8")
     monkeypatch.setattr(runner, "execute", deadly_execute)
-    code = main(["sweep", "spec.toml", "--out", "out", "--workers", "1", "--quiet"])
+    with _by_value():
+        code = _bounded(lambda: main(["sweep", "spec.toml", "--out", "out", "--workers", "2",
+                                      "--quiet"]))
     err = capsys.readouterr().err
     assert code == 3, err
     assert err.splitlines()[-1] == (
         "biofilm: 1 of 3 points failed: 1 hit an error of the cluster or the file system (the "
         "next sweep of DIR runs them again); their status is in out/index.parquet")
     index = pd.read_parquet(tmp_path / "out" / "index.parquet").set_index("phi0")
-    assert index.status[0.1] == index.status[0.3] == "completed"
+    assert index.status[0.1] == index.status[0.2] == "completed"
     status = index.status[DEADLY]
     assert status.startswith("error: KilledWorker: "), status
     assert "failed" not in status.split(":")[0]
@@ -105,9 +147,10 @@ def test_a_point_that_kills_its_workers_is_an_error_row_and_is_run_again(one_wor
 
     # --retry-failed is for 'failed' rows; an 'error' row is run again by any next sweep
     monkeypatch.setattr(runner, "execute", execute)
-    rows_before = {p: index.output[p] for p in (0.1, 0.3)}
+    rows_before = {p: index.output[p] for p in (0.1, 0.2)}
     mtimes = {p: (tmp_path / "out" / o).stat().st_mtime_ns for p, o in rows_before.items()}
-    assert main(["sweep", "spec.toml", "--out", "out", "--workers", "1", "--quiet"]) == 0
+    assert _bounded(lambda: main(["sweep", "spec.toml", "--out", "out", "--workers", "2",
+                                  "--quiet"])) == 0
     index = pd.read_parquet(tmp_path / "out" / "index.parquet").set_index("phi0")
     assert list(index.status) == ["completed"] * 3 and index.key.is_unique
     assert {p: (tmp_path / "out" / o).stat().st_mtime_ns for p, o in rows_before.items()} \
