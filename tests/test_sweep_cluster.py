@@ -450,9 +450,7 @@ RECIPE_POINTS = {**RUN_POINTS, "fixed": {**RUN_POINTS["fixed"], "t-end": 0.4},
                  "axes": {"mu_r": [round(1.0 + 0.03 * i, 2) for i in range(12)]}}
 
 
-#: the recipe no longer races the workers (it pauses them), but costs ~40 s of CPU
-#: (docs/cluster.md): beyond the default suite's budget for the cluster tests
-@pytest.mark.slow
+#: the recipe no longer races the workers (it pauses them): in the default suite
 def test_the_cluster_recipe(cluster):
     """docs/cluster.md's client command from another directory than the workers' (a relative
     spec and --out), a worker killed in the middle of a point (redone elsewhere), the client
