@@ -293,13 +293,21 @@ def test_the_smallest_n_is_the_real_one():
             assert initial_tail(opts.replace(M=M), p) <= INITIAL_TAIL_LIMIT, (grid, M)
 
 
-def test_the_help_and_the_readme_state_the_real_minimum(capsys):
+def test_the_help_and_the_docs_state_the_real_minimum(capsys, tmp_path):
     with pytest.raises(SystemExit):
         main(["run", "--help"])
     text = " ".join(capsys.readouterr().out.split())
-    assert "with the default w = 0.02, about 80 on the front grid and 110 on the single" in text
-    readme = " ".join((Path(__file__).resolve().parents[1] / "README.md").read_text().split())
-    assert "with the default interface width `w = 0.02` at least 80 on the front grid" in readme
+    assert "with the default w = 0.02, about 80 on the front grid and 99 on the single" in text
+    doc = Path(__file__).resolve().parents[1] / "docs" / "commands.md"
+    doc_text = " ".join(doc.read_text().split())
+    assert ("with the default interface width `w = 0.02` at least 80 on the front grid and 99 "
+            "on the single grid") in doc_text
+    # and they are the real minimum: one less is refused, naming the value
+    for grid, n in (("front", 80), ("single", 99)):
+        out = tmp_path / f"{grid}.nc"
+        assert main(["run", "--model", "2", "--preset", "fig1", "--grid", grid, "--n",
+                     str(n - 1), "--t-end", "0.001", "--out", str(out), "--quiet"]) == 2
+        assert f"--n {n} and above resolve it" in capsys.readouterr().err
 
 
 def test_a_failed_block_names_its_row_in_the_whole_system():
@@ -335,3 +343,99 @@ def test_a_linalg_error_of_any_command_is_exit_3_not_bad_input(monkeypatch, caps
     monkeypatch.setattr(params, "cmd_derive", fail)
     assert main(["derive"]) == 3
     assert _one_line(capsys) == "biofilm: failed: LinAlgError: singular matrix"
+
+
+# ---------------------------------------------------------------------------------------------
+# The independent 200-call fuzz (benchmarks/fuzz_cli.py; its table in benchmarks/README.md)
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("argv, message", [
+    # the fuzz's case: exit 0, the (out-of-range) phi0 ignored
+    (["dispersion", "--model", "3", "--state", "solvent", "--kmax", "1.83", "--nk", "18",
+      "--phi0", "-0.1"],
+     "biofilm: error: --phi0 -0.1: the state solvent has no biomass (phi = 0); --phi0 is for "
+     "the other states, --c0 sets the solvent state"),
+    (["dispersion", "--model", "2", "--state", "uniform", "--k", "1", "--c0", "2"],
+     "biofilm: error: --c0 2: the nutrient level of --state solvent, not of --state uniform"),
+    (["dispersion", "--model", "2", "--state", "shear", "--k", "1", "--c0", "0.5"],
+     "biofilm: error: --c0 0.5: the nutrient level of --state solvent, not of --state shear"),
+    (["eigs", "--model", "2", "--state", "solvent", "--n", "8", "--phi0", "0.3"],
+     "biofilm: error: --phi0 0.3: the state solvent has no biomass (phi = 0)"),
+    (["eigs", "--model", "2", "--state", "steady", "--n", "8", "--c0", "1"],
+     "biofilm: error: --c0 1: the nutrient level of --state solvent, not of --state steady"),
+])
+def test_a_base_state_value_the_state_does_not_have_is_refused(capsys, argv, message):
+    """``--phi0`` of the solvent state, ``--c0`` of a biomass state: ignored before (exit 0,
+    even out of range), as ``--gdot`` of a state without shear is refused."""
+    assert main(argv) == 2
+    assert _one_line(capsys).startswith(message)
+
+
+def test_the_base_state_values_of_their_own_states_still_work(capsys):
+    """The value given is the one used (the JSON records it)."""
+    import json
+
+    for state, flag, key in (("solvent", "--c0", "c0"), ("uniform", "--phi0", "phi0"),
+                             ("shear", "--phi0", "phi0")):
+        assert main(["dispersion", "--model", "2", "--state", state, "--k", "1", flag,
+                     "0.35", "--json"]) == 0
+        assert json.loads(capsys.readouterr().out)[key] == 0.35
+
+
+def test_the_fill_values_of_the_step_history_say_what_they_mean(tmp_path):
+    """The fuzz's "NaN in dt_limit" (a fixed-step run on the front grid) is no limit in force,
+    and its fixed steps were shortened to land on the snapshots: both now in the variables'
+    comments.  The steps land exactly on the snapshot times, each at most --dt."""
+    out = tmp_path / "fixed.nc"
+    assert main(["run", "--model", "2", "--preset", "fig1", "--set", "w=0.08", "--grid",
+                 "front", "--n", "80", "--t-end", "0.05", "--dt", "0.01", "--save-every",
+                 "0.0125", "--quiet", "--out", str(out)]) == 0
+    ds = open_run(out)
+    assert ds.attrs["dt"] == 0.01 and ds.attrs["step_control"] == "fixed"
+    assert np.all(np.isnan(ds.dt_limit.values))
+    assert ds.dt_limit.attrs["comment"].startswith("NaN where no limit is in force")
+    assert np.isnan(ds.dt.values[0]) and ds.dt.attrs["comment"].startswith("NaN at t = 0")
+    np.testing.assert_allclose(ds.t.values, 0.0125 * np.arange(5), rtol=0, atol=1e-15)
+    h = ds.dt.values[1:]  # the last step before each snapshot
+    assert np.all(h <= 0.01)
+    # after the start-up: 0.0125 in ceil(0.0125/0.01) = 2 even steps
+    np.testing.assert_allclose(h[1:], 0.0125 / 2, rtol=1e-12)
+
+
+@pytest.mark.parametrize("n, target, neigs", [(8, 0.502, 2), (16, -0.0924, 4)])
+def test_a_shift_invert_solve_of_a_small_block_is_the_dense_one(capsys, n, target, neigs):
+    """The fuzz's "biofilm: error: ncv must be k+1<ncv<=n, ncv=3" (ARPACK's condition on a
+    block too small for the neigs asked, exit 2 naming no flag): such a block is now solved
+    densely.  The eigenvalues nearest the target are those of the dense solve of all finite
+    eigenvalues at the same n."""
+    import json
+
+    base = ["eigs", "--model", "2", "--state", "steady", "--n", str(n), "--workers", "1",
+            "--json"]
+    assert main(base + [f"--target={target}", "--neigs", str(neigs)]) == 0
+    near = [complex(e["re"], e["im"]) for e in json.loads(capsys.readouterr().out)["eigenvalues"]]
+    assert main(base) == 0
+    dense = np.array([complex(e["re"], e["im"])
+                      for e in json.loads(capsys.readouterr().out)["eigenvalues"]])
+    expected = dense[np.argsort(np.abs(dense - target))[:neigs]]
+    assert len(near) == neigs
+    np.testing.assert_allclose(sorted(near, key=lambda z: abs(z - target)), expected,
+                               rtol=1e-8, atol=1e-12)
+
+
+def test_a_steady_state_newton_cannot_find_is_a_numerical_failure_exit_3(capsys):
+    """The fuzz's ``eigs --state steady --preset fig9 --n 12``: Newton's method does not
+    converge (N = 1000, an unresolvable contact-line layer at n = 12); was exit 2, the status
+    of bad input.  A resolvable N on the same n converges (exit 0)."""
+    from linear_stability.base_states import SteadyStateError
+
+    argv = ["eigs", "--model", "2", "--state", "steady", "--n", "12", "--workers", "1",
+            "--preset", "fig9", "--json"]
+    assert main(argv) == 3
+    line = _one_line(capsys)
+    assert line.startswith("biofilm: failed: SteadyStateError: state 'steady': Newton's method "
+                           "did not converge (residual ")
+    assert "try a smaller N (e.g. --set N=200) or a larger n" in line
+    assert issubclass(SteadyStateError, ValueError)  # the library's callers catch it as before
+    assert main(argv + ["--set", "N=200"]) == 0

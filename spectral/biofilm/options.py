@@ -191,7 +191,7 @@ class RunOptions:
     M: int | None = option(None, Flag(
         "--n", "Chebyshev intervals (M + 1 nodes), >= 16 and enough to resolve the initial "
         "interface (the Chebyshev tail of phi(y, 0) at most 1e-4: with the default w = 0.02, "
-        "about 80 on the front grid and 110 on the single grid; a smaller --n is refused with "
+        "about 80 on the front grid and 99 on the single grid; a smaller --n is refused with "
         "the value needed)", default=f"the preset's on the front grid, else {GLOBAL_NUMERICS.M}",
         parse=int, metavar="M"))
     t_end: float | None = option(None, Flag("--t-end", "end time", default="the preset's",
@@ -209,7 +209,8 @@ class RunOptions:
         default=f"the preset's with adaptive steps on the front grid, else "
         f"{GLOBAL_NUMERICS.scheme}", parse=str))
     dt: float | Callable[[float], float] | None = option(None, Flag(
-        "--dt", "fixed step size (Python: also a callable t -> h on the front grid)",
+        "--dt", "fixed step size: at most DT, shortened so that the steps land on the "
+        "snapshot times (Python: also a callable t -> h on the front grid)",
         default=f"adaptive steps on the front grid, {SINGLE_GRID_DT:g} on the single grid",
         parse=float, group="step"))
     graded: float | None = option(None, Flag(
