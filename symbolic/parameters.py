@@ -466,7 +466,7 @@ NUMERICAL: dict[str, NumericalParameter] = {
         NumericalParameter("w", 0.02, "width of the smoothed initial step", POSITIVE),
         NumericalParameter(
             "initial_step",
-            "compact",
+            "tanh",
             "shape of the smoothed initial step: 'compact' (C-infinity, exactly 0 above "
             "y_i + 4 w and phi_b below y_i - 4 w) or 'tanh' (phi_b (1 - tanh((y - y_i)/w))/2)",
             ("compact", "tanh"),

@@ -96,12 +96,13 @@ def test_steady_state_table1_fails_cleanly() -> None:
 
 
 def _documented_branches() -> set[str]:
-    """The branch names README's command table gives for ``biofilm dispersion``."""
+    """The branch names the command table of docs/commands.md gives for ``biofilm dispersion``."""
     import re
     from pathlib import Path
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    row = next(line for line in readme.splitlines() if line.startswith("| `biofilm dispersion"))
+    commands = (Path(__file__).resolve().parents[1] / "docs" / "commands.md").read_text()
+    row = next(line for line in commands.splitlines()
+               if line.startswith("| `biofilm dispersion"))
     listed = row.split("|")[-2]
     listed = listed[listed.index("(") + 1: listed.rindex(")")]
     return set(re.findall(r"`([a-z_]+)`", listed.replace("`NAME_imag`", "")))

@@ -118,12 +118,12 @@ def test_compact_step_is_flat_at_the_ends():
 
 
 def test_initial_step_is_recorded_and_chosen():
-    """The default is the compact step; ``initial_step = tanh`` gives the tanh step; the
+    """The default is the tanh step; ``initial_step = compact`` gives the compact one; the
     description names the shape (it goes into the output's ``initial_data``)."""
     y = np.linspace(0, 1, 101)
-    f, desc = initial_state(y, make_parameters())
+    f, desc = initial_state(y, make_parameters(None, {"initial_step": "compact"}))
     assert "initial_step = compact" in desc and np.all(f["phi"][y >= 0.33] == 0.0)
-    f, desc = initial_state(y, make_parameters(None, {"initial_step": "tanh"}))
+    f, desc = initial_state(y, make_parameters())
     assert "initial_step = tanh" in desc
     np.testing.assert_array_equal(f["phi"], smoothed_step(y, 0.2, 0.25, 0.02))
     with pytest.raises(ValueError, match="initial_step"):

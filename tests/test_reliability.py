@@ -159,10 +159,10 @@ def _tmpfs(path: Path, size: str) -> bool:
 
 
 def test_a_full_disk_keeps_every_snapshot_written(tmp_path):
-    """A 256 kB tmpfs fills up during the run: one line, exit 3, and a readable file with the
+    """A 512 kB tmpfs fills up during the run: one line, exit 3, and a readable file with the
     snapshots before the failure (needs root to mount; skipped otherwise)."""
     mnt = tmp_path / "small"
-    if not _tmpfs(mnt, "256k"):
+    if not _tmpfs(mnt, "512k"):
         pytest.skip("mounting a tmpfs is not permitted here")
     try:
         out = mnt / "full.nc"

@@ -57,16 +57,18 @@ def _run(tmp_path, name, t_end, overrides, **kw):
 
 def test_solvent_shear_rate_is_constant_with_growth_on(tmp_path):
     """fig3, mixed reading, model 2, t = 5 (default numerics, M = 160): the shear rate above
-    the front is constant to :data:`BOUND` on either parity of nodes; the odd-even mode stays
-    below 1e-3.  With the former tanh step and no safeguard it varies by more than 1e-2."""
-    ds = _run(tmp_path, "safe", 5.0, {})
-    assert ds.attrs["status"] == "completed"
-    assert ds.attrs["param_rates"] == "mixed" and ds.attrs["safeguard_phi_trace"] == 1e-5
-    assert "initial_step = compact" in ds.attrs["initial_data"]
-    s = solvent_shear(ds, -1)
-    assert s["n"] > 30 and s["phi"] < 1e-5
-    assert s["even"] < BOUND and s["odd"] < BOUND, s
-    assert s["all"] < 1e-3, s
+    the front is constant to :data:`BOUND` on either parity of nodes, with the safeguard
+    ``phi_trace`` and either initial step; the odd-even mode stays below 1e-3.  With no
+    safeguard it varies by more than 1e-2."""
+    for step in ("tanh", "compact"):  # the default initial step, and the compact one
+        ds = _run(tmp_path, f"safe_{step}", 5.0, {"initial_step": step})
+        assert ds.attrs["status"] == "completed"
+        assert ds.attrs["param_rates"] == "mixed" and ds.attrs["safeguard_phi_trace"] == 1e-5
+        assert f"initial_step = {step}" in ds.attrs["initial_data"]
+        s = solvent_shear(ds, -1)
+        assert s["n"] > 30 and s["phi"] < 1e-5
+        assert s["even"] < BOUND and s["odd"] < BOUND, (step, s)
+        assert s["all"] < 1e-3, (step, s)
     old = _run(tmp_path, "old", 5.0, {"initial_step": "tanh", "phi_trace": 0.0})
     assert solvent_shear(old, -1)["even"] > 1e-2
 

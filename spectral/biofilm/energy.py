@@ -46,7 +46,9 @@ def energy_modulus(problem: Any) -> float:
     if problem.spec.closure:
         return float(problem.G)
     p = problem.params
-    return 1.0 / (p["a"] * p["Re_n"] * p["Lambda1"])
+    denominator = p["a"] * p["Re_n"] * p["Lambda1"]
+    # a = 0: the network does no work on the flow and its energy has no modulus (NaN)
+    return 1.0 / denominator if denominator != 0 else float("nan")
 
 
 def energy_densities(problem: Any, X: Array) -> dict[str, Array]:
@@ -87,7 +89,7 @@ def energy_densities(problem: Any, X: Array) -> dict[str, Array]:
     gdot, e, v = kin["gdot"], kin["e"], kin["ve_c"]
     nu = coef["nu"]
     a, L1 = p["a"], p["Lambda1"]
-    G_c = 1.0 / (a * p["Re_n"] * L1)
+    G_c = 1.0 / (a * p["Re_n"] * L1) if a * p["Re_n"] * L1 != 0 else float("nan")
     psi_y = D @ psi
     out.update(
         kinetic=0.5 * p["rho"] * f["vx"] ** 2,

@@ -61,7 +61,7 @@ def compact_step(y: np.ndarray, phi_b: float, y_i: float, w: float) -> np.ndarra
 
 def step(params: Mapping[str, Any]) -> Callable[..., np.ndarray]:
     """The smoothed step of parameter ``initial_step`` (:data:`STEP_SHAPES`)."""
-    shape = params.get("initial_step", "compact")
+    shape = params.get("initial_step", "tanh")
     if shape not in STEP_SHAPES:
         raise ValueError(f"parameter 'initial_step' = {shape!r} must be one of "
                          f"{', '.join(STEP_SHAPES)}")
