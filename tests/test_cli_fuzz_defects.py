@@ -297,13 +297,13 @@ def test_the_help_and_the_docs_state_the_real_minimum(capsys, tmp_path):
     with pytest.raises(SystemExit):
         main(["run", "--help"])
     text = " ".join(capsys.readouterr().out.split())
-    assert "with the default w = 0.02, about 80 on the front grid and 99 on the single" in text
+    assert "with the default w = 0.02, about 80 on the front grid and 110 on the single" in text
     doc = Path(__file__).resolve().parents[1] / "docs" / "commands.md"
     doc_text = " ".join(doc.read_text().split())
-    assert ("with the default interface width `w = 0.02` at least 80 on the front grid and 99 "
+    assert ("with the default interface width `w = 0.02` at least 80 on the front grid and 110 "
             "on the single grid") in doc_text
     # and they are the real minimum: one less is refused, naming the value
-    for grid, n in (("front", 80), ("single", 99)):
+    for grid, n in (("front", 80), ("single", 110)):
         out = tmp_path / f"{grid}.nc"
         assert main(["run", "--model", "2", "--preset", "fig1", "--grid", grid, "--n",
                      str(n - 1), "--t-end", "0.001", "--out", str(out), "--quiet"]) == 2

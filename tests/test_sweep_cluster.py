@@ -374,7 +374,7 @@ def test_the_exit_status_counts_failed_points(cluster, tmp_path):
                    "again); their status is in out/index.parquet\n")
     index = pd.read_parquet(tmp_path / "out" / "index.parquet").set_index("w")
     assert index.status[0.05] == "completed"
-    assert index.status[0.004].startswith("failed: ValueError: M = 48 is too small")
+    assert index.status[0.004].startswith("failed: OptionError: M = 48 is too small")
 
 
 # ---------------------------------------------------------------------------------------------

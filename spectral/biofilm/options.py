@@ -191,7 +191,7 @@ class RunOptions:
     M: int | None = option(None, Flag(
         "--n", "Chebyshev intervals (M + 1 nodes), >= 16 and enough to resolve the initial "
         "interface (the Chebyshev tail of phi(y, 0) at most 1e-4: with the default w = 0.02, "
-        "about 80 on the front grid and 99 on the single grid; a smaller --n is refused with "
+        "about 80 on the front grid and 110 on the single grid; a smaller --n is refused with "
         "the value needed)", default=f"the preset's on the front grid, else {GLOBAL_NUMERICS.M}",
         parse=int, metavar="M"))
     t_end: float | None = option(None, Flag("--t-end", "end time", default="the preset's",
