@@ -52,6 +52,8 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from spectral.chebyshev import exponential_filter
+
 Array = NDArray[np.float64]
 #: a :class:`~spectral.biofilm.problem.BiofilmProblem` (not imported: the problem imports the
 #: forms)
@@ -193,6 +195,16 @@ class StressForm(ABC):
     def filter(self, X: Array) -> None:
         """Filter the stress slots of ``X`` in place (called when :attr:`filters`)."""
         raise NotImplementedError(f"stress form {self.name!r} has no post-step filter")
+
+    def filter_slots(self, X: Array) -> None:
+        """The exponential filter of order ``stress_filter_order`` on every stress slot of
+        ``X``, in place ((3.4)'s slots; :func:`~spectral.chebyshev.exponential_filter`, in the
+        computational coordinate; :class:`~spectral.biofilm.safeguards.Safeguards`)."""
+        pb = self.problem
+        F = exponential_filter(pb.M, pb.safeguards.stress_filter_order)
+        for name in STRESS:
+            sl = pb.slices[name]
+            X[sl] = F @ X[sl]
 
     @abstractmethod
     def attrs(self) -> dict[str, Any]:

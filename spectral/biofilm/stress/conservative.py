@@ -75,7 +75,6 @@ from spectral.biofilm.stress.base import (
     StressForm,
 )
 from spectral.biofilm.terms import regularised_inverse, rotation_matrix
-from spectral.chebyshev import exponential_filter
 
 #: where the ``tau_n`` stress blocks take their coefficients (:class:`ConservativeStress`)
 STRESS_COEFFICIENTS: tuple[str, ...] = ("extrapolated", "new")
@@ -527,11 +526,7 @@ class ConservativeStress(StressForm):
         """The exponential filter of order ``stress_filter_order`` on every slot
         (:func:`~spectral.chebyshev.exponential_filter`, in the computational coordinate;
         :class:`~spectral.biofilm.safeguards.Safeguards`)."""
-        pb = self.problem
-        F = exponential_filter(pb.M, pb.safeguards.stress_filter_order)
-        for name in STRESS:
-            sl = pb.slices[name]
-            X[sl] = F @ X[sl]
+        self.filter_slots(X)
 
     def attrs(self) -> dict[str, Any]:
         return {"stress_advection": "implicit", "stress_form": self.name,

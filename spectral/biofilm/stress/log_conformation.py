@@ -100,7 +100,6 @@ from spectral.biofilm.stress.conservative import (
     apply_coupled,
     coupled_block,
 )
-from spectral.chebyshev import exponential_filter
 from symbolic.parameters import closure_modulus_of
 
 Eig2 = tuple[Array, Array, Array, Array]
@@ -233,6 +232,19 @@ def relaxation_coupling(psi: dict[str, Array], Lambda1: float) -> tuple[Array, A
     return -P / Lambda1, relaxation_secant(psi["tau_zz"]) / Lambda1
 
 
+
+def _log_stress_blocks(B: Array, P: Array, kzz: Array, n: int) -> tuple[dict, list, dict]:
+    """The stress blocks of the log forms' ``L`` ((4.3) in the log form): the coupled
+    ``(xx, xy, yy)`` block from the transport ``B`` and the relaxation coupling ``P`` (not
+    assembled; factorised by :class:`CoupledFactorization`), and the ``zz`` block
+    ``B + diag(kzz)``."""
+    Bzz = B.copy()
+    Bzz[np.diag_indices_from(Bzz)] += kzz
+    n3 = 3 * n
+    L3 = LazyMatrix((n3, n3), lambda x: apply_coupled(B, P, x), lambda: coupled_block(B, P))
+    coupled, zz = STRESS_BLOCKS
+    return ({coupled: L3, zz: Bzz}, [], {coupled: lambda m, h: CoupledFactorization(B, P, m, h)})
+
 class LogConformationStress(StressForm):
     """The log-conformation form (module docstring): the slots hold ``Psi = log((tau + G
     I)/G)`` (``G``: model 1's closure modulus, :func:`~symbolic.parameters.closure_modulus_of`;
@@ -326,13 +338,7 @@ class LogConformationStress(StressForm):
         f = pb.split(X)
         P, kzz = relaxation_coupling(f, pb.params["Lambda1"])
         B = kin["ve_c"][:, None] * pb.D
-        Bzz = B.copy()
-        Bzz[np.diag_indices_from(Bzz)] += kzz
-        n3 = 3 * pb.n
-        L3 = LazyMatrix((n3, n3), lambda x: apply_coupled(B, P, x), lambda: coupled_block(B, P))
-        coupled, zz = STRESS_BLOCKS
-        return ({coupled: L3, zz: Bzz}, [],
-                {coupled: lambda m, h: CoupledFactorization(B, P, m, h)})
+        return _log_stress_blocks(B, P, kzz, pb.n)
 
     def linear_operator(self, X_star: Array, kin: dict[str, Array] | None,
                         coef: dict[str, Array], blocks: list[Array], t: float = 0.0) -> Any:
@@ -400,11 +406,7 @@ class LogConformationStress(StressForm):
     def filter(self, X: Array) -> None:
         """The exponential filter of ``Safeguards.stress_filter_order`` on ``Psi`` (keeps ``C``
         positive definite: any symmetric ``Psi`` does)."""
-        pb = self.problem
-        F = exponential_filter(pb.M, pb.safeguards.stress_filter_order)
-        for name in STRESS:
-            sl = pb.slices[name]
-            X[sl] = F @ X[sl]
+        self.filter_slots(X)
 
     def attrs(self) -> dict[str, Any]:
         return {"stress_advection": "implicit", "stress_form": self.name,
@@ -477,13 +479,7 @@ class NetworkLogConformationStress(LogConformationStress):
         cp = kin["coef"]["c_pos"]
         gt = p["mu_r"] * cp / (p["K_c"] + cp)
         B = component_block(pb.D, pb.DZ, kin["ve_c"], kin["e"], -gt)
-        Bzz = B.copy()
-        Bzz[np.diag_indices_from(Bzz)] += kzz
-        n3 = 3 * pb.n
-        L3 = LazyMatrix((n3, n3), lambda x: apply_coupled(B, P, x), lambda: coupled_block(B, P))
-        coupled, zz = STRESS_BLOCKS
-        return ({coupled: L3, zz: Bzz}, [],
-                {coupled: lambda m, h: CoupledFactorization(B, P, m, h)})
+        return _log_stress_blocks(B, P, kzz, pb.n)
 
     def apply_linear(self, X_star: Array, kin: dict[str, Array] | None,
                      coef: dict[str, Array], f: dict[str, Array], out: dict[str, Array]
