@@ -89,7 +89,7 @@ LABEL_FIELDS: tuple[str, ...] = ("phi", "c", "vx", "tau_xx", "tau_xy", "tau_yy",
 #: relative size below which a Chebyshev coefficient of a base field is dropped before it is
 #: differentiated (a safeguard: a constant or linear base has exactly zero higher derivatives)
 JET_CHOP = 1e-14
-#: largest |kx| accepted
+#: largest lateral wavenumber ``kx`` accepted
 KX_MAX = 1e4
 
 _PARAM_SYMBOLS: tuple[sp.Symbol, ...] = tuple(sp.Symbol(n) for n in PARAMETER_NAMES) + (
@@ -579,8 +579,9 @@ def solve_dense(A: CArray, B: Array, n_inf: int) -> CArray:
 
 
 def lateral_json(spectra: Sequence[LateralSpectrum], params: Any) -> dict[str, Any]:
-    """The ``biofilm eigs --kx`` JSON: the keys of :meth:`linear_stability.spectrum.Spectrum.
-    to_json` (``eigenvalues`` of every ``kx``, each with its ``kx``) and ``kx`` (the list),
+    """The JSON of ``biofilm eigs --kx``: the keys of
+    :meth:`linear_stability.spectrum.Spectrum.to_json` (``eigenvalues`` of every ``kx``, each
+    with its ``kx``) and ``kx`` (the list),
     ``growth_rate`` (the largest converged real part at each ``kx``) and ``lateral`` (one record
     per ``kx``)."""
     from linear_stability.spectrum import _jsonable

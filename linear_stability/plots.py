@@ -142,7 +142,7 @@ def plot_spectrum(spectrum: Any, file: str | Path | None = None, ax: Any = None)
 
 def plot_lateral(data: Mapping[str, Any], file: str | Path | None = None,
                  closed: Mapping[str, Sequence[float]] | None = None, ax: Any = None) -> Any:
-    """The growth rate against the lateral wavenumber (``biofilm eigs --kx ... --plot``): for
+    """The growth rate against the lateral wavenumber (``biofilm eigs --kx K --plot``): for
     every branch its largest converged ``Re lambda`` at each ``kx`` (``data``: the JSON of
     :func:`linear_stability.lateral.lateral_json`); ``closed``: optional curves
     ``{label: rates}`` at the same ``kx`` (e.g. the phase branch in closed form)."""

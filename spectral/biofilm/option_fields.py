@@ -115,7 +115,7 @@ def flags(cls: type) -> dict[str, Flag]:
 
 def help_text(flag: Flag, default: Any) -> str:
     """The help of ``flag`` with its default (``default``: the field's own, shown unless the
-    flag gives the text of a resolved one): ``"... (default: front)"``."""
+    flag gives the text of a resolved one), e.g. ``"(default: front)"`` at its end."""
     return f"{flag.help} (default: {flag.default if flag.default is not None else default})"
 
 
