@@ -12,12 +12,10 @@ lives in benchmarks/README.md, "Energy budget" (tests/test_energy.py asserts the
 from __future__ import annotations
 
 import numpy as np
-from scipy.integrate import simpson
 
-from spectral.biofilm.energy import energy_monitors
+from spectral.biofilm.energy import energy_budget
 from spectral.biofilm.problem import BiofilmProblem
 from spectral.timestepping import integrate
-from spectral.trackers import Tracker
 from symbolic.parameters import make_parameters
 
 T = 1.0
@@ -40,28 +38,8 @@ def smooth(pb: BiofilmProblem) -> np.ndarray:
         "tau_yy": -0.1 * np.cos(np.pi * y), "tau_zz": 0.05 * np.cos(np.pi * y)})
 
 
-class _Recorder(Tracker):
-    def __init__(self, pb: BiofilmProblem) -> None:
-        self.pb, self.rows = pb, []
-
-    def _add(self, info) -> None:
-        m = energy_monitors(self.pb, info.X)
-        self.rows.append((info.t, m["energy_total"],
-                          -m["dissipation"] + m["power_input"] + m["power_residual"],
-                          m["power_residual"], m["dissipation"]))
-
-    def start(self, info) -> None:
-        self._add(info)
-
-    def handle(self, info) -> None:
-        self._add(info)
-
-
 def budget(pb: BiofilmProblem, X0: np.ndarray, scheme: str, n: int) -> tuple[float, ...]:
-    rec = _Recorder(pb)
-    integrate(pb, X0, (0.0, T), scheme, dt=T / n, trackers=[rec])
-    t, E, g, R, D = np.array(rec.rows).T
-    return E[-1] - E[0] - simpson(g, x=t), simpson(R, x=t), simpson(D, x=t)
+    return energy_budget(pb, X0, scheme, T, n)
 
 
 def main() -> None:

@@ -18,12 +18,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
-from scipy.integrate import simpson
 
-from spectral.biofilm.energy import energy_densities, energy_monitors
+from spectral.biofilm.energy import energy_budget, energy_densities
 from spectral.biofilm.problem import BiofilmProblem
 from spectral.timestepping import integrate
-from spectral.trackers import Tracker
 from symbolic import energy as en
 from symbolic.conformation import consistent_modulus
 from symbolic.models import to_pointwise
@@ -129,31 +127,9 @@ T = 1.0
 M_RUN = 64
 
 
-class EnergyRecorder(Tracker):
-    """``(t, E, -D + P + R, R)`` after every accepted step (and at the start)."""
-
-    def __init__(self, pb: BiofilmProblem) -> None:
-        self.pb, self.rows = pb, []
-
-    def _add(self, info) -> None:
-        m = energy_monitors(self.pb, info.X)
-        self.rows.append((info.t, m["energy_total"],
-                          -m["dissipation"] + m["power_input"] + m["power_residual"],
-                          m["power_residual"], m["dissipation"]))
-
-    def start(self, info) -> None:
-        self._add(info)
-
-    def handle(self, info) -> None:
-        self._add(info)
-
-
 def budget(pb, X0, scheme, steps):
     """``(E(T) - E(0) - int (-D + P + R), int R, int D)`` of a fixed-step run."""
-    rec = EnergyRecorder(pb)
-    integrate(pb, X0, (0.0, T), scheme, dt=T / steps, trackers=[rec])
-    t, E, g, R, D = np.array(rec.rows).T
-    return E[-1] - E[0] - simpson(g, x=t), simpson(R, x=t), simpson(D, x=t)
+    return energy_budget(pb, X0, scheme, T, steps)
 
 
 def prepared(number, modulus, v_shear):

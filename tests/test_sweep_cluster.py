@@ -22,6 +22,7 @@ import pandas as pd
 import pytest
 
 from sweep import SweepError, sweep
+from tests.bounded import bounded
 
 ROOT = Path(__file__).resolve().parents[1]
 RECIPE = ROOT / "docs" / "cluster.md"
@@ -202,25 +203,8 @@ class Cluster:
 
 
 def _bounded(fn, timeout: float = 30):
-    """``fn()`` in a thread, which must end within ``timeout`` seconds (it hung before)."""
-    import threading
-
-    result: list = []
-
-    def target():
-        try:
-            result.append((True, fn()))
-        except BaseException as exc:  # noqa: BLE001 - raised again below
-            result.append((False, exc))
-
-    thread = threading.Thread(target=target, daemon=True)
-    thread.start()
-    thread.join(timeout)
-    assert not thread.is_alive(), f"still running after {timeout:g} s"
-    ok, value = result[0]
-    if not ok:
-        raise value
-    return value
+    """``fn()`` within ``timeout`` seconds (:func:`tests.bounded.bounded`; it hung before)."""
+    return bounded(fn, timeout)
 
 
 def _until(condition, timeout: float, what: str, step: float = 0.1):

@@ -29,6 +29,7 @@ import pytest
 import sweep.runner as runner
 from biofilm_cli.main import main
 from sweep.commands import execute
+from tests.bounded import bounded
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -101,26 +102,8 @@ def one_worker():
 
 
 def _bounded(fn, timeout: float = 300.0):
-    """``fn()`` in a thread that must end within ``timeout`` seconds (a test fails, never
-    hangs)."""
-    import threading
-
-    result: list = []
-
-    def target():
-        try:
-            result.append((True, fn()))
-        except BaseException as exc:  # noqa: BLE001 - raised again below
-            result.append((False, exc))
-
-    thread = threading.Thread(target=target, daemon=True)
-    thread.start()
-    thread.join(timeout)
-    assert not thread.is_alive(), f"still running after {timeout:g} s"
-    ok, value = result[0]
-    if not ok:
-        raise value
-    return value
+    """``fn()`` within ``timeout`` seconds (:func:`tests.bounded.bounded`): fails, never hangs."""
+    return bounded(fn, timeout)
 
 
 def test_a_point_that_kills_its_workers_is_an_error_row_and_is_run_again(two_workers, tmp_path,

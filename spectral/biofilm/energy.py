@@ -28,6 +28,10 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.integrate import simpson
+
+from spectral.timestepping import integrate
+from spectral.trackers import Tracker
 
 Array = NDArray[np.float64]
 
@@ -144,3 +148,35 @@ def energy_monitors(problem: Any, X: Array) -> dict[str, float]:
     out["power_input"] = (float(problem.params["v_shear"] * d["sigma"][-1])
                           if problem.subsystem == "full" else 0.0)
     return out
+
+
+class EnergyRecorder(Tracker):
+    """``(t, E, -D + P + R, R, D)`` of :func:`energy_monitors` after every accepted step (and
+    at the start): the terms of the energy law (docs/model.md section 12) along a run."""
+
+    def __init__(self, problem: Any) -> None:
+        self.problem, self.rows = problem, []
+
+    def _add(self, info: Any) -> None:
+        m = energy_monitors(self.problem, info.X)
+        self.rows.append((info.t, m["energy_total"],
+                          -m["dissipation"] + m["power_input"] + m["power_residual"],
+                          m["power_residual"], m["dissipation"]))
+
+    def start(self, info: Any) -> None:
+        self._add(info)
+
+    def handle(self, info: Any) -> None:
+        self._add(info)
+
+
+def energy_budget(problem: Any, X0: Array, scheme: str, t_end: float,
+                  steps: int) -> tuple[float, float, float]:
+    """A fixed-step run of ``steps`` steps to ``t_end``: ``(E(T) - E(0) - int (-D + P + R) dt,
+    int R dt, int D dt)``, the integrals by Simpson's rule on every step (the discrete energy
+    law of docs/model.md section 12)."""
+    rec = EnergyRecorder(problem)
+    integrate(problem, X0, (0.0, t_end), scheme, dt=t_end / steps, trackers=[rec])
+    t, E, g, R, D = np.array(rec.rows).T
+    return (float(E[-1] - E[0] - simpson(g, x=t)), float(simpson(R, x=t)),
+            float(simpson(D, x=t)))
